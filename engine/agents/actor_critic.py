@@ -1,0 +1,108 @@
+"""Actor-critic for face valuing (Algorithm 5 of the thesis, §6.1).
+
+The critic learns v(s) = w·φ(s) over the state features by TD(λ). The actor
+is a softmax over the available actions whose only input is the critic's
+value of the current state, tile-coded in one dimension (ψ(S)): it learns
+which action to take when the user seems pleased and which when not. Both
+keep accumulating traces. The critic's weights are what carries to another
+task (``save_critic``/``load_critic`` in ``engine.agents.io``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.agents.base import StepValues, available_actions, check_features
+from engine.agents.traces import TracedWeights
+from engine.features import ValueFeatures
+
+
+@dataclass(frozen=True)
+class ActorCriticConfig:
+    """The thesis gives no values; these are ours, chosen on the pilot runs."""
+
+    #: Critic step size, divided by the number of active state features.
+    alpha_v: float = 0.1
+    #: Actor step size, divided by the number of active value features.
+    alpha_pi: float = 0.1
+    lam: float = 0.9
+    gamma: float = 1.0
+    #: Range of the critic value the actor tiles (values outside are clipped).
+    value_low: float = -2.0
+    value_high: float = 0.5
+    value_tiles: int = 10
+    value_tilings: int = 8
+
+
+class ActorCriticAgent:
+    kind = "actor-critic"
+
+    def __init__(self, n_features: int, n_actions: int, config: ActorCriticConfig | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.config = c = config or ActorCriticConfig()
+        self.n_features = n_features
+        self.n_actions = n_actions
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.critic = TracedWeights(n_features, c.gamma * c.lam)
+        self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
+        self.theta = np.zeros((n_actions, self.value_features.size))
+        self.theta_trace = np.zeros_like(self.theta)
+        self._x: np.ndarray | None = None
+        self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.last = StepValues()
+
+    def policy(self, value: float, mask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(available actions, their probabilities, the actor's active features)."""
+        actions = available_actions(mask)
+        if actions[-1] >= self.n_actions:
+            raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
+        psi = self.value_features(value)
+        prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
+        prefs -= prefs.max()
+        p = np.exp(prefs)
+        p /= p.sum()
+        return actions, p, psi
+
+    def _act(self, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        v = self.critic.value(x)
+        actions, p, psi = self.policy(v, mask)
+        i = int(np.searchsorted(np.cumsum(p), self.rng.random() * p.sum(), side="right"))
+        i = min(i, actions.size - 1)
+        # ∇θ log π(A|S) = ψ(S) ⊗ (1[b = A] − π(b|S)) over the available b
+        coeff = -p
+        coeff[i] += 1.0
+        self._grad = (actions, psi, coeff)
+        self._x = x
+        self.last.value = v
+        return int(actions[i])
+
+    def start(self, x: np.ndarray, mask) -> int:
+        self.last = StepValues()
+        return self._act(x, mask)
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        self._learn(reward + self.config.gamma * self.critic.value(x))
+        return self._act(x, mask)
+
+    def end(self, reward: float) -> None:
+        self._learn(reward)
+        self.critic.clear_traces()
+        self.theta_trace[:] = 0.0
+        self._x = None
+        self.last.value = 0.0
+
+    def _learn(self, target: float) -> None:
+        if self._x is None:
+            raise RuntimeError("step() or end() called before start()")
+        c = self.config
+        delta = target - self.critic.value(self._x)
+        self.critic.update(self._x, c.alpha_v / self._x.size * delta)
+        actions, psi, coeff = self._grad
+        self.theta_trace *= c.gamma * c.lam
+        self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]
+        self.theta += (c.alpha_pi / psi.size * delta) * self.theta_trace
+        self.last.td_error = float(delta)

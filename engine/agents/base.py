@@ -1,0 +1,51 @@
+"""What every learner shares: the RL-Glue shape and the values it exposes.
+
+A learner sees binary features as active indices and an action mask, and
+answers with an action: ``start(x, mask)``, ``step(reward, x, mask)``,
+``end(reward)``. After each call ``last`` holds what that step produced, for
+the UI's plots and the session record.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class StepValues:
+    #: The learner's estimate for the state (and action) it is now in.
+    value: float = 0.0
+    #: The TD error of the update this step made (0 on ``start``).
+    td_error: float = 0.0
+
+
+def available_actions(mask) -> np.ndarray:
+    mask = np.asarray(mask)
+    if mask.ndim != 1:
+        raise ValueError(f"action mask has shape {mask.shape}: expected one flag per action")
+    actions = np.flatnonzero(mask)
+    if actions.size == 0:
+        raise ValueError("action mask allows no action: at least one must be available")
+    return actions
+
+
+def epsilon_greedy(q: np.ndarray, actions: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
+    """ε-greedy over ``actions`` only, ties broken at random."""
+    if epsilon > 0.0 and rng.random() < epsilon:
+        return int(actions[rng.integers(actions.size)])
+    qa = q[actions]
+    best = actions[qa == qa.max()]
+    return int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+
+
+def check_features(x: np.ndarray, size: int) -> np.ndarray:
+    x = np.asarray(x)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"features must be a non-empty 1-D array of active indices, got shape {x.shape}")
+    if x.dtype.kind not in "iu":
+        raise ValueError(f"features must be integer indices, got dtype {x.dtype}")
+    if x.min() < 0 or x.max() >= size:
+        raise ValueError(f"feature index out of range: expected 0..{size - 1}, got {x.min()}..{x.max()}")
+    return x

@@ -1,0 +1,104 @@
+"""Saving and loading learners: one ``.npz`` holding the weights and a JSON
+metadata entry (what the agent is, its settings and sizes).
+
+Loading goes into an agent built the same way, so a file made for another
+feature or action count is refused with both sizes named.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from engine import __version__
+from engine.agents.actor_critic import ActorCriticAgent
+from engine.agents.sarsa import SarsaAgent
+
+FORMAT = "facevalue-agent/1"
+
+
+def _metadata(learner, part: str, extra: dict | None) -> dict:
+    return {
+        "format": FORMAT,
+        "version": __version__,
+        "part": part,
+        "kind": learner.kind,
+        "n_features": learner.n_features,
+        "n_actions": learner.n_actions,
+        "config": dataclasses.asdict(learner.config),
+        **(extra or {}),
+    }
+
+
+def _write(path, arrays: dict, meta: dict) -> Path:
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as f:
+        np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)
+    return path
+
+
+def read_metadata(path) -> tuple[dict, dict]:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["metadata"]))
+            arrays = {k: data[k] for k in data.files if k != "metadata"}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such agent file") from None
+    except (OSError, KeyError, ValueError) as error:
+        raise ValueError(f"{path}: not a facevalue agent file ({error})") from None
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+    return meta, arrays
+
+
+def _check(path, meta: dict, learner, part: str) -> None:
+    if meta["part"] != part and not (part == "critic" and meta["kind"] == "actor-critic"):
+        raise ValueError(f"{path}: holds a {meta['part']} ({meta['kind']}), expected a {part}")
+    if meta["n_features"] != learner.n_features:
+        raise ValueError(
+            f"{path}: made for {meta['n_features']} features, this agent has {learner.n_features}"
+        )
+    if part != "critic" and meta["n_actions"] != learner.n_actions:
+        raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}")
+
+
+def save_agent(path, learner, extra: dict | None = None) -> Path:
+    """The whole learner: weights (and the actor's), settings and sizes."""
+    arrays = {"w": learner.w.weights} if isinstance(learner, SarsaAgent) else {
+        "critic": learner.critic.weights, "theta": learner.theta}
+    return _write(path, arrays, _metadata(learner, "agent", extra))
+
+
+def load_agent(path, learner) -> dict:
+    meta, arrays = read_metadata(path)
+    _check(path, meta, learner, "agent")
+    if meta["kind"] != learner.kind:
+        raise ValueError(f"{path}: holds a {meta['kind']} agent, this one is {learner.kind}")
+    if isinstance(learner, SarsaAgent):
+        learner.w.set_weights(arrays["w"])
+    else:
+        learner.critic.set_weights(arrays["critic"])
+        if arrays["theta"].shape != learner.theta.shape:
+            raise ValueError(f"{path}: actor is {arrays['theta'].shape}, this one is {learner.theta.shape}")
+        learner.theta[:] = arrays["theta"]
+        learner.theta_trace[:] = 0.0
+    return meta
+
+
+def save_critic(path, learner: ActorCriticAgent, extra: dict | None = None) -> Path:
+    """The critic alone: the user's value function, which carries to other tasks."""
+    return _write(path, {"critic": learner.critic.weights}, _metadata(learner, "critic", extra))
+
+
+def load_critic(path, learner: ActorCriticAgent) -> dict:
+    meta, arrays = read_metadata(path)
+    _check(path, meta, learner, "critic")
+    learner.critic.set_weights(arrays["critic"])
+    return meta

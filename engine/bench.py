@@ -1,0 +1,84 @@
+"""``facevalue bench learner``: steps per second of each named agent."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from engine.agents import AGENT_NAMES, make_agent
+from engine.landmarks import template_face
+from engine.task import GripSelectionEnv, TaskConfig
+
+
+def _time_agent(name: str, steps: int, grips: int, seed: int) -> dict:
+    """Runs the agent on the task with a noisy face and random presses, so
+    that features, action choice, learning and episode ends are all timed."""
+    rng = np.random.default_rng(seed)
+    task = TaskConfig(grips=grips, objects=None)
+    env = GripSelectionEnv(task)
+    agent = make_agent(name, task, rng)
+    face = template_face() * 200 + 100
+    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    presses = rng.random(steps) < 0.05
+    obs, info = env.reset(seed=seed)
+    action = agent.start(agent.features(obs, faces[0]), info["action_mask"])
+    episodes = 0
+    start = time.perf_counter()
+    for t in range(steps):
+        obs, reward, terminated, truncated, info = env.step(action)
+        if presses[t]:
+            reward += env.press()
+            info["action_mask"] = env.action_mask()
+        if terminated or truncated:
+            agent.end(reward)
+            episodes += 1
+            obs, info = env.reset()
+            action = agent.start(agent.features(obs, faces[t % 256]), info["action_mask"])
+        else:
+            action = agent.step(reward, agent.features(obs, faces[t % 256]), info["action_mask"])
+    elapsed = time.perf_counter() - start
+    return {
+        "steps_per_second": round(steps / elapsed),
+        "steps": steps,
+        "episodes": episodes,
+        "features": agent.learner.n_features,
+        "actions": agent.learner.n_actions,
+    }
+
+
+def _learner_only(name: str, steps: int, grips: int, seed: int) -> float:
+    """Steps/s of feature construction + learner alone, without the task."""
+    rng = np.random.default_rng(seed)
+    task = TaskConfig(grips=grips, objects=None)
+    agent = make_agent(name, task, rng)
+    face = template_face() * 200 + 100
+    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    obs = np.array([0, 0, 0, 0])
+    mask = np.ones(task.n_actions, dtype=np.int8)
+    agent.start(agent.features(obs, faces[0]), mask)
+    start = time.perf_counter()
+    for t in range(steps):
+        agent.step(-1.0 if t % 20 == 0 else 0.0, agent.features(obs, faces[t % 256]), mask)
+    return steps / (time.perf_counter() - start)
+
+
+def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: int = 3) -> dict:
+    import os
+    import platform
+
+    results = {}
+    for name in AGENT_NAMES:
+        runs = [_time_agent(name, steps, grips, seed + r) for r in range(repeats)]
+        median = sorted(runs, key=lambda r: r["steps_per_second"])[repeats // 2]
+        median["learner_only_steps_per_second"] = round(
+            float(np.median([_learner_only(name, steps, grips, seed + r) for r in range(repeats)])))
+        median["repeats"] = repeats
+        results[name] = median
+    results["machine"] = {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+    return results

@@ -1,0 +1,151 @@
+"""State features: the task's, the face's, and the critic value's.
+
+Every feature set here is binary and sparse: calling one returns the indices
+of its active features (``int64``), the last of which is its bias. ``size``
+is the length of the dense vector those indices point into.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from engine.landmarks import N_LANDMARKS
+from engine.tiles import TileCoder
+
+#: The 23 expressive points the face features use. The thesis keeps 23 of the
+#: 68 and drops the jaw (it moves with head pose and speech, not expression);
+#: it does not list them, so these are ours: the brows at both ends and the
+#: middle (raise, frown), the upper and lower lids (widen, squint, blink), the
+#: nose tip (a reference the cues move against), and the mouth corners and
+#: lip midpoints (smile, press, open).
+EXPRESSIVE_POINTS: tuple[int, ...] = (
+    17, 19, 21, 22, 24, 26,  # brows: outer, middle, inner of each
+    37, 38, 40, 41, 43, 44, 46, 47,  # eyelids: upper and lower of each eye
+    30,  # nose tip
+    48, 50, 51, 52, 54, 56, 57, 58,  # mouth: corners, upper and lower lip
+)
+
+
+class TaskFeatures:
+    """One-hot object + one-hot grip + bias: ``m + n + 1`` features.
+
+    In the infinite setting object ids are episode counters; they take the
+    slot ``id % object_slots`` (1024 by default), so no two objects of a
+    session shorter than that share a slot and the weight vector stays a
+    fixed size.
+    """
+
+    def __init__(self, grips: int, objects: int | None, object_slots: int = 1024) -> None:
+        self.grips = grips
+        self.object_slots = objects if objects is not None else object_slots
+        self.size = self.object_slots + grips + 1
+        self.bias = self.size - 1
+
+    def __call__(self, obj: int, grip: int) -> np.ndarray:
+        if not 0 <= grip < self.grips:
+            raise ValueError(f"grip {grip} out of range: expected 0..{self.grips - 1}")
+        return np.array([obj % self.object_slots, self.object_slots + grip, self.bias], dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class FaceFeatureConfig:
+    """The thesis' face features (§5.1.1): 23 points × 4 tilings × 10×10 + bias."""
+
+    points: tuple[int, ...] = EXPRESSIVE_POINTS
+    tilings: int = 4
+    tiles: int = 10
+    #: Tile range in normalised units (landmarks minus their mean, divided by
+    #: their standard deviation over both axes). The thesis gives no range;
+    #: normalised faces span about ±1.9, so ±2 covers them without waste.
+    low: float = -2.0
+    high: float = 2.0
+    #: Per-point ranges, shape (len(points), 2, 2) as [[xlow, ylow], [xhigh,
+    #: yhigh]]; overrides ``low``/``high`` when given.
+    point_ranges: np.ndarray | None = field(default=None, compare=False)
+
+
+def normalise(landmarks: np.ndarray) -> np.ndarray:
+    """Subtract the mean point and divide by the standard deviation (one
+    scalar over both axes, so the face keeps its aspect ratio)."""
+    centred = landmarks - landmarks.mean(axis=0)
+    return centred / centred.std()
+
+
+def check_landmarks(landmarks) -> np.ndarray | None:
+    """A (68, 2) float array, or ``None`` for a frame without a usable face.
+
+    ``None``, NaNs or a face collapsed to a point are the no-face path; any
+    other shape is a caller's bug and raises.
+    """
+    if landmarks is None:
+        return None
+    points = np.asarray(landmarks, dtype=np.float64)
+    if points.shape != (N_LANDMARKS, 2):
+        raise ValueError(f"landmarks have shape {points.shape}: expected ({N_LANDMARKS}, 2) in the iBUG 68-point layout")
+    if not np.isfinite(points).all() or points.std() < 1e-9:
+        return None
+    return points
+
+
+class FaceFeatures:
+    """Tile-coded landmarks: ``len(points) × tilings × tiles²`` + bias (9201).
+
+    ``__call__`` returns the active indices; with no usable face it returns
+    the bias alone and sets ``last_face_present`` to ``False``.
+    """
+
+    def __init__(self, config: FaceFeatureConfig | None = None) -> None:
+        self.config = c = config or FaceFeatureConfig()
+        self._points = np.asarray(c.points, dtype=np.int64)
+        if c.point_ranges is not None:
+            ranges = np.asarray(c.point_ranges, dtype=np.float64)
+            if ranges.shape != (len(c.points), 2, 2):
+                raise ValueError(f"point_ranges has shape {ranges.shape}: expected ({len(c.points)}, 2, 2)")
+            low, high = ranges[:, 0, :], ranges[:, 1, :]
+        else:
+            low, high = np.full(2, c.low), np.full(2, c.high)
+        self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
+        self._point_base = (np.arange(len(c.points)) * self.coder.size)[:, None]
+        self.size = len(c.points) * self.coder.size + 1
+        self.bias = self.size - 1
+        self.n_active = len(c.points) * c.tilings + 1
+        self._bias_only = np.array([self.bias], dtype=np.int64)
+        self.last_face_present = False
+
+    def __call__(self, landmarks) -> np.ndarray:
+        points = check_landmarks(landmarks)
+        self.last_face_present = points is not None
+        if points is None:
+            return self._bias_only
+        tiles = self.coder.indices(normalise(points)[self._points]) + self._point_base
+        return np.append(tiles.ravel(), self.bias)
+
+
+class ValueFeatures:
+    """The actor's state in Chapter 6: the critic's value estimate, tile-coded
+    in one dimension (clipped to ``[low, high]``), plus bias."""
+
+    def __init__(self, low: float = -2.0, high: float = 0.5, tiles: int = 10, tilings: int = 8) -> None:
+        self.coder = TileCoder([tiles], tilings, [low], [high])
+        self.size = self.coder.size + 1
+        self.bias = self.size - 1
+
+    def __call__(self, value: float) -> np.ndarray:
+        if not np.isfinite(value):
+            raise ValueError(f"critic value {value!r} is not finite")
+        return np.append(self.coder.indices([value]), self.bias)
+
+
+class ConcatFeatures:
+    """Several feature sets side by side (for variants that add, say, the
+    current grip to the face). Each part keeps its own bias."""
+
+    def __init__(self, *parts) -> None:
+        self.parts = parts
+        self._offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
+        self.size = int(sum(p.size for p in parts))
+
+    def combine(self, *active: np.ndarray) -> np.ndarray:
+        return np.concatenate([a + o for a, o in zip(active, self._offsets)])

@@ -1,0 +1,213 @@
+"""The grip-selection task of the thesis (§5.2) as a Gymnasium environment.
+
+An object lies ``track_length`` (10) steps from the grip-changing station.
+The agent spawns at the station holding a random grip, facing a random
+object. At the station it may pick any grip or move ``up``; away from it only
+``up`` and ``down``. Arriving at the object with the grip the user prefers
+for it is a successful grasp and ends the episode; a perfect agent takes 11
+steps (one grip change, ten moves).
+
+The task itself never rewards anything. The only reward is the user's button,
+``press()``: −1, and from then on only ``down`` until the agent is back at
+the station. The step loop adds that −1 to the transition the user just saw
+(a press between two steps is the feedback for the next step, as in the
+thesis).
+
+Observation: ``[object, grip, position, locked]``. The user's preferred grip
+is hidden from it; the environment alone knows it, to decide a grasp.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+#: Object ids in the infinite setting are episode counters; the space is
+#: bounded only because Gymnasium spaces must be.
+INFINITE_OBJECT_SPACE = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    grips: int = 4
+    #: Number of objects; ``None`` is the infinite setting (a new object
+    #: every episode, never repeated).
+    objects: int | None = 4
+    track_length: int = 10
+    #: Steps after which an episode is truncated. Generous: a learner that
+    #: needs it has failed, and the results must show it.
+    max_steps: int = 500
+
+    def __post_init__(self) -> None:
+        if self.grips < 1:
+            raise ValueError(f"grips must be at least 1, got {self.grips}")
+        if self.objects is not None and self.objects < 1:
+            raise ValueError(f"objects must be at least 1 or None (infinite), got {self.objects}")
+        if self.track_length < 1:
+            raise ValueError(f"track_length must be at least 1, got {self.track_length}")
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
+
+    @property
+    def infinite(self) -> bool:
+        return self.objects is None
+
+    @property
+    def n_actions(self) -> int:
+        return self.grips + 2
+
+    @property
+    def up(self) -> int:
+        return self.grips
+
+    @property
+    def down(self) -> int:
+        return self.grips + 1
+
+    @property
+    def perfect_steps(self) -> int:
+        return self.track_length + 1
+
+    def action_name(self, action: int) -> str:
+        if 0 <= action < self.grips:
+            return f"grip_{action + 1}"
+        if action == self.up:
+            return "up"
+        if action == self.down:
+            return "down"
+        raise ValueError(f"unknown action {action!r}: expected 0..{self.n_actions - 1}")
+
+
+#: Maps an object id to the grip the user prefers for it.
+Preference = Callable[[int], int]
+
+
+class GripSelectionEnv(gym.Env):
+    """The grip-selection task. ``info["action_mask"]`` says what is available."""
+
+    metadata = {"render_modes": ["ansi"]}
+
+    def __init__(
+        self,
+        config: TaskConfig | None = None,
+        preference: Preference | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.config = config or TaskConfig()
+        self._preference = preference
+        self._own_preferences: dict[int, int] = {}
+        self.render_mode = render_mode
+        c = self.config
+        n_objects = INFINITE_OBJECT_SPACE if c.infinite else c.objects
+        self.observation_space = gym.spaces.MultiDiscrete([n_objects, c.grips, c.track_length + 1, 2])
+        self.action_space = gym.spaces.Discrete(c.n_actions)
+        self.episode = -1
+        self.object = 0
+        self.grip = 0
+        self.position = 0
+        self.locked = False
+        self.steps = 0
+        self.presses = 0
+
+    # --- state -----------------------------------------------------------
+
+    def preferred_grip(self, obj: int | None = None) -> int:
+        """The user's grip for ``obj`` (default: the current object)."""
+        obj = self.object if obj is None else obj
+        if self._preference is not None:
+            return int(self._preference(obj))
+        if obj not in self._own_preferences:
+            self._own_preferences[obj] = int(self.np_random.integers(self.config.grips))
+        return self._own_preferences[obj]
+
+    def action_mask(self) -> np.ndarray:
+        c = self.config
+        mask = np.zeros(c.n_actions, dtype=np.int8)
+        if self.position == 0:
+            mask[: c.grips] = 1
+            mask[c.up] = 1
+        elif self.locked:
+            mask[c.down] = 1
+        else:
+            mask[c.up] = 1
+            mask[c.down] = 1
+        return mask
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self.object, self.grip, self.position, int(self.locked)], dtype=np.int64)
+
+    def _info(self, grasped: bool = False) -> dict:
+        return {
+            "action_mask": self.action_mask(),
+            "episode": self.episode,
+            "steps": self.steps,
+            "presses": self.presses,
+            "grasped": grasped,
+        }
+
+    # --- Gymnasium API ----------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        self.episode += 1
+        c = self.config
+        if "object" in options:
+            self.object = int(options["object"])
+        elif c.infinite:
+            self.object = self.episode
+        else:
+            self.object = int(self.np_random.integers(c.objects))
+        self.grip = int(options.get("grip", self.np_random.integers(c.grips)))
+        self.position = 0
+        self.locked = False
+        self.steps = 0
+        self.presses = 0
+        return self._obs(), self._info()
+
+    def step(self, action):
+        c = self.config
+        try:
+            action = int(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"unknown action {action!r}: expected an integer 0..{c.n_actions - 1}") from None
+        if not 0 <= action < c.n_actions:
+            raise ValueError(f"unknown action {action}: expected 0..{c.n_actions - 1}")
+        if not self.action_mask()[action]:
+            available = [c.action_name(a) for a in np.flatnonzero(self.action_mask())]
+            raise ValueError(
+                f"action {c.action_name(action)} is not available at position {self.position}"
+                f"{' (locked after feedback)' if self.locked else ''}: available are {available}"
+            )
+        self.steps += 1
+        if action < c.grips:
+            self.grip = action
+        elif action == c.up:
+            self.position = min(self.position + 1, c.track_length)
+        else:
+            self.position -= 1
+        if self.position == 0:
+            self.locked = False
+        grasped = self.position == c.track_length and self.grip == self.preferred_grip()
+        truncated = not grasped and self.steps >= c.max_steps
+        return self._obs(), 0.0, grasped, truncated, self._info(grasped)
+
+    def press(self) -> float:
+        """The user's feedback button: returns its reward (−1) and, away from
+        the station, leaves the agent only ``down`` until it gets back."""
+        self.presses += 1
+        if self.position > 0:
+            self.locked = True
+        return -1.0
+
+    def render(self):
+        c = self.config
+        track = ["."] * (c.track_length + 1)
+        track[c.track_length] = "O"
+        track[self.position] = "A" if self.position < c.track_length else "@"
+        return f"grip {self.grip + 1}/{c.grips} |{''.join(track)}| object {self.object}" + (
+            " (locked)" if self.locked else ""
+        )

@@ -1,0 +1,1 @@
+"""facevalue's terminal front end (Textual) and command line."""
