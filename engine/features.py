@@ -66,27 +66,28 @@ class FaceFeatureConfig:
     point_ranges: np.ndarray | None = field(default=None, compare=False)
 
 
-def normalise(landmarks: np.ndarray) -> np.ndarray:
-    """Subtract the mean point and divide by the standard deviation (one
-    scalar over both axes, so the face keeps its aspect ratio)."""
-    centred = landmarks - landmarks.mean(axis=0)
-    return centred / centred.std()
+_MEAN_68 = np.full(N_LANDMARKS, 1.0 / N_LANDMARKS)
 
 
-def check_landmarks(landmarks) -> np.ndarray | None:
-    """A (68, 2) float array, or ``None`` for a frame without a usable face.
+def normalise(landmarks) -> np.ndarray | None:
+    """Landmarks minus their mean point, divided by their standard deviation
+    (one scalar over both axes, so the face keeps its aspect ratio).
 
-    ``None``, NaNs or a face collapsed to a point are the no-face path; any
-    other shape is a caller's bug and raises.
+    ``None`` for a frame without a usable face: ``None`` itself, NaNs or
+    infinities, or a face collapsed to a point. Any shape but (68, 2) is a
+    caller's bug and raises.
     """
     if landmarks is None:
         return None
     points = np.asarray(landmarks, dtype=np.float64)
     if points.shape != (N_LANDMARKS, 2):
         raise ValueError(f"landmarks have shape {points.shape}: expected ({N_LANDMARKS}, 2) in the iBUG 68-point layout")
-    if not np.isfinite(points).all() or points.std() < 1e-9:
+    centred = points - _MEAN_68 @ points
+    flat = centred.ravel()
+    var = (flat @ flat) / flat.size
+    if not var > 1e-18:  # also catches NaN and inf
         return None
-    return points
+    return centred * (1.0 / np.sqrt(var))
 
 
 class FaceFeatures:
@@ -115,12 +116,14 @@ class FaceFeatures:
         self.last_face_present = False
 
     def __call__(self, landmarks) -> np.ndarray:
-        points = check_landmarks(landmarks)
+        points = normalise(landmarks)
         self.last_face_present = points is not None
         if points is None:
             return self._bias_only
-        tiles = self.coder.indices(normalise(points)[self._points]) + self._point_base
-        return np.append(tiles.ravel(), self.bias)
+        active = np.empty(self.n_active, dtype=np.int64)
+        np.add(self.coder.codes(points[self._points]), self._point_base, out=active[:-1].reshape(-1, self.config.tilings))
+        active[-1] = self.bias
+        return active
 
 
 class ValueFeatures:

@@ -95,8 +95,13 @@ class GripSelectionEnv(gym.Env):
         config: TaskConfig | None = None,
         preference: Preference | None = None,
         render_mode: str | None = None,
+        strict: bool = False,
     ) -> None:
         self.config = config or TaskConfig()
+        #: An action the mask excludes raises when strict; otherwise it is a
+        #: step in which nothing moves (what Gymnasium's checker expects of
+        #: any action in the action space), flagged in ``info``.
+        self.strict = strict
         self._preference = preference
         self._own_preferences: dict[int, int] = {}
         self.render_mode = render_mode
@@ -146,6 +151,7 @@ class GripSelectionEnv(gym.Env):
             "steps": self.steps,
             "presses": self.presses,
             "grasped": grasped,
+            "unavailable_action": False,
         }
 
     # --- Gymnasium API ----------------------------------------------------
@@ -153,6 +159,9 @@ class GripSelectionEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
+        if seed is not None:  # a seeded reset starts the session afresh
+            self.episode = -1
+            self._own_preferences.clear()
         self.episode += 1
         c = self.config
         if "object" in options:
@@ -176,14 +185,17 @@ class GripSelectionEnv(gym.Env):
             raise ValueError(f"unknown action {action!r}: expected an integer 0..{c.n_actions - 1}") from None
         if not 0 <= action < c.n_actions:
             raise ValueError(f"unknown action {action}: expected 0..{c.n_actions - 1}")
-        if not self.action_mask()[action]:
-            available = [c.action_name(a) for a in np.flatnonzero(self.action_mask())]
+        available = bool(self.action_mask()[action])
+        if not available and self.strict:
+            names = [c.action_name(a) for a in np.flatnonzero(self.action_mask())]
             raise ValueError(
                 f"action {c.action_name(action)} is not available at position {self.position}"
-                f"{' (locked after feedback)' if self.locked else ''}: available are {available}"
+                f"{' (locked after feedback)' if self.locked else ''}: available are {names}"
             )
         self.steps += 1
-        if action < c.grips:
+        if not available:
+            pass
+        elif action < c.grips:
             self.grip = action
         elif action == c.up:
             self.position = min(self.position + 1, c.track_length)
@@ -193,7 +205,9 @@ class GripSelectionEnv(gym.Env):
             self.locked = False
         grasped = self.position == c.track_length and self.grip == self.preferred_grip()
         truncated = not grasped and self.steps >= c.max_steps
-        return self._obs(), 0.0, grasped, truncated, self._info(grasped)
+        info = self._info(grasped)
+        info["unavailable_action"] = not available
+        return self._obs(), 0.0, grasped, truncated, info
 
     def press(self) -> float:
         """The user's feedback button: returns its reward (−1) and, away from

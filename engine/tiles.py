@@ -39,8 +39,9 @@ class TileCoder:
             raise ValueError("every high must be greater than its low")
         self.tiles_per_tiling = int(np.prod(self.tiles))
         self.size = self.tilings * self.tiles_per_tiling
-        # scale maps [low, high] onto [0, tiles]
+        # x * scale + shift maps [low, high] onto [0, tiles]
         self._scale = self.tiles / (self.high - self.low)
+        self._shift = -self.low * self._scale
         displacement = 2 * np.arange(self.dims) + 1
         # offsets[j, i]: tiling j's shift along dimension i, in tiles, in [0, 1)
         self._offsets = (np.arange(self.tilings)[:, None] * displacement[None, :] / self.tilings) % 1.0
@@ -49,7 +50,7 @@ class TileCoder:
             strides[i] = strides[i + 1] * self.tiles[i + 1]
         self._strides = strides
         self._tiling_base = np.arange(self.tilings, dtype=np.int64) * self.tiles_per_tiling
-        self._max = self.tiles - 1
+        self._top = (self.tiles - 1).astype(np.float64)
 
     def indices(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
@@ -57,8 +58,13 @@ class TileCoder:
             raise ValueError(f"input has shape {x.shape}; its last axis must be {self.dims}")
         if np.isnan(x).any():
             raise ValueError("input contains NaN: a tile coder cannot place it")
-        scaled = (np.clip(x, self.low, self.high) - self.low) * self._scale  # (..., d) in [0, tiles]
-        # (..., tilings, d) grid coordinates, edge tiles absorbing the shift
-        coords = np.floor(scaled[..., None, :] + self._offsets).astype(np.int64)
-        np.clip(coords, 0, self._max, out=coords)
-        return coords @ self._strides + self._tiling_base
+        return self.codes(x)
+
+    def codes(self, x: np.ndarray) -> np.ndarray:
+        """``indices`` without the checks, for callers that made ``x`` themselves."""
+        # (..., tilings, d) grid coordinates. Clipping after the shift is the
+        # same as clipping x to [low, high] first: the edge tiles absorb both.
+        coords = (x * self._scale + self._shift)[..., None, :] + self._offsets
+        np.minimum(coords, self._top, out=coords)  # faster than np.clip
+        np.maximum(coords, 0.0, out=coords)
+        return coords.astype(np.int64) @ self._strides + self._tiling_base

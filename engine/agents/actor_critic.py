@@ -45,11 +45,11 @@ class ActorCriticAgent:
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.critic = TracedWeights(n_features, c.gamma * c.lam)
+        self.critic = TracedWeights(n_features, 1, c.gamma * c.lam)
         self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
         self.theta = np.zeros((n_actions, self.value_features.size))
         self.theta_trace = np.zeros_like(self.theta)
-        self._x: np.ndarray | None = None
+        self._at: np.ndarray | None = None  # where the last state's critic weights are
         self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.last = StepValues()
 
@@ -65,9 +65,7 @@ class ActorCriticAgent:
         p /= p.sum()
         return actions, p, psi
 
-    def _act(self, x: np.ndarray, mask) -> int:
-        x = check_features(x, self.n_features)
-        v = self.critic.value(x)
+    def _act(self, at: np.ndarray, v: float, mask) -> int:
         actions, p, psi = self.policy(v, mask)
         i = int(np.searchsorted(np.cumsum(p), self.rng.random() * p.sum(), side="right"))
         i = min(i, actions.size - 1)
@@ -75,32 +73,34 @@ class ActorCriticAgent:
         coeff = -p
         coeff[i] += 1.0
         self._grad = (actions, psi, coeff)
-        self._x = x
+        self._at = at
         self.last.value = v
         return int(actions[i])
 
     def start(self, x: np.ndarray, mask) -> int:
+        at = self.critic.positions(check_features(x, self.n_features))
         self.last = StepValues()
-        return self._act(x, mask)
+        return self._act(at, self.critic.value(at), mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
-        x = check_features(x, self.n_features)
-        self._learn(reward + self.config.gamma * self.critic.value(x))
-        return self._act(x, mask)
+        at = self.critic.positions(check_features(x, self.n_features))
+        self._learn(reward + self.config.gamma * self.critic.value(at))
+        # the actor sees v(S') after the critic's update, as in Algorithm 5
+        return self._act(at, self.critic.value(at), mask)
 
     def end(self, reward: float) -> None:
         self._learn(reward)
         self.critic.clear_traces()
         self.theta_trace[:] = 0.0
-        self._x = None
+        self._at = None
         self.last.value = 0.0
 
     def _learn(self, target: float) -> None:
-        if self._x is None:
+        if self._at is None:
             raise RuntimeError("step() or end() called before start()")
         c = self.config
-        delta = target - self.critic.value(self._x)
-        self.critic.update(self._x, c.alpha_v / self._x.size * delta)
+        delta = target - self.critic.value(self._at)
+        self.critic.update(self._at, c.alpha_v / self._at.size * delta)
         actions, psi, coeff = self._grad
         self.theta_trace *= c.gamma * c.lam
         self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]

@@ -46,6 +46,7 @@ def check_features(x: np.ndarray, size: int) -> np.ndarray:
         raise ValueError(f"features must be a non-empty 1-D array of active indices, got shape {x.shape}")
     if x.dtype.kind not in "iu":
         raise ValueError(f"features must be integer indices, got dtype {x.dtype}")
-    if x.min() < 0 or x.max() >= size:
+    # one pass over the indices: as unsigned, a negative index is huge too
+    if x.view(np.uint64).max() >= size if x.dtype == np.int64 else (x.min() < 0 or x.max() >= size):
         raise ValueError(f"feature index out of range: expected 0..{size - 1}, got {x.min()}..{x.max()}")
     return x

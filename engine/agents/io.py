@@ -71,8 +71,10 @@ def _check(path, meta: dict, learner, part: str) -> None:
 
 def save_agent(path, learner, extra: dict | None = None) -> Path:
     """The whole learner: weights (and the actor's), settings and sizes."""
-    arrays = {"w": learner.w.weights} if isinstance(learner, SarsaAgent) else {
-        "critic": learner.critic.weights, "theta": learner.theta}
+    if isinstance(learner, SarsaAgent):
+        arrays = {"w": learner.w.weights}
+    else:
+        arrays = {"critic": learner.critic.weights, "theta": learner.theta}
     return _write(path, arrays, _metadata(learner, "agent", extra))
 
 

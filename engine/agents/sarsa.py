@@ -26,47 +26,46 @@ class SarsaConfig:
 
 
 class SarsaAgent:
-    """Q(s, a) = w_a · x(s): one weight row per action over the state features."""
+    """Q(s, a) = w_a · x(s): one weight column per action over the state
+    features, so ψ(s, a) is x(s) in action a's block."""
 
     kind = "sarsa"
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
                  rng: np.random.Generator | None = None) -> None:
-        self.config = config or SarsaConfig()
+        self.config = c = config or SarsaConfig()
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        c = self.config
-        self.w = TracedWeights(n_features * n_actions, c.gamma * c.lam, c.init)
-        self._row = (np.arange(n_actions) * n_features)[:, None]
-        self._sa: np.ndarray | None = None  # active indices of the last (s, a)
+        self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init)
+        self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
         self.last = StepValues()
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
-        return self.w.values(x[None, :] + self._row)
+        return self.w.values(x)
 
     def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
-        x = check_features(x, self.n_features)
         actions = available_actions(mask)
-        if actions[-1] >= self.n_actions:
+        if actions[-1] >= self.n_actions or len(mask) != self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
-        q = self.q_values(x)
+        q = self.w.values(x)
         a = epsilon_greedy(q, actions, self.config.epsilon, self.rng)
-        self._next_sa = x + a * self.n_features
         return a, float(q[a])
 
     def start(self, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
         a, q = self._choose(x, mask)
-        self._sa = self._next_sa
+        self._sa = self.w.positions(x, a)
         self.last = StepValues(value=q, td_error=0.0)
         return a
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
         a, q_next = self._choose(x, mask)
         self._learn(reward + self.config.gamma * q_next)
-        self._sa = self._next_sa
-        # the value plotted is Q(S', A') after the update, what the agent now expects
-        self.last.value = self.w.value(self._sa)
+        self._sa = self.w.positions(x, a)
+        # plotted: Q(S', A') as the agent chose A' (before this step's update)
+        self.last.value = q_next
         return a
 
     def end(self, reward: float) -> None:

@@ -26,69 +26,92 @@ _FOLD_BELOW = 1e-6
 
 
 class TracedWeights:
-    """Weights over ``size`` binary features with an accumulating trace.
+    """Weights over ``n_features`` binary features for each of ``n_outputs``
+    outputs (actions; 1 for a state-value critic), with accumulating traces.
 
-    Indices passed in one call must be distinct (every feature set in
-    ``engine.features`` produces distinct indices).
+    ``u`` and ``z`` are stored interleaved, one row per feature, so reading
+    every action's value for a state is one gather of rows. Indices passed in
+    one call must be distinct (every feature set in ``engine.features``
+    produces distinct indices).
     """
 
-    def __init__(self, size: int, decay: float, init: float = 0.0) -> None:
+    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0) -> None:
         if not 0.0 <= decay <= 1.0:
             raise ValueError(f"trace decay γλ must be in [0, 1], got {decay}")
-        self.size = size
+        self.n_features = n_features
+        self.n_outputs = n_outputs
         self.decay = float(decay)
-        self.u = np.full(size, float(init))
-        self.z = np.zeros(size)
+        self._uz = np.zeros((n_features, 2, n_outputs))
+        self._uz[:, 0, :] = init
+        self._rows = self._uz.reshape(n_features, 2 * n_outputs)
+        self._flat = self._uz.reshape(-1)  # u of (i, k) at i·2n + k, z n further
+        self._ones: dict[int, np.ndarray] = {}
         self.c = 1.0
         self.s = 0.0
 
-    def value(self, idx: np.ndarray) -> float:
-        """``w·x`` for the binary feature vector whose active indices are ``idx``."""
-        return float(self.u[idx].sum() + self.s * self.z[idx].sum())
+    def _sum_rows(self, idx: np.ndarray) -> np.ndarray:
+        ones = self._ones.get(idx.size)
+        if ones is None:
+            ones = self._ones[idx.size] = np.ones(idx.size)
+        return ones @ self._rows.take(idx, axis=0)
 
     def values(self, idx: np.ndarray) -> np.ndarray:
-        """``w·x`` for each row of an index matrix."""
-        return self.u[idx].sum(axis=-1) + self.s * self.z[idx].sum(axis=-1)
+        """``w_k·x`` for every output k, ``x`` the features active at ``idx``."""
+        r = self._sum_rows(idx)
+        n = self.n_outputs
+        return r[:n] + self.s * r[n:]
 
-    def update(self, idx: np.ndarray, step: float) -> None:
-        """``e ← γλe + x(idx);  w ← w + step·e`` (``step`` is αδ)."""
+    def positions(self, idx: np.ndarray, output: int = 0) -> np.ndarray:
+        """Where ``output``'s weights for the features ``idx`` are stored: what
+        ``value`` and ``update`` take, computed once for both."""
+        return idx * (2 * self.n_outputs) + output
+
+    def value(self, at: np.ndarray) -> float:
+        """``w·x`` for one output, ``at`` from ``positions``."""
+        flat = self._flat
+        return float(flat[at].sum() + self.s * flat[at + self.n_outputs].sum())
+
+    def update(self, at: np.ndarray, step: float) -> None:
+        """``e ← γλe + x;  w ← w + step·e`` for the features and output at
+        ``at`` (from ``positions``); ``step`` is αδ."""
+        flat = self._flat
         if self.decay == 0.0:  # the trace is x alone: a plain sparse update
-            self.u[idx] += step
+            flat[at] += step
             return
         self.c *= self.decay
         if self.c < _FOLD_BELOW:
-            self._fold()
+            self.fold()
         inv = 1.0 / self.c
-        self.u[idx] -= self.s * inv
-        self.z[idx] += inv
+        flat[at] -= self.s * inv
+        flat[at + self.n_outputs] += inv
         self.s += step * self.c
 
-    def _fold(self) -> None:
+    def fold(self) -> None:
+        """Back to unscaled form (u = w, z = e, c = 1, S = 0)."""
         if self.s:
-            self.u += self.s * self.z
-        self.z *= self.c
+            self._uz[:, 0, :] += self.s * self._uz[:, 1, :]
+        if self.c != 1.0:
+            self._uz[:, 1, :] *= self.c
         self.c = 1.0
         self.s = 0.0
 
     def clear_traces(self) -> None:
         """End of an episode: keep the weights, forget the trace."""
-        if self.s:
-            self.u += self.s * self.z
-        self.z[:] = 0.0
-        self.c = 1.0
-        self.s = 0.0
+        self.fold()
+        self._uz[:, 1, :] = 0.0
 
     @property
     def weights(self) -> np.ndarray:
-        return self.u + self.s * self.z
+        """Shape (n_features, n_outputs)."""
+        return self._uz[:, 0, :] + self.s * self._uz[:, 1, :]
 
     @property
     def trace(self) -> np.ndarray:
-        return self.c * self.z
+        return self.c * self._uz[:, 1, :]
 
     def set_weights(self, w: np.ndarray) -> None:
         w = np.asarray(w, dtype=np.float64)
-        if w.shape != (self.size,):
-            raise ValueError(f"weights have {w.size} entries, expected {self.size}")
+        if w.shape != (self.n_features, self.n_outputs):
+            raise ValueError(f"weights have shape {w.shape}, expected {(self.n_features, self.n_outputs)}")
         self.clear_traces()
-        self.u[:] = w
+        self._uz[:, 0, :] = w

@@ -1,0 +1,199 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from engine.agents import AGENT_NAMES, make_agent
+from engine.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
+from engine.agents.io import load_agent, load_critic, save_agent, save_critic
+from engine.agents.sarsa import SarsaAgent, SarsaConfig
+from engine.agents.traces import TracedWeights
+from engine.task import GripSelectionEnv, TaskConfig
+
+ALL = np.ones(3, dtype=np.int8)
+
+
+def test_sarsa_step_matches_hand_computation():
+    # 4 features, 3 actions, α = 0.4 normalised over 2 active features
+    cfg = SarsaConfig(alpha=0.4, lam=0.5, gamma=1.0, epsilon=0.0)
+    agent = SarsaAgent(4, 3, cfg, np.random.default_rng(0))
+    w = np.zeros((4, 3))
+    w[0, 1] = 1.0  # Q(x0, a1) = 1 makes a1 greedy in state {0, 3}
+    agent.w.set_weights(w)
+    a0 = agent.start(np.array([0, 3]), ALL)
+    assert a0 == 1 and agent.last.value == 1.0
+    # next state {1, 3}: all Q = 0, ties; reward -1
+    a1 = agent.step(-1.0, np.array([1, 3]), np.array([1, 0, 0], dtype=np.int8))
+    assert a1 == 0
+    # δ = -1 + 0 - 1 = -2; e(x0,a1) = e(x3,a1) = 1; w += 0.2 * -2 * e
+    assert agent.last.td_error == pytest.approx(-2.0)
+    expected = w.copy()
+    expected[[0, 3], 1] += 0.2 * -2.0
+    assert np.allclose(agent.w.weights, expected)
+    # end with reward 0: δ = 0 - Q(x1,a0) = 0 - 0 = 0... give -1 instead
+    agent.end(-1.0)
+    # δ = -1 - 0 = -1; e = γλ e_old + ψ(x1, a0): old traces 0.5, new 1
+    expected[[0, 3], 1] += 0.2 * -1.0 * 0.5
+    expected[[1, 3], 0] += 0.2 * -1.0 * 1.0
+    assert agent.last.td_error == pytest.approx(-1.0)
+    assert np.allclose(agent.w.weights, expected)
+    assert np.allclose(agent.w.trace, 0.0)
+
+
+def test_actor_critic_step_matches_hand_computation():
+    cfg = ActorCriticConfig(alpha_v=0.2, alpha_pi=0.9, lam=0.0, gamma=1.0,
+                            value_low=-1.0, value_high=1.0, value_tiles=2, value_tilings=1)
+    agent = ActorCriticAgent(3, 2, cfg, np.random.default_rng(0))
+    mask = np.array([1, 1], dtype=np.int8)
+    a = agent.start(np.array([0, 2]), mask)  # v = 0; actor features: tile 1 of 2, bias
+    assert agent.last.value == 0.0
+    psi = agent.value_features(0.0)
+    assert psi.tolist() == [1, 2]
+    agent.step(-1.0, np.array([1, 2]), mask)
+    # δ = -1 + v(S') - v(S) = -1; critic: w[0] = w[2] = 0.1 * -1
+    assert agent.last.td_error == pytest.approx(-1.0)
+    assert np.allclose(agent.critic.weights[:, 0], [-0.1, 0.0, -0.1])
+    # actor: π = (0.5, 0.5); ∇ = ψ ⊗ (1[b=a] - 0.5); θ += 0.9/2 · δ · ∇
+    expected = np.zeros((2, 3))
+    for b in range(2):
+        expected[b, psi] = 0.45 * -1.0 * ((b == a) - 0.5)
+    assert np.allclose(agent.theta, expected)
+
+
+def test_td_lambda_critic_spreads_error_over_the_trace():
+    cfg = ActorCriticConfig(alpha_v=0.5, lam=0.5)
+    agent = ActorCriticAgent(3, 2, cfg, np.random.default_rng(0))
+    mask = np.array([1, 1], dtype=np.int8)
+    agent.start(np.array([0]), mask)
+    agent.step(0.0, np.array([1]), mask)  # δ = 0
+    agent.end(-1.0)  # δ = -1; trace: x0 at 0.5, x1 at 1; α = 0.5 (one active)
+    assert np.allclose(agent.critic.weights[:, 0], [-0.25, -0.5, 0.0])
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), decay=st.sampled_from([0.0, 0.3, 0.9, 0.99, 1.0]))
+def test_scaled_traces_equal_dense_accumulating_traces(seed, decay):
+    rng = np.random.default_rng(seed)
+    n, k = 30, 3
+    fast = TracedWeights(n, k, decay)
+    w = np.zeros((n, k))
+    e = np.zeros((n, k))
+    for t in range(400):  # long enough to fold several times at 0.9
+        idx = rng.choice(n, size=4, replace=False)
+        out = int(rng.integers(k))
+        step = float(rng.normal())
+        at = fast.positions(idx, out)
+        assert fast.value(at) == pytest.approx(w[idx, out].sum(), abs=1e-8)
+        fast.update(at, step)
+        e *= decay
+        e[idx, out] += 1.0
+        w += step * e
+        if t % 97 == 96:
+            fast.clear_traces()
+            e[:] = 0
+    assert np.allclose(fast.weights, w, atol=1e-8)
+    assert np.allclose(fast.values(np.array([0, 1, 2])), w[[0, 1, 2]].sum(axis=0), atol=1e-8)
+
+
+@pytest.mark.parametrize("name", AGENT_NAMES)
+def test_masked_actions_are_never_chosen(name):
+    rng = np.random.default_rng(1)
+    task = TaskConfig(grips=4, objects=2)
+    agent = make_agent(name, task, rng)
+    x = agent.features(np.array([0, 0, 0, 0]), None)
+    chosen = set()
+    masks = [np.array(m, dtype=np.int8) for m in ([1, 1, 1, 1, 1, 0], [0, 0, 0, 0, 1, 1], [0, 0, 0, 0, 0, 1])]
+    agent.start(x, masks[0])
+    for t in range(3000):
+        mask = masks[t % 3]
+        a = agent.step(-1.0 if t % 7 == 0 else 0.0, x, mask)
+        assert mask[a] == 1
+        chosen.add((t % 3, a))
+    assert {a for m, a in chosen if m == 0} == {0, 1, 2, 3, 4}  # explores every allowed action
+
+
+def test_mask_with_no_action_is_refused():
+    agent = SarsaAgent(4, 3)
+    with pytest.raises(ValueError, match="allows no action"):
+        agent.start(np.array([0]), np.zeros(3, dtype=np.int8))
+    with pytest.raises(ValueError, match="expected 3"):
+        agent.start(np.array([0]), np.ones(4, dtype=np.int8))
+
+
+@pytest.mark.parametrize("bad", [np.array([-1, 2]), np.array([0, 9]), np.array([0.5]), np.array([], dtype=int)])
+def test_bad_feature_indices_are_refused(bad):
+    agent = SarsaAgent(4, 3)
+    with pytest.raises(ValueError, match="feature"):
+        agent.start(bad, ALL)
+
+
+def run_trajectory(name: str, seed: int, steps: int = 300):
+    task = TaskConfig(grips=4, objects=None)
+    env = GripSelectionEnv(task)
+    agent = make_agent(name, task, np.random.default_rng(seed))
+    face_rng = np.random.default_rng(99)
+    from engine.landmarks import template_face
+
+    base = template_face() * 200
+
+    def face():
+        return base + face_rng.normal(0, 3, base.shape)
+
+    obs, info = env.reset(seed=seed)
+    actions = [agent.start(agent.features(obs, face()), info["action_mask"])]
+    for t in range(steps):
+        obs, r, term, trunc, info = env.step(actions[-1])
+        if t % 9 == 0:
+            r += env.press()
+            info["action_mask"] = env.action_mask()
+        if term or trunc:
+            agent.end(r)
+            obs, info = env.reset()
+            actions.append(agent.start(agent.features(obs, face()), info["action_mask"]))
+        else:
+            actions.append(agent.step(r, agent.features(obs, face()), info["action_mask"]))
+    return actions
+
+
+@pytest.mark.parametrize("name", AGENT_NAMES)
+def test_same_seed_same_trajectory(name):
+    assert run_trajectory(name, 5) == run_trajectory(name, 5)
+    assert run_trajectory(name, 5) != run_trajectory(name, 6)
+
+
+def test_save_and_load_roundtrip(tmp_path):
+    task = TaskConfig(grips=4, objects=None)
+    for name in AGENT_NAMES:
+        agent = make_agent(name, task, np.random.default_rng(0))
+        x = agent.features(np.array([0, 0, 0, 0]), None)
+        agent.start(x, np.ones(6, dtype=np.int8))
+        agent.step(-1.0, x, np.ones(6, dtype=np.int8))
+        path = save_agent(tmp_path / name, agent.learner, {"agent": name})
+        fresh = make_agent(name, task, np.random.default_rng(1))
+        meta = load_agent(path, fresh.learner)
+        assert meta["agent"] == name and path.suffix == ".npz"
+        assert np.allclose(fresh.learner.q_values(x) if "sarsa" in name else fresh.learner.critic.values(x),
+                           agent.learner.q_values(x) if "sarsa" in name else agent.learner.critic.values(x))
+
+
+def test_loading_a_file_for_another_size_names_both(tmp_path):
+    small = make_agent("face-ac", TaskConfig(grips=2, objects=None), np.random.default_rng(0))
+    path = save_critic(tmp_path / "critic", small.learner)
+    other = ActorCriticAgent(500, 4)
+    with pytest.raises(ValueError, match="made for 9201 features, this agent has 500"):
+        load_critic(path, other)
+    # a critic moves to a task with another number of grips
+    bigger = make_agent("face-ac", TaskConfig(grips=8, objects=None), np.random.default_rng(0))
+    load_critic(path, bigger.learner)
+    sarsa = SarsaAgent(9201, 4)
+    with pytest.raises(ValueError, match="holds a critic"):
+        load_agent(path, sarsa)
+
+
+def test_loading_garbage_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a facevalue agent file"):
+        load_agent(bad, SarsaAgent(4, 3))
+    with pytest.raises(ValueError, match="no such agent file"):
+        load_agent(tmp_path / "missing.npz", SarsaAgent(4, 3))
