@@ -11,6 +11,11 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	@# mediapipe pulls opencv-contrib-python, a GUI build that needs libGL, into the
+	@# same cv2/ as opencv-python-headless; reinstalling the headless wheel last
+	@# leaves one headless cv2 that imports on machines without display libraries.
+	$(BIN)/pip install --quiet --no-deps --force-reinstall \
+		"opencv-python-headless==$$($(BIN)/python -c 'import importlib.metadata as m; print(m.version("opencv-python-headless"))')"
 	rm -f $(VENV)/.installed-*; touch $@
 
 install: $(STAMP)

@@ -214,7 +214,7 @@ class Camera:
         self._supervisor: threading.Thread | None = None
         self._readers: list[threading.Thread] = []
         self.reopens = 0
-        self.reader_cpu_s = 0.0  # CPU time of finished reader threads, for the bench
+        self.reader_cpu_s = 0.0  # CPU seconds the reader threads used (for the bench)
 
     # --- the caller's side -----------------------------------------------
 
@@ -324,9 +324,9 @@ class Camera:
             if outcome and outcome[-1] == "ended":
                 self._set_status(CameraStatus.ENDED, f"{self._name()} ended")
                 break
-            if outcome and outcome[-1] == "running":
+            if "running" in outcome:
                 delay = c.backoff_s  # it had worked: start the back-off afresh
-            why = "no frames" if outcome and outcome[-1] == "stalled" else "frames stopped"
+            why = f"no frame for {c.watchdog_s:g} s" if outcome and outcome[-1] == "stalled" else "frames stopped"
             self.reopens += 1
             self._set_status(CameraStatus.RECONNECTING, f"{self._name()}: {why}; reopening in {delay:g} s")
             if self._stop.wait(delay):
@@ -340,7 +340,7 @@ class Camera:
         period = 1.0 / c.fps if c.fps > 0 else 0.0
         paced = self.is_file and c.realtime
         next_due = time.monotonic()
-        cpu_start = time.thread_time()
+        cpu_start, cpu_base = time.thread_time(), self.reader_cpu_s
         got_any = False
         try:
             while not self._stop.is_set() and generation == self._generation:
@@ -372,6 +372,7 @@ class Camera:
                         return
                 now = time.monotonic()
                 got_any = True
+                self.reader_cpu_s = cpu_base + time.thread_time() - cpu_start
                 with self._cond:
                     if generation != self._generation:
                         break
@@ -393,4 +394,3 @@ class Camera:
                     self._cond.notify_all()
         finally:
             capture.release()
-            self.reader_cpu_s += time.thread_time() - cpu_start
