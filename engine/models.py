@@ -18,6 +18,7 @@ of points 0–9), and it has no blendshapes; the 68-point mapping uses neither.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
@@ -163,6 +164,14 @@ def install(
         return _store(directory, source.read_bytes(), "path", str(source.resolve()))
     if not force and (current := installed(directory)) is not None:
         return current
+    with _install_lock(directory):
+        # Another process may have installed it while this one waited.
+        if not force and (current := installed(directory)) is not None:
+            return current
+        return _install_from_sources(directory, official, offline, progress, timeout)
+
+
+def _install_from_sources(directory: Path, official: bool, offline: bool, progress: bool, timeout: float) -> BundleInfo:
     failures = []
     with _Progress(progress) as bar:
         if official:
@@ -181,6 +190,24 @@ def install(
     if not failures:
         raise ModelError("no model source allowed: give --model PATH or allow the download or the offline build")
     raise ModelError("could not install a face model; " + "; ".join(failures) + "; give one with --model PATH")
+
+
+@contextlib.contextmanager
+def _install_lock(directory: Path):
+    """One install at a time per cache directory (parallel test workers, two
+    app windows): the others wait, then find the bundle installed."""
+    directory.mkdir(parents=True, exist_ok=True)
+    with open(directory / ".install.lock", "a") as handle:
+        try:
+            import fcntl
+        except ImportError:  # Windows: no lock; the atomic rename still holds
+            yield
+            return
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _store(directory: Path, data: bytes, source: str, origin: str, notes: str = "") -> BundleInfo:
@@ -212,7 +239,7 @@ def _store(directory: Path, data: bytes, source: str, origin: str, notes: str = 
 
 
 def _download_official(bar: "_Progress", timeout: float) -> bytes:
-    task = bar.add("official download", total=OFFICIAL_SIZE)
+    task = bar.add(f"official download ({OFFICIAL_SIZE / 1e6:.1f} MB)", total=OFFICIAL_SIZE)
     try:
         with urllib.request.urlopen(OFFICIAL_URL, timeout=timeout) as response:
             chunks = []
@@ -404,10 +431,10 @@ class _Progress:
         self._progress = None
         if enabled:
             from rich.console import Console
-            from rich.progress import BarColumn, DownloadColumn, Progress, SpinnerColumn, TextColumn
+            from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
             self._progress = Progress(
-                SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), DownloadColumn(),
+                SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
                 console=Console(stderr=True), transient=False,
             )  # fmt: skip
 
