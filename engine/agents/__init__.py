@@ -18,6 +18,11 @@ from engine.features import FaceFeatureConfig, FaceFeatures, TaskFeatures
 from engine.task import TaskConfig
 
 AGENT_NAMES = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
+#: Calibration only: Sarsa told whether its grip is the user's, and whether it
+#: is at the station (one of four features; no bias, which would carry the
+#: wrong grip's presses over to the right one). It shows what the user's
+#: press policy makes learnable.
+ORACLE = "oracle"
 
 
 @dataclass(frozen=True)
@@ -55,10 +60,20 @@ class Agent:
 
 
 def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
-               config: AgentConfig | None = None) -> Agent:
-    if name not in AGENT_NAMES:
-        raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES)}")
+               config: AgentConfig | None = None, grip_is_right=None) -> Agent:
+    """``grip_is_right(obs)`` is the oracle's privileged sight, needed by it alone."""
     config = config or AgentConfig()
+    if name == ORACLE:
+        if grip_is_right is None:
+            raise ValueError("the oracle agent needs grip_is_right")
+        learner = SarsaAgent(4, task.n_actions, config.sarsa, rng)
+        states = [np.array([i]) for i in range(4)]
+
+        def oracle_sight(agent: Agent, obs, landmarks):
+            return states[2 * bool(grip_is_right(obs)) + (obs[2] == 0)]
+        return Agent(name, learner, oracle_sight)
+    if name not in AGENT_NAMES:
+        raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
     perception, algorithm = name.split("-")
     if perception == "face":
         features = FaceFeatures(config.face)

@@ -1,0 +1,145 @@
+"""Session records: one JSON Lines file per session, append-only.
+
+Line 1 is the header (``"type": "header"``: format, version, config, seeds,
+agent, user model); then one ``"type": "step"`` line per step and one
+``"type": "episode"`` line per finished episode. Every line is flushed as it
+is written, so a process killed with ``kill -9`` loses at most the line it
+was writing; the reader skips such a torn line with a warning.
+
+Face landmarks are biometric data: files are created readable and writable
+by their owner only (0600, in a 0700 folder), and only landmarks are stored,
+never images. The format is described for readers in ``sessions/README.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import secrets
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from engine import __version__
+
+FORMAT = "facevalue-session/1"
+DEFAULT_DIR = Path("sessions")
+
+
+def _landmarks(points: np.ndarray | None):
+    return None if points is None else np.round(points, 2).tolist()
+
+
+def step_line(step) -> dict:
+    """A ``Step`` as one JSON-ready record line."""
+    d = dataclasses.asdict(step) if dataclasses.is_dataclass(step) else dict(step)
+    d["landmarks"] = _landmarks(step.landmarks) if step.face_present else None
+    d["time"] = round(d["time"], 4)
+    d["value"] = round(d["value"], 6)
+    d["td_error"] = round(d["td_error"], 6)
+    return {"type": "step", **d}
+
+
+class SessionWriter:
+    """Writes one session file; ``write_step``/``write_episode`` flush each line."""
+
+    def __init__(self, directory: Path | str | None, header: dict, name: str | None = None) -> None:
+        directory = Path(directory) if directory is not None else DEFAULT_DIR
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if name is None:
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            name = f"{stamp}-{header.get('agent', 'session')}-{secrets.token_hex(3)}.jsonl"
+        self.path = directory / name
+        # O_EXCL: never append to (or clobber) another session's file
+        fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND, 0o600)
+        self._file = os.fdopen(fd, "w", encoding="utf-8")
+        self._write({"type": "header", "format": FORMAT, "version": __version__,
+                     "created": time.time(), **header})
+
+    def _write(self, record: dict) -> None:
+        self._file.write(json.dumps(record, separators=(",", ":")) + "\n")
+        self._file.flush()
+
+    def write_step(self, step) -> None:
+        self._write(step_line(step))
+
+    def write_episode(self, episode) -> None:
+        self._write({"type": "episode", **dataclasses.asdict(episode)})
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self) -> SessionWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass
+class SessionRecord:
+    path: Path
+    header: dict
+    steps: list[dict] = field(default_factory=list)
+    episodes: list[dict] = field(default_factory=list)
+    #: What the reader skipped, one message each.
+    problems: list[str] = field(default_factory=list)
+
+
+def read_session(path: Path | str) -> SessionRecord:
+    """Reads a session file. A torn or malformed line is skipped with a
+    warning naming it; everything else recorded is kept."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").split("\n")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such session file") from None
+    except IsADirectoryError:
+        raise ValueError(f"{path}: is a folder; expected a .jsonl session file") from None
+    record: SessionRecord | None = None
+    problems: list[str] = []
+    last = len(lines) - 1 if lines[-1] == "" else len(lines)
+    for number, line in enumerate(lines[:last], start=1):
+        try:
+            entry = json.loads(line)
+            if not isinstance(entry, dict) or "type" not in entry:
+                raise ValueError("no 'type'")
+        except ValueError as error:
+            torn = number == last and not line.endswith("}")
+            what = "torn last line (the session was cut off while writing it)" if torn else f"malformed line ({error})"
+            problems.append(f"{path}:{number}: skipped a {what}")
+            continue
+        if record is None:
+            if entry["type"] != "header" or entry.get("format") != FORMAT:
+                raise ValueError(f"{path}:{number}: expected a {FORMAT} header, got {line[:80]!r}")
+            record = SessionRecord(path=path, header=entry)
+        elif entry["type"] == "step":
+            record.steps.append(entry)
+        elif entry["type"] == "episode":
+            record.episodes.append(entry)
+        else:
+            problems.append(f"{path}:{number}: skipped a line of unknown type {entry['type']!r}")
+    if record is None:
+        raise ValueError(f"{path}: empty; expected a {FORMAT} header on line 1")
+    record.problems = problems
+    for problem in problems:
+        warnings.warn(problem, stacklevel=2)
+    return record
+
+
+def find_sessions(path: Path | str) -> list[Path]:
+    """A session file, or every ``*.jsonl`` in a folder (sorted)."""
+    path = Path(path)
+    if path.is_dir():
+        found = sorted(path.glob("*.jsonl"))
+        if not found:
+            raise ValueError(f"{path}: no .jsonl session files in this folder")
+        return found
+    if not path.exists():
+        raise ValueError(f"{path}: no such session file or folder")
+    return [path]

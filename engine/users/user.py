@@ -1,0 +1,233 @@
+"""A simulated user: watches the agent, makes faces, sometimes presses.
+
+Each step the user sees what a person at the screen sees (``View``) and,
+on the next tick, answers with a 68-point face in image pixels (exactly what
+the webcam tracker returns) and whether they pressed the button. Its face
+and finger react to what it saw a few steps earlier (its reaction delay),
+and a camera's nuisances are on top: head motion, landmark noise, blinks,
+idle expressions, and cues that fade as the user habituates.
+
+Nothing here knows which agent is running.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from engine.users.face import ACTION_UNITS, BLINK, head_pose, neutral_face
+
+
+@dataclass(frozen=True)
+class View:
+    """What a person watching the screen sees after a step."""
+
+    object: int
+    grip: int
+    position: int
+    #: "grip", "up", "down", or None at the start of an episode.
+    last_move: str | None
+    #: The grip held before the last action (to see a grip being thrown away).
+    previous_grip: int
+    locked: bool
+    grasped: bool
+    grips: int
+    track_length: int
+
+
+@dataclass(frozen=True)
+class UserConfig:
+    """Every knob of a simulated user. Defaults are a clear, cooperative user."""
+
+    # --- the face and its cues --------------------------------------------
+    #: Action units (``engine.users.face.ACTION_UNITS``) and weights shown when
+    #: pleased and when annoyed: the user's own meaning, never the agent's.
+    pleased: dict[str, float] = field(default_factory=lambda: {"smile": 1.0})
+    annoyed: dict[str, float] = field(default_factory=lambda: {"brow_lower": 1.0, "frown_mouth": 0.5})
+    #: Size of a full cue, in inter-ocular distances of landmark movement.
+    amplitude: float = 0.08
+    #: Fraction of the way the face moves to its new expression each step.
+    onset: float = 0.7
+    #: Steps over which cues fade to ``habituation_floor`` of their size (0: never).
+    habituation_steps: float = 0.0
+    habituation_floor: float = 0.5
+    #: Proportions: how far this user's neutral face is from the template.
+    face_variation: float = 0.04
+
+    # --- timing -------------------------------------------------------------
+    #: Steps between seeing something and the face showing it (0.3 s a step).
+    face_delay: int = 1
+    #: Steps between seeing a mistake and pressing.
+    press_delay: int = 1
+
+    # --- the camera's nuisances ---------------------------------------------
+    face_px: float = 60.0  # inter-ocular distance in pixels (a 640×480 webcam)
+    centre: tuple[float, float] = (320.0, 240.0)
+    landmark_noise_px: float = 0.0
+    head_shift_px: float = 0.0  # per-step random walk, pulled back to centre
+    head_scale: float = 0.0  # per-step relative scale jitter
+    head_roll: float = 0.0  # per-step roll jitter, radians
+    blink_rate: float = 0.0  # per step
+    idle_rate: float = 0.0  # per step: start of an expression unrelated to the task
+    idle_amplitude: float = 0.6  # relative to ``amplitude``
+
+    # --- the finger ----------------------------------------------------------
+    #: Chance of pressing at each step a mistake is in view (1 − a miss).
+    press_chance: float = 0.9
+    #: Chance of holding back a press already decided when the agent corrects itself.
+    cancel_on_correction: float = 0.9
+    #: Steps at the station a user tolerates before pressing (grip trials included).
+    station_patience: int = 6
+    #: How much less often the user presses once the agent does well: press
+    #: chance × (1 − drift × share of the last 3 episodes done near-perfectly).
+    vigilance_drift: float = 0.0
+
+
+class SimulatedUser:
+    """One user: its face, its preferences and its finger, from its own seed."""
+
+    def __init__(self, config: UserConfig, seed: int | np.random.SeedSequence, name: str = "user") -> None:
+        self.config = c = config
+        self.name = name
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        face_ss, pref_ss, self._run_ss = ss.spawn(3)
+        self._pref_key = pref_ss.generate_state(2)
+        self.neutral = neutral_face(np.random.default_rng(face_ss), c.face_variation)
+        self._pleased = sum(w * ACTION_UNITS[k] for k, w in c.pleased.items()) if c.pleased else 0 * BLINK
+        self._annoyed = sum(w * ACTION_UNITS[k] for k, w in c.annoyed.items()) if c.annoyed else 0 * BLINK
+        self.rng = np.random.default_rng(self._run_ss)
+        self._views: deque[View] = deque(maxlen=max(c.face_delay, c.press_delay) + 2)
+        self._expression = 0.0
+        self._idle = np.zeros((68, 2))
+        self._idle_left = 0
+        self._shift = np.zeros(2)
+        self._scale = 1.0
+        self._roll = 0.0
+        self._steps = 0
+        self._station_steps = 0
+        self._recent = deque(maxlen=3)
+        self._episode_steps = 0
+        self._pressed_this_mistake = False
+
+    # --- preferences ---------------------------------------------------------
+
+    def preferred_grip(self, obj: int, grips: int) -> int:
+        """The grip this user wants for ``obj``: fixed per (user, object)."""
+        key = np.random.SeedSequence([*self._pref_key, obj, grips])
+        return int(np.random.default_rng(key).integers(grips))
+
+    # --- what the user feels --------------------------------------------------
+
+    def satisfaction(self, v: View) -> float:
+        """How the user feels about what it sees, in [−1, 1]."""
+        right = v.grip == self.preferred_grip(v.object, v.grips)
+        if v.grasped:
+            return 1.0
+        if v.locked:
+            return -0.3
+        if v.position == 0:
+            return 0.6 if right else -0.6
+        if v.last_move == "up":
+            return 1.0 if right else -1.0
+        return -0.8 if right else 0.4  # moving away: bad with the right grip, good with a wrong one
+
+    def _mistake(self, v: View) -> bool:
+        """Would a person who wants the task done press at what it sees?"""
+        if v.locked or v.grasped:
+            return False
+        right = v.grip == self.preferred_grip(v.object, v.grips)
+        # heading for the object with the wrong grip, or away with the right one
+        if (not right and v.last_move == "up") or (right and v.last_move == "down"):
+            return True
+        if v.position > 0:
+            return False
+        # throwing away the right grip, or dithering at the station
+        threw_away = v.last_move == "grip" and v.previous_grip != v.grip and \
+            v.previous_grip == self.preferred_grip(v.object, v.grips)
+        return threw_away or self._station_steps > self.config.station_patience
+
+    # --- the step interface ----------------------------------------------------
+
+    def new_episode(self) -> None:
+        if self._episode_steps:
+            self._recent.append(self._episode_steps <= 16)
+        self._episode_steps = 0
+        self._station_steps = 0
+        self._views.clear()
+        self._pressed_this_mistake = False
+
+    def observe(self, view: View) -> None:
+        """The user sees the screen after a step."""
+        self._views.append(view)
+        self._episode_steps += 1
+        self._station_steps = self._station_steps + 1 if view.position == 0 else 0
+        if view.position == 0:
+            self._pressed_this_mistake = False
+
+    def _delayed(self, delay: int) -> View | None:
+        if not self._views:
+            return None
+        return self._views[max(0, len(self._views) - 1 - delay)]
+
+    def react(self) -> tuple[np.ndarray, bool]:
+        """The face now and whether the button was pressed since the last step."""
+        c = self.config
+        self._steps += 1
+        return self._face(), self._press()
+
+    def _press(self) -> bool:
+        c = self.config
+        seen = self._delayed(c.press_delay)
+        now = self._delayed(0)
+        if seen is None or not self._mistake(seen) or self._pressed_this_mistake:
+            return False
+        if now is not None and not self._mistake(now) and now.position > 0 and \
+                self.rng.random() < c.cancel_on_correction:
+            return False
+        chance = c.press_chance * (1 - c.vigilance_drift * (np.mean(self._recent) if self._recent else 0.0))
+        if self.rng.random() >= chance:
+            return False
+        self._pressed_this_mistake = seen.position > 0  # one press per trip; the station may earn more
+        if seen.position == 0:
+            self._station_steps = 0
+        return True
+
+    def _face(self) -> np.ndarray:
+        c, rng = self.config, self.rng
+        seen = self._delayed(c.face_delay)
+        target = self.satisfaction(seen) if seen is not None else 0.0
+        self._expression += c.onset * (target - self._expression)
+        size = c.amplitude
+        if c.habituation_steps > 0:
+            fade = np.exp(-self._steps / c.habituation_steps)
+            size *= c.habituation_floor + (1 - c.habituation_floor) * fade
+        e = self._expression
+        face = self.neutral + size * (e * self._pleased if e > 0 else -e * self._annoyed)
+        if c.idle_rate:
+            if self._idle_left == 0 and rng.random() < c.idle_rate:
+                unit = ACTION_UNITS[list(ACTION_UNITS)[rng.integers(len(ACTION_UNITS))]]
+                self._idle = unit * c.amplitude * c.idle_amplitude * rng.uniform(0.5, 1.5)
+                self._idle_left = int(rng.integers(2, 8))
+            if self._idle_left:
+                face = face + self._idle
+                self._idle_left -= 1
+        if c.blink_rate and rng.random() < c.blink_rate:
+            face = face + BLINK
+        if c.head_shift_px:
+            self._shift = 0.9 * self._shift + rng.normal(0, c.head_shift_px, 2)
+        if c.head_scale:
+            self._scale = 1 + 0.9 * (self._scale - 1) + rng.normal(0, c.head_scale)
+        if c.head_roll:
+            self._roll = 0.9 * self._roll + rng.normal(0, c.head_roll)
+        pixels = head_pose(face, np.asarray(c.centre) + self._shift, c.face_px * self._scale, self._roll)
+        if c.landmark_noise_px:
+            pixels = pixels + rng.normal(0, c.landmark_noise_px, pixels.shape)
+        return pixels
+
+
+def user_seed(population: str, index: int, seed: int) -> np.random.SeedSequence:
+    """Each user is reproducible from (population, index, seed)."""
+    return np.random.SeedSequence([seed, index, zlib.crc32(population.encode())])
