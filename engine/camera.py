@@ -69,6 +69,11 @@ class Frame:
     captured_at: float  # time.monotonic() just after the grab
     index: int  # frames grabbed since start(), over reopenings and loops
     position: int  # frame number within a file or folder (index for a webcam)
+    #: Seconds on the source's own clock: ``captured_at`` for a webcam,
+    #: ``index / fps`` for a file, however fast it is read. MediaPipe's
+    #: smoothing reads its timestamps as real time: a file read fast with
+    #: wall-clock stamps looks like a face moving very fast, and lags.
+    media_time: float = 0.0
 
 
 @contextlib.contextmanager
@@ -338,6 +343,7 @@ class Camera:
 
         c = self.config
         period = 1.0 / c.fps if c.fps > 0 else 0.0
+        file_fps = (capture.get(cv2.CAP_PROP_FPS) or c.fps) if self.is_file else 0.0
         paced = self.is_file and c.realtime
         next_due = time.monotonic()
         cpu_start, cpu_base = time.thread_time(), self.reader_cpu_s
@@ -389,7 +395,8 @@ class Camera:
                 if not ok or image is None:
                     continue
                 with self._cond:
-                    self._frame = Frame(image, now, index, position)
+                    media_time = index / file_fps if self.is_file and file_fps > 0 else now
+                    self._frame = Frame(image, now, index, position, media_time)
                     self._wanted = False
                     self._cond.notify_all()
         finally:

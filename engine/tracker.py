@@ -120,7 +120,6 @@ class Landmarker:
             self._landmarker = vision.FaceLandmarker.create_from_options(options)
         self._t0: float | None = None
         self._last_ms = -1
-        self.last_mesh: np.ndarray | None = None
 
     def timestamp_ms(self, captured_at: float) -> int:
         """Milliseconds since the first frame, forced strictly increasing."""
@@ -132,8 +131,9 @@ class Landmarker:
 
     def detect(self, image: np.ndarray, captured_at: float | None = None, bgr: bool = True) -> np.ndarray | None:
         """(68, 2) pixel points of the face in ``image`` (H×W×3 uint8), or
-        ``None`` when there is none. ``self.last_mesh`` keeps the (478, 3)
-        normalised mesh of the last face found."""
+        ``None`` when there is none. ``captured_at`` is the frame's time in
+        seconds on the source's clock (``Frame.media_time``): MediaPipe
+        smooths points over time, so it must advance as the video does."""
         import mediapipe as mp
 
         if self._landmarker is None:
@@ -146,12 +146,11 @@ class Landmarker:
         ms = self.timestamp_ms(time.monotonic() if captured_at is None else captured_at)
         result = self._landmarker.detect_for_video(frame, ms)
         if not result.face_landmarks:
-            self.last_mesh = None
             return None
-        mesh = np.array([(p.x, p.y, p.z) for p in result.face_landmarks[0]], dtype=np.float64)
-        self.last_mesh = mesh
+        mesh = result.face_landmarks[0]
         h, w = image.shape[:2]
-        return mesh_to_ibug(mesh[:, :2]) * (w, h)
+        # Only the 68 mapped points: converting all 478 costs more than the mapping.
+        return np.array([(mesh[i].x * w, mesh[i].y * h) for i in IBUG_FROM_MESH], dtype=np.float64)
 
     def close(self) -> None:
         if self._landmarker is not None:
@@ -227,7 +226,7 @@ class FaceTracker:
             if landmarker is None:  # closed meanwhile
                 now = time.monotonic()
                 return FaceFrame(None, frame.captured_at, now, False, FaceStatus.ENDED, frame.index, "tracker closed")
-            points = landmarker.detect(frame.image, frame.captured_at)
+            points = landmarker.detect(frame.image, frame.media_time)
         detected_at = time.monotonic()
         if points is None:
             return FaceFrame(None, frame.captured_at, detected_at, False, FaceStatus.NO_FACE, frame.index, "no face in view")
@@ -258,3 +257,57 @@ class FaceTracker:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class FileResult:
+    """One frame of ``landmarks_in_file``."""
+
+    frame: int
+    points: np.ndarray | None
+    detect_ms: float
+    image: np.ndarray
+
+
+def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, progress: bool = False):
+    """Yields a ``FileResult`` for an image, or for every frame of a video
+    (read through the camera thread, in order, none dropped)."""
+    from engine.camera import IMAGE_SUFFIXES, CameraConfig, CameraError, check_source
+
+    if not Path(path).exists():
+        raise CameraError(f"{str(path)!r} does not exist: expected an image or a video file")
+    source = check_source(path)
+    if isinstance(source, int) or source.is_dir():
+        raise CameraError(f"{str(path)!r} is not a file: expected an image or a video file")
+    with Landmarker(config, progress=progress) as landmarker:
+        if source.suffix.lower() in IMAGE_SUFFIXES:
+            import cv2
+
+            image = cv2.imread(str(source), cv2.IMREAD_COLOR)
+            if image is None:
+                raise CameraError(f"cannot read image {str(source)!r}: OpenCV could not decode it")
+            start = time.perf_counter()
+            points = landmarker.detect(image, 0.0)
+            yield FileResult(0, points, (time.perf_counter() - start) * 1000, image)
+            return
+        with Camera(source, CameraConfig(realtime=False, loop=False)) as camera:
+            while (frame := camera.read(timeout=30)) is not None:
+                start = time.perf_counter()
+                points = landmarker.detect(frame.image, frame.media_time)
+                yield FileResult(frame.position, points, (time.perf_counter() - start) * 1000, frame.image)
+
+
+def draw_points(image: np.ndarray, points: np.ndarray | None) -> np.ndarray:
+    """A copy of ``image`` with the 68 points drawn (green dots, numbered
+    every fifth), for ``facevalue landmarks --draw``."""
+    import cv2
+
+    out = image.copy()
+    if points is None:
+        return out
+    radius = max(1, round(min(out.shape[:2]) / 300))
+    for i, (x, y) in enumerate(np.round(points).astype(int)):
+        cv2.circle(out, (int(x), int(y)), radius, (0, 255, 0), -1, cv2.LINE_AA)
+        if i % 5 == 0:
+            cv2.putText(out, str(i), (int(x) + 2, int(y) - 2), cv2.FONT_HERSHEY_PLAIN, 0.6, (0, 200, 255), 1, cv2.LINE_AA)
+    return out

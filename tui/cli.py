@@ -48,10 +48,137 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     learner.add_argument("--grips", type=int, default=8, help="grips in the task (default 8: 10 actions)")
     learner.add_argument("--seed", type=int, default=0)
     learner.set_defaults(handler=_bench_learner)
-    tracker = which.add_parser("tracker", help="ms per frame of the face tracker")
-    tracker.set_defaults(handler=_not_built("bench tracker", 4))
+    tracker = which.add_parser(
+        "tracker",
+        help="ms per frame of the face tracker",
+        description="Median and p95 ms per 640x480 frame for FaceLandmarker (VIDEO mode) and for "
+        "frame -> 68 points -> 9201 face features, memory over the run, and the camera reader "
+        "thread's CPU share at 30 fps.",
+    )
+    tracker.add_argument("--frames", type=int, default=10000, help="frames through the whole path (default 10000)")
+    tracker.add_argument("--detect-frames", type=int, default=2000, help="frames timed for detect_for_video alone (default 2000)")
+    tracker.add_argument("--image", metavar="PATH", help="photo of a face (default: scikit-image's astronaut)")
+    tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
+    tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    tracker.set_defaults(handler=_bench_tracker)
     tui = which.add_parser("tui", help="ms per step of the app and bytes/s to the terminal")
     tui.set_defaults(handler=_not_built("bench tui", 5))
+
+
+def _bench_tracker(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.models import ModelError
+    from engine.tracker_bench import bench_tracker
+
+    try:
+        result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
+    except (ValueError, ModelError) as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+# --- landmarks and models (the face tracker) --------------------------------
+
+
+def _landmarks(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from engine.camera import CameraError
+    from engine.models import ModelError
+    from engine.tracker import TrackerConfig, draw_points, landmarks_in_file
+
+    frames, times, last = [], [], None
+    try:
+        for result in landmarks_in_file(args.source, TrackerConfig(model_path=args.model), progress=True):
+            times.append(result.detect_ms)
+            points = None if result.points is None else np.round(result.points, 2).tolist()
+            frames.append({"frame": result.frame, "present": points is not None, "points": points, "detect_ms": round(result.detect_ms, 3)})
+            if args.draw and (result.points is not None or last is None):
+                last = (result.image, result.points)
+            if not args.json:
+                where = " ".join(f"{x:.1f},{y:.1f}" for x, y in points) if points else ""
+                print(f"frame {result.frame}: {'face' if points else 'no face'} {where}".rstrip())
+    except (CameraError, ModelError) as error:
+        raise CommandError(str(error)) from None
+    if not frames:
+        raise CommandError(f"no frames in {args.source!r}: expected an image or a video with at least one frame")
+    summary = {"median": round(float(np.median(times)), 3), "p95": round(float(np.percentile(times, 95)), 3)}
+    if args.json:
+        print(json.dumps({"source": args.source, "frames": frames, "detect_ms": summary}))
+    else:
+        present = sum(f["present"] for f in frames)
+        print(f"{present}/{len(frames)} frames with a face; detection {summary['median']} ms median, {summary['p95']} ms p95")
+    if args.draw:
+        import cv2
+
+        if not cv2.imwrite(args.draw, draw_points(*last)):
+            raise CommandError(f"cannot write {args.draw!r}: expected a writable .png or .jpg path")
+    return 0
+
+
+def _models_install(args: argparse.Namespace) -> int:
+    from engine import models
+
+    try:
+        info = models.install(args.model, force=args.force, official=not args.offline, progress=not args.quiet)
+    except models.ModelError as error:
+        raise CommandError(str(error)) from None
+    print(f"installed {info.path} ({info.source}: {info.origin}; sha256 {info.sha256[:16]}...)")
+    return 0
+
+
+def _models_info(args: argparse.Namespace) -> int:
+    import json
+    from dataclasses import asdict
+
+    from engine import models
+
+    info = models.installed()
+    if args.json:
+        print(json.dumps(asdict(info) if info else {"path": None, "cache_dir": str(models.cache_dir())}, indent=2))
+    elif info is None:
+        print(f"no face model installed in {models.cache_dir()}; 'facevalue models install' installs one (so does first use)")
+    else:
+        print(f"bundle:    {info.path}\nsource:    {info.source}\norigin:    {info.origin}")
+        print(f"sha256:    {info.sha256}\nsize:      {info.size} bytes\ninstalled: {info.installed_at}")
+        if info.notes:
+            print(f"notes:     {info.notes}")
+    return 0 if info else 1
+
+
+def _add_face(sub: argparse._SubParsersAction) -> None:
+    landmarks = sub.add_parser(
+        "landmarks",
+        help="68 face landmarks from an image or video",
+        description="Per frame: whether there is a face and its 68 iBUG points in pixels; then the "
+        "median and p95 detection time. Images never leave the machine.",
+    )
+    landmarks.add_argument("source", metavar="IMAGE_OR_VIDEO")
+    landmarks.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    landmarks.add_argument("--draw", metavar="OUT.png", help="write the image (a video's last face) with the points drawn")
+    landmarks.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    landmarks.set_defaults(handler=_landmarks)
+
+    models = sub.add_parser("models", help="install or inspect the face-landmark model", description="The face_landmarker.task bundle in the user cache directory.")
+    which = models.add_subparsers(dest="models", metavar="ACTION", required=True)
+    install = which.add_parser(
+        "install",
+        help="install a verified bundle",
+        description="Installs from --model PATH if given; else the official download (SHA-256 checked), "
+        "else a build from the mediapipe 0.10.21 wheel on the package registry.",
+    )
+    install.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle to install")
+    install.add_argument("--force", action="store_true", help="replace the installed bundle")
+    install.add_argument("--offline", action="store_true", help="skip the official download: build from the package registry")
+    install.add_argument("--quiet", action="store_true", help="no progress bar")
+    install.set_defaults(handler=_models_install)
+    info = which.add_parser("info", help="which bundle is in use and where it came from")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(handler=_models_info)
 
 
 # --- the parser ------------------------------------------------------------
@@ -73,10 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     pilot.set_defaults(handler=_not_built("pilot", 3))
     report = sub.add_parser("report", help="summarise recorded sessions")
     report.set_defaults(handler=_not_built("report", 3))
-    landmarks = sub.add_parser("landmarks", help="68 face landmarks from an image or video")
-    landmarks.set_defaults(handler=_not_built("landmarks", 4))
-    models = sub.add_parser("models", help="install or inspect the face-landmark model")
-    models.set_defaults(handler=_not_built("models", 4))
+    _add_face(sub)
     _add_bench(sub)
     return parser
 

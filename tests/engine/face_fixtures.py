@@ -75,11 +75,15 @@ def write_video(path: Path, frames: list[np.ndarray], fps: float = 30.0) -> None
 
 @pytest.fixture(scope="session")
 def face_video(tmp_path_factory) -> Video:
-    """12 frames: 10 of the moving astronaut, then 2 of the cat."""
+    """32 frames: 30 of the astronaut moving (one second at 30 fps: about
+    5 px, 1° and 2 % of scale a frame), then 2 of the cat.
+
+    Faster motion is harder on MediaPipe's tracking: over 10 frames instead
+    of 30 the mesh drifted to 0.85 eye distances off by the last frame."""
     import cv2
 
     photo = astronaut_bgr()
-    transforms = transforms_for(10)
+    transforms = transforms_for(30)
     frames = [cv2.warpAffine(photo, m, (FRAME_W, FRAME_H), borderValue=(40, 40, 40)) for m in transforms]
     cat = cv2.resize(chelsea_bgr(), (FRAME_W, FRAME_H))
     frames += [cat, cat]

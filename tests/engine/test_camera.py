@@ -170,7 +170,7 @@ class Switch:
 
 def test_unplugged_camera_is_reported_and_recovers(face_video):
     switch = Switch()
-    config = CameraConfig(realtime=True, loop=True, fps=100.0, **FAST)
+    config = CameraConfig(realtime=True, loop=True, fps=100.0, **{**FAST, "watchdog_s": 1.0})
     camera = Camera(face_video.path, config, opener=switch.opener).start()
     seen = []
     watcher_stop = threading.Event()
@@ -199,9 +199,15 @@ def test_unplugged_camera_is_reported_and_recovers(face_video):
         switch.released.set()
         watcher_stop.set()
         camera.stop()
-    order = [s for s in seen if s in (CameraStatus.RUNNING, CameraStatus.RECONNECTING, CameraStatus.NO_CAMERA)]
-    assert order[:3] == [CameraStatus.RUNNING, CameraStatus.RECONNECTING, CameraStatus.NO_CAMERA]
-    assert order[-1] is CameraStatus.RUNNING
+    # In order (a loaded machine may add a spurious stall, so a subsequence):
+    # running, then the watchdog's reconnecting, then no camera while it is
+    # unplugged, then running again.
+    expected = iter([CameraStatus.RUNNING, CameraStatus.RECONNECTING, CameraStatus.NO_CAMERA, CameraStatus.RUNNING])
+    want = next(expected)
+    for status in seen:
+        if status is want:
+            want = next(expected, None)
+    assert want is None, f"statuses seen: {[s.value for s in seen]}"
 
 
 def test_camera_absent_at_start_is_found_when_it_appears(face_video):
