@@ -18,10 +18,11 @@ from engine.features import FaceFeatureConfig, FaceFeatures, TaskFeatures
 from engine.task import TaskConfig
 
 AGENT_NAMES = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
-#: Calibration only: Sarsa told whether its grip is the user's, and whether it
-#: is at the station (one of four features; no bias, which would carry the
-#: wrong grip's presses over to the right one). It shows what the user's
-#: press policy makes learnable.
+#: Calibration only: tabular Sarsa told whether its grip is the user's, and
+#: seeing whether it is at the station and which grip it holds (so that
+#: re-selecting it can be learned to be a no-op): one feature of 4 × grips,
+#: no bias, nothing shared between states. It shows what the user's press
+#: policy makes learnable.
 ORACLE = "oracle"
 
 
@@ -66,11 +67,10 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
     if name == ORACLE:
         if grip_is_right is None:
             raise ValueError("the oracle agent needs grip_is_right")
-        learner = SarsaAgent(4, task.n_actions, config.sarsa, rng)
-        states = [np.array([i]) for i in range(4)]
+        learner = SarsaAgent(4 * task.grips, task.n_actions, config.sarsa, rng)
 
         def oracle_sight(agent: Agent, obs, landmarks):
-            return states[2 * bool(grip_is_right(obs)) + (obs[2] == 0)]
+            return np.array([(2 * bool(grip_is_right(obs)) + (obs[2] == 0)) * task.grips + obs[1]])
         return Agent(name, learner, oracle_sight)
     if name not in AGENT_NAMES:
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")

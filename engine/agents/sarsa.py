@@ -23,6 +23,12 @@ class SarsaConfig:
     epsilon: float = 0.05
     #: Initial value of every weight.
     init: float = 0.0
+    #: "accumulating" (the thesis) or "replacing" traces.
+    traces: str = "accumulating"
+
+    def __post_init__(self) -> None:
+        if self.traces not in ("accumulating", "replacing"):
+            raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
 
 
 class SarsaAgent:
@@ -37,7 +43,7 @@ class SarsaAgent:
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init)
+        self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init, c.traces == "replacing")
         self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
         self.last = StepValues()
 

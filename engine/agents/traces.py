@@ -35,9 +35,14 @@ class TracedWeights:
     produces distinct indices).
     """
 
-    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0) -> None:
+    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0,
+                 replacing: bool = False) -> None:
         if not 0.0 <= decay <= 1.0:
             raise ValueError(f"trace decay γλ must be in [0, 1], got {decay}")
+        #: Replacing traces (e ← max(γλe, x), Eq. 2.5 of the thesis) instead of
+        #: accumulating ones: a state repeated while waiting is not blamed
+        #: many times over for one press.
+        self.replacing = replacing
         self.n_features = n_features
         self.n_outputs = n_outputs
         self.decay = float(decay)
@@ -73,7 +78,8 @@ class TracedWeights:
 
     def update(self, at: np.ndarray, step: float) -> None:
         """``e ← γλe + x;  w ← w + step·e`` for the features and output at
-        ``at`` (from ``positions``); ``step`` is αδ."""
+        ``at`` (from ``positions``); ``step`` is αδ. (Replacing: e ← max(γλe, x),
+        which for binary x sets the active entries to 1.)"""
         flat = self._flat
         if self.decay == 0.0:  # the trace is x alone: a plain sparse update
             flat[at] += step
@@ -82,8 +88,13 @@ class TracedWeights:
         if self.c < _FOLD_BELOW:
             self.fold()
         inv = 1.0 / self.c
-        flat[at] -= self.s * inv
-        flat[at + self.n_outputs] += inv
+        if self.replacing:
+            z_at = at + self.n_outputs
+            flat[at] -= self.s * (inv - flat[z_at])
+            flat[z_at] = inv
+        else:
+            flat[at] -= self.s * inv
+            flat[at + self.n_outputs] += inv
         self.s += step * self.c
 
     def fold(self) -> None:

@@ -81,6 +81,9 @@ class UserConfig:
     cancel_on_correction: float = 0.9
     #: Steps at the station a user tolerates before pressing (grip trials included).
     station_patience: int = 6
+    #: Steps away from the station with the wrong grip a user tolerates, even
+    #: if the agent shuffles back and forth rather than heading for the object.
+    track_patience: int = 4
     #: How much less often the user presses once the agent does well: press
     #: chance × (1 − drift × share of the last 3 episodes done near-perfectly).
     vigilance_drift: float = 0.0
@@ -108,9 +111,11 @@ class SimulatedUser:
         self._roll = 0.0
         self._steps = 0
         self._station_steps = 0
+        self._track_steps = 0
         self._recent = deque(maxlen=3)
         self._episode_steps = 0
-        self._pressed_this_mistake = False
+        self._observed = 0  # views seen this episode
+        self._last_press_view = -1  # the view the last press was about
 
     # --- preferences ---------------------------------------------------------
 
@@ -143,7 +148,7 @@ class SimulatedUser:
         if (not right and v.last_move == "up") or (right and v.last_move == "down"):
             return True
         if v.position > 0:
-            return False
+            return not right and self._track_steps > self.config.track_patience
         # throwing away the right grip, or dithering at the station
         threw_away = v.last_move == "grip" and v.previous_grip != v.grip and \
             v.previous_grip == self.preferred_grip(v.object, v.grips)
@@ -156,21 +161,26 @@ class SimulatedUser:
             self._recent.append(self._episode_steps <= 16)
         self._episode_steps = 0
         self._station_steps = 0
+        self._track_steps = 0
         self._views.clear()
-        self._pressed_this_mistake = False
+        self._observed = 0
+        self._last_press_view = -1
 
     def observe(self, view: View) -> None:
         """The user sees the screen after a step."""
         self._views.append(view)
+        self._observed += 1
         self._episode_steps += 1
         self._station_steps = self._station_steps + 1 if view.position == 0 else 0
-        if view.position == 0:
-            self._pressed_this_mistake = False
+        self._track_steps = self._track_steps + 1 if view.position > 0 else 0
 
     def _delayed(self, delay: int) -> View | None:
         if not self._views:
             return None
         return self._views[max(0, len(self._views) - 1 - delay)]
+
+    def _delayed_index(self, delay: int) -> int:
+        return max(0, self._observed - 1 - delay)
 
     def react(self) -> tuple[np.ndarray, bool]:
         """The face now and whether the button was pressed since the last step."""
@@ -182,17 +192,17 @@ class SimulatedUser:
         c = self.config
         seen = self._delayed(c.press_delay)
         now = self._delayed(0)
-        if seen is None or not self._mistake(seen) or self._pressed_this_mistake:
+        # one press per mistake: views from before the last press are spent
+        if seen is None or self._delayed_index(c.press_delay) <= self._last_press_view or not self._mistake(seen):
             return False
-        if now is not None and not self._mistake(now) and now.position > 0 and \
-                self.rng.random() < c.cancel_on_correction:
+        if now is not None and not self._mistake(now) and self.rng.random() < c.cancel_on_correction:
             return False
         chance = c.press_chance * (1 - c.vigilance_drift * (np.mean(self._recent) if self._recent else 0.0))
         if self.rng.random() >= chance:
             return False
-        self._pressed_this_mistake = seen.position > 0  # one press per trip; the station may earn more
-        if seen.position == 0:
-            self._station_steps = 0
+        self._last_press_view = self._observed - 1
+        self._station_steps = 0
+        self._track_steps = 0
         return True
 
     def _face(self) -> np.ndarray:
