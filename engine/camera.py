@@ -199,11 +199,14 @@ class Camera:
     after the call (or ``None`` on timeout, end or close: see ``status``);
     ``stop()`` ends the threads and releases the device. ``status`` and
     ``detail`` say what the source is doing, for the UI to show.
-    ``opener(source, config)`` is how captures are made (tests replace it).
+    ``opener(source, config)`` is how captures are made (tests replace it);
+    ``on_status(status, detail)``, if given, is called on every change of
+    status, from the camera's threads.
     """
 
-    def __init__(self, source: int | str | Path, config: CameraConfig | None = None, opener=open_capture) -> None:
+    def __init__(self, source: int | str | Path, config: CameraConfig | None = None, opener=open_capture, on_status=None) -> None:
         self.source = check_source(source)
+        self._on_status = on_status
         self.config = config or CameraConfig()
         self.is_file = not isinstance(self.source, int)
         self._opener = opener
@@ -270,7 +273,7 @@ class Camera:
         if self._supervisor is not None:
             self._supervisor.join(timeout=5)
         for reader in self._readers:
-            reader.join(timeout=5)
+            reader.join(timeout=1)  # one stuck in a dead device's grab is left behind (a daemon)
         self._set_status(CameraStatus.CLOSED, "closed")
 
     def __enter__(self) -> "Camera":
@@ -286,10 +289,13 @@ class Camera:
 
     def _set_status(self, status: CameraStatus, detail: str) -> None:
         with self._cond:
-            if status != self._status:
-                log.info("%s: %s (%s)", self._name(), status.value, detail)
+            changed = status != self._status
             self._status, self._detail = status, detail
             self._cond.notify_all()
+        if changed:
+            log.info("%s: %s (%s)", self._name(), status.value, detail)
+            if self._on_status is not None:
+                self._on_status(status, detail)
 
     def _supervise(self) -> None:
         """Opens the source, starts a reader, and watches it: a reader that
@@ -298,9 +304,15 @@ class Camera:
         c = self.config
         delay = c.backoff_s
         while not self._stop.is_set():
-            capture = self._opener(self.source, c)
-            if not capture.isOpened():
-                capture.release()
+            try:
+                capture = self._opener(self.source, c)
+                opened = capture.isOpened()
+            except Exception as error:  # a backend that throws is a camera that cannot open
+                log.warning("%s: opening raised %r", self._name(), error)
+                capture, opened = None, False
+            if not opened:
+                if capture is not None:
+                    capture.release()
                 self._set_status(CameraStatus.NO_CAMERA, f"{self._name()} could not be opened (absent, busy or not permitted); retrying in {delay:g} s")
                 if self._stop.wait(delay):
                     break
@@ -399,5 +411,8 @@ class Camera:
                     self._frame = Frame(image, now, index, position, media_time)
                     self._wanted = False
                     self._cond.notify_all()
+        except Exception as error:  # a backend error mid-stream: reopen, as for an unplug
+            log.warning("%s: reading raised %r", self._name(), error)
+            outcome.append("failed")
         finally:
             capture.release()

@@ -171,18 +171,9 @@ class Switch:
 def test_unplugged_camera_is_reported_and_recovers(face_video):
     switch = Switch()
     config = CameraConfig(realtime=True, loop=True, fps=100.0, **{**FAST, "watchdog_s": 1.0})
-    camera = Camera(face_video.path, config, opener=switch.opener).start()
     seen = []
-    watcher_stop = threading.Event()
-
-    def watch():
-        while not watcher_stop.is_set():
-            if not seen or seen[-1] is not camera.status:
-                seen.append(camera.status)
-            time.sleep(0.002)
-
-    watcher = threading.Thread(target=watch, daemon=True)
-    watcher.start()
+    camera = Camera(face_video.path, config, opener=switch.opener, on_status=lambda status, detail: seen.append(status))
+    camera.start()
     try:
         before = camera.read(timeout=10)
         assert before is not None and camera.status is CameraStatus.RUNNING
@@ -197,12 +188,11 @@ def test_unplugged_camera_is_reported_and_recovers(face_video):
         assert camera.reopens >= 1 and switch.opens >= 3
     finally:
         switch.released.set()
-        watcher_stop.set()
         camera.stop()
     # In order (a loaded machine may add a spurious stall, so a subsequence):
     # running, then the watchdog's reconnecting, then no camera while it is
-    # unplugged, then running again.
-    expected = iter([CameraStatus.RUNNING, CameraStatus.RECONNECTING, CameraStatus.NO_CAMERA, CameraStatus.RUNNING])
+    # unplugged, then running again, and closed.
+    expected = iter([CameraStatus.RUNNING, CameraStatus.RECONNECTING, CameraStatus.NO_CAMERA, CameraStatus.RUNNING, CameraStatus.CLOSED])
     want = next(expected)
     for status in seen:
         if status is want:
@@ -218,5 +208,24 @@ def test_camera_absent_at_start_is_found_when_it_appears(face_video):
         frame = wait_for(lambda: camera.read(timeout=0.5), what="a frame once the camera appears")
         assert frame is not None and camera.status is CameraStatus.RUNNING
         assert switch.opens >= 3
+    finally:
+        camera.stop()
+
+
+def test_a_backend_that_raises_is_no_camera_and_is_retried(face_video):
+    calls, healthy = [], threading.Event()
+
+    def opener(source, config):
+        calls.append(source)
+        if len(calls) > 1 and not healthy.is_set():  # call 1 is start()'s probe
+            raise RuntimeError("backend exploded")
+        return open_capture(source, config)
+
+    camera = Camera(face_video.path, CameraConfig(realtime=True, fps=100.0, **FAST), opener=opener).start()
+    try:
+        wait_for(lambda: camera.status is CameraStatus.NO_CAMERA and len(calls) >= 3, what="no-camera after raising opens")
+        healthy.set()
+        frame = wait_for(lambda: camera.read(timeout=0.5), what="a frame after the backend recovers")
+        assert frame is not None and camera.status is CameraStatus.RUNNING
     finally:
         camera.stop()
