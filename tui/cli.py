@@ -61,8 +61,34 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
     tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     tracker.set_defaults(handler=_bench_tracker)
-    tui = which.add_parser("tui", help="ms per step of the app and bytes/s to the terminal")
-    tui.set_defaults(handler=_not_built("bench tui", 5))
+    tui = which.add_parser(
+        "tui",
+        help="ms per step of the app and bytes/s to the terminal",
+        description="Runs the app headless (no terminal is touched) with a simulated user and a "
+        "stand-in camera at 30 fps; prints the median and p95 time of one agent step including "
+        "the widget updates and the screen update, and the bytes per second the app writes "
+        "to the terminal (what an SSH link carries).",
+    )
+    tui.add_argument("--steps", type=int, default=200, help="agent steps timed (default 200)")
+    tui.add_argument("--step-seconds", type=float, default=0.3, help="seconds between steps (default 0.3, the thesis')")
+    tui.add_argument("--size", default="120x40", help="terminal size WIDTHxHEIGHT (default 120x40)")
+    tui.add_argument("--agent", default="face-sarsa", help="agent (default face-sarsa)")
+    tui.add_argument("--seed", type=int, default=0)
+    tui.set_defaults(handler=_bench_tui)
+
+
+def _bench_tui(args: argparse.Namespace) -> int:
+    import json
+
+    from tui.bench import bench_tui, parse_size
+
+    try:
+        size = parse_size(args.size)
+        result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
 
 
 def _bench_tracker(args: argparse.Namespace) -> int:
@@ -123,11 +149,15 @@ def _landmarks(args: argparse.Namespace) -> int:
 def _models_install(args: argparse.Namespace) -> int:
     from engine import models
 
+    before = models.installed()
     try:
         info = models.install(args.model, force=args.force, official=not args.offline, progress=not args.quiet)
     except models.ModelError as error:
         raise CommandError(str(error)) from None
-    print(f"installed {info.path} ({info.source}: {info.origin}; sha256 {info.sha256[:16]}...)")
+    kept = args.model is None and not args.force and before == info
+    print(f"{'already installed' if kept else 'installed'} {info.path} ({info.source}: {info.origin}; sha256 {info.sha256[:16]}...)")
+    if kept:
+        print("'facevalue models install --force' replaces it")
     return 0
 
 
@@ -181,6 +211,63 @@ def _add_face(sub: argparse._SubParsersAction) -> None:
     info.set_defaults(handler=_models_info)
 
 
+# --- run (the app) -----------------------------------------------------------
+
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    run = sub.add_parser(
+        "run",
+        help="a live session in the terminal (simulated user without a camera)",
+        description="A live face-valuing session: the agent works at the grip-selection task "
+        "while the camera watches your face; press space when it does something you do not "
+        "want. Without a camera (or with --user simulated) a simulated user drives the face "
+        "and the feedback, and you can press on top. Sessions are recorded in SESSIONS_DIR.",
+    )
+    run.add_argument("--user", default="webcam", help="webcam (you; a simulated user when there is no camera) or simulated")
+    run.add_argument("--agent", default="face-sarsa",
+                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, shown at the end)")
+    run.add_argument("--grips", type=int, default=4, help="grips at the station (default 4)")
+    objects = run.add_mutually_exclusive_group()
+    objects.add_argument("--objects", type=int, default=4, help="objects the agent meets (default 4)")
+    objects.add_argument("--infinite", action="store_true", help="a new object every episode")
+    run.add_argument("--episodes", type=int, default=15, help="episodes in the session (default 15)")
+    run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    run.add_argument("--load-agent", metavar="PATH", help="start from an agent saved with 's'")
+    run.add_argument("--load-critic", metavar="PATH", help="start an actor-critic from a saved critic (transfer)")
+    run.add_argument("--camera", default="0", metavar="INDEX|PATH", help="camera index, video file or image folder (default 0)")
+    run.add_argument("--step-seconds", type=float, default=0.3, help="seconds between agent steps (default 0.3)")
+    run.add_argument("--no-record", action="store_true", help="do not write a session record")
+    run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
+    run.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
+    run.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tui.options import RunConfig, build_agent, parse_camera
+
+    try:
+        config = RunConfig(
+            user=args.user, agent=args.agent, grips=args.grips, objects=None if args.infinite else args.objects,
+            episodes=args.episodes, seed=args.seed, load_agent=args.load_agent, load_critic=args.load_critic,
+            camera=parse_camera(args.camera), step_seconds=args.step_seconds, record=not args.no_record,
+            sessions_dir=args.sessions_dir, population=args.population,
+        )
+        parts = build_agent(config)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    if not sys.stdout.isatty():
+        raise CommandError("'facevalue run' needs a terminal: stdout is not one (try it in a terminal or over ssh -t)")
+    from tui.app import FaceValueApp
+
+    app = FaceValueApp(config, parts=parts)
+    app.run()
+    if app.record_path is not None:
+        print(f"session recorded in {app.record_path}")
+    if app.saved_path is not None:
+        print(f"agent saved in {app.saved_path}")
+    return app.return_code or 0
+
+
 # --- the parser ------------------------------------------------------------
 
 
@@ -194,8 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"facevalue {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    run = sub.add_parser("run", help="a live session in the terminal (simulated user without a camera)")
-    run.set_defaults(handler=_not_built("run", 5))
+    _add_run(sub)
     pilot = sub.add_parser("pilot", help="scripted experiments with simulated users")
     pilot.set_defaults(handler=_not_built("pilot", 3))
     report = sub.add_parser("report", help="summarise recorded sessions")

@@ -32,6 +32,23 @@ def centre(points, group):
 ASTRONAUT_FACE_BOX = (177, 66, 95, 95)
 
 
+#: dlib's 68 points for the astronaut: dlib 20.0.1 (dlib-bin), its frontal
+#: face detector (upsample 1) and the 68-point predictor from
+#: face-recognition-models 0.3.0, run once outside this project. The mapped
+#: MediaPipe points then lay 0.043 eye distances from these on average
+#: (jaw 0.073, brows 0.054, eyes 0.035, lips 0.024-0.030; worst point 2 at 0.17).
+DLIB_ASTRONAUT = np.array([
+    (179, 104), (180, 116), (181, 127), (182, 139), (185, 150), (191, 160), (200, 168), (209, 176), (220, 178),
+    (232, 177), (243, 171), (253, 163), (260, 154), (265, 143), (268, 131), (270, 120), (272, 108), (186, 94),
+    (192, 88), (200, 87), (208, 89), (216, 92), (236, 93), (244, 91), (252, 91), (260, 92), (265, 99), (226, 102),
+    (225, 111), (225, 119), (225, 127), (214, 131), (219, 133), (224, 134), (229, 133), (234, 132), (195, 101),
+    (200, 98), (207, 98), (212, 104), (206, 104), (199, 104), (237, 106), (243, 100), (250, 100), (255, 105),
+    (250, 107), (244, 107), (201, 139), (209, 139), (218, 139), (224, 141), (230, 140), (238, 140), (246, 141),
+    (238, 151), (229, 155), (222, 156), (216, 155), (208, 150), (204, 141), (218, 143), (223, 144), (230, 143),
+    (243, 142), (229, 150), (223, 151), (217, 150),
+], dtype=float)  # fmt: skip
+
+
 def check_face_geometry(points: np.ndarray, upright_tolerance_deg: float = 20.0) -> None:
     """The iBUG layout: eyes above the nose above the mouth, brows above eyes,
     image-left before image-right; checked in the face's own frame (turned so
@@ -55,6 +72,16 @@ def check_face_geometry(points: np.ndarray, upright_tolerance_deg: float = 20.0)
     assert points[17, 0] < points[21, 0] < points[22, 0] < points[26, 0]  # brow ends
     assert points[48, 0] < points[51, 0] < points[54, 0]  # mouth corners and top lip
     assert points[31, 0] < points[33, 0] < points[35, 0]  # nostrils
+    # Contours run the way iBUG numbers them: left to right along the jaw,
+    # the brows, the upper lids and lips; back along the lower ones; lids
+    # and lips closed over their lower halves.
+    x = points[:, 0]
+    for run in (range(0, 17), range(17, 22), range(22, 27), range(36, 40), range(42, 46), range(48, 55), range(60, 65), range(31, 36)):
+        assert np.all(np.diff(x[list(run)]) > 0), f"points {run.start}-{run.stop - 1} are not left to right"
+    for run in ((39, 40, 41, 36), (45, 46, 47, 42), (54, 55, 56, 57, 58, 59, 48), (64, 65, 66, 67, 60)):
+        assert np.all(np.diff(x[list(run)]) < 0), f"points {run} are not right to left"
+    for upper, lower in ((37, 41), (38, 40), (43, 47), (44, 46), (50, 58), (51, 57), (52, 56), (61, 67), (62, 66), (63, 65)):
+        assert points[upper, 1] < points[lower, 1], f"point {upper} is not above point {lower}"
     # The inner lip lies inside the outer lip.
     inner, outer = points[list(MOUTH_INNER)], points[list(MOUTH_OUTER)]
     assert outer[:, 0].min() <= inner[:, 0].min() and inner[:, 0].max() <= outer[:, 0].max()
@@ -80,6 +107,11 @@ def test_astronaut_has_a_face_in_ibug_layout(bundle):
     assert (points[:, 1] > y - margin).all() and (points[:, 1] < y + h + margin).all()
     # A plausible size: eye centres some 40 % of the face box apart.
     assert 0.25 * w < interocular(points) < 0.6 * w
+    # Point for point, the mapping table agrees with dlib's predictor. Other
+    # public tables' picks move single points by 0.1-0.25 eye distances
+    # (162 for the jaw's first point: 0.24; 199 for the chin: 0.22).
+    error = np.linalg.norm(points - DLIB_ASTRONAUT, axis=1) / interocular(DLIB_ASTRONAUT)
+    assert error.mean() < 0.06 and error.max() < 0.2, (error.mean(), error.argmax(), error.max())
 
 
 def test_cat_has_no_face(bundle):
