@@ -308,7 +308,7 @@ class Camera:
                 capture = self._opener(self.source, c)
                 opened = capture.isOpened()
             except Exception as error:  # a backend that throws is a camera that cannot open
-                log.warning("%s: opening raised %r", self._name(), error)
+                log.info("%s: opening raised %r", self._name(), error)  # info: warnings reach stderr by default
                 capture, opened = None, False
             if not opened:
                 if capture is not None:
@@ -412,7 +412,7 @@ class Camera:
                     self._wanted = False
                     self._cond.notify_all()
         except Exception as error:  # a backend error mid-stream: reopen, as for an unplug
-            log.warning("%s: reading raised %r", self._name(), error)
+            log.info("%s: reading raised %r", self._name(), error)
             outcome.append("failed")
         finally:
             capture.release()
