@@ -118,8 +118,14 @@ class Landmarker:
             min_tracking_confidence=c.min_tracking_confidence,
         )
         # Creation prints TFLite and glog lines to fd 2; keep them off the terminal.
-        with quiet_stderr():
-            self._landmarker = vision.FaceLandmarker.create_from_options(options)
+        try:
+            with quiet_stderr():
+                self._landmarker = vision.FaceLandmarker.create_from_options(options)
+        except (RuntimeError, ValueError) as error:
+            from engine.models import ModelError
+
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ModelError(f"MediaPipe cannot load {self.model_path!r}: {reason}") from None
         self._t0: float | None = None
         self._last_ms = -1
 
@@ -195,8 +201,8 @@ class FaceTracker:
     other fault (no camera, unplugged, file ended) is a ``FaceFrame.status``.
     ``read`` never raises for those: without a frame it returns a
     ``FaceFrame`` with ``present=False``, ``index=-1`` and the camera's
-    status. The landmarker is made in, and belongs to, the thread that first
-    calls ``read``.
+    status. The landmarker is made by, and belongs to, the thread that calls
+    ``open``: call ``read`` from that thread (the app's worker) only.
     """
 
     def __init__(self, config: TrackerConfig | None = None, camera_config: CameraConfig | None = None) -> None:
@@ -206,16 +212,25 @@ class FaceTracker:
         self._landmarker: Landmarker | None = None
         self._owner: int | None = None
         self._lock = threading.Lock()
-        self._model_path: str | None = None
 
     def open(self, camera: int | str | Path, progress: bool = False, opener=None) -> "FaceTracker":
         self.close()
-        self._model_path = resolve_model(self.config.model_path, progress=progress)
+        model_path = resolve_model(self.config.model_path, progress=progress)
         kwargs = {} if opener is None else {"opener": opener}
-        self.camera = Camera(camera, self.camera_config, **kwargs).start()
+        camera_ = Camera(camera, self.camera_config, **kwargs)  # a bad path raises before the model loads
+        landmarker = Landmarker(dataclasses.replace(self.config, model_path=model_path))
+        try:
+            camera_.start()
+        except BaseException:
+            landmarker.close()
+            raise
+        with self._lock:
+            self._landmarker, self._owner = landmarker, threading.get_ident()
+        self.camera = camera_
         return self
 
     def read(self, timeout: float = 1.0) -> FaceFrame:
+        self._own_landmarker()  # raises when called from a thread that does not own it
         camera = self.camera
         if camera is None:
             now = time.monotonic()
@@ -237,13 +252,8 @@ class FaceTracker:
 
     def _own_landmarker(self) -> Landmarker | None:
         me = threading.get_ident()
-        if self._landmarker is None:
-            if self.camera is None:
-                return None
-            self._landmarker = Landmarker(dataclasses.replace(self.config, model_path=self._model_path))
-            self._owner = me
-        elif self._owner != me:
-            raise RuntimeError(f"FaceTracker.read() called from thread {me}: it belongs to thread {self._owner}")
+        if self._landmarker is not None and self._owner != me:
+            raise RuntimeError(f"FaceTracker.read() called from thread {me}: it belongs to thread {self._owner}, which opened it")
         return self._landmarker
 
     def close(self) -> None:

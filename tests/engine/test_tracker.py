@@ -4,6 +4,7 @@ on real photos, and on a video made from one, read through the camera."""
 from __future__ import annotations
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -268,3 +269,18 @@ def test_landmarks_command_on_photos_and_video(bundle, face_video, tmp_path):
     result = run_cli("landmarks", str(tmp_path / "missing.png"))
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.strip().splitlines() == [f"facevalue: '{tmp_path / 'missing.png'}' does not exist: expected an image or a video file"]
+
+
+def test_a_bundle_mediapipe_cannot_load_is_one_clear_error_at_open(tmp_path, face_video):
+    import zipfile
+
+    from engine.models import ModelError
+
+    junk = tmp_path / "junk.task"
+    with zipfile.ZipFile(junk, "w") as z:  # a well-formed bundle of nonsense models
+        for name in ("face_detector.tflite", "face_landmarks_detector.tflite"):
+            z.writestr(name, b"junk" * 100)
+    tracker = FaceTracker(TrackerConfig(model_path=str(junk)))
+    with pytest.raises(ModelError, match=f"MediaPipe cannot load '{re.escape(str(junk))}': "):
+        tracker.open(face_video.path)
+    assert tracker.camera is None and tracker.read().status is FaceStatus.ENDED
