@@ -107,6 +107,18 @@ def quiet_stderr():
 _STDERR_LOCK = threading.RLock()
 
 
+def load_cv2():
+    """``cv2``, or an ImportError that says how to fix its usual cause."""
+    try:
+        import cv2
+    except ImportError as error:
+        raise ImportError(
+            f"OpenCV does not import ({error}): mediapipe's opencv-contrib-python (a GUI build) probably "
+            "replaced the headless one; run: pip install --force-reinstall --no-deps opencv-python-headless"
+        ) from None
+    return cv2
+
+
 def _silence_opencv(cv2) -> None:
     # OpenCV's own logger is quiet once told; backends (FFmpeg, GStreamer)
     # are caught by quiet_stderr around open().
@@ -154,7 +166,7 @@ class _ImageFiles:
 def open_capture(source: int | str | Path, config: CameraConfig):
     """Opens ``source`` with OpenCV; returns a capture, opened or not. Keeps
     OpenCV's complaints off the terminal."""
-    import cv2
+    cv2 = load_cv2()
 
     _silence_opencv(cv2)
     if isinstance(source, int):

@@ -103,10 +103,11 @@ class Landmarker:
     """
 
     def __init__(self, config: TrackerConfig | None = None, progress: bool = False) -> None:
-        import cv2
         from mediapipe.tasks.python import BaseOptions, vision
 
-        self._cv2 = cv2
+        from engine.camera import load_cv2
+
+        self._cv2 = load_cv2()
         self.config = c = config or TrackerConfig()
         self.model_path = resolve_model(c.model_path, progress=progress)
         options = vision.FaceLandmarkerOptions(

@@ -99,7 +99,7 @@ def _bench_tracker(args: argparse.Namespace) -> int:
 
     try:
         result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
-    except (ValueError, ModelError) as error:
+    except (ValueError, ModelError, ImportError) as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2))
     return 0
@@ -128,7 +128,7 @@ def _landmarks(args: argparse.Namespace) -> int:
             if not args.json:
                 where = " ".join(f"{x:.1f},{y:.1f}" for x, y in points) if points else ""
                 print(f"frame {result.frame}: {'face' if points else 'no face'} {where}".rstrip())
-    except (CameraError, ModelError) as error:
+    except (CameraError, ModelError, ImportError) as error:
         raise CommandError(str(error)) from None
     if not frames:
         raise CommandError(f"no frames in {args.source!r}: expected an image or a video with at least one frame")

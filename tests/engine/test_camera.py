@@ -3,10 +3,12 @@ that goes away mid-session (a capture wrapper that stops delivering)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +16,7 @@ import pytest
 from engine.camera import Camera, CameraConfig, CameraError, CameraStatus, open_capture
 from tests.engine.face_fixtures import face_video  # noqa: F401 - a fixture
 
+ROOT = str(Path(__file__).resolve().parents[2])
 FAST = dict(watchdog_s=0.3, backoff_s=0.05, backoff_max_s=0.2)
 
 
@@ -229,3 +232,13 @@ def test_a_backend_that_raises_is_no_camera_and_is_retried(face_video):
         assert frame is not None and camera.status is CameraStatus.RUNNING
     finally:
         camera.stop()
+
+
+def test_a_broken_cv2_import_says_how_to_fix_it(tmp_path):
+    # A cv2 that fails to import as the GUI build does without libGL.
+    (tmp_path / "cv2").mkdir()
+    (tmp_path / "cv2" / "__init__.py").write_text("raise ImportError('libGL.so.1: cannot open shared object file')\n")
+    code = "from engine.camera import load_cv2\ntry:\n    load_cv2()\nexcept ImportError as e:\n    print(e)\n"
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert "libGL.so.1" in result.stdout and "pip install --force-reinstall --no-deps opencv-python-headless" in result.stdout
