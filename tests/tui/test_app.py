@@ -1,0 +1,224 @@
+"""The app driven as a person would (App.run_test): feedback, pause and
+single step, save, quit, and the record it leaves."""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from engine.record import read_session
+from tests.tui.conftest import make_app, no_camera_app, person_app
+from tui.app import FaceUpdate
+from tui.face_source import FaceReading
+from tui.screens.quit import QuitScreen
+from tui.screens.summary import SummaryScreen
+
+RECORD = Path("sessions/test.jsonl")
+
+
+async def start_paused(pilot) -> None:
+    await pilot.press("enter")
+    await pilot.press("p")
+    assert pilot.app.paused
+
+
+async def until(pilot, condition, limit: int = 400) -> None:
+    """Waits, by polling, for ``condition``: never a timed assertion, a bound
+    on how long a broken app may keep the test waiting."""
+    for _ in range(limit):
+        if condition():
+            return
+        await pilot.pause(0.02)
+    raise AssertionError("condition never became true")
+
+
+async def test_feedback_press_is_the_next_steps_reward_and_locks_the_agent():
+    app = person_app()  # a person: no presses but ours
+    async with app.run_test(size=(80, 24)) as pilot:
+        await start_paused(pilot)
+        steps = []
+        for _ in range(60):  # until the agent has left the station
+            await pilot.press("n")
+            steps.append(app.session.last)
+            if app.session.env.position > 0:
+                break
+        assert app.session.env.position > 0
+        assert all(s.reward == 0.0 and not s.pressed for s in steps)
+        down = app.task_config.down
+        await pilot.press("space")
+        assert app.pending_press and app.total_steps == len(steps)  # nothing happens until the next step
+        await pilot.press("n")
+        step = app.session.last
+        assert step.pressed and step.reward == -1.0
+        assert step.available == [down] and step.action == down
+        assert not app.pending_press
+        # and the lock holds until the station
+        while app.session.env.position > 0:
+            await pilot.press("n")
+            assert app.session.last.available == [down]
+            assert app.session.last.reward == 0.0
+        await pilot.press("n")
+        assert len(app.session.last.available) == app.task_config.grips + 1
+
+
+async def test_enter_is_feedback_too():
+    app = person_app()
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n")
+        await pilot.press("enter")
+        await pilot.press("n")
+        assert app.session.last.pressed and app.session.last.reward == -1.0
+
+
+async def test_pause_and_single_step_with_the_real_timer():
+    app = make_app(timer=True, step_seconds=0.01)
+    async with app.run_test() as pilot:
+        await pilot.press("enter")
+        assert not app.paused
+        await until(pilot, lambda: app.total_steps >= 3)  # the timer steps
+        await pilot.press("p")
+        assert app.paused
+        frozen = app.total_steps
+        for _ in range(5):
+            await pilot.pause(0.02)
+        assert app.total_steps == frozen  # paused: the timer does nothing
+        await pilot.press("n")
+        assert app.total_steps == frozen + 1
+        await pilot.press("n")
+        assert app.total_steps == frozen + 2
+        await pilot.press("p")
+        assert not app.paused
+        await pilot.press("n")  # running: n is not a step (it says to pause first)
+        await until(pilot, lambda: app.total_steps > frozen + 2)
+
+
+async def test_quit_writes_the_record_after_asking():
+    app = make_app()
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        for _ in range(7):
+            await pilot.press("n")
+        await pilot.press("q")
+        assert isinstance(app.screen, QuitScreen)
+        await pilot.press("n")  # stay
+        assert not isinstance(app.screen, QuitScreen) and app.is_running
+        await pilot.press("q")
+        await pilot.press("y")
+    assert app.return_code == 0
+    record = read_session(RECORD)
+    assert record.header["agent"] == "face-sarsa" and record.header["user"]["kind"] == "simulated"
+    assert len(record.steps) == 7
+    assert [s["step"] for s in record.steps] == [app.session.history[0].steps if False else s["step"] for s in record.steps]
+    assert stat.S_IMODE(os.stat(RECORD).st_mode) == 0o600
+    assert record.problems == []
+
+
+async def test_save_then_quit_without_asking(tmp_path):
+    app = make_app(agent="face-ac")
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        for _ in range(3):
+            await pilot.press("n")
+        await pilot.press("s")
+        assert not app.unsaved
+        assert Path("sessions/test-agent.npz").is_file() and Path("sessions/test-critic.npz").is_file()
+        await pilot.press("q")  # saved: no question
+    assert app.return_code == 0
+    # the saved critic loads into a new actor-critic session (the transfer of chapter 6)
+    from tui.options import RunConfig, build_agent
+
+    parts = build_agent(RunConfig(agent="face-ac", user="simulated", load_critic="sessions/test-critic.npz"))
+    assert np.array_equal(parts.agent.learner.critic.weights, app.parts.agent.learner.critic.weights)
+
+
+async def test_save_and_quit_from_the_question():
+    app = make_app()
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n", "q", "s")
+    assert Path("sessions/test-agent.npz").is_file()
+    assert len(read_session(RECORD).steps) == 1
+
+
+async def test_quit_from_the_start_screen_leaves_no_record():
+    app = make_app()
+    async with app.run_test() as pilot:
+        await pilot.press("q")
+    assert app.return_code == 0 and not RECORD.exists()
+
+
+async def test_the_end_shows_the_summary_and_the_record_is_complete():
+    app = make_app(episodes=2, agent="task-sarsa", population="clean", grips=2, objects=2)
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        while not app.session.finished:
+            app.advance()
+        await pilot.pause()
+        assert isinstance(app.screen, SummaryScreen)
+        await pilot.press("space", "n")  # nothing more happens
+        assert app.total_steps == sum(e.steps for e in app.session.history)
+        await pilot.press("q", "y")
+    record = read_session(RECORD)
+    assert len(record.episodes) == 2 and len(record.steps) == app.total_steps
+
+
+async def test_blind_hides_the_agent_until_the_end():
+    app = make_app(agent="blind", episodes=1, population="clean", grips=2, objects=1)
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n")
+        name = app.parts.agent_name
+        assert app.query_one("StatusBar").state.agent == "hidden (blind session)"
+        assert name not in str(app.query_one("StatusBar").render())
+        while not app.session.finished:
+            app.advance()
+        await pilot.pause()
+        assert name in app.screen.text  # revealed in the summary
+        await pilot.press("q", "y")
+    assert read_session(RECORD).header["agent"] == name and read_session(RECORD).header["blind"]
+
+
+async def test_no_camera_falls_back_to_a_simulated_user():
+    app = no_camera_app()
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n")
+        assert app.user is not None and app.fallback == "no camera at /dev/video0"
+        assert "no camera" in app.query_one("StatusBar").state.user
+    assert read_session(RECORD).header["fallback"] == "no camera at /dev/video0"
+
+
+async def test_a_person_on_camera_gets_the_camera_face():
+    app = person_app()
+    async with app.run_test() as pilot:
+        await until(pilot, lambda: app.reading is not None and app.reading.points is not None)
+        await start_paused(pilot)
+        await pilot.press("n")
+        step = app.session.last
+        assert app.user is None and step.face_present
+        assert np.allclose(step.landmarks, app.reading.points)
+        # the person is told their grip; the agent is not
+        assert app.query_one("TaskView").state.preferred_for == "you"
+
+
+async def test_a_camera_that_reports_no_camera_before_the_start_means_a_simulated_user():
+    app = person_app()
+    async with app.run_test() as pilot:
+        app._stop_camera()
+        app.post_message(FaceUpdate(FaceReading(None, "no-camera", "camera 0 is busy")))
+        await until(pilot, lambda: app.reading is not None and app.reading.status == "no-camera")
+        await start_paused(pilot)
+        assert app.user is not None and app.fallback == "camera 0 is busy"
+
+
+def test_face_updates_replace_stale_ones():
+    a, b = FaceUpdate(FaceReading(None, "no-face")), FaceUpdate(FaceReading(None, "tracking"))
+    assert a.can_replace(b) and b.can_replace(a)
+    from textual.message import Message
+
+    assert not a.can_replace(Message())

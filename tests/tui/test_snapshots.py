@@ -1,0 +1,83 @@
+"""What the screen looks like, at 80x24 and 120x40.
+
+Deterministic: fixed seeds, no timer (the test steps the agent), no wall
+clock or frame rates on screen, records under a fixed name in a temporary
+folder. Update with ``pytest tests/tui --snapshot-update`` and look at the
+SVGs before committing them.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.tui.conftest import make_app, no_camera_app
+
+SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40")]
+
+
+async def _steps(pilot, n: int) -> None:
+    app = pilot.app
+    await pilot.press("enter")  # start
+    await pilot.press("p")  # pause: from here on the test steps
+    for _ in range(n):
+        await pilot.press("n")
+    await pilot.pause()
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_start_screen(snap_compare, size):
+    assert snap_compare(make_app(), terminal_size=size)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_a_few_steps_in(snap_compare, size):
+    async def run_before(pilot):
+        await _steps(pilot, 12)
+
+    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_after_feedback(snap_compare, size):
+    async def run_before(pilot):
+        await _steps(pilot, 3)
+        app = pilot.app
+        for _ in range(40):  # to a moment away from the station, then press
+            if app.session.env.position > 0:
+                break
+            await pilot.press("n")
+        await pilot.press("space")
+        await pilot.press("n")
+        await pilot.pause()
+
+    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_help(snap_compare, size):
+    async def run_before(pilot):
+        await _steps(pilot, 2)
+        await pilot.press("question_mark")
+
+    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_no_camera(snap_compare, size):
+    async def run_before(pilot):
+        await _steps(pilot, 4)
+
+    assert snap_compare(no_camera_app(), terminal_size=size, run_before=run_before)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_end_of_session(snap_compare, size):
+    async def run_before(pilot):
+        await _steps(pilot, 0)
+        app = pilot.app
+        while not app.session.finished:
+            app.advance()
+        await pilot.pause()
+
+    app = make_app(episodes=2, agent="task-sarsa", population="clean", grips=2, objects=2)
+    assert snap_compare(app, terminal_size=size, run_before=run_before)

@@ -1,0 +1,553 @@
+"""``facevalue run``: a live face-valuing session in the terminal.
+
+One timer (``step_seconds``, 0.3 s as in the thesis) calls ``advance``,
+which drives the engine's one step loop (``engine.session.Session.tick``)
+and then updates the widgets that changed. A thread worker owns the camera
+and the tracker and posts the newest face as a message that replaces a
+stale queued one. A key press between two steps is the feedback for the
+next step.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+from rich.text import Text
+from textual import on, work
+from textual.app import App, ComposeResult, SystemCommand
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.screen import Screen
+from textual.widgets import Footer
+from textual.worker import get_current_worker
+
+from engine.session import Episode, Session, Step
+from tui import face_source as fs
+from tui.options import Parts, RunConfig, build_agent, header
+from tui.screens.help import HelpScreen
+from tui.screens.quit import QuitScreen
+from tui.screens.start import StartScreen
+from tui.screens.summary import SummaryScreen, summary_text
+from tui.widgets.episode_plot import EpisodePlot
+from tui.widgets.face_view import FaceView
+from tui.widgets.status_bar import StatusBar, StatusState
+from tui.widgets.task_view import TaskState, TaskView
+from tui.widgets.value_plot import ValuePlot
+
+_FACE_STATUS = {
+    fs.NO_FACE: ("no face in view", "yellow"),
+    fs.NO_CAMERA: ("no camera", "red"),
+    fs.OPENING: ("opening the camera…", "yellow"),
+    fs.RECONNECTING: ("camera lost: reconnecting", "red"),
+    fs.ENDED: ("the video ended", "yellow"),
+}
+
+
+class FaceUpdate(Message):
+    """The newest reading from the camera worker; a newer one replaces it in the queue."""
+
+    def __init__(self, reading: fs.FaceReading) -> None:
+        super().__init__()
+        self.reading = reading
+
+    def can_replace(self, message: Message) -> bool:
+        return isinstance(message, FaceUpdate)
+
+
+class FaceValueApp(App[int]):
+    """The app. ``face_source`` replaces the camera (tests, the bench);
+    ``timer=False`` leaves stepping to the caller (``advance``, or ``n``);
+    ``show_start=False`` starts the session at once."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "facevalue"
+    ENABLE_COMMAND_PALETTE = True
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
+
+    BINDINGS = [
+        Binding("space", "feedback", "Feedback"),
+        Binding("enter", "feedback", "Feedback", show=False),
+        Binding("p", "pause", "Pause"),
+        Binding("n", "single_step", "Step"),
+        Binding("s", "save", "Save agent"),
+        Binding("question_mark", "help", "Help", key_display="?"),
+        Binding("q", "quit_session", "Quit"),
+        Binding("ctrl+q,ctrl+c", "quit_session", "Quit", show=False, priority=True),
+    ]
+
+    def __init__(
+        self,
+        config: RunConfig,
+        *,
+        parts: Parts | None = None,
+        face_source: fs.FaceSource | None = None,
+        timer: bool = True,
+        show_start: bool = True,
+        record_name: str | None = None,
+        clock: Callable[[], float] = time.time,
+        show_timing: bool = True,
+        driver_class=None,
+    ) -> None:
+        super().__init__(driver_class=driver_class)
+        self.config = config
+        self.parts = parts or build_agent(config)
+        self.task_config = config.task
+        self.use_timer = timer
+        self.show_start = show_start
+        self.record_name = record_name
+        self.clock = clock
+        self.show_timing = show_timing
+        # who the user is: decided now for --user simulated or no camera,
+        # at the start for a webcam (its first readings may say there is none)
+        self.face_source: fs.FaceSource | None = None
+        self.fallback: str | None = None
+        if config.user == "webcam":
+            source = face_source or fs.open_face_source(config.camera)
+            if isinstance(source, fs.NoCamera):
+                self.fallback = source.detail
+            else:
+                self.face_source = source
+        elif face_source is not None:  # a simulated user, its face from a stand-in camera
+            self.face_source = face_source
+        self.session: Session | None = None
+        self.user = None
+        self.writer = None
+        self.record_path: Path | None = None
+        self.saved_path: Path | None = None
+        self.paused = True
+        self.unsaved = False
+        self.total_steps = 0
+        self.pending_press = False
+        self.reading: fs.FaceReading | None = None
+        self._preferences: dict[int, int] = {}
+        self._timer = None
+        self._last_face_draw = 0.0
+        self._summary: SummaryScreen | None = None
+        #: For the bench: ``step_timer(started, displayed, tick_seconds)`` after
+        #: every screen update that follows a step (perf_counter seconds).
+        self.step_timer: Callable[[float, float, float], None] | None = None
+        self._step_started: float | None = None
+        self._step_displayed: float | None = None
+        self._tick_seconds = 0.0
+        self._last_step_ms: float | None = None
+
+    # --- layout --------------------------------------------------------------
+
+    def compose(self) -> ComposeResult:
+        # The borders belong to the boxes, so a widget's update repaints its
+        # content only (what goes over the wire at every step).
+        with Horizontal(id="top"):
+            with Vertical(id="task-box", classes="box"):
+                yield TaskView(id="task")
+            with Vertical(id="face-box", classes="box"):
+                yield FaceView(id="face")
+        with Horizontal(id="plots"):
+            with Vertical(id="values-box", classes="box"):
+                yield ValuePlot(id="values")
+            with Vertical(id="episodes-box", classes="box"):
+                yield EpisodePlot(self.config.episodes, self.task_config.perfect_steps, id="episodes")
+        yield StatusBar(id="status")
+        yield Footer()
+
+    @property
+    def agent_label(self) -> str:
+        return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
+
+    @property
+    def task_label(self) -> str:
+        objects = "a new object each episode" if self.task_config.infinite else f"{self.task_config.objects} objects"
+        return f"{self.task_config.grips} grips, {objects}"
+
+    def user_label(self, short: bool = False) -> str:
+        if short:
+            if self.user is None and self.session is not None or (self.session is None and self.config.user == "webcam" and not self.fallback):
+                return "you, on camera" if self.face_source is not None else "you"
+            return "simulated user (no camera)" if self.fallback else "simulated user"
+        if self.session is not None:
+            if self.user is None:
+                return f"you, on {self.config.camera if isinstance(self.config.camera, str) else 'camera ' + str(self.config.camera)}"
+            if self.fallback:
+                return f"a simulated user: {self.fallback}"
+            return "a simulated user"
+        if self.config.user == "simulated":
+            return "a simulated user (--user simulated)"
+        if self.fallback:
+            return f"a simulated user: {self.fallback}"
+        return f"you, on {self.face_source.describe}"
+
+    def on_mount(self) -> None:
+        self.query_one("#task-box").border_title = f"task · {self.task_label}"
+        self.query_one("#face-box").border_title = "face"
+        self.query_one("#values-box").border_title = ValuePlot.TITLE
+        self.query_one("#episodes-box").border_title = f"steps per episode [green]─ {self.task_config.perfect_steps}[/]"
+        if self.face_source is not None:
+            self._watch_camera()
+        if self.use_timer:
+            self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
+        self._show_idle()
+        if self.show_start:
+            self.push_screen(StartScreen(self.agent_label, self.task_label, self.user_label(), self.config.episodes),
+                             self._started)
+        else:
+            self.begin()
+            self.resume()
+
+    def _started(self, start: bool | None) -> None:
+        if not start:
+            self.exit(0)
+            return
+        self.begin()
+        self.resume()
+
+    # --- the session ---------------------------------------------------------
+
+    def _person_preference(self, obj: int) -> int:
+        """A person's grip for each object: drawn at random from the seed, and
+        shown to the person only."""
+        if obj not in self._preferences:
+            self._preferences[obj] = int(self.parts.rng.integers(self.task_config.grips))
+        return self._preferences[obj]
+
+    def begin(self) -> None:
+        """Builds the session: a person on camera, or a simulated user."""
+        from engine.record import SessionWriter
+        from engine.users import make_user
+
+        c = self.config
+        if self.config.user == "webcam" and self.fallback is None and self.reading is not None \
+                and self.reading.status == fs.NO_CAMERA:
+            self.fallback = self.reading.detail or "no camera"
+            self._stop_camera()
+        person = c.user == "webcam" and self.fallback is None
+        if person:
+            self.user, preference, kind, name = None, self._person_preference, "person", None
+        else:
+            self.user = make_user(c.population, 0, c.seed)
+            preference, kind, name = None, "simulated", self.user.name
+        if c.record:
+            head = header(c, self.parts, kind, name)
+            head["camera"] = str(c.camera) if c.user == "webcam" else None
+            head["fallback"] = self.fallback
+            name_ = self.record_name
+            if name_ is None and self.parts.blind:  # the file name must not give the agent away
+                name_ = f"{time.strftime('%Y%m%d-%H%M%S')}-blind-{np.random.default_rng().integers(1 << 24):06x}.jsonl"
+            self.writer = SessionWriter(c.sessions_dir, head, name=name_)
+            self.record_path = self.writer.path
+        self.session = Session(self.task_config, self.parts.agent, self.user, episodes=c.episodes, seed=c.seed,
+                               preference=preference, on_step=self._record_step, on_episode=self._on_episode,
+                               clock=self.clock)
+        self._show_idle()
+
+    def _record_step(self, step: Step) -> None:
+        if self.writer is not None:
+            try:
+                self.writer.write_step(step)
+            except OSError as error:
+                self._record_failed(error)
+
+    def _on_episode(self, episode: Episode) -> None:
+        if self.writer is not None:
+            try:
+                self.writer.write_episode(episode)
+            except OSError as error:
+                self._record_failed(error)
+        self.query_one(EpisodePlot).add(episode.steps)
+
+    def _record_failed(self, error: OSError) -> None:
+        self.notify(f"recording stopped: {error}", severity="error", timeout=10)
+        self.writer = None
+
+    def _on_timer(self) -> None:
+        if not self.paused:
+            self.advance()
+        elif self.face_source is not None:
+            self._draw_live_face()
+
+    def advance(self) -> Step | None:
+        """One agent step: the engine's tick, then the widgets. Returns the step."""
+        session = self.session
+        if session is None or session.finished:
+            return None
+        started = time.perf_counter()
+        if self._step_started is not None and self._step_displayed is not None:
+            self._last_step_ms = (self._step_displayed - self._step_started) * 1000.0
+        self._step_started, self._step_displayed = None, None
+        pressed, self.pending_press = self.pending_press, False
+        face = None
+        if self.face_source is not None and self.reading is not None and self.reading.points is not None:
+            face = self.reading.points
+        step = session.tick(face=face, pressed=pressed)
+        self.total_steps += 1
+        self.unsaved = True
+        self.query_one(ValuePlot).add(self.total_steps, step.value, step.td_error, step.pressed)
+        self._show(step)
+        self._step_started = started
+        self._tick_seconds = time.perf_counter() - started
+        if session.finished:
+            self._finish()
+        return step
+
+    def _finish(self) -> None:
+        self.pause()
+        if self.writer is not None:
+            self.writer.close()
+        self._summary = SummaryScreen(self._summary_text())
+        self.push_screen(self._summary)
+
+    def _summary_text(self) -> str:
+        return summary_text(self.parts.agent_name, self.parts.blind, self.session.history,
+                            self.task_config.perfect_steps, self._shown_path(self.record_path),
+                            self._shown_path(self.saved_path))
+
+    # --- drawing -------------------------------------------------------------
+
+    def _shown_path(self, path: Path | None) -> str | None:
+        if path is None:
+            return None
+        try:
+            return str(path.resolve().relative_to(Path.cwd()))
+        except ValueError:
+            return str(path)
+
+    def _task_state(self, step: Step | None) -> TaskState:
+        env = self.session.env if self.session is not None else None
+        c = self.task_config
+        preferred, who = None, "you"
+        if env is not None and env.episode >= 0:
+            preferred = env.preferred_grip()
+            who = "you" if self.user is None else "simulated user"
+        event = ""
+        if step is not None:
+            if step.terminated:
+                event = "grasp"
+            elif step.pressed:
+                event = "feedback"
+        return TaskState(
+            episode=(env.episode + 1) if env is not None and env.episode >= 0 else 0,
+            episodes=self.config.episodes,
+            step=env.steps if env is not None else 0,
+            presses=env.presses if env is not None else 0,
+            grips=c.grips, track_length=c.track_length,
+            grip=env.grip if env is not None else 0,
+            position=env.position if env is not None else 0,
+            object=env.object if env is not None else 0,
+            infinite=c.infinite,
+            locked=bool(env.locked) if env is not None else False,
+            last_action=step.action_name if step is not None else None,
+            preferred=preferred, preferred_for=who, event=event,
+            pending=self.pending_press, paused=self.paused and self.session is not None,
+        )
+
+    def _status_state(self) -> StatusState:
+        if self.record_path is not None:
+            record = f"recording {self._shown_path(self.record_path)}"
+        elif self.config.record:
+            record = f"records to {self.config.sessions_dir}/"
+        else:
+            record = "not recording (--no-record)"
+        return StatusState(running=not self.paused, agent=self.agent_label, user=self.user_label(short=True),
+                           record=record,
+                           saved=self.saved_path is not None and not self.unsaved)
+
+    def _face_status(self) -> Text:
+        if self.face_source is None:
+            if self.fallback:
+                return Text.assemble(("no camera\n", "bold red"), ("simulated face", "dim"))
+            return Text("simulated face", style="dim")
+        r = self.reading
+        if r is None:
+            return Text("opening the camera…", style="yellow")
+        if r.status == fs.TRACKING:
+            if not self.show_timing:
+                return Text("tracking", style="green")
+            return Text(f"tracking {r.fps:.0f} fps\n{r.latency_ms:.0f} ms behind", style="green")
+        text, style = _FACE_STATUS.get(r.status, (r.status, "yellow"))
+        return Text(text, style=style)
+
+    def _show(self, step: Step | None) -> None:
+        self.query_one(TaskView).show(self._task_state(step))
+        self.query_one(StatusBar).show(self._status_state())
+        if step is not None:
+            points = step.landmarks if step.face_present else None
+            self.query_one(FaceView).show(points, self._face_status())
+
+    def _show_idle(self) -> None:
+        """Redraws after something other than a step (pause, a press, a save)."""
+        step = self.session.last if self.session is not None else None
+        task = self._task_state(None)
+        if step is not None:
+            task = self._task_state(step)
+        self.query_one(TaskView).show(task)
+        self.query_one(StatusBar).show(self._status_state())
+        if step is None:
+            self.query_one(FaceView).show(None, self._face_status())
+
+    def _draw_live_face(self) -> None:
+        """While paused or before the start: the camera's face, at most once a step."""
+        now = time.monotonic()
+        if now - self._last_face_draw < self.config.step_seconds:
+            return
+        self._last_face_draw = now
+        r = self.reading
+        self.query_one(FaceView).show(None if r is None else r.points, self._face_status())
+
+    def post_display_hook(self) -> None:
+        if self._step_started is not None:
+            self._step_displayed = time.perf_counter()
+            if self.step_timer is not None:
+                self.step_timer(self._step_started, self._step_displayed, self._tick_seconds)
+
+    # --- the camera ----------------------------------------------------------
+
+    @work(thread=True, exclusive=True, exit_on_error=False, group="camera")
+    def _watch_camera(self) -> None:
+        worker = get_current_worker()
+        source = self.face_source
+        try:
+            source.open()
+            while not worker.is_cancelled:
+                reading = source.read(timeout=0.5)
+                if worker.is_cancelled:
+                    break
+                self.post_message(FaceUpdate(reading))
+        finally:
+            source.close()
+
+    @on(FaceUpdate)
+    def _face_update(self, message: FaceUpdate) -> None:
+        first_no_camera = message.reading.status == fs.NO_CAMERA and (
+            self.reading is None or self.reading.status != fs.NO_CAMERA)
+        self.reading = message.reading
+        if self.session is None and first_no_camera and self.config.user == "webcam":
+            # before the start: say now that a simulated user will take over
+            screen = self.screen
+            if isinstance(screen, StartScreen):
+                screen.set_user(f"a simulated user: {message.reading.detail or 'no camera'}")
+        if self.paused or self.session is None:
+            self._draw_live_face()
+
+    def _stop_camera(self) -> None:
+        source, self.face_source = self.face_source, None
+        self.workers.cancel_group(self, "camera")
+        if source is not None:
+            source.close()
+
+    # --- actions -------------------------------------------------------------
+
+    def pause(self) -> None:
+        self.paused = True
+        if self._timer is not None:
+            self._timer.pause()
+        self._show_idle()
+
+    def resume(self) -> None:
+        if self.session is None or self.session.finished:
+            return
+        self.paused = False
+        if self._timer is not None:
+            self._timer.resume()
+        self._show_idle()
+
+    def action_feedback(self) -> None:
+        if self.session is None or self.session.finished:
+            return
+        self.pending_press = True
+        self._show_idle()
+
+    def action_pause(self) -> None:
+        if self.session is None or self.session.finished:
+            return
+        if self.paused:
+            self.resume()
+        else:
+            self.pause()
+
+    def action_single_step(self) -> None:
+        if self.session is None or self.session.finished:
+            return
+        if not self.paused:
+            self.notify("'n' steps once while paused: press p to pause first", timeout=3)
+            return
+        self.advance()
+        if not self.session.finished:
+            self._show_idle()
+
+    def action_save(self) -> None:
+        from engine.agents.actor_critic import ActorCriticAgent
+        from engine.agents.io import save_agent, save_critic
+
+        if self.session is None:
+            return
+        learner = self.parts.agent.learner
+        if self.record_path is not None:
+            base = self.record_path.with_suffix("")
+        else:
+            Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
+            base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
+        extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
+                 "record": None if self.record_path is None else str(self.record_path)}
+        try:
+            path = save_agent(f"{base}-agent.npz", learner, extra)
+            message = f"agent saved to {self._shown_path(path)}"
+            if isinstance(learner, ActorCriticAgent):
+                critic = save_critic(f"{base}-critic.npz", learner, extra)
+                message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
+        except OSError as error:
+            self.notify(f"could not save the agent: {error}", severity="error", timeout=10)
+            return
+        self.saved_path = path
+        self.unsaved = False
+        self.notify(message, timeout=6)
+        self._show_idle()
+        if self._summary is not None and self.screen is self._summary:
+            self._summary.update(self._summary_text())
+
+    def action_help(self) -> None:
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(HelpScreen())
+
+    def action_quit_session(self) -> None:
+        if isinstance(self.screen, QuitScreen):
+            return
+        if self.unsaved and self.total_steps > 0:
+            was_paused = self.paused
+            self.pause()
+
+            def chosen(choice: str | None) -> None:
+                if choice == "save":
+                    self.action_save()
+                    if not self.unsaved:
+                        self.shutdown()
+                elif choice == "quit":
+                    self.shutdown()
+                elif not was_paused:
+                    self.resume()
+
+            self.push_screen(QuitScreen(self._shown_path(self.record_path)), chosen)
+        else:
+            self.shutdown()
+
+    def shutdown(self) -> None:
+        """Closes the record and the camera, then exits."""
+        if self.writer is not None:
+            self.writer.close()
+        self._stop_camera()
+        self.exit(0)
+
+    def on_unmount(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        self._stop_camera()
+
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        yield SystemCommand("Feedback", "Tell the agent 'no, not that' (space)", self.action_feedback)
+        yield SystemCommand("Pause / resume", "Stop or restart the agent's steps (p)", self.action_pause)
+        yield SystemCommand("Single step", "One agent step while paused (n)", self.action_single_step)
+        yield SystemCommand("Save agent", "Save the agent's weights (s)", self.action_save)
+        yield SystemCommand("Help", "Keys and what the screen shows (?)", self.action_help)
+        yield SystemCommand("Quit", "End the session (q)", self.action_quit_session)
+        yield from super().get_system_commands(screen)

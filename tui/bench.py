@@ -1,0 +1,136 @@
+"""``facevalue bench tui``: the app's speed and what it sends to the terminal.
+
+The app runs for real (its own 0.3 s timer, its camera worker fed by a
+stand-in camera at 30 fps, a simulated user, a session record in a
+temporary folder) on a driver that is a terminal in every respect but one:
+what the app writes is counted, not shown. Reported:
+
+- ``step_ms``: from the start of an agent step (the timer firing) to the end
+  of the last screen update it caused: the engine's tick, the widget
+  updates, the plots' rebuild, the compositor and the write;
+- ``tick_ms``: the synchronous part alone (tick plus widget updates);
+- ``loop_block_ms``: how late a 10 ms probe timer fired: the longest the
+  event loop was kept busy;
+- ``bytes_per_second`` written to the terminal while stepping, and per step.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import platform
+import tempfile
+import time
+
+import numpy as np
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 120x40") from None
+    if width < 40 or height < 12:
+        raise ValueError(f"--size {text}: expected at least 40x12")
+    return width, height
+
+
+def _stand_in_faces(seed: int, n: int = 90):
+    from engine.users import make_user
+    from engine.users.face import head_pose
+
+    rng = np.random.default_rng(seed)
+    neutral = make_user("clean", 1, seed).neutral
+    faces = [head_pose(neutral, (320 + rng.normal(0, 2), 240 + rng.normal(0, 2)), 60.0, rng.normal(0, 0.01))
+             + rng.normal(0, 0.8, (68, 2)) for _ in range(n)]
+    return lambda i: faces[i % n]
+
+
+def _summary(values: list[float]) -> dict:
+    a = np.asarray(values, dtype=float) * 1000.0
+    return {"median": round(float(np.median(a)), 3), "p95": round(float(np.percentile(a, 95)), 3),
+            "max": round(float(a.max()), 3)}
+
+
+def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int] = (120, 40),
+              agent: str = "face-sarsa", seed: int = 0, warmup: int = 5,
+              color_system: str = "truecolor") -> dict:
+    if steps < 10:
+        raise ValueError(f"--steps {steps}: expected at least 10")
+    # The colour system decides how long each escape sequence is; fix it
+    # before Textual reads it (truecolor: the most bytes).
+    os.environ["TEXTUAL_COLOR_SYSTEM"] = color_system
+    from textual.drivers.headless_driver import HeadlessDriver
+
+    from tui.app import FaceValueApp
+    from tui.face_source import StandInCamera
+    from tui.options import RunConfig
+
+    class CountingDriver(HeadlessDriver):
+        """A terminal that counts what it is sent."""
+
+        written = 0
+
+        @property
+        def is_headless(self) -> bool:
+            return False
+
+        def write(self, data: str) -> None:
+            CountingDriver.written += len(data.encode("utf-8"))
+
+    with tempfile.TemporaryDirectory() as sessions:
+        config = RunConfig(user="simulated", agent=agent, episodes=100_000, seed=seed,
+                           step_seconds=step_seconds, sessions_dir=sessions)
+        camera = StandInCamera(_stand_in_faces(seed), fps=30.0)
+        app = FaceValueApp(config, face_source=camera, show_start=False, driver_class=CountingDriver)
+        shown: dict[float, float] = {}
+        ticks: list[float] = []
+        app.step_timer = lambda started, displayed, tick: (shown.__setitem__(started, displayed), ticks.append(tick))
+        lags: list[float] = []
+        window: dict[str, float] = {}
+
+        async def pilot(p) -> None:
+            expected = [time.perf_counter() + 0.01]
+
+            def probe() -> None:
+                now = time.perf_counter()
+                lags.append(max(0.0, now - expected[0]))
+                expected[0] = now + 0.01
+
+            app.set_interval(0.01, probe)
+            while app.total_steps < warmup:
+                await asyncio.sleep(0.02)
+            window["bytes0"], window["t0"] = CountingDriver.written, time.perf_counter()
+            lags.clear()
+            shown.clear()
+            ticks.clear()
+            while app.total_steps < warmup + steps:
+                await asyncio.sleep(0.02)
+            await asyncio.sleep(step_seconds / 2)  # let the last step reach the screen
+            window["bytes1"], window["t1"] = CountingDriver.written, time.perf_counter()
+            window["frames"] = camera._index
+            app.exit(0)
+
+        started = time.perf_counter()
+        app.run(size=size, auto_pilot=pilot)
+        wall = time.perf_counter() - started
+    step_times = [displayed - start for start, displayed in shown.items()]
+    elapsed = window["t1"] - window["t0"]
+    sent = window["bytes1"] - window["bytes0"]
+    return {
+        "steps": len(step_times),
+        "agent": agent,
+        "size": f"{size[0]}x{size[1]}",
+        "step_seconds": step_seconds,
+        "color_system": color_system,
+        "step_ms": _summary(step_times),
+        "tick_ms": _summary(ticks),
+        "loop_block_ms": _summary(lags),
+        "bytes_per_second": round(sent / elapsed),
+        "bytes_per_step": round(sent / max(len(step_times), 1)),
+        "camera_frames_posted": window["frames"],
+        "targets": {"step_ms_p95": 30, "bytes_per_second": 20_000},
+        "wall_seconds": round(wall, 1),
+        "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
+                    "python": platform.python_version()},
+    }

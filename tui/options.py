@@ -1,0 +1,134 @@
+"""What ``facevalue run`` was asked for, checked, and the parts built from it.
+
+Everything that can be wrong with the options is found here, before the
+app takes over the terminal, and raised as a one-line ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from engine.agents import AGENT_NAMES, Agent, make_agent
+from engine.task import TaskConfig
+
+USERS = ("webcam", "simulated")
+AGENTS = AGENT_NAMES + ("blind",)
+POPULATIONS = ("default", "clean")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The settings of one live session (``facevalue run``'s options)."""
+
+    user: str = "webcam"
+    agent: str = "face-sarsa"
+    grips: int = 4
+    #: ``None``: a new object every episode (``--infinite``).
+    objects: int | None = 4
+    episodes: int = 15
+    seed: int = 0
+    load_agent: str | None = None
+    load_critic: str | None = None
+    camera: int | str = 0
+    #: The thesis' 0.3 s between agent steps.
+    step_seconds: float = 0.3
+    record: bool = True
+    sessions_dir: str = "sessions"
+    #: The simulated users' population (``engine.users``).
+    population: str = "default"
+
+    def __post_init__(self) -> None:
+        if self.user not in USERS:
+            raise ValueError(f"unknown user {self.user!r}: expected one of {', '.join(USERS)}")
+        if self.agent not in AGENTS:
+            raise ValueError(f"unknown agent {self.agent!r}: expected one of {', '.join(AGENTS)}")
+        if self.population not in POPULATIONS:
+            raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
+        if not 1 <= self.grips <= 9:
+            raise ValueError(f"--grips {self.grips}: expected 1 to 9 (one digit per grip on screen)")
+        if self.objects is not None and self.objects < 1:
+            raise ValueError(f"--objects {self.objects}: expected at least 1 (or --infinite)")
+        if self.episodes < 1:
+            raise ValueError(f"--episodes {self.episodes}: expected at least 1")
+        if not 0.01 <= self.step_seconds <= 10:
+            raise ValueError(f"--step-seconds {self.step_seconds}: expected 0.01 to 10 (the thesis used 0.3)")
+        if self.seed < 0:
+            raise ValueError(f"--seed {self.seed}: expected 0 or more")
+        for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
+            if path is not None and not Path(path).is_file():
+                raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
+        if self.load_critic is not None and self.agent not in ("face-ac", "task-ac", "blind"):
+            raise ValueError(f"--load-critic needs an actor-critic agent (face-ac or task-ac), not {self.agent}")
+        sessions = Path(self.sessions_dir)
+        if sessions.exists() and not sessions.is_dir():
+            raise ValueError(f"--sessions-dir {self.sessions_dir}: is a file; expected a folder")
+
+    @property
+    def task(self) -> TaskConfig:
+        return TaskConfig(grips=self.grips, objects=self.objects)
+
+
+def parse_camera(text: str) -> int | str:
+    """``--camera``: a device index (0, 1, ...) or a video file or image folder."""
+    text = text.strip()
+    if text.lstrip("-").isdigit():
+        index = int(text)
+        if index < 0:
+            raise ValueError(f"--camera {text}: expected a device index 0, 1, ... or a video file")
+        return index
+    if not Path(text).expanduser().exists():
+        raise ValueError(f"--camera {text}: no such device index, video file or image folder")
+    return str(Path(text).expanduser())
+
+
+@dataclass
+class Parts:
+    """What the app runs: the agent (its real name hidden when blind) and
+    the random streams of the session."""
+
+    agent: Agent
+    agent_name: str
+    blind: bool
+    rng: np.random.Generator
+    loaded: dict = field(default_factory=dict)
+
+
+def build_agent(config: RunConfig) -> Parts:
+    """The agent, with any saved weights loaded. Blind picks one at random
+    from the seed (the person never sees which until the end)."""
+    from engine.agents.io import load_agent, load_critic
+
+    seeds = np.random.SeedSequence(config.seed).spawn(3)
+    pick, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
+    name = config.agent
+    if name == "blind":
+        name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
+        if config.load_critic is not None and not name.endswith("-ac"):
+            # a critic was asked for: blind then chooses among those that have one
+            name = ("face-ac", "task-ac")[int(pick.integers(2))]
+    agent = make_agent(name, config.task, agent_ss)
+    loaded = {}
+    if config.load_agent:
+        loaded["agent"] = load_agent(config.load_agent, agent.learner)
+    if config.load_critic:
+        loaded["critic"] = load_critic(config.load_critic, agent.learner)
+    return Parts(agent=agent, agent_name=name, blind=config.agent == "blind", rng=app_ss, loaded=loaded)
+
+
+def header(config: RunConfig, parts: Parts, user: str, user_name: str | None) -> dict:
+    """The session record's header."""
+    return {
+        "agent": parts.agent_name,
+        "blind": parts.blind,
+        "app": "facevalue run",
+        "config": dataclasses.asdict(config),
+        "task": dataclasses.asdict(config.task),
+        "seed": config.seed,
+        "episodes": config.episodes,
+        "user": {"kind": user, "name": user_name, "population": config.population if user == "simulated" else None},
+        "step_seconds": config.step_seconds,
+    }

@@ -1,0 +1,1 @@
+"""The app's screens: start, help, quit confirmation, end-of-session summary."""

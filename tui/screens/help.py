@@ -1,0 +1,49 @@
+"""What the keys do and what the screen shows."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Static
+
+HELP = """\
+[b]facevalue: teach a machine with your face[/b]        [dim]any key: back[/dim]
+
+The agent carries a grip from the station [b]⌂[/b] to the object [b]◆[/b],
+ten steps away. At the station it must pick the grip [i]you[/i] want
+for that object, which it cannot see. It learns from your
+feedback, and from your face, which it watches all along.
+
+[b]Keys[/b]
+  [b]space[/b], [b]enter[/b]  "no, not that": −1 to the agent, which must go
+                back to the station; counts at the next step
+  [b]p[/b]             pause / resume
+  [b]n[/b]             one step while paused
+  [b]s[/b]             save the agent (and an actor-critic's critic)
+  [b]?[/b]             this help     [b]ctrl+p[/b]  all commands
+  [b]q[/b]             quit (asks first if the agent is unsaved)
+
+[b]On screen[/b]
+  task   the agent ▶ with its grip number; red ◀ after feedback
+  face   the 68 points the agent sees, and the camera's state
+  value  what the agent expects (it learns to predict your
+         presses), its TD error (surprise), ✖ where you pressed
+  steps  steps per finished episode; a perfect agent takes 11\
+"""
+
+
+class HelpScreen(ModalScreen[None]):
+    BINDINGS = [Binding("escape,question_mark,q,enter,space", "dismiss_help", "Back", show=False)]
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="help-box", classes="dialog"):
+            yield Static(HELP, id="help-text")
+
+    def action_dismiss_help(self) -> None:
+        self.dismiss(None)
+
+    def on_key(self, event) -> None:
+        event.stop()
+        self.dismiss(None)

@@ -1,0 +1,95 @@
+"""The face as the agent gets it: the 68 points drawn in braille, and the
+sensor's status (no camera / no face / tracking at N fps), so a person
+working over SSH can tell the camera is alive."""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.text import Text
+from textual.geometry import Size
+from textual.widget import Widget
+
+from tui.widgets.changed_lines import ChangedLines
+
+# (start, end, closed) runs of the iBUG 68 layout, drawn as outlines.
+_RUNS = ((0, 17, False), (17, 22, False), (22, 27, False), (27, 31, False), (31, 36, False),
+         (36, 42, True), (42, 48, True), (48, 60, True), (60, 68, True))
+# braille dot bits, indexed [row][column] within a 2×4 cell
+_BITS = ((0x01, 0x08), (0x02, 0x10), (0x04, 0x20), (0x40, 0x80))
+
+
+def braille(points: np.ndarray, width: int, height: int) -> list[str]:
+    """``points`` (68, 2) drawn as outlines into ``height`` lines of ``width``
+    braille cells, fitted to the box with the face's aspect kept."""
+    dots_w, dots_h = 2 * width, 4 * height
+    grid = np.zeros((dots_h, dots_w), dtype=bool)
+    pts = np.asarray(points, dtype=float)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.maximum(hi - lo, 1e-9)
+    scale = min((dots_w - 1) / span[0], (dots_h - 1) / span[1])
+    offset = (np.array([dots_w - 1, dots_h - 1]) - span * scale) / 2
+    xy = (pts - lo) * scale + offset
+    segments = []
+    for start, end, closed in _RUNS:
+        run = xy[start:end]
+        segments.append(run)
+        pairs = list(zip(run[:-1], run[1:])) + ([(run[-1], run[0])] if closed else [])
+        for a, b in pairs:
+            n = int(max(abs(b - a))) + 1
+            t = np.linspace(0.0, 1.0, n + 1)[:, None]
+            segments.append(a + t * (b - a))
+    every = np.rint(np.concatenate(segments)).astype(int)
+    every[:, 0] = every[:, 0].clip(0, dots_w - 1)
+    every[:, 1] = every[:, 1].clip(0, dots_h - 1)
+    grid[every[:, 1], every[:, 0]] = True
+    lines = []
+    for row in range(height):
+        chars = []
+        for col in range(width):
+            code = 0x2800
+            cell = grid[4 * row: 4 * row + 4, 2 * col: 2 * col + 2]
+            for r in range(4):
+                for c in range(2):
+                    if cell[r, c]:
+                        code |= _BITS[r][c]
+            chars.append(chr(code) if code != 0x2800 else " ")
+        lines.append("".join(chars))
+    return lines
+
+
+class FaceView(ChangedLines, Widget):
+    """``show(points, status)``: the face (or why there is none) and a status line."""
+
+    DEFAULT_CSS = """
+    FaceView { width: 26; height: 1fr; }
+    """
+
+    def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
+        super().__init__(id=id)
+        self.points: np.ndarray | None = None
+        self.status = Text("no face yet", style="dim")
+
+    def show(self, points: np.ndarray | None, status: Text) -> None:
+        same_points = (points is None and self.points is None) or (
+            points is not None and self.points is not None and np.array_equal(points, self.points))
+        if same_points and status == self.status:
+            return
+        self.points = None if points is None else np.array(points, dtype=float)
+        self.status = status
+        self.update_lines()
+
+    def build_text(self, size: Size) -> Text:
+        width, height = size.width, size.height
+        face_rows = max(height - 3, 1)
+        out = Text(no_wrap=True, overflow="ellipsis")
+        if self.points is None:
+            blank = (face_rows - 1) // 2
+            out.append("\n" * blank)
+            out.append("(no face)".center(width), style="dim")
+            out.append("\n" * (face_rows - blank))
+        else:
+            for line in braille(self.points, max(width, 2), face_rows):
+                out.append(line + "\n", style="green")
+        out.append("\n")
+        out.append_text(self.status)
+        return out
