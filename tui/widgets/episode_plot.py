@@ -35,8 +35,10 @@ class EpisodePlot(ChangedLines, PlotextPlot):
             plt.bar(list(range(1, len(self.steps) + 1)), self.steps, color="blue", width=0.6)
         plt.hline(self.perfect, color="green")
         plt.xlim(0.4, n + 0.6)
-        top = max([self.perfect * 2, *self.steps]) * 1.1
-        plt.ylim(0, top)
+        top = max([self.perfect * 2, *self.steps])
+        plt.ylim(0, top * 1.05)
+        step = next(s for s in (5, 10, 20, 50, 100, 200, 500, 1000) if top / s <= 4)
+        plt.yticks(list(range(0, top + 1, step)))
         ticks = list(range(1, n + 1)) if n <= 15 else list(range(1, n + 1, max(1, n // 8)))
         plt.xticks(ticks)
         plt.xlabel("episode")

@@ -59,7 +59,9 @@ class ValuePlot(ChangedLines, PlotextPlot):
             low = min(min(self.values), min(self.td_errors), -1.0)
             high = max(max(self.values), max(self.td_errors), 0.2)
             plt.ylim(low, high)
-            plt.xlim(xs[0], max(xs[0] + 10, xs[-1]))
+            right = max(xs[0] + 10, xs[-1])
+            plt.xlim(xs[0], right)
+            plt.xticks(_ticks(xs[0], right, 5))
         self.update_lines()
 
     def build_text(self, size: Size) -> Text:
@@ -68,3 +70,11 @@ class ValuePlot(ChangedLines, PlotextPlot):
         plt._set_size(size.width, size.height)  # as PlotextPlot.render does (textual-plotext#5)
         plt.theme(self._get_plotext_theme_name(self.app.theme))
         return Text.from_ansi(plt.build(), no_wrap=True)
+
+
+def _ticks(low: int, high: int, n: int) -> list[int]:
+    """About ``n`` whole-number ticks from ``low`` to ``high`` at a round step."""
+    span = max(high - low, 1)
+    step = next(s for s in (1, 2, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10**9) if span / s <= n)
+    first = -(-low // step) * step
+    return list(range(first, high + 1, step))

@@ -1,0 +1,148 @@
+"""``facevalue run`` in a real pseudo-terminal, as a person starts it: the
+first screen, a few steps, quit; and a dropped connection (SIGHUP) leaves a
+readable record."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import pty
+import re
+import select
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+import pytest
+
+from engine.record import read_session
+
+ANSI = re.compile(r"\x1b\[[0-9;?<>=]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]|\x1b\][^\x07]*\x07")
+
+
+class Terminal:
+    def __init__(self, args: list[str], cwd: Path, size=(80, 24)) -> None:
+        self.master, slave = pty.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", size[1], size[0], 0, 0))
+        env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": str(size[0]), "LINES": str(size[1])}
+        self.process = subprocess.Popen([sys.executable, "-m", "tui.cli", *args], stdin=slave, stdout=slave,
+                                        stderr=slave, cwd=cwd, env=env, start_new_session=True)
+        os.close(slave)
+        self.seen = ""
+
+    def read_until(self, text: str, limit: float = 60.0) -> str:
+        """Reads until ``text`` appears on screen (escape codes removed). The
+        limit only bounds how long a broken app keeps the test waiting."""
+        deadline = time.monotonic() + limit
+        raw = ""
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.master], [], [], 0.1)
+            if ready:
+                try:
+                    raw += os.read(self.master, 65536).decode("utf-8", "replace")
+                except OSError:
+                    break
+                self.seen = ANSI.sub("", raw)
+                if text in self.seen:
+                    return self.seen
+            elif self.process.poll() is not None:
+                break
+        raise AssertionError(f"{text!r} never appeared; the screen showed: {self.seen[-800:]!r}")
+
+    def send(self, keys: str) -> None:
+        os.write(self.master, keys.encode())
+
+    def wait(self, limit: float = 30.0) -> int:
+        try:
+            return self.process.wait(timeout=limit)
+        finally:
+            os.close(self.master)
+
+
+@pytest.fixture
+def terminal(tmp_path):
+    made = []
+
+    def start(*args: str) -> Terminal:
+        t = Terminal(list(args), tmp_path)
+        made.append(t)
+        return t
+
+    yield start
+    for t in made:
+        if t.process.poll() is None:
+            t.process.kill()
+            t.process.wait()
+
+
+def test_a_new_user_starts_watches_and_quits(terminal, tmp_path):
+    t = terminal("run", "--step-seconds", "0.05", "--camera", "99")  # no /dev/video99: no camera
+    t.read_until("an agent learns what you want from your face")
+    assert "no camera at /dev/video99" in t.seen  # the screen says who the user is
+    t.send("\r")
+    t.read_until("Episode 1/15")
+    t.send(" ")  # feedback on top of the simulated user
+    t.read_until("feedback")
+    t.send("q")
+    t.read_until("Quit?")
+    t.send("y")
+    assert t.wait() == 0
+    [record] = (tmp_path / "sessions").glob("*.jsonl")
+    assert len(read_session(record).steps) > 0
+
+
+def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
+    t = terminal("run", "--user", "simulated", "--step-seconds", "0.02")
+    t.read_until("an agent learns what you want")
+    t.send("\r")
+    t.read_until("Episode 1/15")
+    [record] = (tmp_path / "sessions").glob("*.jsonl")
+    while len(read_session(record).steps) < 5:
+        t.read_until("step")
+    os.killpg(t.process.pid, signal.SIGHUP)  # what closing an SSH session sends
+    t.wait()
+    session = read_session(record)
+    assert session.header["agent"] == "face-sarsa" and len(session.steps) >= 5
+
+
+def test_bad_options_are_one_line_errors(tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "tui.cli", "run", *args], capture_output=True, text=True,
+                              cwd=tmp_path)
+
+    for args, words in [
+        (("--agent", "smart"), ["'smart'", "face-sarsa"]),
+        (("--user", "robot"), ["'robot'", "webcam"]),
+        (("--grips", "0"), ["--grips 0"]),
+        (("--episodes", "0"), ["--episodes 0"]),
+        (("--step-seconds", "0"), ["--step-seconds 0"]),
+        (("--camera", "nope.mp4"), ["nope.mp4"]),
+        (("--load-agent", "missing.npz"), ["missing.npz"]),
+        (("--agent", "face-sarsa", "--load-critic", "x.npz"), ["x.npz"]),
+    ]:
+        result = run(*args)
+        assert result.returncode == 2, (args, result.stderr)
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and all(w in lines[0] for w in words), (args, result.stderr)
+    # not a terminal: said, not a traceback
+    result = run("--user", "simulated")
+    assert result.returncode == 2 and "needs a terminal" in result.stderr
+
+
+def test_a_file_saved_for_another_agent_is_refused_in_one_line(tmp_path):
+    import numpy as np
+
+    from engine.agents import make_agent
+    from engine.agents.io import save_agent
+    from engine.task import TaskConfig
+
+    agent = make_agent("task-sarsa", TaskConfig(), np.random.default_rng(0))
+    path = save_agent(tmp_path / "task.npz", agent.learner)
+    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--agent", "face-sarsa", "--load-agent", str(path)],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert "features" in result.stderr
