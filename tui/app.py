@@ -127,9 +127,11 @@ class FaceValueApp(App[int]):
         self._timer = None
         self._last_face_draw = 0.0
         self._summary: SummaryScreen | None = None
-        #: For the bench: ``step_timer(started, displayed, tick_seconds)`` after
-        #: every screen update that follows a step (perf_counter seconds).
-        self.step_timer: Callable[[float, float, float], None] | None = None
+        #: For the bench: ``step_timer(started, displayed, tick_seconds,
+        #: cpu_seconds)`` after every screen update that follows a step
+        #: (perf_counter seconds; CPU seconds of the event loop's thread).
+        self.step_timer: Callable[[float, float, float, float], None] | None = None
+        self._step_cpu = 0.0
         self._step_started: float | None = None
         self._step_displayed: float | None = None
         self._tick_seconds = 0.0
@@ -190,8 +192,8 @@ class FaceValueApp(App[int]):
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
         self._show_idle()
         if self.show_start:
-            self.push_screen(StartScreen(self.agent_label, self.task_label, self.user_label(), self.config.episodes),
-                             self._started)
+            self.push_screen(StartScreen(self.agent_label, self.task_label, self.user_label(), self.config.episodes,
+                                         self.task_config.max_steps), self._started)
         else:
             self.begin()
             self.resume()
@@ -272,7 +274,7 @@ class FaceValueApp(App[int]):
         session = self.session
         if session is None or session.finished:
             return None
-        started = time.perf_counter()
+        started, self._step_cpu = time.perf_counter(), time.thread_time()
         if self._step_started is not None and self._step_displayed is not None:
             self._last_step_ms = (self._step_displayed - self._step_started) * 1000.0
         self._step_started, self._step_displayed = None, None
@@ -344,7 +346,7 @@ class FaceValueApp(App[int]):
 
     def _status_state(self) -> StatusState:
         if self.record_path is not None:
-            record = f"recording {self._shown_path(self.record_path)}"
+            record = f"recording to {self._shown_path(self.record_path.parent)}/"
         elif self.config.record:
             record = f"records to {self.config.sessions_dir}/"
         else:
@@ -399,7 +401,8 @@ class FaceValueApp(App[int]):
         if self._step_started is not None:
             self._step_displayed = time.perf_counter()
             if self.step_timer is not None:
-                self.step_timer(self._step_started, self._step_displayed, self._tick_seconds)
+                self.step_timer(self._step_started, self._step_displayed, self._tick_seconds,
+                                time.thread_time() - self._step_cpu)
 
     # --- the camera ----------------------------------------------------------
 

@@ -8,6 +8,8 @@ what the app writes is counted, not shown. Reported:
 - ``step_ms``: from the start of an agent step (the timer firing) to the end
   of the last screen update it caused: the engine's tick, the widget
   updates, the plots' rebuild, the compositor and the write;
+- ``step_cpu_ms``: the same span in CPU time of the event loop's thread
+  (what the step costs, whatever else the machine is doing);
 - ``tick_ms``: the synchronous part alone (tick plus widget updates);
 - ``loop_block_ms``: how late a 10 ms probe timer fired: the longest the
   event loop was kept busy;
@@ -83,9 +85,14 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
                            step_seconds=step_seconds, sessions_dir=sessions)
         camera = StandInCamera(_stand_in_faces(seed), fps=30.0)
         app = FaceValueApp(config, face_source=camera, show_start=False, driver_class=CountingDriver)
-        shown: dict[float, float] = {}
-        ticks: list[float] = []
-        app.step_timer = lambda started, displayed, tick: (shown.__setitem__(started, displayed), ticks.append(tick))
+        shown: dict[float, tuple[float, float]] = {}
+        ticks: dict[float, float] = {}
+
+        def step_timer(started: float, displayed: float, tick: float, cpu: float) -> None:
+            shown[started] = (displayed, cpu)  # the last screen update a step caused wins
+            ticks[started] = tick
+
+        app.step_timer = step_timer
         lags: list[float] = []
         window: dict[str, float] = {}
 
@@ -114,9 +121,11 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         started = time.perf_counter()
         app.run(size=size, auto_pilot=pilot)
         wall = time.perf_counter() - started
-    step_times = [displayed - start for start, displayed in shown.items()]
+    step_times = [displayed - start for start, (displayed, _) in shown.items()]
+    step_cpu = [cpu for _, cpu in shown.values()]
     elapsed = window["t1"] - window["t0"]
     sent = window["bytes1"] - window["bytes0"]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
         "steps": len(step_times),
         "agent": agent,
@@ -124,7 +133,8 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         "step_seconds": step_seconds,
         "color_system": color_system,
         "step_ms": _summary(step_times),
-        "tick_ms": _summary(ticks),
+        "step_cpu_ms": _summary(step_cpu),
+        "tick_ms": _summary(list(ticks.values())),
         "loop_block_ms": _summary(lags),
         "bytes_per_second": round(sent / elapsed),
         "bytes_per_step": round(sent / max(len(step_times), 1)),
@@ -132,5 +142,6 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         "targets": {"step_ms_p95": 30, "bytes_per_second": 20_000},
         "wall_seconds": round(wall, 1),
         "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                    "python": platform.python_version()},
+                    "python": platform.python_version(),
+                    "load_average_1min": None if load is None else round(load, 2)},
     }

@@ -18,8 +18,9 @@ class StartScreen(ModalScreen[bool]):
         Binding("question_mark", "app.help", "Help"),
     ]
 
-    def __init__(self, agent: str, task: str, user: str, episodes: int) -> None:
+    def __init__(self, agent: str, task: str, user: str, episodes: int, step_limit: int = 500) -> None:
         super().__init__()
+        self.step_limit = step_limit
         self.agent_label, self.task_label, self.user_label, self.episodes = agent, task, user, episodes
 
     def _text(self) -> str:
@@ -30,7 +31,8 @@ class StartScreen(ModalScreen[bool]):
                 f"user   {self.user_label}\n\n"
             "The agent carries a grip from the station ⌂ to the object ◆.\n"
             "When it does something you do not want, press [b]space[/b]:\n"
-            "it must turn back, and it learns to read that on your face.\n\n"
+            "it must turn back, and it learns to read that on your face.\n"
+            f"[dim]Early episodes can take hundreds of steps (the task stops one at {self.step_limit}).[/dim]\n\n"
             "[b]enter[/b] start   [b]?[/b] help   [b]q[/b] quit"
         )
 

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from rich.text import Text
-from textual.geometry import Size
 from textual_plotext import PlotextPlot
 
-from tui.widgets.changed_lines import ChangedLines
+from tui.widgets.plot_lines import PlotLines
+from tui.widgets.value_plot import _ticks
 
 
-class EpisodePlot(ChangedLines, PlotextPlot):
+class EpisodePlot(PlotLines, PlotextPlot):
     """``add`` a finished episode's steps; redrawn only when one finishes."""
 
     def __init__(self, episodes: int, perfect: int, *, id: str | None = None) -> None:  # noqa: A002
@@ -39,14 +38,6 @@ class EpisodePlot(ChangedLines, PlotextPlot):
         plt.ylim(0, top * 1.05)
         step = next(s for s in (5, 10, 20, 50, 100, 200, 500, 1000) if top / s <= 4)
         plt.yticks(list(range(0, top + 1, step)))
-        ticks = list(range(1, n + 1)) if n <= 15 else list(range(1, n + 1, max(1, n // 8)))
-        plt.xticks(ticks)
+        plt.xticks(_ticks(1, n, max(2, min(n, (self.content_size.width - 6) // 4, 8))))
         plt.xlabel("episode")
-        self.update_lines()
-
-    def build_text(self, size: Size) -> Text:
-        plt = self.plt
-        plt.plotsize(size.width, size.height)
-        plt._set_size(size.width, size.height)  # as PlotextPlot.render does (textual-plotext#5)
-        plt.theme(self._get_plotext_theme_name(self.app.theme))
-        return Text.from_ansi(plt.build(), no_wrap=True)
+        self.update_rows()

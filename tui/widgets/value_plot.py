@@ -1,75 +1,94 @@
 """The agent's value estimate and TD error over the last steps, with the
 feedback presses marked: what the agent expects of the user, and how
-surprised it was."""
+surprised it was.
+
+The axes move in pages, not every step: the x range is a page of
+``WINDOW`` steps that turns over (keeping the last ``KEEP``) when it is
+full, and the y range only widens, in round steps, within a page. Between
+page turns a new step changes only the few lines its points land on, and
+only those are sent to the terminal.
+"""
 
 from __future__ import annotations
 
-from collections import deque
+import math
 
-from rich.text import Text
-from textual.geometry import Size
 from textual_plotext import PlotextPlot
 
-from tui.widgets.changed_lines import ChangedLines
+from tui.widgets.plot_lines import PlotLines
 
 
-class ValuePlot(ChangedLines, PlotextPlot):
-    """``add`` one step's value and TD error; the plot is redrawn once per add."""
+class ValuePlot(PlotLines, PlotextPlot):
+    """``add`` one step's value and TD error; the plot is rebuilt once per add."""
 
-    #: Steps shown: enough for a few episodes, few enough to stay fast.
+    #: Steps a page shows, and how many of them the next page keeps.
     WINDOW = 120
+    KEEP = 30
     TITLE = "[cyan]value[/] · [yellow]TD error[/] · [red]✖ feedback[/]"
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
         super().__init__(id=id)
-        self.steps: deque[int] = deque(maxlen=self.WINDOW)
-        self.values: deque[float] = deque(maxlen=self.WINDOW)
-        self.td_errors: deque[float] = deque(maxlen=self.WINDOW)
-        self.presses: deque[tuple[int, float]] = deque()
+        self.steps: list[int] = []
+        self.values: list[float] = []
+        self.td_errors: list[float] = []
+        self.presses: list[tuple[int, float]] = []
+        self.page = (1, self.WINDOW)
+        self.y_range = (-1.0, 0.5)
 
     def on_mount(self) -> None:
         super().on_mount()
         self._replot()
 
     def add(self, step: int, value: float, td_error: float, pressed: bool) -> None:
+        if step > self.page[1]:  # turn the page
+            start = step - self.KEEP
+            self.page = (start, start + self.WINDOW - 1)
+            keep = [i for i, s in enumerate(self.steps) if s >= start]
+            first = keep[0] if keep else len(self.steps)
+            self.steps, self.values, self.td_errors = self.steps[first:], self.values[first:], self.td_errors[first:]
+            self.presses = [p for p in self.presses if p[0] >= start]
+            self.y_range = (-1.0, 0.5)
         self.steps.append(step)
         self.values.append(value)
         self.td_errors.append(td_error)
         if pressed:
             self.presses.append((step, value))
-        while self.presses and self.presses[0][0] < self.steps[0]:
-            self.presses.popleft()
+        low = min(self.y_range[0], _round_down(min(value, td_error)))
+        high = max(self.y_range[1], _round_up(max(value, td_error)))
+        self.y_range = (low, high)
         self._replot()
 
     def _replot(self) -> None:
         plt = self.plt
         plt.clear_data()
         plt.clear_figure()
-        if not self.steps:
-            plt.title("no steps yet")
-            plt.xticks([])
-            plt.yticks([])
-        else:
-            xs = list(self.steps)
-            plt.plot(xs, list(self.values), marker="braille", color="cyan")
-            plt.plot(xs, list(self.td_errors), marker="braille", color="yellow")
+        if self.steps:
+            plt.plot(self.steps, self.values, marker="braille", color="cyan")
+            plt.plot(self.steps, self.td_errors, marker="braille", color="yellow")
             if self.presses:
                 px, py = zip(*self.presses)
                 plt.scatter(list(px), list(py), marker="✖", color="red")
-            low = min(min(self.values), min(self.td_errors), -1.0)
-            high = max(max(self.values), max(self.td_errors), 0.2)
-            plt.ylim(low, high)
-            right = max(xs[0] + 10, xs[-1])
-            plt.xlim(xs[0], right)
-            plt.xticks(_ticks(xs[0], right, 5))
-        self.update_lines()
+        plt.ylim(*self.y_range)
+        plt.xlim(*self.page)
+        plt.xticks(_ticks(self.page[0], self.page[1], 5))
+        self.update_rows()
 
-    def build_text(self, size: Size) -> Text:
-        plt = self.plt
-        plt.plotsize(size.width, size.height)
-        plt._set_size(size.width, size.height)  # as PlotextPlot.render does (textual-plotext#5)
-        plt.theme(self._get_plotext_theme_name(self.app.theme))
-        return Text.from_ansi(plt.build(), no_wrap=True)
+
+def _round_down(x: float) -> float:
+    step = _nice(abs(x))
+    return math.floor(x / step) * step
+
+
+def _round_up(x: float) -> float:
+    step = _nice(abs(x))
+    return math.ceil(x / step) * step
+
+
+def _nice(x: float) -> float:
+    """A round step for a range reaching ``x``: 0.5 up to 2, then 1, 2, 5, 10..."""
+    if x <= 2:
+        return 0.5
+    return 10 ** math.floor(math.log10(x)) * (1 if x < 20 else 2)
 
 
 def _ticks(low: int, high: int, n: int) -> list[int]:
