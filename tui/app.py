@@ -20,6 +20,7 @@ from textual import on, work
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
+from textual.css.query import NoMatches
 from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Footer
@@ -264,10 +265,15 @@ class FaceValueApp(App[int]):
         self.writer = None
 
     def _on_timer(self) -> None:
-        if not self.paused:
-            self.advance()
-        elif self.face_source is not None:
-            self._draw_live_face()
+        if self._closing or self._closed:
+            return
+        try:
+            if not self.paused:
+                self.advance()
+            elif self.face_source is not None:
+                self._draw_live_face()
+        except NoMatches:  # the app is closing: its widgets are gone
+            self.paused = True
 
     def advance(self) -> Step | None:
         """One agent step: the engine's tick, then the widgets. Returns the step."""

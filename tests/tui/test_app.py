@@ -222,3 +222,42 @@ def test_face_updates_replace_stale_ones():
     from textual.message import Message
 
     assert not a.can_replace(Message())
+
+
+async def test_resizing_redraws_every_widget_at_the_new_size():
+    app = make_app()
+    async with app.run_test(size=(80, 24)) as pilot:
+        await start_paused(pilot)
+        for _ in range(5):
+            await pilot.press("n")
+        plot = app.query_one("ValuePlot")
+        narrow = plot.content_size.width
+        await pilot.resize_terminal(120, 40)
+        await pilot.pause()
+        await pilot.press("n")
+        await pilot.pause()
+        assert plot.content_size.width > narrow
+        assert all(strip.cell_length == plot.content_size.width for strip in plot._strips)
+        assert len(plot._strips) == plot.content_size.height
+        assert app.screen.has_class("-wide")
+        await pilot.resize_terminal(60, 20)  # smaller than anyone should use: still no crash
+        await pilot.press("n")
+        await pilot.pause()
+        assert app.is_running
+
+
+async def test_help_from_the_start_screen_and_back():
+    app = make_app()
+    async with app.run_test() as pilot:
+        await pilot.press("question_mark")
+        assert type(app.screen).__name__ == "HelpScreen"
+        await pilot.press("x")  # any key
+        assert type(app.screen).__name__ == "StartScreen" and app.session is None
+
+
+async def test_the_command_palette_lists_the_actions():
+    app = make_app()
+    async with app.run_test() as pilot:
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        for title in ("Feedback", "Pause / resume", "Single step", "Save agent", "Help", "Quit"):
+            assert title in titles

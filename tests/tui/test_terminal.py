@@ -82,7 +82,7 @@ def terminal(tmp_path):
 def test_a_new_user_starts_watches_and_quits(terminal, tmp_path):
     t = terminal("run", "--step-seconds", "0.05", "--camera", "99")  # no /dev/video99: no camera
     t.read_until("an agent learns what you want from your face")
-    assert "no camera at /dev/video99" in t.seen  # the screen says who the user is
+    t.read_until("no camera at /dev/video99")  # the screen says who the user will be
     t.send("\r")
     t.read_until("Episode 1/15")
     t.send(" ")  # feedback on top of the simulated user

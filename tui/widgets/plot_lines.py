@@ -78,7 +78,8 @@ class PlotLines:
         plt.plotsize(width, height)
         plt._set_size(width, height)  # as PlotextPlot.render does (textual-plotext#5)
         plt.theme(self._get_plotext_theme_name(self.app.theme))
-        return plt.build().split("\n")
+        rows = plt.build().split("\n")
+        return rows[:height] if height else rows
 
     def update_rows(self) -> None:
         if not self.is_mounted or not self.size:
