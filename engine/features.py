@@ -65,6 +65,29 @@ class FaceFeatureConfig:
     #: yhigh]]; overrides ``low``/``high`` when given.
     point_ranges: np.ndarray | None = field(default=None, compare=False)
 
+    # --- variants beyond the thesis (off by default) ------------------------
+    #: Rotate each face so its eyes are level before tiling: removes in-plane
+    #: head roll, which mean/std normalisation keeps.
+    align_eyes: bool = False
+    #: Rate of a running average of each point (the user's own resting face);
+    #: when > 0, points are tiled as their deviation from it, over
+    #: ``±baseline_range``, so that a cue of a few hundredths of the face's
+    #: size crosses tiles. 0 tiles absolute positions, as the thesis does.
+    baseline: float = 0.0
+    baseline_range: float = 0.25
+    #: "points": each point's (x, y) tiled in 2-D, as the thesis does;
+    #: "coordinates": each coordinate tiled on its own in 1-D, which
+    #: generalises along every axis a cue does not move (an additive model);
+    #: "linear": no tiles: the coordinates themselves (divided by
+    #: ``linear_scale``) and a bias, a dense vector, so that the value is a
+    #: weighted sum over all points and their noise averages out.
+    tiling: str = "points"
+    linear_scale: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.tiling not in ("points", "coordinates", "linear"):
+            raise ValueError(f"tiling must be 'points', 'coordinates' or 'linear', got {self.tiling!r}")
+
 
 _MEAN_68 = np.full(N_LANDMARKS, 1.0 / N_LANDMARKS)
 
@@ -90,6 +113,21 @@ def normalise(landmarks) -> np.ndarray | None:
     return centred * (1.0 / np.sqrt(var))
 
 
+_EYES = np.zeros((2, N_LANDMARKS))
+_EYES[0, 36:42] = _EYES[1, 42:48] = 1.0 / 6
+
+
+def level_eyes(points: np.ndarray) -> np.ndarray:
+    """Rotates a centred face about its mean so the eye centres are level."""
+    left, right = _EYES @ points
+    dx, dy = right - left
+    norm = np.hypot(dx, dy)
+    if not norm > 0:
+        return points
+    c, s = dx / norm, dy / norm
+    return points @ np.array([[c, -s], [s, c]])
+
+
 class FaceFeatures:
     """Tile-coded landmarks: ``len(points) × tilings × tiles²`` + bias (9201).
 
@@ -100,28 +138,63 @@ class FaceFeatures:
     def __init__(self, config: FaceFeatureConfig | None = None) -> None:
         self.config = c = config or FaceFeatureConfig()
         self._points = np.asarray(c.points, dtype=np.int64)
-        if c.point_ranges is not None:
+        if c.baseline > 0:
+            low, high = np.full(2, -c.baseline_range), np.full(2, c.baseline_range)
+        elif c.point_ranges is not None:
             ranges = np.asarray(c.point_ranges, dtype=np.float64)
             if ranges.shape != (len(c.points), 2, 2):
                 raise ValueError(f"point_ranges has shape {ranges.shape}: expected ({len(c.points)}, 2, 2)")
             low, high = ranges[:, 0, :], ranges[:, 1, :]
         else:
             low, high = np.full(2, c.low), np.full(2, c.high)
-        self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
-        self._point_base = (np.arange(len(c.points)) * self.coder.size)[:, None]
-        self.size = len(c.points) * self.coder.size + 1
+        #: Dense features (a float vector) rather than active indices.
+        self.dense = c.tiling == "linear"
+        if self.dense:
+            self.size = 2 * len(c.points) + 1
+            self.bias = self.size - 1
+            self.n_active = self.size
+            self._bias_only = np.zeros(self.size)
+            self._bias_only[-1] = 1.0
+            self._resting = None
+            self.last_face_present = False
+            return
+        if c.tiling == "points":
+            self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
+            inputs = len(c.points)
+        else:  # one 1-D coder per coordinate: inputs are (x0, y0, x1, y1, ...)
+            low, high = np.broadcast_to(low, (len(c.points), 2)), np.broadcast_to(high, (len(c.points), 2))
+            self.coder = TileCoder([c.tiles], c.tilings, low.reshape(-1, 1), high.reshape(-1, 1))
+            inputs = 2 * len(c.points)
+        self._inputs = inputs
+        self._point_base = (np.arange(inputs) * self.coder.size)[:, None]
+        self.size = inputs * self.coder.size + 1
         self.bias = self.size - 1
-        self.n_active = len(c.points) * c.tilings + 1
+        self.n_active = inputs * c.tilings + 1
         self._bias_only = np.array([self.bias], dtype=np.int64)
+        self._resting: np.ndarray | None = None  # the running average face
         self.last_face_present = False
 
     def __call__(self, landmarks) -> np.ndarray:
+        c = self.config
         points = normalise(landmarks)
         self.last_face_present = points is not None
         if points is None:
             return self._bias_only
+        if c.align_eyes:
+            points = level_eyes(points)
+        points = points[self._points]
+        if c.baseline > 0:
+            if self._resting is None:
+                self._resting = points.copy()
+            deviation = points - self._resting
+            self._resting += c.baseline * deviation
+            points = deviation
+        if self.dense:
+            return np.append(points.ravel() * (1.0 / c.linear_scale), 1.0)
+        if c.tiling == "coordinates":
+            points = points.reshape(-1, 1)
         active = np.empty(self.n_active, dtype=np.int64)
-        np.add(self.coder.codes(points[self._points]), self._point_base, out=active[:-1].reshape(-1, self.config.tilings))
+        np.add(self.coder.codes(points), self._point_base, out=active[:-1].reshape(-1, c.tilings))
         active[-1] = self.bias
         return active
 

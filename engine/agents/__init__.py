@@ -1,20 +1,22 @@
 """The named agents the app and the pilot runner share.
 
-An agent is a learner plus what it perceives: ``face-*`` agents see only the
-user's face (the thesis' face valuing), ``task-*`` agents see only the object
-and their grip (the reward-only baseline).
+An agent is a learner plus what it perceives: ``face-*`` agents see the
+user's face (the thesis' face valuing), ``task-*`` agents see the object and
+their grip (the reward-only baseline). ``AgentConfig`` holds everything that
+varies; ``VARIANTS`` names the settings the pilot runs compare (``thesis`` is
+the thesis' agent, exactly; the others add measured options to it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from engine.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
 from engine.agents.base import StepValues
 from engine.agents.sarsa import SarsaAgent, SarsaConfig
-from engine.features import FaceFeatureConfig, FaceFeatures, TaskFeatures
+from engine.features import ConcatFeatures, FaceFeatureConfig, FaceFeatures, TaskFeatures
 from engine.task import TaskConfig
 
 AGENT_NAMES = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
@@ -31,29 +33,90 @@ class AgentConfig:
     sarsa: SarsaConfig = field(default_factory=SarsaConfig)
     actor_critic: ActorCriticConfig = field(default_factory=ActorCriticConfig)
     face: FaceFeatureConfig = field(default_factory=FaceFeatureConfig)
+    #: Grip actions relative to the grip held (keep, next, the one after…)
+    #: instead of absolute: "keep" is then an action the agent can learn to
+    #: take to wait for the user's face, and "next" a search that carries
+    #: from object to object. The task still receives grip_k.
+    relative_grips: bool = False
+    #: Add to the state a one-hot of (at the station or not) × (steps since
+    #: the grip last changed, capped here; 0 = no such features): the agent
+    #: can learn how long this user's face takes to react.
+    history: int = 0
+    #: A waiting rule: at the station, after every grip change (and at the
+    #: start of an episode), only re-selecting the held grip is allowed for
+    #: this many steps, so the user's face has time to react to the grip
+    #: before the agent acts on it (§5.2.3: the agent may repeat an action so
+    #: the user can respond). 0: no rule.
+    wait_steps: int = 0
+
+
+class HistoryFeatures:
+    """(at the station?) × (steps since the grip changed, 0..cap): one-hot."""
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self.size = 2 * (cap + 1)
+
+    def __call__(self, at_station: bool, since_change: int) -> np.ndarray:
+        return np.array([int(at_station) * (self.cap + 1) + min(since_change, self.cap)], dtype=np.int64)
 
 
 class Agent:
-    """A named learner with its perception: ``features(obs, landmarks)``
-    turns what the step loop has into the learner's active indices."""
+    """A named learner with its perception and its action mapping.
 
-    def __init__(self, name: str, learner, perceive) -> None:
+    ``features(obs, landmarks)`` turns what the step loop has into the
+    learner's active indices (and tracks the agent's own recent history);
+    ``start``/``step`` take the task's mask and return a task action.
+    """
+
+    def __init__(self, name: str, learner, perceive, grips: int, relative_grips: bool = False,
+                 wait_steps: int = 0) -> None:
         self.name = name
         self.learner = learner
         self._perceive = perceive
+        self.grips = grips
+        self.relative_grips = relative_grips
+        self.wait_steps = wait_steps
         self.face_present = True
+        self.grip = 0
+        self.since_change = 0
+        self._new_episode = True
 
     def features(self, obs: np.ndarray, landmarks) -> np.ndarray:
+        grip = int(obs[1])
+        if self._new_episode or grip != self.grip:
+            self.since_change = 0
+        else:
+            self.since_change += 1
+        self._new_episode = False
+        self.grip = grip
         return self._perceive(self, obs, landmarks)
 
+    def _to_learner(self, mask) -> np.ndarray:
+        mask = np.asarray(mask)
+        if self.since_change < self.wait_steps and mask[self.grip]:
+            waiting = np.zeros_like(mask)
+            waiting[self.grip] = 1
+            mask = waiting
+        if not self.relative_grips:
+            return mask
+        order = (self.grip + np.arange(self.grips)) % self.grips
+        return np.concatenate([mask[order], mask[self.grips:]])
+
+    def _to_task(self, action: int) -> int:
+        if self.relative_grips and action < self.grips:
+            return (self.grip + action) % self.grips
+        return action
+
     def start(self, x, mask) -> int:
-        return self.learner.start(x, mask)
+        return self._to_task(self.learner.start(x, self._to_learner(mask)))
 
     def step(self, reward: float, x, mask) -> int:
-        return self.learner.step(reward, x, mask)
+        return self._to_task(self.learner.step(reward, x, self._to_learner(mask)))
 
     def end(self, reward: float) -> None:
         self.learner.end(reward)
+        self._new_episode = True
 
     @property
     def last(self) -> StepValues:
@@ -71,25 +134,59 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 
         def oracle_sight(agent: Agent, obs, landmarks):
             return np.array([(2 * bool(grip_is_right(obs)) + (obs[2] == 0)) * task.grips + obs[1]])
-        return Agent(name, learner, oracle_sight)
+        return Agent(name, learner, oracle_sight, task.grips)
     if name not in AGENT_NAMES:
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
     perception, algorithm = name.split("-")
     if perception == "face":
-        features = FaceFeatures(config.face)
+        main = FaceFeatures(config.face)
 
-        def perceive(agent: Agent, obs, landmarks):
-            x = features(landmarks)
-            agent.face_present = features.last_face_present
+        def see(agent: Agent, obs, landmarks):
+            x = main(landmarks)
+            agent.face_present = main.last_face_present
             return x
     else:
-        features = TaskFeatures(task.grips, task.objects)
+        main = TaskFeatures(task.grips, task.objects)
+
+        def see(agent: Agent, obs, landmarks):
+            return main(int(obs[0]), int(obs[1]))
+
+    dense = getattr(main, "dense", False)
+    if config.history:
+        history = HistoryFeatures(config.history)
+        features = ConcatFeatures(main, history)
 
         def perceive(agent: Agent, obs, landmarks):
-            return features(int(obs[0]), int(obs[1]))
+            h = history(obs[2] == 0, agent.since_change)
+            if dense:
+                one_hot = np.zeros(history.size)
+                one_hot[h] = 1.0
+                return np.concatenate([see(agent, obs, landmarks), one_hot])
+            return features.combine(see(agent, obs, landmarks), h)
+    else:
+        features, perceive = main, see
 
     if algorithm == "sarsa":
-        learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng)
+        learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
     else:
         learner = ActorCriticAgent(features.size, task.n_actions, config.actor_critic, rng)
-    return Agent(name, learner, perceive)
+    return Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
+
+
+#: Named settings, compared side by side in the pilot runs. ``thesis`` is the
+#: thesis' agent as written; ``tuned`` adds the measured options.
+VARIANTS: dict[str, AgentConfig] = {
+    "thesis": AgentConfig(),
+    "tuned": AgentConfig(
+        sarsa=SarsaConfig(epsilon=0.01, traces="replacing"),
+        face=FaceFeatureConfig(align_eyes=True, baseline=0.01),
+        relative_grips=True,
+        history=6,
+    ),
+}
+
+
+def variant(name: str, **changes) -> AgentConfig:
+    if name not in VARIANTS:
+        raise ValueError(f"unknown variant {name!r}: expected one of {', '.join(VARIANTS)}")
+    return replace(VARIANTS[name], **changes)

@@ -50,3 +50,12 @@ def check_features(x: np.ndarray, size: int) -> np.ndarray:
     if x.view(np.uint64).max() >= size if x.dtype == np.int64 else (x.min() < 0 or x.max() >= size):
         raise ValueError(f"feature index out of range: expected 0..{size - 1}, got {x.min()}..{x.max()}")
     return x
+
+
+def check_dense(x: np.ndarray, size: int) -> np.ndarray:
+    x = np.asarray(x)
+    if x.shape != (size,) or x.dtype.kind != "f":
+        raise ValueError(f"features must be a float vector of {size}, got {x.dtype} of shape {x.shape}")
+    if not np.isfinite(x).all():
+        raise ValueError("features contain NaN or infinity")
+    return x

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.agents.base import StepValues, available_actions, check_features, epsilon_greedy
-from engine.agents.traces import TracedWeights
+from engine.agents.base import StepValues, available_actions, check_dense, check_features, epsilon_greedy
+from engine.agents.traces import DenseTracedWeights, TracedWeights
 
 
 @dataclass(frozen=True)
@@ -38,12 +38,19 @@ class SarsaAgent:
     kind = "sarsa"
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None, dense: bool = False) -> None:
         self.config = c = config or SarsaConfig()
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init, c.traces == "replacing")
+        #: Dense: features are a real vector, not active indices.
+        self.dense = dense
+        if dense:
+            self.w = DenseTracedWeights(n_features, n_actions, c.gamma * c.lam, c.init)
+            self._check = check_dense
+        else:
+            self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init, c.traces == "replacing")
+            self._check = check_features
         self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
         self.last = StepValues()
 
@@ -59,14 +66,14 @@ class SarsaAgent:
         return a, float(q[a])
 
     def start(self, x: np.ndarray, mask) -> int:
-        x = check_features(x, self.n_features)
+        x = self._check(x, self.n_features)
         a, q = self._choose(x, mask)
         self._sa = self.w.positions(x, a)
         self.last = StepValues(value=q, td_error=0.0)
         return a
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
-        x = check_features(x, self.n_features)
+        x = self._check(x, self.n_features)
         a, q_next = self._choose(x, mask)
         self._learn(reward + self.config.gamma * q_next)
         self._sa = self.w.positions(x, a)
@@ -84,5 +91,5 @@ class SarsaAgent:
         if self._sa is None:
             raise RuntimeError("step() or end() called before start()")
         delta = target - self.w.value(self._sa)
-        self.w.update(self._sa, self.config.alpha / self._sa.size * delta)
+        self.w.update(self._sa, self.config.alpha / self.w.norm(self._sa) * delta)
         self.last.td_error = float(delta)

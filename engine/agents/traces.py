@@ -71,6 +71,11 @@ class TracedWeights:
         ``value`` and ``update`` take, computed once for both."""
         return idx * (2 * self.n_outputs) + output
 
+    @staticmethod
+    def norm(at: np.ndarray) -> int:
+        """What the step size is divided by: the number of active features."""
+        return at.size
+
     def value(self, at: np.ndarray) -> float:
         """``w·x`` for one output, ``at`` from ``positions``."""
         flat = self._flat
@@ -126,3 +131,62 @@ class TracedWeights:
             raise ValueError(f"weights have shape {w.shape}, expected {(self.n_features, self.n_outputs)}")
         self.clear_traces()
         self._uz[:, 0, :] = w
+
+
+class DenseTracedWeights:
+    """The same interface over real-valued features (a dense vector ``x``):
+    for the "linear" face features, where every coordinate carries a little
+    of the cue and a little noise, and only a weighted sum of them all tells
+    a cue from noise. Traces accumulate; both arrays are small
+    (features × actions), so dense updates cost less than sparse bookkeeping.
+    """
+
+    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0) -> None:
+        if not 0.0 <= decay <= 1.0:
+            raise ValueError(f"trace decay γλ must be in [0, 1], got {decay}")
+        self.n_features = n_features
+        self.n_outputs = n_outputs
+        self.decay = float(decay)
+        self._w = np.full((n_features, n_outputs), float(init))
+        self._e = np.zeros((n_features, n_outputs))
+
+    def positions(self, x: np.ndarray, output: int = 0):
+        return x, output
+
+    @staticmethod
+    def norm(at) -> float:
+        """What the step size is divided by: ‖x‖² (for binary x, the count of
+        active features, as with sparse weights)."""
+        x = at[0]
+        return float(x @ x) or 1.0
+
+    def values(self, x: np.ndarray) -> np.ndarray:
+        return x @ self._w
+
+    def value(self, at) -> float:
+        x, output = at
+        return float(x @ self._w[:, output])
+
+    def update(self, at, step: float) -> None:
+        x, output = at
+        self._e *= self.decay
+        self._e[:, output] += x
+        self._w += step * self._e
+
+    def clear_traces(self) -> None:
+        self._e[:] = 0.0
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self._w.copy()
+
+    @property
+    def trace(self) -> np.ndarray:
+        return self._e.copy()
+
+    def set_weights(self, w: np.ndarray) -> None:
+        w = np.asarray(w, dtype=np.float64)
+        if w.shape != self._w.shape:
+            raise ValueError(f"weights have shape {w.shape}, expected {self._w.shape}")
+        self.clear_traces()
+        self._w[:] = w

@@ -29,7 +29,7 @@ STYLES: dict[str, tuple[dict[str, float], dict[str, float]]] = {
 
 def _clean(rng: np.random.Generator) -> UserConfig:
     pleased, annoyed = STYLES[list(STYLES)[rng.integers(len(STYLES))]]
-    return UserConfig(pleased=pleased, annoyed=annoyed, amplitude=float(rng.uniform(0.06, 0.12)),
+    return UserConfig(pleased=pleased, annoyed=annoyed, amplitude=float(rng.uniform(0.04, 0.08)),
                       face_delay=0, press_delay=0, onset=1.0, press_chance=1.0, cancel_on_correction=1.0)
 
 
@@ -41,7 +41,8 @@ def _default(rng: np.random.Generator) -> UserConfig:
     return UserConfig(
         pleased=pleased,
         annoyed=annoyed,
-        amplitude=float(rng.uniform(0.03, 0.05) if subtle else rng.uniform(0.05, 0.1)),
+        # the main point's movement, in inter-ocular distances (real: ~0.05)
+        amplitude=float(rng.uniform(0.025, 0.04) if subtle else rng.uniform(0.04, 0.08)),
         onset=float(rng.uniform(0.4, 0.8)),
         habituation_steps=float(rng.choice([0.0, 400.0, 800.0])),
         habituation_floor=float(rng.uniform(0.4, 0.7)),

@@ -2,8 +2,9 @@
 muscle movements that make expressions, and the camera's view of the head.
 
 Movements are "action units" in the spirit of FACS, each a displacement of
-some of the 68 iBUG points in units of the inter-ocular distance (IOD), so a
-unit of 1 is a large, clear movement and real cues are ~0.03–0.1 of it.
+some of the 68 iBUG points, scaled so that the point that moves most moves
+by 1 inter-ocular distance (IOD): a user's cue of amplitude 0.05 moves its
+main point by 0.05 IOD, about what a real expression does.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def _unit(moves: dict[int, tuple[float, float]]) -> np.ndarray:
     d = np.zeros((68, 2))
     for i, v in moves.items():
         d[i] = v
-    return d
+    return d / np.linalg.norm(d, axis=1).max()
 
 
 # x right, y down, in IOD. Left/right are the image's.
@@ -57,8 +58,9 @@ ACTION_UNITS: dict[str, np.ndarray] = {
                          **{i: (0, 0.5 * abs(8 - i) / 8 + 0.25) for i in JAW[4:13]}}),
 }
 
-#: Closing the eyes, a movement no user controls as a cue.
-BLINK = _unit({37: (0, 0.1), 38: (0, 0.1), 43: (0, 0.1), 44: (0, 0.1),
+#: Closing the eyes (the upper lids fall ~0.07 IOD), a movement no user
+#: controls as a cue.
+BLINK = 0.07 * _unit({37: (0, 0.1), 38: (0, 0.1), 43: (0, 0.1), 44: (0, 0.1),
                40: (0, -0.03), 41: (0, -0.03), 46: (0, -0.03), 47: (0, -0.03)})
 
 

@@ -47,8 +47,8 @@ class UserConfig:
     #: pleased and when annoyed: the user's own meaning, never the agent's.
     pleased: dict[str, float] = field(default_factory=lambda: {"smile": 1.0})
     annoyed: dict[str, float] = field(default_factory=lambda: {"brow_lower": 1.0, "frown_mouth": 0.5})
-    #: Size of a full cue, in inter-ocular distances of landmark movement.
-    amplitude: float = 0.08
+    #: Size of a full cue: how far its main point moves, in inter-ocular distances.
+    amplitude: float = 0.06
     #: Fraction of the way the face moves to its new expression each step.
     onset: float = 0.7
     #: Steps over which cues fade to ``habituation_floor`` of their size (0: never).
@@ -81,8 +81,8 @@ class UserConfig:
     cancel_on_correction: float = 0.9
     #: Steps at the station a user tolerates before pressing (grip trials included).
     station_patience: int = 6
-    #: Steps away from the station with the wrong grip a user tolerates, even
-    #: if the agent shuffles back and forth rather than heading for the object.
+    #: Steps away from the station a user tolerates the agent wasting (going
+    #: back and forth rather than on), and with the wrong grip any steps at all.
     track_patience: int = 4
     #: How much less often the user presses once the agent does well: press
     #: chance × (1 − drift × share of the last 3 episodes done near-perfectly).
@@ -148,7 +148,10 @@ class SimulatedUser:
         if (not right and v.last_move == "up") or (right and v.last_move == "down"):
             return True
         if v.position > 0:
-            return not right and self._track_steps > self.config.track_patience
+            # shuffling on the track: more steps out than the position gained
+            # (with the wrong grip, any time out there past patience)
+            wasted = self._track_steps - (0 if not right else v.position)
+            return wasted > self.config.track_patience
         # throwing away the right grip, or dithering at the station
         threw_away = v.last_move == "grip" and v.previous_grip != v.grip and \
             v.previous_grip == self.preferred_grip(v.object, v.grips)
