@@ -10,6 +10,7 @@ next step.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -169,7 +170,7 @@ class FaceValueApp(App[int]):
         if short:
             if self.user is None and self.session is not None or (self.session is None and self.config.user == "webcam" and not self.fallback):
                 return "you, on camera" if self.face_source is not None else "you"
-            return "simulated user (no camera)" if self.fallback else "simulated user"
+            return "simulated (no camera)" if self.fallback else "simulated user"
         if self.session is not None:
             if self.user is None:
                 return f"you, on {self.config.camera if isinstance(self.config.camera, str) else 'camera ' + str(self.config.camera)}"
@@ -500,10 +501,13 @@ class FaceValueApp(App[int]):
         extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
                  "record": None if self.record_path is None else str(self.record_path)}
         try:
+            # weights learned from a face are the person's data too: owner-only
             path = save_agent(f"{base}-agent.npz", learner, extra)
+            os.chmod(path, 0o600)
             message = f"agent saved to {self._shown_path(path)}"
             if isinstance(learner, ActorCriticAgent):
                 critic = save_critic(f"{base}-critic.npz", learner, extra)
+                os.chmod(critic, 0o600)
                 message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
         except OSError as error:
             self.notify(f"could not save the agent: {error}", severity="error", timeout=10)

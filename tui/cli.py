@@ -74,6 +74,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tui.add_argument("--size", default="120x40", help="terminal size WIDTHxHEIGHT (default 120x40)")
     tui.add_argument("--agent", default="face-sarsa", help="agent (default face-sarsa)")
     tui.add_argument("--seed", type=int, default=0)
+    tui.add_argument("--colors", default="truecolor", choices=("truecolor", "256"),
+                     help="colour system of the counted terminal (default truecolor: the most bytes)")
     tui.set_defaults(handler=_bench_tui)
 
 
@@ -84,7 +86,8 @@ def _bench_tui(args: argparse.Namespace) -> int:
 
     try:
         size = parse_size(args.size)
-        result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed)
+        result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed,
+                           color_system="256" if args.colors == "256" else "truecolor")
     except ValueError as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2))
@@ -221,7 +224,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         description="A live face-valuing session: the agent works at the grip-selection task "
         "while the camera watches your face; press space when it does something you do not "
         "want. Without a camera (or with --user simulated) a simulated user drives the face "
-        "and the feedback, and you can press on top. Sessions are recorded in SESSIONS_DIR.",
+        "and the feedback, and you can press on top. Every session is recorded in --sessions-dir "
+        "(./sessions) unless --no-record; keys: space feedback, p pause, n step, s save, ? help, q quit.",
     )
     run.add_argument("--user", default="webcam", help="webcam (you; a simulated user when there is no camera) or simulated")
     run.add_argument("--agent", default="face-sarsa",
@@ -235,7 +239,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--load-agent", metavar="PATH", help="start from an agent saved with 's'")
     run.add_argument("--load-critic", metavar="PATH", help="start an actor-critic from a saved critic (transfer)")
     run.add_argument("--camera", default="0", metavar="INDEX|PATH", help="camera index, video file or image folder (default 0)")
-    run.add_argument("--step-seconds", type=float, default=0.3, help="seconds between agent steps (default 0.3)")
+    run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
     run.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")

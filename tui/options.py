@@ -105,7 +105,16 @@ def build_agent(config: RunConfig) -> Parts:
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     pick, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
     name = config.agent
-    if name == "blind":
+    if name == "blind" and config.load_agent:
+        # a saved agent decides which one it is (and it stays hidden)
+        from engine.agents.io import read_metadata
+
+        saved = read_metadata(config.load_agent)[0].get("agent")
+        if saved not in AGENT_NAMES:
+            raise ValueError(f"--load-agent {config.load_agent}: does not say which agent it holds; "
+                             "use --agent NAME instead of blind")
+        name = saved
+    elif name == "blind":
         name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
         if config.load_critic is not None and not name.endswith("-ac"):
             # a critic was asked for: blind then chooses among those that have one

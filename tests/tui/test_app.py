@@ -113,7 +113,7 @@ async def test_quit_writes_the_record_after_asking():
     record = read_session(RECORD)
     assert record.header["agent"] == "face-sarsa" and record.header["user"]["kind"] == "simulated"
     assert len(record.steps) == 7
-    assert [s["step"] for s in record.steps] == [app.session.history[0].steps if False else s["step"] for s in record.steps]
+    assert [s["step"] for s in record.steps] == list(range(1, 8))  # one episode, not finished
     assert stat.S_IMODE(os.stat(RECORD).st_mode) == 0o600
     assert record.problems == []
 
@@ -126,7 +126,9 @@ async def test_save_then_quit_without_asking(tmp_path):
             await pilot.press("n")
         await pilot.press("s")
         assert not app.unsaved
-        assert Path("sessions/test-agent.npz").is_file() and Path("sessions/test-critic.npz").is_file()
+        for part in ("agent", "critic"):
+            path = Path(f"sessions/test-{part}.npz")
+            assert path.is_file() and stat.S_IMODE(os.stat(path).st_mode) == 0o600
         await pilot.press("q")  # saved: no question
     assert app.return_code == 0
     # the saved critic loads into a new actor-critic session (the transfer of chapter 6)
@@ -261,3 +263,15 @@ async def test_the_command_palette_lists_the_actions():
         titles = [c.title for c in app.get_system_commands(app.screen)]
         for title in ("Feedback", "Pause / resume", "Single step", "Save agent", "Help", "Quit"):
             assert title in titles
+
+
+async def test_blind_with_a_saved_agent_runs_that_agent_still_hidden():
+    first = make_app(agent="task-ac")
+    async with first.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n", "n", "s", "q")
+    from tui.options import RunConfig, build_agent
+
+    parts = build_agent(RunConfig(agent="blind", user="simulated", load_agent="sessions/test-agent.npz"))
+    assert parts.agent_name == "task-ac" and parts.blind
+    assert np.array_equal(parts.agent.learner.theta, first.parts.agent.learner.theta)
