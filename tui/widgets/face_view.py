@@ -61,7 +61,7 @@ class FaceView(ChangedLines, Widget):
     """``show(points, status)``: the face (or why there is none) and a status line."""
 
     DEFAULT_CSS = """
-    FaceView { width: 26; height: 1fr; }
+    FaceView { width: 26; height: 1fr; text-wrap: nowrap; text-overflow: ellipsis; }
     """
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002

@@ -23,7 +23,7 @@ class StatusState:
 
 class StatusBar(ChangedLines, Widget):
     DEFAULT_CSS = """
-    StatusBar { height: 1; }
+    StatusBar { height: 1; text-wrap: nowrap; text-overflow: ellipsis; }
     """
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002

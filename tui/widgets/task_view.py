@@ -43,7 +43,7 @@ class TaskView(ChangedLines, Widget):
     the lines that changed."""
 
     DEFAULT_CSS = """
-    TaskView { height: 7; }
+    TaskView { height: 7; text-wrap: nowrap; text-overflow: ellipsis; }
     """
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002 - Textual's name
@@ -73,14 +73,16 @@ class TaskView(ChangedLines, Widget):
             out.append("   ❚❚ paused", style="bold yellow")
         out.append("\n")
         # the station's grips
-        out.append("grips at the station  ")
+        roomy = width >= 22 + 4 * s.grips
+        out.append("grips at the station  " if roomy else "grips ")
         for g in range(s.grips):
             label = f" {g + 1} "
             if g == s.grip:
                 out.append(label, style="bold reverse")
             else:
                 out.append(label, style="dim")
-            out.append(" ")
+            if roomy:
+                out.append(" ")
         out.append("\n")
         # the track: station, track_length steps, the object at the end
         slots = s.track_length + 1
