@@ -11,11 +11,11 @@ next step.
 from __future__ import annotations
 
 import os
+import secrets
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-import numpy as np
 from rich.text import Text
 from textual import on, work
 from textual.app import App, ComposeResult, SystemCommand
@@ -238,9 +238,12 @@ class FaceValueApp(App[int]):
             head["fallback"] = self.fallback
             name_ = self.record_name
             if name_ is None and self.parts.blind:  # the file name must not give the agent away
-                name_ = f"{time.strftime('%Y%m%d-%H%M%S')}-blind-{np.random.default_rng().integers(1 << 24):06x}.jsonl"
-            self.writer = SessionWriter(c.sessions_dir, head, name=name_)
-            self.record_path = self.writer.path
+                name_ = f"{time.strftime('%Y%m%d-%H%M%S')}-blind-{secrets.token_hex(3)}.jsonl"
+            try:
+                self.writer = SessionWriter(c.sessions_dir, head, name=name_)
+                self.record_path = self.writer.path
+            except OSError as error:
+                self.notify(f"not recording: {error}", severity="error", timeout=15)
         self.session = Session(self.task_config, self.parts.agent, self.user, episodes=c.episodes, seed=c.seed,
                                preference=preference, on_step=self._record_step, on_episode=self._on_episode,
                                clock=self.clock)

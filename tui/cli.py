@@ -7,6 +7,7 @@ instant and a headless command never loads Textual.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from engine import __version__
@@ -259,6 +260,16 @@ def _run(args: argparse.Namespace) -> int:
         parts = build_agent(config)
     except ValueError as error:
         raise CommandError(str(error)) from None
+    if config.record:
+        from pathlib import Path
+
+        sessions = Path(config.sessions_dir)
+        try:
+            sessions.mkdir(mode=0o700, parents=True, exist_ok=True)
+        except OSError as error:
+            raise CommandError(f"--sessions-dir {config.sessions_dir}: cannot create it ({error.strerror})") from None
+        if not os.access(sessions, os.W_OK | os.X_OK):
+            raise CommandError(f"--sessions-dir {config.sessions_dir}: not writable; expected a folder you can write to")
     if not sys.stdout.isatty():
         raise CommandError("'facevalue run' needs a terminal: stdout is not one (try it in a terminal or over ssh -t)")
     from tui.app import FaceValueApp

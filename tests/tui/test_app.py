@@ -8,7 +8,6 @@ import stat
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from engine.record import read_session
 from tests.tui.conftest import make_app, no_camera_app, person_app
