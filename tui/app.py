@@ -407,6 +407,17 @@ class FaceValueApp(App[int]):
         r = self.reading
         self.query_one(FaceView).show(None if r is None else r.points, self._face_status())
 
+    async def settle(self) -> None:
+        """Waits until the plots have drawn every step so far (their rows are
+        built in threads): for tests and screenshots."""
+        import asyncio
+
+        plots = [self.query_one(ValuePlot), self.query_one(EpisodePlot)]
+        for _ in range(2000):
+            if not any(plot.building for plot in plots):
+                break
+            await asyncio.sleep(0.005)
+
     def post_display_hook(self) -> None:
         if self._step_started is not None:
             self._step_displayed = time.perf_counter()

@@ -236,6 +236,7 @@ async def test_resizing_redraws_every_widget_at_the_new_size():
         await pilot.resize_terminal(120, 40)
         await pilot.pause()
         await pilot.press("n")
+        await app.settle()
         await pilot.pause()
         assert plot.content_size.width > narrow
         assert all(strip.cell_length == plot.content_size.width for strip in plot._strips)
@@ -243,6 +244,7 @@ async def test_resizing_redraws_every_widget_at_the_new_size():
         assert app.screen.has_class("-wide")
         await pilot.resize_terminal(60, 20)  # smaller than anyone should use: still no crash
         await pilot.press("n")
+        await app.settle()
         await pilot.pause()
         assert app.is_running
 

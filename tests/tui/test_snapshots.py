@@ -16,11 +16,16 @@ SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40"
 
 
 async def _steps(pilot, n: int) -> None:
-    app = pilot.app
     await pilot.press("enter")  # start
     await pilot.press("p")  # pause: from here on the test steps
     for _ in range(n):
         await pilot.press("n")
+    await settle(pilot)
+
+
+async def settle(pilot) -> None:
+    """The plots build their rows in a thread: wait for the last build."""
+    await pilot.app.settle()
     await pilot.pause()
 
 
@@ -48,7 +53,7 @@ def test_after_feedback(snap_compare, size):
             await pilot.press("n")
         await pilot.press("space")
         await pilot.press("n")
-        await pilot.pause()
+        await settle(pilot)
 
     assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
 
@@ -77,7 +82,7 @@ def test_end_of_session(snap_compare, size):
         app = pilot.app
         while not app.session.finished:
             app.advance()
-        await pilot.pause()
+        await settle(pilot)
 
     app = make_app(episodes=2, agent="task-sarsa", population="clean", grips=2, objects=2)
     assert snap_compare(app, terminal_size=size, run_before=run_before)

@@ -26,18 +26,21 @@ class EpisodePlot(PlotLines, PlotextPlot):
         self._replot()
 
     def _replot(self) -> None:
-        plt = self.plt
-        plt.clear_data()
-        plt.clear_figure()
-        n = max(self.episodes, len(self.steps))
-        if self.steps:
-            plt.bar(list(range(1, len(self.steps) + 1)), self.steps, color="blue", width=0.6)
+        self.update_rows()
+
+    def snapshot(self):
+        return tuple(self.steps), self.content_size.width
+
+    def draw(self, plt, snapshot) -> None:
+        steps, width = snapshot
+        n = max(self.episodes, len(steps))
+        if steps:
+            plt.bar(list(range(1, len(steps) + 1)), list(steps), color="blue", width=0.6)
         plt.hline(self.perfect, color="green")
         plt.xlim(0.4, n + 0.6)
-        top = max([self.perfect * 2, *self.steps])
+        top = max([self.perfect * 2, *steps])
         plt.ylim(0, top * 1.05)
         step = next(s for s in (5, 10, 20, 50, 100, 200, 500, 1000) if top / s <= 4)
         plt.yticks(list(range(0, top + 1, step)))
-        plt.xticks(_ticks(1, n, max(2, min(n, (self.content_size.width - 6) // 4, 8))))
+        plt.xticks(_ticks(1, n, max(2, min(n, (width - 6) // 4, 8))))
         plt.xlabel("episode")
-        self.update_rows()

@@ -1,4 +1,5 @@
-"""Plotext output straight to Textual strips, sending only the rows that changed.
+"""Plotext output straight to Textual strips, built off the event loop,
+sending only the rows that changed.
 
 ``Text.from_ansi`` and the generic text-to-lines path cost more than
 plotext itself at 120x40; plotext's output is simple (runs of SGR codes,
@@ -10,6 +11,7 @@ plotext wrote them, and only changed rows are marked dirty.
 from __future__ import annotations
 
 import re
+import threading
 from functools import lru_cache
 
 from rich.color import Color
@@ -66,50 +68,113 @@ def row_to_strip(row: str, width: int) -> Strip:
 
 
 class PlotLines:
-    """Mixin for a ``PlotextPlot``: call ``update_rows()`` after changing the
-    plot; rows are rebuilt at the widget's size and only changed ones repainted."""
+    """Mixin for a ``PlotextPlot``. A subclass implements ``snapshot()`` (its
+    data, copied) and ``draw(plt, snapshot)``; ``update_rows()`` after a change
+    builds the rows in a worker thread, so plotext's ~10 ms never holds the
+    event loop, and the newest build is applied on the loop, repainting only
+    the rows that changed. One build thread per plot at a time; a build asked
+    for while one runs replaces any older one still waiting."""
 
     _rows: list[str] | None = None
     _strips: list[Strip] | None = None
     _rows_size = None
+    _job = None
+    _building = False
+    _seq = 0
+    _applied = 0
+    _lock = None
+    _worker_plt = None
 
-    def _build_rows(self, width: int, height: int) -> list[str]:
-        plt = self.plt
+    def snapshot(self):  # pragma: no cover - each plot's own
+        raise NotImplementedError
+
+    def draw(self, plt, snapshot) -> None:  # pragma: no cover - each plot's own
+        raise NotImplementedError
+
+    @property
+    def building(self) -> bool:
+        """Whether a build is running or waiting (tests wait for it to end)."""
+        return self._building
+
+    def _rows_for(self, plt, snapshot, width: int, height: int, theme: str) -> list[str]:
+        plt.clear_data()
+        plt.clear_figure()
+        self.draw(plt, snapshot)
         plt.plotsize(width, height)
         plt._set_size(width, height)  # as PlotextPlot.render does (textual-plotext#5)
-        plt.theme(self._get_plotext_theme_name(self.app.theme))
+        plt.theme(theme)
         rows = plt.build().split("\n")
         return rows[:height] if height else rows
 
+    def _theme(self) -> str:
+        return self._get_plotext_theme_name(self.app.theme)
+
     def update_rows(self) -> None:
-        if not self.is_mounted or not self.size:
-            self._rows = None
+        if not self.is_mounted or not self.size or self._strips is None:
+            self._rows = self._strips = None  # built where it is first drawn
             self.refresh()
             return
-        size = self.content_size
-        rows = self._build_rows(size.width, size.height)
-        old, same = self._rows, self._rows_size == size
-        strips = self._strips if (same and old is not None and len(old) == len(rows)) else None
-        new_strips = []
-        changed = []
-        for y, row in enumerate(rows):
-            if strips is not None and old[y] == row:
-                new_strips.append(strips[y])
-            else:
-                new_strips.append(row_to_strip(row, size.width))
-                changed.append(Region(0, y, size.width, 1))
-        self._rows, self._strips, self._rows_size = rows, new_strips, size
-        if strips is None:
+        if self._lock is None:
+            self._lock = threading.Lock()
+        self._seq += 1
+        job = (self._seq, self.snapshot(), self.content_size, self._theme())
+        with self._lock:
+            self._job = job
+            start = not self._building
+            self._building = True
+        if start:
+            self.run_worker(self._build_loop, thread=True, exit_on_error=False, group="plot-rows")
+
+    def _build_loop(self) -> None:
+        """In the worker thread: build the newest job until there is none."""
+        from textual_plotext.plot import Plot
+
+        if self._worker_plt is None:
+            self._worker_plt = Plot()
+        while True:
+            with self._lock:
+                job, self._job = self._job, None
+                if job is None:
+                    self._building = False
+                    return
+            seq, snapshot, size, theme = job
+            try:
+                rows = self._rows_for(self._worker_plt, snapshot, size.width, size.height, theme)
+                strips = [row_to_strip(row, size.width) for row in rows]
+                self.app.call_from_thread(self._apply, seq, rows, strips, size)
+            except RuntimeError:  # the app has stopped
+                with self._lock:
+                    self._building = False
+                return
+
+    def _apply(self, seq: int, rows: list[str], strips: list[Strip], size) -> None:
+        if seq < self._applied or not self.is_mounted:
+            return
+        self._applied = seq
+        if size != self.content_size:  # resized meanwhile: render_line rebuilds
+            self._strips = None
             self.refresh()
-        elif changed:
+            return
+        old, old_strips = self._rows, self._strips
+        self._rows, self._strips, self._rows_size = rows, strips, size
+        if old is None or old_strips is None or len(old) != len(rows):
+            self.refresh()
+            return
+        changed = [Region(0, y, size.width, 1) for y, (a, b) in enumerate(zip(old, rows)) if a != b]
+        for y, (a, b) in enumerate(zip(old, rows)):
+            if a == b:
+                strips[y] = old_strips[y]  # keep the cached render of unchanged rows
+        if changed:
             self.refresh(*changed)
 
     def render_line(self, y: int) -> Strip:
         size = self.content_size
         if self._strips is None or self._rows_size != size:
-            self._rows = self._build_rows(size.width, size.height)
+            # first draw or a resize: build here, on the loop, at the new size
+            self._rows = self._rows_for(self.plt, self.snapshot(), size.width, size.height, self._theme())
             self._strips = [row_to_strip(row, size.width) for row in self._rows]
             self._rows_size = size
+            self._applied = self._seq
         if 0 <= y < len(self._strips):
             return self._strips[y]
         return Strip.blank(size.width)

@@ -19,7 +19,8 @@ from tui.widgets.plot_lines import PlotLines
 
 
 class ValuePlot(PlotLines, PlotextPlot):
-    """``add`` one step's value and TD error; the plot is rebuilt once per add."""
+    """``add`` one step's value and TD error; the plot is rebuilt (off the
+    event loop) once per add."""
 
     #: Steps a page shows, and how many of them the next page keeps.
     WINDOW = 120
@@ -59,19 +60,23 @@ class ValuePlot(PlotLines, PlotextPlot):
         self._replot()
 
     def _replot(self) -> None:
-        plt = self.plt
-        plt.clear_data()
-        plt.clear_figure()
-        if self.steps:
-            plt.plot(self.steps, self.values, marker="braille", color="cyan")
-            plt.plot(self.steps, self.td_errors, marker="braille", color="yellow")
-            if self.presses:
-                px, py = zip(*self.presses)
-                plt.scatter(list(px), list(py), marker="✖", color="red")
-        plt.ylim(*self.y_range)
-        plt.xlim(*self.page)
-        plt.xticks(_ticks(self.page[0], self.page[1], 5))
         self.update_rows()
+
+    def snapshot(self):
+        return (tuple(self.steps), tuple(self.values), tuple(self.td_errors), tuple(self.presses),
+                self.y_range, self.page)
+
+    def draw(self, plt, snapshot) -> None:
+        steps, values, td_errors, presses, y_range, page = snapshot
+        if steps:
+            plt.plot(list(steps), list(values), marker="braille", color="cyan")
+            plt.plot(list(steps), list(td_errors), marker="braille", color="yellow")
+            if presses:
+                px, py = zip(*presses)
+                plt.scatter(list(px), list(py), marker="✖", color="red")
+        plt.ylim(*y_range)
+        plt.xlim(*page)
+        plt.xticks(_ticks(page[0], page[1], 5))
 
 
 def _round_down(x: float) -> float:
