@@ -131,7 +131,7 @@ class FaceValueApp(App[int]):
         self._summary: SummaryScreen | None = None
         #: For the bench: ``step_timer(started, displayed, tick_seconds,
         #: cpu_seconds)`` after every screen update that follows a step
-        #: (perf_counter seconds; CPU seconds of the event loop's thread).
+        #: (perf_counter seconds; CPU seconds of the whole process).
         self.step_timer: Callable[[float, float, float, float], None] | None = None
         self._step_cpu = 0.0
         self._step_started: float | None = None
@@ -284,7 +284,7 @@ class FaceValueApp(App[int]):
         session = self.session
         if session is None or session.finished:
             return None
-        started, self._step_cpu = time.perf_counter(), time.thread_time()
+        started, self._step_cpu = time.perf_counter(), time.process_time()
         if self._step_started is not None and self._step_displayed is not None:
             self._last_step_ms = (self._step_displayed - self._step_started) * 1000.0
         self._step_started, self._step_displayed = None, None
@@ -423,7 +423,7 @@ class FaceValueApp(App[int]):
             self._step_displayed = time.perf_counter()
             if self.step_timer is not None:
                 self.step_timer(self._step_started, self._step_displayed, self._tick_seconds,
-                                time.thread_time() - self._step_cpu)
+                                time.process_time() - self._step_cpu)
 
     # --- the camera ----------------------------------------------------------
 

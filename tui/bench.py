@@ -8,9 +8,11 @@ what the app writes is counted, not shown. Reported:
 - ``step_ms``: from the start of an agent step (the timer firing) to the end
   of the last screen update it caused: the engine's tick, the widget
   updates, the plots' rebuild, the compositor and the write;
-- ``step_cpu_ms``: the same span in CPU time of the event loop's thread
-  (what the step costs, whatever else the machine is doing);
-- ``tick_ms``: the synchronous part alone (tick plus widget updates);
+- ``step_cpu_ms``: the CPU time the whole process used over that span (the
+  loop, the plot-building thread, the camera thread): what a step costs
+  whatever else the machine is doing;
+- ``tick_ms``: the part on the event loop (tick plus widget updates; the
+  plots' rows are built in a thread);
 - ``loop_block_ms``: how late a 10 ms probe timer fired: the longest the
   event loop was kept busy;
 - ``bytes_per_second`` written to the terminal while stepping, and per step.

@@ -1,0 +1,46 @@
+"""The widgets' pieces that can be checked without an app."""
+
+from __future__ import annotations
+
+import numpy as np
+from rich.color import Color
+
+from tui.widgets.face_view import braille
+from tui.widgets.plot_lines import row_to_strip
+from tui.widgets.value_plot import _ticks
+
+
+def test_plotext_rows_become_strips_with_their_colours():
+    row = "\x1b[48;5;0m\x1b[38;5;3m3.00┤\x1b[0m\x1b[48;2;1;2;3m  \x1b[0m\x1b[38;2;200;100;50;1m⣀✖\x1b[0m"
+    strip = row_to_strip(row, 12)
+    assert strip.text == "3.00┤  ⣀✖" + " " * 3 and strip.cell_length == 12
+    first, gap, line = list(strip)[:3]
+    assert first.style.color == Color.from_ansi(3) and first.style.bgcolor == Color.from_ansi(0)
+    assert gap.style.bgcolor == Color.from_rgb(1, 2, 3) and gap.style.color is None
+    assert line.style.color == Color.from_rgb(200, 100, 50) and line.style.bold
+
+
+def test_a_row_wider_than_the_widget_is_cut():
+    assert row_to_strip("\x1b[38;5;1m" + "x" * 30 + "\x1b[0m", 10).text == "x" * 10
+
+
+def test_braille_draws_every_point_inside_the_box():
+    rng = np.random.default_rng(0)
+    points = rng.uniform(0, 100, (68, 2))
+    lines = braille(points, 20, 6)
+    assert len(lines) == 6 and all(len(line) == 20 for line in lines)
+    dots = sum(bin(ord(c) - 0x2800).count("1") for line in lines for c in line if c != " ")
+    assert dots >= 30  # 68 points and the lines between them, some sharing a dot
+
+
+def test_a_face_keeps_its_aspect():
+    tall = np.array([[0.0, 0.0], [1.0, 4.0]] * 34)
+    lines = braille(tall, 20, 4)
+    used = {i for line in lines for i, c in enumerate(line) if c != " "}
+    assert max(used) - min(used) < 5  # a tall thin face is not stretched across the width
+
+
+def test_ticks_are_round_and_inside_the_range():
+    assert _ticks(1, 120, 5) == [25, 50, 75, 100]
+    assert _ticks(181, 300, 5) == [200, 225, 250, 275, 300]
+    assert _ticks(1, 3, 5) == [1, 2, 3]
