@@ -93,8 +93,11 @@ class FaceValueApp(App[int]):
         clock: Callable[[], float] = time.time,
         show_timing: bool = True,
         driver_class=None,
+        threaded_plots: bool = True,
     ) -> None:
         super().__init__(driver_class=driver_class)
+        #: Build the plots' rows in a worker thread (False: on the event loop).
+        self.threaded_plots = threaded_plots
         self.config = config
         self.parts = parts or build_agent(config)
         self.task_config = config.task

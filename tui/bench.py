@@ -7,7 +7,8 @@ what the app writes is counted, not shown. Reported:
 
 - ``step_ms``: from the start of an agent step (the timer firing) to the end
   of the last screen update it caused: the engine's tick, the widget
-  updates, the plots' rebuild, the compositor and the write;
+  updates, the plots' rebuild, the compositor and the write, and the wait
+  for Textual's next frame (it paints at most 60 times a second);
 - ``step_cpu_ms``: the CPU time the whole process used over that span (the
   loop, the plot-building thread, the camera thread): what a step costs
   whatever else the machine is doing;
@@ -58,7 +59,7 @@ def _summary(values: list[float]) -> dict:
 
 def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int] = (120, 40),
               agent: str = "face-sarsa", seed: int = 0, warmup: int = 5,
-              color_system: str = "truecolor") -> dict:
+              color_system: str = "truecolor", threaded_plots: bool = True) -> dict:
     if steps < 10:
         raise ValueError(f"--steps {steps}: expected at least 10")
     # The colour system decides how long each escape sequence is; fix it
@@ -86,7 +87,8 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         config = RunConfig(user="simulated", agent=agent, episodes=100_000, seed=seed,
                            step_seconds=step_seconds, sessions_dir=sessions)
         camera = StandInCamera(_stand_in_faces(seed), fps=30.0)
-        app = FaceValueApp(config, face_source=camera, show_start=False, driver_class=CountingDriver)
+        app = FaceValueApp(config, face_source=camera, show_start=False, driver_class=CountingDriver,
+                           threaded_plots=threaded_plots)
         shown: dict[float, tuple[float, float]] = {}
         ticks: dict[float, float] = {}
 
@@ -134,6 +136,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         "size": f"{size[0]}x{size[1]}",
         "step_seconds": step_seconds,
         "color_system": color_system,
+        "plots_built": "in a thread" if threaded_plots else "on the event loop",
         "step_ms": _summary(step_times),
         "step_cpu_ms": _summary(step_cpu),
         "tick_ms": _summary(list(ticks.values())),

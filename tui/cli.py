@@ -77,6 +77,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tui.add_argument("--seed", type=int, default=0)
     tui.add_argument("--colors", default="truecolor", choices=("truecolor", "256"),
                      help="colour system of the counted terminal (default truecolor: the most bytes)")
+    tui.add_argument("--plots", default="thread", choices=("thread", "loop"),
+                     help="build plot rows in a worker thread (default, as the app does) or on the event loop")
     tui.set_defaults(handler=_bench_tui)
 
 
@@ -88,7 +90,8 @@ def _bench_tui(args: argparse.Namespace) -> int:
     try:
         size = parse_size(args.size)
         result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed,
-                           color_system="256" if args.colors == "256" else "truecolor")
+                           color_system="256" if args.colors == "256" else "truecolor",
+                           threaded_plots=args.plots == "thread")
     except ValueError as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2))

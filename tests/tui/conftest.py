@@ -24,11 +24,66 @@ def still_face(i: int) -> np.ndarray:
     return head_pose(make_user("clean", 3, 0).neutral, (320.0, 240.0), 60.0, 0.0)
 
 
-def make_app(*, timer: bool = False, show_start: bool = True, face_source=None, **options) -> FaceValueApp:
+class ScriptedAgent:
+    """A learner stand-in for screenshots, so they show the app and not the
+    learners' latest tuning: it tries the grips in turn (the next one after
+    each press), always goes up once it holds one, goes down when locked,
+    and its "value" is a decaying sum of the presses. No random draws."""
+
+    name = "scripted"
+
+    def __init__(self, task) -> None:
+        from engine.agents.base import StepValues
+
+        self.task, self.learner, self.face_present = task, None, True
+        self._values = StepValues
+        self.last = StepValues()
+        self._try, self._value, self._obs = 0, 0.0, None
+
+    def features(self, obs, landmarks, *more):
+        self._obs, self.face_present = obs, landmarks is not None
+        return obs
+
+    def _choose(self, mask) -> int:
+        t = self.task
+        _, grip, position, locked = (int(v) for v in self._obs)
+        if locked or not mask[t.up]:
+            return t.down
+        if position == 0 and grip != self._try % t.grips:
+            return self._try % t.grips
+        return t.up
+
+    def _learn(self, reward: float) -> None:
+        new = 0.8 * self._value + reward
+        self.last = self._values(value=new, td_error=reward + 0.9 * new - self._value)
+        self._value = new
+
+    def start(self, x, mask) -> int:
+        self.last = self._values(value=self._value, td_error=0.0)
+        return self._choose(mask)
+
+    def step(self, reward: float, x, mask) -> int:
+        if reward < 0:
+            self._try += 1
+        self._learn(reward)
+        return self._choose(mask)
+
+    def end(self, reward: float) -> None:
+        self._learn(reward)
+
+
+def make_app(*, timer: bool = False, show_start: bool = True, face_source=None, scripted: bool = False,
+             **options) -> FaceValueApp:
     options.setdefault("user", "simulated")
     options.setdefault("seed", 0)
     config = RunConfig(**options)
-    return FaceValueApp(config, timer=timer, show_start=show_start, face_source=face_source,
+    parts = None
+    if scripted:
+        from tui.options import Parts
+
+        parts = Parts(agent=ScriptedAgent(config.task), agent_name="scripted", blind=False,
+                      rng=np.random.default_rng(config.seed))
+    return FaceValueApp(config, parts=parts, timer=timer, show_start=show_start, face_source=face_source,
                         record_name="test.jsonl", clock=lambda: 0.0, show_timing=False)
 
 
@@ -39,6 +94,11 @@ def person_app(**options) -> FaceValueApp:
 
 def no_camera_app(**options) -> FaceValueApp:
     return make_app(user="webcam", face_source=NoCamera("no camera at /dev/video0"), **options)
+
+
+def screenshot_app(**options) -> FaceValueApp:
+    """For snapshots: the scripted agent and the default simulated user."""
+    return make_app(scripted=True, **options)
 
 
 @pytest.hookimpl(tryfirst=True)

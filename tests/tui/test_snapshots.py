@@ -2,7 +2,8 @@
 
 Deterministic: fixed seeds, no timer (the test steps the agent), no wall
 clock or frame rates on screen, records under a fixed name in a temporary
-folder. Update with ``pytest tests/tui --snapshot-update`` and look at the
+folder, and a scripted agent (``conftest.ScriptedAgent``) so the pictures
+change when the app does, not when a learner is retuned. Update with ``pytest tests/tui --snapshot-update`` and look at the
 SVGs before committing them.
 """
 
@@ -10,7 +11,9 @@ from __future__ import annotations
 
 import pytest
 
-from tests.tui.conftest import make_app, no_camera_app
+from tui.face_source import NoCamera
+
+from tests.tui.conftest import screenshot_app
 
 SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40")]
 
@@ -31,7 +34,7 @@ async def settle(pilot) -> None:
 
 @pytest.mark.parametrize("size", SIZES)
 def test_start_screen(snap_compare, size):
-    assert snap_compare(make_app(), terminal_size=size)
+    assert snap_compare(screenshot_app(), terminal_size=size)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -39,7 +42,7 @@ def test_a_few_steps_in(snap_compare, size):
     async def run_before(pilot):
         await _steps(pilot, 12)
 
-    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+    assert snap_compare(screenshot_app(), terminal_size=size, run_before=run_before)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -55,7 +58,7 @@ def test_after_feedback(snap_compare, size):
         await pilot.press("n")
         await settle(pilot)
 
-    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+    assert snap_compare(screenshot_app(), terminal_size=size, run_before=run_before)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -64,7 +67,7 @@ def test_help(snap_compare, size):
         await _steps(pilot, 2)
         await pilot.press("question_mark")
 
-    assert snap_compare(make_app(), terminal_size=size, run_before=run_before)
+    assert snap_compare(screenshot_app(), terminal_size=size, run_before=run_before)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -72,7 +75,7 @@ def test_no_camera(snap_compare, size):
     async def run_before(pilot):
         await _steps(pilot, 4)
 
-    assert snap_compare(no_camera_app(), terminal_size=size, run_before=run_before)
+    assert snap_compare(screenshot_app(user="webcam", face_source=NoCamera("no camera at /dev/video0")), terminal_size=size, run_before=run_before)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -84,5 +87,5 @@ def test_end_of_session(snap_compare, size):
             app.advance()
         await settle(pilot)
 
-    app = make_app(episodes=2, agent="task-sarsa", population="clean", grips=2, objects=2)
+    app = screenshot_app(episodes=2, grips=2, objects=2)
     assert snap_compare(app, terminal_size=size, run_before=run_before)

@@ -7,7 +7,7 @@ from rich.color import Color
 
 from tui.widgets.face_view import braille
 from tui.widgets.plot_lines import row_to_strip
-from tui.widgets.value_plot import _ticks
+from tui.widgets.value_plot import _ticks, _yticks
 
 
 def test_plotext_rows_become_strips_with_their_colours():
@@ -44,3 +44,8 @@ def test_ticks_are_round_and_inside_the_range():
     assert _ticks(1, 120, 5) == [25, 50, 75, 100]
     assert _ticks(181, 300, 5) == [200, 225, 250, 275, 300]
     assert _ticks(1, 3, 5) == [1, 2, 3]
+
+
+def test_value_ticks_are_round():
+    assert _yticks(-1.0, 0.5) == [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5]
+    assert _yticks(-5.5, 1.5) == [-5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0]

@@ -118,6 +118,11 @@ class PlotLines:
             self._lock = threading.Lock()
         self._seq += 1
         job = (self._seq, self.snapshot(), self.content_size, self._theme())
+        if not getattr(self.app, "threaded_plots", True):  # on the loop (the bench compares)
+            seq, snapshot, size, theme = job
+            rows = self._rows_for(self.plt, snapshot, size.width, size.height, theme)
+            self._apply(seq, rows, [row_to_strip(row, size.width) for row in rows], size)
+            return
         with self._lock:
             self._job = job
             start = not self._building

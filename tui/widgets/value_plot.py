@@ -75,6 +75,7 @@ class ValuePlot(PlotLines, PlotextPlot):
                 px, py = zip(*presses)
                 plt.scatter(list(px), list(py), marker="✖", color="red")
         plt.ylim(*y_range)
+        plt.yticks(_yticks(*y_range))
         plt.xlim(*page)
         plt.xticks(_ticks(page[0], page[1], 5))
 
@@ -102,3 +103,11 @@ def _ticks(low: int, high: int, n: int) -> list[int]:
     step = next(s for s in (1, 2, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10**9) if span / s <= n)
     first = -(-low // step) * step
     return list(range(first, high + 1, step))
+
+
+def _yticks(low: float, high: float) -> list[float]:
+    """Round ticks from ``low`` to ``high``: four to eight of them."""
+    span = high - low
+    step = next(s for s in (0.25, 0.5, 1, 2, 2.5, 5, 10, 20, 25, 50, 100, 200, 500, 1000, 1e9) if span / s <= 7)
+    first = math.ceil(low / step) * step
+    return [round(first + i * step, 6) for i in range(int((high - first) / step + 1e-9) + 1)]
