@@ -110,6 +110,10 @@ def read_session(path: Path | str) -> SessionRecord:
             if not isinstance(entry, dict) or "type" not in entry:
                 raise ValueError("no 'type'")
         except ValueError as error:
+            if record is None:
+                # nothing before the header can be skipped: this is not a record
+                raise ValueError(f"{path}:{number}: not a session record: expected a {FORMAT} header, "
+                                 f"got {line[:60]!r}") from None
             torn = number == last and not line.endswith("}")
             what = "torn last line (the session was cut off while writing it)" if torn else f"malformed line ({error})"
             problems.append(f"{path}:{number}: skipped a {what}")

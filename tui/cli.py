@@ -286,6 +286,179 @@ def _run(args: argparse.Namespace) -> int:
     return app.return_code or 0
 
 
+# --- pilot and report ----------------------------------------------------------
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    """``2,4,8`` (argparse names the option in its message)."""
+    try:
+        values = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers separated by commas, e.g. 2,4,8") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers of at least 1, e.g. 2,4,8")
+    return values
+
+
+#: engine.pilot.EXPERIMENTS, named here so that --help does not load the engine.
+PILOT_EXPERIMENTS = {
+    "grid": "Experiment 1, 2/4/8 objects x 2/4/8 grips, Sarsa",
+    "infinite": "Experiment 2, a new object every episode, 2/4/8 grips, Sarsa",
+    "actor-critic": "chapter 6, the infinite setting with the actor-critic",
+    "transfer": "chapter 6, a learned critic handed to a fresh actor in another setting (not built yet)",
+}
+
+
+def _add_pilot(sub: argparse._SubParsersAction) -> None:
+    pilot = sub.add_parser(
+        "pilot",
+        help="scripted experiments with simulated users",
+        description="Runs one of the thesis' experiments headless: in each setting the face-valuing "
+        "agent and the task-feature agent (and the oracle, a calibration that is told whether its "
+        "grip is right) each work with the same simulated users, compared by a paired two-tailed "
+        "t-test. Deterministic from --seed whatever the number of workers. "
+        + "; ".join(f"{name}: {what}" for name, what in PILOT_EXPERIMENTS.items()) + ".",
+    )
+    pilot.add_argument("experiment", metavar="EXPERIMENT", choices=list(PILOT_EXPERIMENTS),
+                       help=f"one of {', '.join(PILOT_EXPERIMENTS)}")
+    pilot.add_argument("--users", type=int, default=20, help="simulated users, the same for every agent (default 20)")
+    pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
+    pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    pilot.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
+    pilot.add_argument("--variant", default="tuned", help="agent settings: tuned (measured options) or thesis (as written)")
+    pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
+    pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
+    pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
+    pilot.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
+    pilot.add_argument("--grips", type=_int_list, metavar="N,N", help="grips per setting (default 2,4,8)")
+    pilot.add_argument("--objects", type=_int_list, metavar="N,N",
+                       help="objects per setting, grid only (default 2,4,8)")
+    pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
+                       help="steps after which an episode is cut off, counted as truncated (default 500)")
+    pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
+    pilot.set_defaults(handler=_pilot)
+
+
+def _pilot(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from engine.pilot import PilotConfig, make_executor, run_pilot, write_outputs
+    from tui.pilot_view import pilot_plots, pilot_table, progress_bar
+
+    try:
+        config = PilotConfig(
+            experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
+            population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
+            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
+        )
+        executor = make_executor(args.workers)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    err = Console(stderr=True)
+    try:
+        with progress_bar(err, args.experiment, enabled=True) as progress:
+            results = run_pilot(config, executor, progress=progress)
+    except NotImplementedError as error:
+        raise CommandError(f"{error}") from None
+    except OSError as error:
+        raise CommandError(f"cannot write a session record: {error}") from None
+    written = []
+    if args.out:
+        try:
+            written = write_outputs(results, args.out)
+        except OSError as error:
+            raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
+    if args.json:
+        print(json.dumps(results))
+        return 0
+    out = _console()
+    out.print(pilot_table(results))
+    if not args.no_plot:
+        print(pilot_plots(results, width=out.width, color=out.is_terminal))
+    out.print(f"{len(results['settings']) * len(results['pair'] + results['calibration']) * results['users']} "
+              f"sessions in {results['elapsed_seconds']:.1f} s on {results['workers']} "
+              f"worker{'s' if results['workers'] != 1 else ''} ({results['cpu_seconds']:.1f} s of CPU)")
+    if written:
+        out.print(f"wrote {len(written)} files in {args.out}: results.json, "
+                  f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")
+    if results["records"]:
+        out.print(f"recorded {len(results['records'])} sessions in {args.sessions_dir}")
+    return 0
+
+
+def _console():
+    """stdout; 120 columns when it is not a terminal (rich would use 80)."""
+    import os
+
+    from rich.console import Console
+
+    console = Console(highlight=False)
+    if not console.is_terminal and "COLUMNS" not in os.environ:
+        console = Console(highlight=False, width=120)
+    return console
+
+
+def _add_report(sub: argparse._SubParsersAction) -> None:
+    report = sub.add_parser(
+        "report",
+        help="summarise recorded sessions",
+        description="A summary table and a plot of cumulative steps per episode for one session "
+        "record (.jsonl) or every record in a folder. Torn or malformed lines are skipped with a "
+        "warning that names them.",
+    )
+    report.add_argument("path", metavar="PATH", help="a session file or a folder of them")
+    report.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
+    report.add_argument("--no-plot", action="store_true", help="no plot")
+    report.set_defaults(handler=_report)
+
+
+def _report(args: argparse.Namespace) -> int:
+    import json
+    import warnings
+
+    from rich.console import Console
+
+    from engine.record import find_sessions, read_session
+    from tui.pilot_view import episode_table, report_plot, report_table, session_summary
+
+    err = Console(stderr=True, highlight=False)
+    try:
+        paths = find_sessions(args.path)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    records, failed = [], []
+    for path in paths:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the reader's problems are printed below, once each
+            try:
+                record = read_session(path)
+            except (ValueError, OSError) as error:
+                failed.append(str(error))
+                continue
+        records.append(record)
+        for problem in record.problems:
+            err.print(f"warning: {problem}", markup=False, soft_wrap=True)
+    if not records:
+        raise CommandError(failed[0] if len(failed) == 1 else
+                           f"{args.path}: none of its {len(failed)} .jsonl files is a session record ({failed[0]})")
+    for message in failed:
+        err.print(f"warning: skipped {message}", markup=False, soft_wrap=True)
+    summaries = [session_summary(r) for r in records]
+    if args.json:
+        print(json.dumps({"sessions": summaries, "skipped": failed}))
+        return 0
+    out = _console()
+    if len(records) == 1:
+        out.print(episode_table(records[0]))
+    out.print(report_table(summaries))
+    if not args.no_plot and any(s["steps"] for s in summaries):
+        print(report_plot(summaries, width=out.width, color=out.is_terminal))
+    return 0
+
+
 # --- the parser ------------------------------------------------------------
 
 
@@ -300,10 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     _add_run(sub)
-    pilot = sub.add_parser("pilot", help="scripted experiments with simulated users")
-    pilot.set_defaults(handler=_not_built("pilot", 3))
-    report = sub.add_parser("report", help="summarise recorded sessions")
-    report.set_defaults(handler=_not_built("report", 3))
+    _add_pilot(sub)
+    _add_report(sub)
     _add_face(sub)
     _add_bench(sub)
     return parser

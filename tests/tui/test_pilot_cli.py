@@ -1,0 +1,113 @@
+"""``facevalue pilot`` and ``facevalue report`` as a user runs them: real
+subprocesses, a real process pool, real files."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from engine.pilot import EXPERIMENTS
+from tui.cli import PILOT_EXPERIMENTS
+
+
+def run_cli(*args, cwd=None):
+    env = {**os.environ, "COLUMNS": "120"}  # the table's width when stdout is not a terminal
+    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=cwd, env=env)
+
+
+TINY = ("--users", "2", "--episodes", "2", "--grips", "2", "--seed", "1")
+
+
+@pytest.fixture(scope="module")
+def pilot_run(tmp_path_factory):
+    """One pooled run with --json, --out and --record."""
+    where = tmp_path_factory.mktemp("pilot")
+    result = run_cli("pilot", "infinite", *TINY, "--workers", "2", "--json", "--out", "out", "--record",
+                     "--sessions-dir", "records", cwd=where)
+    return where, result
+
+
+def test_pilot_json_is_all_of_stdout(pilot_run):
+    where, result = pilot_run
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)  # nothing but the JSON
+    (setting,) = data["settings"]
+    assert data["experiment"] == "infinite" and data["users"] == 2 and data["workers"] == 2
+    assert setting["objects"] is None and setting["perfect_total_steps"] == 22
+    assert set(setting["agents"]) == {"face-sarsa", "task-sarsa", "oracle"}
+    assert "sessions" in result.stderr  # the progress bar
+    written = json.loads((where / "out" / "results.json").read_text())
+    assert written["settings"] == data["settings"]
+    assert sorted(p.name for p in (where / "out").iterdir()) == [
+        "infinite-infinite-grips-2.csv", "infinite-infinite-grips-2.png", "infinite.png", "results.json"]
+    assert len(list((where / "records").glob("*.jsonl"))) == 6
+
+
+def test_pilot_serial_table_matches_the_pooled_run(pilot_run, tmp_path):
+    _, pooled = pilot_run
+    serial = run_cli("pilot", "infinite", *TINY, "--workers", "1", "--json", cwd=tmp_path)
+    assert json.loads(serial.stdout)["settings"] == json.loads(pooled.stdout)["settings"]
+    table = run_cli("pilot", "infinite", *TINY, "--workers", "1", cwd=tmp_path)
+    assert table.returncode == 0, table.stderr
+    for text in ("face-sarsa", "task-sarsa", "oracle", "2 grips", "p steps", "cumulative steps", "sessions in"):
+        assert text in table.stdout, text
+    assert not (tmp_path / "sessions").exists()  # records only when asked
+
+
+def test_report_on_a_folder_and_a_file(pilot_run):
+    where, _ = pilot_run
+    folder = run_cli("report", "records", cwd=where)
+    assert folder.returncode == 0, folder.stderr
+    assert "6 sessions" in folder.stdout and "oracle" in folder.stdout and "cumulative steps" in folder.stdout
+    one = sorted((where / "records").glob("*oracle*"))[0]
+    single = run_cli("report", str(one), "--json", cwd=where)
+    (summary,) = json.loads(single.stdout)["sessions"]
+    data = json.loads((where / "out" / "results.json").read_text())["settings"][0]["agents"]["oracle"]
+    assert summary["steps"] == data["steps_per_episode"][0] and summary["presses"] == data["presses"][0]
+
+
+def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
+    where, _ = pilot_run
+    source = sorted((where / "records").glob("*task-sarsa*"))[0]
+    torn = tmp_path / "torn.jsonl"
+    torn.write_bytes(source.read_bytes() + b'{"type":"step","ep')
+    result = run_cli("report", str(torn), "--no-plot")
+    assert result.returncode == 0, result.stderr
+    lines = source.read_text().count("\n")
+    assert f"warning: {torn}:{lines + 1}: skipped a torn last line" in result.stderr
+    assert "task-sarsa" in result.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (("report", "missing"), "missing: no such session file or folder"),
+    (("pilot", "infinite", "--objects", "3"), "grid only"),
+    (("pilot", "grid", "--variant", "best"), "unknown variant 'best': expected one of"),
+    (("pilot", "grid", "--population", "x"), "unknown population 'x'"),
+    (("pilot", "grid", "--users", "0"), "users must be at least 1, got 0"),
+    (("pilot", "transfer", "--users", "1", "--episodes", "1", "--grips", "2", "--workers", "1"), "transfer: "),
+])
+def test_errors_are_one_line(args, message, tmp_path):
+    result = run_cli(*args, cwd=tmp_path)
+    assert result.returncode == 2
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("facevalue: ") and message in last
+
+
+def test_report_on_garbage(tmp_path):
+    (tmp_path / "junk.jsonl").write_text("PK\x03\x04 not a record\n")
+    result = run_cli("report", "junk.jsonl", cwd=tmp_path)
+    assert result.returncode == 2 and "junk.jsonl:1: not a session record" in result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_bad_lists_name_the_option(tmp_path):
+    result = run_cli("pilot", "grid", "--grips", "2,four", cwd=tmp_path)
+    assert result.returncode == 2 and "--grips" in result.stderr and "'2,four'" in result.stderr
+
+
+def test_the_command_line_knows_every_experiment():
+    assert list(PILOT_EXPERIMENTS) == list(EXPERIMENTS)

@@ -1,0 +1,249 @@
+"""Terminal output of ``facevalue pilot`` and ``facevalue report``: rich
+tables, plotext plots and the progress bar. No Textual: these are plain
+commands whose output can be piped."""
+
+from __future__ import annotations
+
+import shutil
+from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+
+def _ms(summary: dict | None, digits: int = 0) -> str:
+    """mean ± std."""
+    if not summary or summary.get("mean") is None:
+        return "-"
+    mean, std = summary["mean"], summary.get("std")
+    return f"{mean:.{digits}f}" if std is None else f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def _p(test: dict | None) -> str:
+    if not test or test.get("p_value") is None:
+        return "-"
+    p = test["p_value"]
+    return f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
+
+
+@contextmanager
+def progress_bar(console: Console, description: str, enabled: bool = True) -> Iterator:
+    """A callback ``(done, total)`` drawing a rich progress bar on ``console``."""
+    if not enabled:
+        yield lambda done, total: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("sessions"),
+                  TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(), console=console) as progress:
+        task = progress.add_task(description, total=None)
+
+        def update(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        yield update
+
+
+# --- pilot -------------------------------------------------------------------
+
+
+def setting_label(setting: dict) -> str:
+    objects = "" if setting["objects"] is None else f"{setting['objects']} objects, "
+    task = "" if setting.get("task", "grip-selection") == "grip-selection" else f"{setting['task']}, "
+    return f"{task}{objects}{setting['grips']} grips"
+
+
+def pilot_table(results: dict) -> Table:
+    episodes = results["episodes"]
+    infinite = all(s["objects"] is None for s in results["settings"])
+    table = Table(
+        title=f"{results['experiment']}: {results['users']} {results['population']} users × {episodes} episodes"
+        f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
+        caption=f"mean ± std over users. perfect agent: 11 steps an episode, {11 * episodes} in all. turned back: "
+        "wrong-grip trips abandoned before any press; truncated: episodes cut off at the step limit. "
+        "p: paired two-tailed t-test of the first two agents (oracle: a calibration, not tested)",
+        header_style="bold",
+    )
+    for column, justify in (("setting", "left"), ("agent", "left"), ("steps", "right"), ("presses", "right"),
+                            (f"last {min(5, episodes)} steps/ep", "right"), ("turned back", "right"),
+                            ("trunc.", "right"), ("p steps", "right"), ("p presses", "right")):
+        table.add_column(column, justify=justify, no_wrap=column != "setting")
+    for k, setting in enumerate(results["settings"]):
+        for j, (agent, data) in enumerate(setting["agents"].items()):
+            s = data["summary"]
+            calibration = agent in results.get("calibration", [])
+            truncated = s["truncated_episodes"]
+            table.add_row(
+                setting_label(setting) if j == 0 else "",
+                f"[dim]{agent}[/dim]" if calibration else agent,
+                _ms(s["total_steps"]),
+                _ms(s["presses"]),
+                _ms(s["last_five_steps_per_episode"], 1),
+                _ms(s["turned_back_before_press"], 1),
+                f"[red]{truncated}[/red]" if truncated else "0",
+                _p(setting["t_test"]) if j == 0 else "",
+                _p(setting["t_test_presses"]) if j == 0 else "",
+                end_section=j == len(setting["agents"]) - 1 and k < len(results["settings"]) - 1,
+            )
+    return table
+
+
+def _size(width: int | None, rows: int) -> tuple[int, int]:
+    columns, lines = shutil.get_terminal_size((120, 40))
+    width = width or min(columns, 160)
+    return width, max(12, min(18, (lines - 4) // max(rows, 1))) * rows
+
+
+def _episode_ticks(n: int) -> list[int]:
+    step = next(s for s in (1, 2, 5, 10, 20, 50, 100) if n / s <= 8)
+    return [1] + list(range(step, n + 1, step)) if step > 1 else list(range(1, n + 1))
+
+
+def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> str:
+    """Cumulative steps per episode (mean over users), one panel per setting,
+    like the thesis' Figures 5.3-5.5 and 6.1."""
+    import plotext as plt
+
+    from engine.pilot import grid_shape
+
+    settings = results["settings"]
+    rows, cols = grid_shape(settings)
+    plt.clear_figure()
+    plt.subplots(rows, cols)
+    colors = ["blue", "red", "green", "orange", "magenta"]
+    for k, setting in enumerate(settings):
+        plt.subplot(k // cols + 1, k % cols + 1)
+        plt.theme("pro" if color else "clear")
+        episodes = list(range(1, setting["episodes"] + 1))
+        for i, (agent, data) in enumerate(setting["agents"].items()):
+            plt.plot(episodes, data["cumulative_steps"]["mean"], label=agent if k == 0 else None,
+                     color=colors[i % len(colors)], marker="braille")
+        plt.plot(episodes, [e * setting["perfect_steps_per_episode"] for e in episodes],
+                 label="perfect" if k == 0 else None, color="gray", marker="dot")
+        plt.title(setting_label(setting) + f"  p={_p(setting['t_test'])}")
+        plt.xticks(_episode_ticks(len(episodes)))
+        plt.xlabel("episode")
+        if k % cols == 0:
+            plt.ylabel("cumulative steps")
+    plt.limit_size(False, False)
+    plt.main().plot_size(*_size(width, rows))
+    text = plt.build()
+    plt.clear_figure()
+    return text if color else plt.uncolorize(text)
+
+
+# --- report ------------------------------------------------------------------
+
+
+def _task_label(header: dict) -> str:
+    task = header.get("task") or {}
+    if not isinstance(task, dict) or "grips" not in task:
+        return "?"
+    objects = "new object each episode" if task.get("objects") is None else f"{task['objects']} objects"
+    return f"{task['grips']} grips, {objects}"
+
+
+def _user_label(header: dict) -> str:
+    user = header.get("user")
+    if isinstance(user, dict):
+        return str(user.get("name") or user.get("kind") or "?")
+    return "?" if user is None else str(user)
+
+
+def session_summary(record) -> dict:
+    """Totals of one ``SessionRecord``: its finished episodes, and the steps
+    recorded after the last of them (an episode cut off)."""
+    episodes = record.episodes
+    steps = [int(e.get("steps", 0)) for e in episodes]
+    after = 0
+    if record.steps:
+        last_done = max((e.get("episode", -1) for e in episodes), default=-1)
+        after = sum(1 for s in record.steps if s.get("episode", -1) > last_done)
+    last = steps[-5:]
+    return {
+        "file": str(record.path),
+        "agent": str(record.header.get("agent", "?")),
+        "user": _user_label(record.header),
+        "task": _task_label(record.header),
+        "planned": record.header.get("episodes"),
+        "episodes": len(episodes),
+        "steps": steps,
+        "total_steps": sum(steps),
+        "recorded_steps": len(record.steps),
+        "unfinished_steps": after,
+        "presses": sum(int(e.get("presses", 0)) for e in episodes),
+        "last_five": sum(last) / len(last) if last else None,
+        "turned_back": sum(int(e.get("turned_back_before_press", 0)) for e in episodes),
+        "truncated": sum(bool(e.get("truncated")) for e in episodes),
+        "problems": list(record.problems),
+    }
+
+
+def report_table(summaries: list[dict]) -> Table:
+    table = Table(title=f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}", header_style="bold",
+                  caption="episodes: finished / planned (+ steps of an episode cut off); perfect: 11 steps an episode")
+    for column, justify in (("session", "left"), ("agent", "left"), ("user", "left"), ("task", "left"),
+                            ("episodes", "right"), ("steps", "right"), ("presses", "right"),
+                            ("last 5 steps/ep", "right"), ("turned back", "right"), ("trunc.", "right")):
+        table.add_column(column, justify=justify, no_wrap=column in ("agent", "user"),
+                         overflow="fold" if column == "session" else "ellipsis",
+                         min_width=12 if column == "session" else None)
+    for s in summaries:
+        episodes = f"{s['episodes']}/{s['planned'] if s['planned'] is not None else '?'}"
+        if s["unfinished_steps"]:
+            episodes += f" (+{s['unfinished_steps']})"
+        table.add_row(Path(s["file"]).name, s["agent"], s["user"], s["task"], episodes, str(s["total_steps"]),
+                      str(s["presses"]), "-" if s["last_five"] is None else f"{s['last_five']:.1f}",
+                      str(s["turned_back"]), f"[red]{s['truncated']}[/red]" if s["truncated"] else "0")
+    return table
+
+
+def episode_table(record) -> Table:
+    table = Table(title=str(record.path.name), header_style="bold")
+    for column in ("episode", "object", "steps", "presses", "wrong trips", "turned back", "truncated"):
+        table.add_column(column, justify="right")
+    for e in record.episodes:
+        table.add_row(str(e.get("episode", "?")), str(e.get("object", "?")), str(e.get("steps", "?")),
+                      str(e.get("presses", "?")), str(e.get("wrong_trips", "?")),
+                      str(e.get("turned_back_before_press", "?")), "yes" if e.get("truncated") else "")
+    return table
+
+
+def report_plot(summaries: list[dict], width: int | None = None, color: bool = True) -> str:
+    """Cumulative steps per episode: one line per session, or, with more
+    than eight, the mean of each agent's sessions."""
+    import numpy as np
+    import plotext as plt
+
+    plt.clear_figure()
+    plt.theme("pro" if color else "clear")
+    lines: list[tuple[str, list[float]]] = []
+    with_steps = [s for s in summaries if s["steps"]]
+    if len(with_steps) <= 8:
+        for s in with_steps:
+            lines.append((f"{s['agent']} {s['user']}", np.cumsum(s["steps"]).tolist()))
+    else:
+        by_agent: dict[str, list[list[int]]] = defaultdict(list)
+        for s in with_steps:
+            by_agent[s["agent"]].append(s["steps"])
+        tasks = "" if len({s["task"] for s in with_steps}) == 1 else ", all tasks"
+        for agent, runs in by_agent.items():
+            n = min(len(r) for r in runs)
+            lines.append((f"{agent} (mean of {len(runs)}{tasks})", np.mean([np.cumsum(r[:n]) for r in runs], axis=0).tolist()))
+    longest = max((len(y) for _, y in lines), default=0)
+    for label, y in lines:
+        plt.plot(list(range(1, len(y) + 1)), y, label=label, marker="braille")
+    if longest:
+        plt.plot(list(range(1, longest + 1)), [11 * e for e in range(1, longest + 1)], label="perfect",
+                 color="gray", marker="dot")
+    plt.title("cumulative steps per episode")
+    plt.xticks(_episode_ticks(longest))
+    plt.xlabel("episode")
+    plt.limit_size(False, False)
+    plt.plot_size(*_size(width, 1))
+    text = plt.build()
+    plt.clear_figure()
+    return text if color else plt.uncolorize(text)
