@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from engine.agents import Agent
-from engine.task import GripSelectionEnv, TaskConfig
+from engine.task import CountingConfig, TaskConfig
 from engine.users import SimulatedUser, View
 
 
@@ -79,7 +79,7 @@ class Session:
 
     def __init__(
         self,
-        task: TaskConfig,
+        task: TaskConfig | CountingConfig,
         agent: Agent,
         user: SimulatedUser | None = None,
         *,
@@ -94,14 +94,16 @@ class Session:
             if user is None:
                 raise ValueError("a session without a simulated user needs the person's preference")
 
+            choices = task.answers if isinstance(task, CountingConfig) else task.grips
+
             def preference(obj: int) -> int:
-                return user.preferred_grip(obj, task.grips)
+                return user.preferred_grip(obj, choices)
 
         self.task = task
         self.agent = agent
         self.user = user
         self.episodes = episodes
-        self.env = GripSelectionEnv(task, preference=preference, strict=True)
+        self.env = task.make_env(preference)
         self.on_step = on_step
         self.on_episode = on_episode
         self.clock = clock
@@ -131,12 +133,13 @@ class Session:
             self.user.new_episode()
             self.user.observe(self._view(None, self.env.grip))
 
-    def _view(self, move: str | None, previous_grip: int) -> View:
+    def _view(self, move: str | None, previous_grip: int, grasped: bool = False) -> View:
         env = self.env
+        counting = isinstance(self.task, CountingConfig)
         return View(object=env.object, grip=env.grip, position=env.position, last_move=move,
-                    previous_grip=previous_grip, locked=env.locked,
-                    grasped=env.position == self.task.track_length and env.grip == env.preferred_grip(),
-                    grips=self.task.grips, track_length=self.task.track_length)
+                    previous_grip=previous_grip, locked=env.locked, grasped=grasped,
+                    grips=self.task.answers if counting else self.task.grips,
+                    track_length=self.task.track_length, task="count" if counting else "grip")
 
     def tick(self, face=None, pressed: bool = False) -> Step:
         """One step. ``face``: landmarks from the camera (``None``: the simulated
@@ -157,7 +160,7 @@ class Session:
             if self._trip.wrong:
                 self._trip.pressed = True
         mask = env.action_mask()
-        x = agent.features(self._obs, face)
+        x = agent.features(self._obs, face, reward)
         if self._start_of_episode:
             # a press before the first action judges nothing this episode did
             action = agent.start(x, mask)
@@ -170,9 +173,8 @@ class Session:
         self._follow_trip(action, was_at_station)
         if terminated or truncated:
             agent.end(task_reward)
-        move = "grip" if action < self.task.grips else ("up" if action == self.task.up else "down")
         if self.user is not None:
-            self.user.observe(self._view(move, previous_grip))
+            self.user.observe(self._view(self.task.move_name(action), previous_grip, terminated))
         step = Step(
             time=self.clock(), episode=env.episode, step=env.steps, object=env.object, grip=env.grip,
             position=env.position, action=action, action_name=self.task.action_name(action),
@@ -196,6 +198,8 @@ class Session:
 
     def _follow_trip(self, action: int, was_at_station: bool) -> None:
         env = self.env
+        if isinstance(self.task, CountingConfig):
+            return  # no trips to turn back from
         if was_at_station and env.position == 1:
             self._trip = _Trip(wrong=env.grip != env.preferred_grip())
             self._wrong_trips += self._trip.wrong

@@ -80,6 +80,13 @@ class TaskConfig:
             return "down"
         raise ValueError(f"unknown action {action!r}: expected 0..{self.n_actions - 1}")
 
+    def move_name(self, action: int) -> str:
+        """What a watching user calls the action: "grip", "up" or "down"."""
+        return "grip" if action < self.grips else self.action_name(action)
+
+    def make_env(self, preference: Preference | None = None, strict: bool = True) -> GripSelectionEnv:
+        return GripSelectionEnv(self, preference=preference, strict=strict)
+
 
 #: Maps an object id to the grip the user prefers for it.
 Preference = Callable[[int], int]
@@ -225,3 +232,125 @@ class GripSelectionEnv(gym.Env):
         return f"grip {self.grip + 1}/{c.grips} |{''.join(track)}| object {self.object}" + (
             " (locked)" if self.locked else ""
         )
+
+
+@dataclass(frozen=True)
+class CountingConfig:
+    """The Clever Hans task (chapter 1): the user has a number from 1 to
+    ``answers`` in mind for each question; the agent taps, and must stop at
+    that number. A horse did this by watching its questioner's face relax."""
+
+    answers: int = 5
+    max_steps: int = 500
+    #: No objects to carry between questions: each question is new.
+    objects: None = None
+    #: The step loop and the agents' history read these names.
+    grips: int = 0
+    track_length: int = 0
+
+    def __post_init__(self) -> None:
+        if self.answers < 1:
+            raise ValueError(f"answers must be at least 1, got {self.answers}")
+
+    n_actions = 3
+    tap, wait, stop = 0, 1, 2
+
+    @property
+    def max_count(self) -> int:
+        return self.answers + 3
+
+    @property
+    def perfect_steps(self) -> float:
+        """Mean steps of a perfect agent: n taps and a stop, n uniform."""
+        return (self.answers + 1) / 2 + 1
+
+    def action_name(self, action: int) -> str:
+        if action in (0, 1, 2):
+            return ("tap", "wait", "stop")[action]
+        raise ValueError(f"unknown action {action!r}: expected 0..2")
+
+    def move_name(self, action: int) -> str:
+        return self.action_name(action)
+
+    def make_env(self, preference: Preference, strict: bool = True) -> CleverHansEnv:
+        return CleverHansEnv(self, preference, strict=strict)
+
+
+class CleverHansEnv(gym.Env):
+    """Counting to the user's number. A press (−1) wipes the count: start
+    again. Stopping at the wrong count wipes it too; stopping at the user's
+    number ends the episode.
+
+    It exposes the state under the grip task's names (``grip`` is the count,
+    ``position`` is always 0, ``preferred_grip()`` the user's number) so that
+    the one step loop and the agents' history serve both tasks.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: CountingConfig | None = None, preference: Preference | None = None,
+                 strict: bool = False) -> None:
+        self.config = config or CountingConfig()
+        self._preference = preference
+        self.strict = strict
+        c = self.config
+        self.observation_space = gym.spaces.MultiDiscrete([INFINITE_OBJECT_SPACE, c.max_count + 1, 1, 1])
+        self.action_space = gym.spaces.Discrete(3)
+        self.episode = -1
+        self.object = 0
+        self.grip = 0
+        self.position = 0
+        self.locked = False
+        self.steps = 0
+        self.presses = 0
+
+    def preferred_grip(self, obj: int | None = None) -> int:
+        """The user's number for question ``obj`` (1..answers)."""
+        obj = self.object if obj is None else obj
+        if self._preference is None:
+            return 1 + int(np.random.default_rng(obj).integers(self.config.answers))
+        return 1 + int(self._preference(obj))
+
+    def action_mask(self) -> np.ndarray:
+        mask = np.ones(3, dtype=np.int8)
+        if self.grip >= self.config.max_count:
+            mask[CountingConfig.tap] = 0
+        return mask
+
+    def _obs(self) -> np.ndarray:
+        return np.array([self.object, self.grip, 0, 0], dtype=np.int64)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self.episode = -1
+        self.episode += 1
+        self.object = self.episode
+        self.grip = 0
+        self.steps = 0
+        self.presses = 0
+        return self._obs(), {"action_mask": self.action_mask(), "grasped": False}
+
+    def step(self, action):
+        c = self.config
+        action = int(action)
+        if not 0 <= action < 3:
+            raise ValueError(f"unknown action {action}: expected 0..2 (tap, wait, stop)")
+        available = bool(self.action_mask()[action])
+        if not available and self.strict:
+            raise ValueError(f"cannot tap past {c.max_count}")
+        self.steps += 1
+        success = False
+        if available and action == c.tap:
+            self.grip += 1
+        elif action == c.stop:
+            success = self.grip == self.preferred_grip()
+            if not success:
+                self.grip = 0
+        truncated = not success and self.steps >= c.max_steps
+        return self._obs(), 0.0, success, truncated, {"action_mask": self.action_mask(), "grasped": success}
+
+    def press(self) -> float:
+        self.presses += 1
+        self.grip = 0
+        return -1.0

@@ -48,17 +48,25 @@ class AgentConfig:
     #: before the agent acts on it (§5.2.3: the agent may repeat an action so
     #: the user can respond). 0: no rule.
     wait_steps: int = 0
+    #: Face agents only: also see what the task agent sees (object and grip
+    #: one-hots), so the face adds to the task features instead of replacing
+    #: them. The thesis' face agent sees the face alone.
+    task_features: bool = False
 
 
 class HistoryFeatures:
-    """(at the station?) × (steps since the grip changed, 0..cap): one-hot."""
+    """(at the station?) × (steps since the grip changed, 0..cap) × (pressed
+    since then?): one-hot. The last is the memory the task agent gets from
+    its object feature ("this grip was pressed"), but it carries to the next
+    object."""
 
     def __init__(self, cap: int) -> None:
         self.cap = cap
-        self.size = 2 * (cap + 1)
+        self.size = 4 * (cap + 1)
 
-    def __call__(self, at_station: bool, since_change: int) -> np.ndarray:
-        return np.array([int(at_station) * (self.cap + 1) + min(since_change, self.cap)], dtype=np.int64)
+    def __call__(self, at_station: bool, since_change: int, pressed: bool) -> np.ndarray:
+        return np.array([(2 * int(pressed) + int(at_station)) * (self.cap + 1) + min(since_change, self.cap)],
+                        dtype=np.int64)
 
 
 class Agent:
@@ -80,14 +88,19 @@ class Agent:
         self.face_present = True
         self.grip = 0
         self.since_change = 0
+        self.pressed_since_change = False
         self._new_episode = True
 
-    def features(self, obs: np.ndarray, landmarks) -> np.ndarray:
+    def features(self, obs: np.ndarray, landmarks, reward: float = 0.0) -> np.ndarray:
+        """``reward``: what this tick brought (a press), known before the
+        features are, so the agent's history can include it."""
         grip = int(obs[1])
         if self._new_episode or grip != self.grip:
             self.since_change = 0
+            self.pressed_since_change = False
         else:
             self.since_change += 1
+        self.pressed_since_change |= reward < 0
         self._new_episode = False
         self.grip = grip
         return self._perceive(self, obs, landmarks)
@@ -138,33 +151,39 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
     if name not in AGENT_NAMES:
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
     perception, algorithm = name.split("-")
+    parts = []  # (feature set, how to compute it from (agent, obs, landmarks))
     if perception == "face":
-        main = FaceFeatures(config.face)
+        face = FaceFeatures(config.face)
 
-        def see(agent: Agent, obs, landmarks):
-            x = main(landmarks)
-            agent.face_present = main.last_face_present
+        def see_face(agent: Agent, obs, landmarks):
+            x = face(landmarks)
+            agent.face_present = face.last_face_present
             return x
-    else:
-        main = TaskFeatures(task.grips, task.objects)
-
-        def see(agent: Agent, obs, landmarks):
-            return main(int(obs[0]), int(obs[1]))
-
-    dense = getattr(main, "dense", False)
+        parts.append((face, see_face))
+    if perception == "task" or config.task_features:
+        task_part = TaskFeatures(task.grips, task.objects)
+        parts.append((task_part, lambda agent, obs, landmarks: task_part(int(obs[0]), int(obs[1]))))
     if config.history:
         history = HistoryFeatures(config.history)
-        features = ConcatFeatures(main, history)
-
-        def perceive(agent: Agent, obs, landmarks):
-            h = history(obs[2] == 0, agent.since_change)
-            if dense:
-                one_hot = np.zeros(history.size)
-                one_hot[h] = 1.0
-                return np.concatenate([see(agent, obs, landmarks), one_hot])
-            return features.combine(see(agent, obs, landmarks), h)
+        parts.append((history, lambda agent, obs, landmarks:
+                      history(obs[2] == 0, agent.since_change, agent.pressed_since_change)))
+    dense = getattr(parts[0][0], "dense", False)
+    if len(parts) == 1:
+        features, perceive = parts[0]
     else:
-        features, perceive = main, see
+        features = ConcatFeatures(*(p for p, _ in parts))
+        if dense:  # the sparse parts become one-hot blocks after the dense face
+            offsets = np.cumsum([0] + [p.size for p, _ in parts[:-1]])
+
+            def perceive(agent: Agent, obs, landmarks):
+                x = np.zeros(features.size)
+                x[: parts[0][0].size] = parts[0][1](agent, obs, landmarks)
+                for (part, compute), offset in zip(parts[1:], offsets[1:]):
+                    x[compute(agent, obs, landmarks) + offset] = 1.0
+                return x
+        else:
+            def perceive(agent: Agent, obs, landmarks):
+                return features.combine(*(compute(agent, obs, landmarks) for _, compute in parts))
 
     if algorithm == "sarsa":
         learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
@@ -173,20 +192,31 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
     return Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
 
 
-#: Named settings, compared side by side in the pilot runs. ``thesis`` is the
-#: thesis' agent as written; ``tuned`` adds the measured options.
-VARIANTS: dict[str, AgentConfig] = {
-    "thesis": AgentConfig(),
-    "tuned": AgentConfig(
-        sarsa=SarsaConfig(epsilon=0.01, traces="replacing"),
-        face=FaceFeatureConfig(align_eyes=True, baseline=0.01),
-        relative_grips=True,
-        history=6,
-    ),
+#: Named settings, compared side by side in the pilot runs, per kind of
+#: agent: ``thesis`` is the thesis' agent as written (the same for both
+#: kinds); ``tuned`` is each kind's best measured settings on the default
+#: population (infinite objects, 4 grips), so neither side of a comparison is
+#: handicapped: both get relative grips and their own history; the face
+#: agents get face features that survive landmark noise and the waiting rule
+#: (which only slows an agent that cannot see a face).
+_TUNED_SARSA = SarsaConfig(epsilon=0.01, traces="replacing")
+VARIANTS: dict[str, dict[str, AgentConfig]] = {
+    "thesis": {"face": AgentConfig(), "task": AgentConfig()},
+    "tuned": {
+        "face": AgentConfig(
+            sarsa=replace(_TUNED_SARSA, epsilon=0.05, lam=0.7),
+            face=FaceFeatureConfig(align_eyes=True, baseline=0.01, tiling="coordinates",
+                                   baseline_range=0.6, tiles=8, tilings=4),
+            relative_grips=True, history=6, wait_steps=3, task_features=True,
+        ),
+        "task": AgentConfig(sarsa=_TUNED_SARSA, relative_grips=True, history=6),
+    },
 }
 
 
-def variant(name: str, **changes) -> AgentConfig:
+def variant(name: str, agent: str = "face-sarsa", **changes) -> AgentConfig:
+    """The settings of variant ``name`` for the agent called ``agent``."""
     if name not in VARIANTS:
         raise ValueError(f"unknown variant {name!r}: expected one of {', '.join(VARIANTS)}")
-    return replace(VARIANTS[name], **changes)
+    kind = "face" if agent.startswith("face") else "task"
+    return replace(VARIANTS[name][kind], **changes)

@@ -36,6 +36,9 @@ class View:
     grasped: bool
     grips: int
     track_length: int
+    #: "grip" (the grip-selection task) or "count" (Clever Hans: ``grip`` is
+    #: the count so far, ``grips`` the largest number the user may think of).
+    task: str = "grip"
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,8 @@ class UserConfig:
     press_chance: float = 0.9
     #: Chance of holding back a press already decided when the agent corrects itself.
     cancel_on_correction: float = 0.9
-    #: Steps at the station a user tolerates before pressing (grip trials included).
+    #: Steps at the station a user tolerates before pressing (grip trials
+    #: included: a person who wants the task done wants the agent gone).
     station_patience: int = 6
     #: Steps away from the station a user tolerates the agent wasting (going
     #: back and forth rather than on), and with the wrong grip any steps at all.
@@ -98,6 +102,7 @@ class SimulatedUser:
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         face_ss, pref_ss, self._run_ss = ss.spawn(3)
         self._pref_key = pref_ss.generate_state(2)
+        self._preferences: dict[tuple[int, int], int] = {}
         self.neutral = neutral_face(np.random.default_rng(face_ss), c.face_variation)
         self._pleased = sum(w * ACTION_UNITS[k] for k, w in c.pleased.items()) if c.pleased else 0 * BLINK
         self._annoyed = sum(w * ACTION_UNITS[k] for k, w in c.annoyed.items()) if c.annoyed else 0 * BLINK
@@ -120,14 +125,29 @@ class SimulatedUser:
     # --- preferences ---------------------------------------------------------
 
     def preferred_grip(self, obj: int, grips: int) -> int:
-        """The grip this user wants for ``obj``: fixed per (user, object)."""
-        key = np.random.SeedSequence([*self._pref_key, obj, grips])
-        return int(np.random.default_rng(key).integers(grips))
+        """The grip this user wants for ``obj``: fixed per (user, object),
+        whatever order objects come in."""
+        grip = self._preferences.get((obj, grips))
+        if grip is None:
+            key = np.random.SeedSequence([*self._pref_key, obj, grips])
+            grip = self._preferences[(obj, grips)] = int(np.random.default_rng(key).integers(grips))
+        return grip
 
     # --- what the user feels --------------------------------------------------
 
+    def _number(self, v: View) -> int:
+        return 1 + self.preferred_grip(v.object, v.grips)
+
     def satisfaction(self, v: View) -> float:
         """How the user feels about what it sees, in [−1, 1]."""
+        if v.task == "count":
+            # tense while the count climbs, relieved at the number, upset past it
+            if v.grasped:
+                return 1.0
+            if v.last_move == "stop":
+                return -0.8
+            n = self._number(v)
+            return -0.2 if v.grip < n else (0.8 if v.grip == n else -1.0)
         right = v.grip == self.preferred_grip(v.object, v.grips)
         if v.grasped:
             return 1.0
@@ -143,6 +163,10 @@ class SimulatedUser:
         """Would a person who wants the task done press at what it sees?"""
         if v.locked or v.grasped:
             return False
+        if v.task == "count":
+            # tapped past the number, stopped at the wrong one, or dawdling
+            return v.grip > self._number(v) or v.last_move == "stop" or \
+                self._station_steps > 4 * v.grips + self.config.station_patience
         right = v.grip == self.preferred_grip(v.object, v.grips)
         # heading for the object with the wrong grip, or away with the right one
         if (not right and v.last_move == "up") or (right and v.last_move == "down"):
@@ -156,6 +180,19 @@ class SimulatedUser:
         threw_away = v.last_move == "grip" and v.previous_grip != v.grip and \
             v.previous_grip == self.preferred_grip(v.object, v.grips)
         return threw_away or self._station_steps > self.config.station_patience
+
+    def _corrected(self, seen: View, now: View) -> bool:
+        """Has the agent, since ``seen``, undone the mistake it showed there?"""
+        if now.task == "count":
+            return now.last_move == "stop" and now.grasped
+        right = self.preferred_grip(now.object, now.grips)
+        if seen.position > 0 or seen.last_move in ("up", "down"):
+            if seen.last_move == "down" and seen.grip == right:
+                return now.last_move == "up"  # moving on again
+            return now.last_move == "down" or now.position == 0  # turned back
+        if seen.previous_grip == right and seen.grip != right:
+            return now.grip == right  # took the right grip back
+        return now.position > 0  # stopped dithering
 
     # --- the step interface ----------------------------------------------------
 
@@ -178,12 +215,12 @@ class SimulatedUser:
         self._track_steps = self._track_steps + 1 if view.position > 0 else 0
 
     def _delayed(self, delay: int) -> View | None:
-        if not self._views:
-            return None
-        return self._views[max(0, len(self._views) - 1 - delay)]
+        """What the user saw ``delay`` steps ago (``None``: nothing yet)."""
+        i = len(self._views) - 1 - delay
+        return self._views[i] if i >= 0 else None
 
     def _delayed_index(self, delay: int) -> int:
-        return max(0, self._observed - 1 - delay)
+        return self._observed - 1 - delay
 
     def react(self) -> tuple[np.ndarray, bool]:
         """The face now and whether the button was pressed since the last step."""
@@ -198,7 +235,7 @@ class SimulatedUser:
         # one press per mistake: views from before the last press are spent
         if seen is None or self._delayed_index(c.press_delay) <= self._last_press_view or not self._mistake(seen):
             return False
-        if now is not None and not self._mistake(now) and self.rng.random() < c.cancel_on_correction:
+        if now is not None and self._corrected(seen, now) and self.rng.random() < c.cancel_on_correction:
             return False
         chance = c.press_chance * (1 - c.vigilance_drift * (np.mean(self._recent) if self._recent else 0.0))
         if self.rng.random() >= chance:
@@ -211,7 +248,8 @@ class SimulatedUser:
     def _face(self) -> np.ndarray:
         c, rng = self.config, self.rng
         seen = self._delayed(c.face_delay)
-        target = self.satisfaction(seen) if seen is not None else 0.0
+        # until the first thing seen this episode is due, the face stays as it was
+        target = self.satisfaction(seen) if seen is not None else self._expression
         self._expression += c.onset * (target - self._expression)
         size = c.amplitude
         if c.habituation_steps > 0:

@@ -1,0 +1,65 @@
+"""Chapter 6's transfer: the user's value function, carried to a new task.
+
+A face-valuing actor-critic first learns with a user on the grip task
+(infinite objects, ``SOURCE_GRIPS`` grips, 15 episodes). Its critic — what
+the user's face says about how things are going — is then handed to a fresh
+actor in another setting: the grip task with another number of grips, or
+the Clever Hans task (count to the number the user has in mind), where the
+same face still means "good" and "bad". ``fresh`` is the same actor with a
+critic that starts from nothing, with the same user and the same task seed.
+
+Both critics see only what carries between tasks: the face and the agent's
+own history (no object or grip one-hots, whose sizes belong to one task).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from engine.agents import AgentConfig, make_agent
+from engine.session import Episode, Session
+from engine.task import CountingConfig, TaskConfig
+from engine.users import make_user
+
+SOURCE_GRIPS = 4
+AGENT = "face-ac"
+
+
+def portable(config: AgentConfig, task) -> AgentConfig:
+    """The agent settings that carry between tasks (see module docstring)."""
+    config = replace(config, task_features=False)
+    if isinstance(task, CountingConfig):  # taps, not grips: nothing to wait on or to make relative
+        config = replace(config, relative_grips=False, wait_steps=0)
+    return config
+
+
+def train_critic(config: AgentConfig, population: str, user: int, seed: int, episodes: int,
+                 rng: np.random.Generator, task_seed: int, max_steps: int = 500) -> np.ndarray:
+    """The critic's weights after ``episodes`` on the source task with the user."""
+    source = TaskConfig(grips=SOURCE_GRIPS, objects=None, max_steps=max_steps)
+    agent = make_agent(AGENT, source, rng, portable(config, source))
+    Session(source, agent, make_user(population, user, seed), episodes=episodes, seed=task_seed).run()
+    return agent.learner.critic.weights
+
+
+def test_task(grips: int, task: str, max_steps: int = 500):
+    if task == "clever-hans":
+        return CountingConfig(max_steps=max_steps)
+    return TaskConfig(grips=grips, objects=None, max_steps=max_steps)
+
+
+def run_transfer(which: str, task, config: AgentConfig, population: str, user: int, seed: int,
+                 episodes: int, rng: np.random.Generator, train_seed: int, test_seed: int,
+                 on_step=None, on_episode=None) -> list[Episode]:
+    """``which`` is ``transferred`` or ``fresh``; returns the test session's episodes."""
+    if which not in ("transferred", "fresh"):
+        raise ValueError(f"unknown transfer agent {which!r}: expected 'transferred' or 'fresh'")
+    agent = make_agent(AGENT, task, rng, portable(config, task))
+    if which == "transferred":
+        weights = train_critic(config, population, user, seed, episodes, rng, train_seed, task.max_steps)
+        agent.learner.critic.set_weights(weights)
+    session = Session(task, agent, make_user(population, user, seed), episodes=episodes, seed=test_seed,
+                      on_step=on_step, on_episode=on_episode)
+    return session.run()
