@@ -83,6 +83,10 @@ class FaceFeatureConfig:
     #: weighted sum over all points and their noise averages out.
     tiling: str = "points"
     linear_scale: float = 0.05
+    #: Weight of the newest frame in a running average of the (normalised,
+    #: levelled) points: 1 uses each frame alone, as the thesis does; less
+    #: averages landmark jitter away at the cost of reacting later.
+    smoothing: float = 1.0
 
     def __post_init__(self) -> None:
         if self.tiling not in ("points", "coordinates", "linear"):
@@ -156,6 +160,7 @@ class FaceFeatures:
             self._bias_only = np.zeros(self.size)
             self._bias_only[-1] = 1.0
             self._resting = None
+            self._smoothed = None
             self.last_face_present = False
             return
         if c.tiling == "points":
@@ -172,6 +177,7 @@ class FaceFeatures:
         self.n_active = inputs * c.tilings + 1
         self._bias_only = np.array([self.bias], dtype=np.int64)
         self._resting: np.ndarray | None = None  # the running average face
+        self._smoothed: np.ndarray | None = None
         self.last_face_present = False
 
     def __call__(self, landmarks) -> np.ndarray:
@@ -183,6 +189,11 @@ class FaceFeatures:
         if c.align_eyes:
             points = level_eyes(points)
         points = points[self._points]
+        if c.smoothing < 1.0:
+            if self._smoothed is None:
+                self._smoothed = points.copy()
+            self._smoothed += c.smoothing * (points - self._smoothed)
+            points = self._smoothed
         if c.baseline > 0:
             if self._resting is None:
                 self._resting = points.copy()
