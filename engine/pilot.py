@@ -26,7 +26,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import csv
 import dataclasses
-import functools
 import json
 import math
 import multiprocessing
@@ -56,22 +55,35 @@ FIRST = 5
 # --- experiments and settings -------------------------------------------------
 
 
+GRIP_TASK = "grip-selection"
+CLEVER_HANS = "clever-hans"
+
+
 @dataclass(frozen=True)
 class Setting:
     """One task configuration of an experiment."""
 
     experiment: str
-    grips: int
+    #: Grips of the grip-selection task (``None`` for the Clever Hans task).
+    grips: int | None
     #: ``None``: the infinite setting (a new object every episode).
     objects: int | None
-    #: The task; ``transfer`` adds its second task here.
-    task: str = "grip-selection"
+    #: ``grip-selection`` or ``clever-hans`` (transfer's second task).
+    task: str = GRIP_TASK
 
     @property
     def name(self) -> str:
+        if self.task == CLEVER_HANS:
+            return CLEVER_HANS
         objects = "infinite" if self.objects is None else f"objects-{self.objects}"
-        prefix = "" if self.task == "grip-selection" else f"{self.task}-"
-        return f"{prefix}{objects}-grips-{self.grips}"
+        return f"{objects}-grips-{self.grips}"
+
+    def task_config(self, max_steps: int = 500):
+        from engine.task import CountingConfig, TaskConfig
+
+        if self.task == CLEVER_HANS:
+            return CountingConfig(max_steps=max_steps)
+        return TaskConfig(grips=self.grips, objects=self.objects, max_steps=max_steps)
 
 
 @dataclass(frozen=True)
@@ -84,6 +96,8 @@ class Experiment:
     grips: tuple[int, ...] = (2, 4, 8)
     #: Agents reported beside the pair, not compared by the t-test.
     calibration: tuple[str, ...] = (ORACLE,)
+    #: Settings of other tasks, after the grip settings.
+    other_tasks: tuple[str, ...] = ()
 
     @property
     def agents(self) -> tuple[str, ...]:
@@ -93,7 +107,18 @@ class Experiment:
                  objects: Sequence[int | None] | None = None) -> list[Setting]:
         grips = tuple(grips) if grips else self.grips
         objects = tuple(objects) if objects else self.objects
-        return [Setting(self.name, g, o) for o in objects for g in grips]
+        return [Setting(self.name, g, o) for o in objects for g in grips] + [
+            Setting(self.name, None, None, task) for task in self.other_tasks]
+
+    def agent_config(self, variant_name: str, agent: str):
+        """The variant's settings for ``agent`` (transfer's two are face actor-critics)."""
+        from engine.agents import variant
+
+        if agent in ("transferred", "fresh"):
+            from engine.transfer import AGENT
+
+            agent = AGENT
+        return variant(variant_name, agent)
 
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -105,9 +130,11 @@ EXPERIMENTS: dict[str, Experiment] = {
                    ("face-sarsa", "task-sarsa"), objects=(None,)),
         Experiment("actor-critic", "Chapter 6: the infinite setting with the actor-critic",
                    ("face-ac", "task-ac"), objects=(None,)),
-        Experiment("transfer", "Chapter 6's transfer: a critic learned with the user, handed to a fresh actor "
-                   "in another setting, against one learned from scratch",
-                   ("transferred", "fresh"), objects=(None,)),
+        Experiment("transfer", "Chapter 6's transfer: a face actor-critic's critic learned with the user "
+                   "(infinite objects, 4 grips, as many episodes), handed to a fresh actor with 2 or 8 grips or "
+                   "in the Clever Hans task, against a critic learned from scratch",
+                   ("transferred", "fresh"), objects=(None,), grips=(2, 8), calibration=(),
+                   other_tasks=(CLEVER_HANS,)),
     )
 }
 
@@ -136,7 +163,8 @@ class Job:
     seed: int
     population: str
     variant: str
-    config: Any  # engine.agents.AgentConfig (frozen)
+    #: This agent's settings (``engine.agents.AgentConfig``, frozen).
+    config: Any
     max_steps: int = 500
     #: Folder for a session record, or ``None`` (no record).
     record_dir: str | None = None
@@ -149,6 +177,12 @@ class Job:
     def env_seed(self) -> int:
         """The task's seed: the same for every agent with this user here."""
         ss = np.random.SeedSequence([self.seed, _tag(self.setting.name), _tag("task"), self.user])
+        return int(ss.generate_state(1)[0])
+
+    def source_seed(self) -> int:
+        """Transfer: the seed of the source task the critic learns in, the
+        same in every setting (one critic per user, whatever it is given to)."""
+        ss = np.random.SeedSequence([self.seed, _tag("transfer-source"), self.user])
         return int(ss.generate_state(1)[0])
 
     @property
@@ -176,19 +210,36 @@ def run_job(job: Job) -> JobResult:
     return session_job(job)
 
 
+class _Recorder:
+    """A job's session record, or nothing."""
+
+    def __init__(self, job: Job, task, user_name: str, user_config) -> None:
+        self.writer = None
+        self.on_step = self.on_episode = None
+        if job.record_dir is not None:
+            from engine.record import SessionWriter
+
+            self.writer = SessionWriter(job.record_dir, record_header(job, task, user_name, user_config),
+                                        name=job.record_name)
+            self.on_step, self.on_episode = self.writer.write_step, self.writer.write_episode
+
+    @property
+    def path(self) -> str | None:
+        return None if self.writer is None else str(self.writer.path)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
 def session_job(job: Job) -> JobResult:
     from engine.agents import make_agent
     from engine.session import Session
-    from engine.task import TaskConfig
     from engine.users import make_user
 
     start = time.process_time()
-    s = job.setting
-    task = TaskConfig(grips=s.grips, objects=s.objects, max_steps=job.max_steps)
+    task = job.setting.task_config(job.max_steps)
     user = make_user(job.population, job.user, job.seed)
-    # The user's preference is a pure function of (object, grips) that seeds a
-    # new generator on every call (~25% of a face agent's step): remember it.
-    user.preferred_grip = functools.lru_cache(maxsize=None)(user.preferred_grip)
     rng = np.random.default_rng(job.agent_seed())
     holder: dict[str, Session] = {}
 
@@ -197,21 +248,18 @@ def session_job(job: Job) -> JobResult:
         return env.grip == env.preferred_grip()
 
     agent = make_agent(job.agent, task, rng, job.config, grip_is_right=grip_is_right if job.agent == ORACLE else None)
-    writer = None
-    on_step = on_episode = None
-    if job.record_dir is not None:
-        from engine.record import SessionWriter
-
-        writer = SessionWriter(job.record_dir, record_header(job, task, user), name=job.record_name)
-        on_step, on_episode = writer.write_step, writer.write_episode
+    recorder = _Recorder(job, task, user.name, user.config)
     try:
         session = Session(task, agent, user, episodes=job.episodes, seed=job.env_seed(),
-                          on_step=on_step, on_episode=on_episode)
+                          on_step=recorder.on_step, on_episode=recorder.on_episode)
         holder["session"] = session
         episodes = session.run()
     finally:
-        if writer is not None:
-            writer.close()
+        recorder.close()
+    return _job_result(episodes, start, recorder.path)
+
+
+def _job_result(episodes, start: float, record: str | None) -> JobResult:
     return JobResult(
         steps=[e.steps for e in episodes],
         presses=[e.presses for e in episodes],
@@ -219,27 +267,33 @@ def session_job(job: Job) -> JobResult:
         wrong_trips=[e.wrong_trips for e in episodes],
         truncated=[bool(e.truncated) for e in episodes],
         cpu_seconds=time.process_time() - start,
-        record=None if writer is None else str(writer.path),
+        record=record,
     )
 
 
 def transfer_job(job: Job) -> JobResult:
-    """STUB (the lead builds it): ``transfer``'s two agents.
+    """``transfer``'s two agents (``engine.transfer``): ``transferred``, a
+    face actor-critic whose critic learned with user ``job.user`` in the
+    source setting, handed to a fresh actor in ``job.setting``; ``fresh``, the
+    same actor with a critic from scratch. Both meet the same user and the
+    same task seed; only the test session is returned (and recorded)."""
+    from engine.transfer import run_transfer
+    from engine.users import make_user
 
-    ``transferred``: a face-valuing critic trained with user ``job.user`` in a
-    source setting, then handed to a fresh actor in ``job.setting`` (another
-    number of grips, or a second task); ``fresh``: the same actor with a
-    critic learned from scratch with the same user. Return a ``JobResult`` of
-    the session in ``job.setting``; the runner, statistics (``t_test`` and
-    ``t_test_first_five``, transferred − fresh) and outputs need nothing else.
-    """
-    raise NotImplementedError(
-        "transfer: the second task and the critic hand-over are not built yet "
-        "(engine.pilot.transfer_job); grid, infinite and actor-critic run"
-    )
+    start = time.process_time()
+    task = job.setting.task_config(job.max_steps)
+    user = make_user(job.population, job.user, job.seed)  # for the record's header only
+    recorder = _Recorder(job, task, user.name, user.config)
+    try:
+        episodes = run_transfer(job.agent, task, job.config, job.population, job.user, job.seed, job.episodes,
+                                np.random.default_rng(job.agent_seed()), train_seed=job.source_seed(),
+                                test_seed=job.env_seed(), on_step=recorder.on_step, on_episode=recorder.on_episode)
+    finally:
+        recorder.close()
+    return _job_result(episodes, start, recorder.path)
 
 
-def record_header(job: Job, task, user) -> dict:
+def record_header(job: Job, task, user_name: str, user_config) -> dict:
     """The session record's header for a pilot job."""
     return {
         "agent": job.agent,
@@ -249,12 +303,13 @@ def record_header(job: Job, task, user) -> dict:
         "setting": job.setting.name,
         "task": dataclasses.asdict(task),
         "seed": job.seed,
-        "seeds": {"agent": job.agent_seed().entropy, "task": job.env_seed(), "user": [job.population, job.user, job.seed]},
+        "seeds": {"agent": job.agent_seed().entropy, "task": job.env_seed(), "user": [job.population, job.user, job.seed],
+                  **({"source_task": job.source_seed()} if job.setting.experiment == "transfer" else {})},
         "episodes": job.episodes,
         "variant": job.variant,
         "agent_config": dataclasses.asdict(job.config),
-        "user": {"kind": "simulated", "name": user.name, "population": job.population, "index": job.user,
-                 "config": dataclasses.asdict(user.config)},
+        "user": {"kind": "simulated", "name": user_name, "population": job.population, "index": job.user,
+                 "config": dataclasses.asdict(user_config)},
     }
 
 
@@ -368,27 +423,24 @@ class PilotConfig:
 def plan(config: PilotConfig) -> list[Job]:
     """Every job of the run, longest settings and face agents first (so the
     pool's last jobs are short ones)."""
-    from engine.agents import variant
-
     exp = experiment(config.experiment)
-    agent_config = variant(config.variant)
+    configs = {agent: exp.agent_config(config.variant, agent) for agent in exp.agents}
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
-        Job(setting, agent, user, config.episodes, config.seed, config.population, config.variant, agent_config,
+        Job(setting, agent, user, config.episodes, config.seed, config.population, config.variant, configs[agent],
             config.max_steps, config.record_dir, run_id)
         for setting in exp.settings(config.grips, config.objects)
         for agent in exp.agents
         for user in range(config.users)
     ]
     weight = {a: i for i, a in enumerate(exp.agents)}
-    return sorted(jobs, key=lambda j: (-j.setting.grips, -(j.setting.objects or 99), weight[j.agent], j.user))
+    return sorted(jobs, key=lambda j: (-(j.setting.grips or 0), -(j.setting.objects or 99), weight[j.agent], j.user))
 
 
 def run_pilot(config: PilotConfig, executor: Executor | None = None,
               progress: Callable[[int, int], None] | None = None) -> dict:
     """Runs the experiment; returns the results (``FORMAT``, JSON-ready).
     ``progress(done, total)`` is called after each job."""
-    from engine.agents import variant
     from engine.users import make_user
 
     executor = executor or SerialExecutor()
@@ -414,7 +466,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         "seed": config.seed,
         "population": config.population,
         "variant": config.variant,
-        "agent_config": dataclasses.asdict(variant(config.variant)),
+        "agent_configs": {agent: dataclasses.asdict(exp.agent_config(config.variant, agent)) for agent in exp.agents},
         "pair": list(exp.pair),
         "calibration": list(exp.calibration),
         "users": config.users,
@@ -469,7 +521,7 @@ def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_
     return out
 
 
-def summarise_agent(runs: list[JobResult], perfect_steps: int) -> dict:
+def summarise_agent(runs: list[JobResult], perfect_steps: float) -> dict:
     steps = np.array([r.steps for r in runs], dtype=float)  # users × episodes
     total = steps.sum(axis=1)
     presses = [int(sum(r.presses)) for r in runs]
@@ -508,7 +560,8 @@ def summarise_agent(runs: list[JobResult], perfect_steps: int) -> dict:
 
 def summarise_setting(setting: Setting, exp: Experiment, config: PilotConfig,
                       results: dict[tuple[str, str, int], JobResult]) -> dict:
-    perfect = 11
+    task = setting.task_config(config.max_steps)
+    perfect = task.perfect_steps  # 11 in the grip task; the mean over questions in Clever Hans
     agents = {
         agent: summarise_agent([results[(setting.name, agent, u)] for u in range(config.users)], perfect)
         for agent in exp.agents
@@ -524,6 +577,7 @@ def summarise_setting(setting: Setting, exp: Experiment, config: PilotConfig,
         "users": config.users,
         "perfect_steps_per_episode": perfect,
         "perfect_total_steps": perfect * config.episodes,
+        **({"answers": task.answers} if setting.task == CLEVER_HANS else {}),
         "pair": [a, b],
         "agents": agents,
         "t_test": paired_t_test(agents[a]["total_steps"], agents[b]["total_steps"], "total_steps", (a, b)),
@@ -545,7 +599,8 @@ def _episode_rows(setting: dict) -> Iterator[dict]:
             cumulative = np.cumsum(steps)
             for episode, n in enumerate(steps):
                 yield {
-                    "experiment": setting["experiment"], "setting": setting["name"], "grips": setting["grips"],
+                    "experiment": setting["experiment"], "setting": setting["name"],
+                    "grips": "" if setting["grips"] is None else setting["grips"],
                     "objects": "" if setting["objects"] is None else setting["objects"], "agent": agent,
                     "user": user, "episode": episode, "steps": n, "cumulative_steps": int(cumulative[episode]),
                     "presses": data["presses_per_episode"][user][episode],
@@ -603,8 +658,7 @@ def write_figures(results: dict, out: Path) -> list[Path]:
         ax.plot(episodes, episodes * setting["perfect_steps_per_episode"], color="black", linewidth=1,
                 linestyle="--", label="perfect")
         p = setting["t_test"]["p_value"]
-        objects = "new object each episode" if setting["objects"] is None else f"{setting['objects']} objects"
-        ax.set_title(f"{setting['grips']} grips, {objects}" + ("" if p is None else f" (p = {p:.2g})"), fontsize=9)
+        ax.set_title(setting_title(setting) + ("" if p is None else f" (p = {p:.2g})"), fontsize=9)
         ax.set_xlabel("episode")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel("cumulative steps (mean over users)")
@@ -636,11 +690,18 @@ def write_figures(results: dict, out: Path) -> list[Path]:
     return written
 
 
+def setting_title(setting: dict) -> str:
+    if setting.get("task", GRIP_TASK) == CLEVER_HANS:
+        return f"Clever Hans ({setting.get('answers', '?')} answers)"
+    objects = "new object each episode" if setting["objects"] is None else f"{setting['objects']} objects"
+    return f"{setting['grips']} grips, {objects}"
+
+
 def grid_shape(settings: list[dict]) -> tuple[int, int]:
     """Rows (objects) × columns (grips) when the settings form that grid."""
-    grips = sorted({s["grips"] for s in settings})
+    grips = {s["grips"] for s in settings}
     objects = {s["objects"] for s in settings}
-    if len(grips) * len(objects) == len(settings):
+    if None not in grips and len(grips) * len(objects) == len(settings):
         return len(objects), len(grips)
     cols = min(3, len(settings))
     return -(-len(settings) // cols), cols

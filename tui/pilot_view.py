@@ -51,26 +51,34 @@ def progress_bar(console: Console, description: str, enabled: bool = True) -> It
 
 
 def setting_label(setting: dict) -> str:
+    if setting.get("task", "grip-selection") == "clever-hans":
+        return f"Clever Hans, {setting.get('answers', '?')} answers"
     objects = "" if setting["objects"] is None else f"{setting['objects']} objects, "
-    task = "" if setting.get("task", "grip-selection") == "grip-selection" else f"{setting['task']}, "
-    return f"{task}{objects}{setting['grips']} grips"
+    return f"{objects}{setting['grips']} grips"
 
 
 def pilot_table(results: dict) -> Table:
     episodes = results["episodes"]
     infinite = all(s["objects"] is None for s in results["settings"])
+    transfer = results["experiment"] == "transfer"
     table = Table(
         title=f"{results['experiment']}: {results['users']} {results['population']} users × {episodes} episodes"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
-        caption=f"mean ± std over users. perfect agent: 11 steps an episode, {11 * episodes} in all. turned back: "
+        caption=f"mean ± std over users. perfect agent: 11 steps an episode, {11 * episodes} in all"
+        f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. turned back: "
         "wrong-grip trips abandoned before any press; truncated: episodes cut off at the step limit. "
-        "p: paired two-tailed t-test of the first two agents (oracle: a calibration, not tested)",
+        f"p: paired two-tailed t-test of {' and '.join(results.get('pair', ['the first two agents']))}"
+        f"{' on total steps, presses and the first five episodes' if transfer else ''}"
+        f"{' (oracle: a calibration, not tested)' if results.get('calibration') else ''}",
         header_style="bold",
     )
-    for column, justify in (("setting", "left"), ("agent", "left"), ("steps", "right"), ("presses", "right"),
-                            (f"last {min(5, episodes)} steps/ep", "right"), ("turned back", "right"),
-                            ("trunc.", "right"), ("p steps", "right"), ("p presses", "right")):
-        table.add_column(column, justify=justify, no_wrap=column != "setting")
+    columns = [("setting", "left"), ("agent", "left"), ("steps", "right"), ("presses", "right"),
+               (f"last {min(5, episodes)} steps/ep", "right"), ("turned back", "right"),
+               ("trunc.", "right"), ("p steps", "right"), ("p presses", "right")]
+    if transfer:
+        columns.append(("p first 5", "right"))
+    for column, justify in columns:
+        table.add_column(column, justify=justify, no_wrap=column != "setting", min_width=11 if column == "setting" else None)
     for k, setting in enumerate(results["settings"]):
         for j, (agent, data) in enumerate(setting["agents"].items()):
             s = data["summary"]
@@ -86,6 +94,7 @@ def pilot_table(results: dict) -> Table:
                 f"[red]{truncated}[/red]" if truncated else "0",
                 _p(setting["t_test"]) if j == 0 else "",
                 _p(setting["t_test_presses"]) if j == 0 else "",
+                *((_p(setting["t_test_first_five"]) if j == 0 else "",) if transfer else ()),
                 end_section=j == len(setting["agents"]) - 1 and k < len(results["settings"]) - 1,
             )
     return table

@@ -99,6 +99,11 @@ def test_plan_covers_every_setting_agent_and_user():
     assert {j.agent for j in jobs} == {"face-sarsa", "task-sarsa", "oracle"}
     assert {j.setting.objects for j in plan(PilotConfig("infinite", users=1))} == {None}
     assert {j.agent for j in plan(PilotConfig("actor-critic", users=1))} == {"face-ac", "task-ac", "oracle"}
+    # each agent gets its own kind's settings of the variant
+    from engine.agents import variant
+
+    for job in plan(PilotConfig("infinite", users=1, grips=(2,))):
+        assert job.config == variant("tuned", job.agent)
     assert EXPERIMENTS["transfer"].pair == ("transferred", "fresh")
     custom = plan(PilotConfig("grid", users=1, grips=(3,), objects=(5, 6)))
     assert {(j.setting.objects, j.setting.grips) for j in custom} == {(5, 3), (6, 3)}
@@ -137,9 +142,20 @@ def test_make_executor():
         make_executor(0)
 
 
-def test_transfer_is_a_marked_stub():
-    with pytest.raises(NotImplementedError, match="^transfer: "):
-        run_pilot(PilotConfig("transfer", users=1, episodes=1, grips=(2,)))
+def test_transfer_pairs_transferred_and_fresh_in_both_tasks():
+    r = run_pilot(PilotConfig("transfer", users=2, episodes=2, grips=(2,), max_steps=100))
+    assert [(s["task"], s["grips"]) for s in r["settings"]] == [("grip-selection", 2), ("clever-hans", None)]
+    assert r["pair"] == ["transferred", "fresh"] and r["calibration"] == []
+    hans = r["settings"][1]
+    assert set(hans["agents"]) == {"transferred", "fresh"} and hans["answers"] >= 1
+    assert hans["perfect_steps_per_episode"] == (hans["answers"] + 1) / 2 + 1
+    assert hans["t_test_first_five"]["a"] == "transferred"
+    # both agents of a user meet the same questions: the task seed is shared
+    jobs = plan(PilotConfig("transfer", users=2, grips=(2,)))
+    for user in range(2):
+        mine = [j for j in jobs if j.user == user]
+        assert len({j.env_seed() for j in mine if j.setting.task == "clever-hans"}) == 1
+        assert len({j.source_seed() for j in mine}) == 1
 
 
 # --- a tiny run ---------------------------------------------------------------
@@ -154,11 +170,17 @@ def tiny_serial():
 
 def test_results_schema(tiny_serial):
     r = tiny_serial
-    for key in ("version", "seed", "population", "variant", "agent_config", "elapsed_seconds", "settings", "users",
+    for key in ("version", "seed", "population", "variant", "agent_configs", "elapsed_seconds", "settings", "users",
                 "episodes", "pair", "calibration", "user_models"):
         assert key in r, key
     assert r["variant"] == "tuned" and r["seed"] == 3 and r["population"] == "default"
-    assert isinstance(r["agent_config"]["sarsa"], dict)
+    from dataclasses import asdict
+
+    from engine.agents import variant
+
+    assert set(r["agent_configs"]) == {"face-sarsa", "task-sarsa", "oracle"}
+    for agent, config in r["agent_configs"].items():
+        assert config == asdict(variant("tuned", agent))
     (s,) = r["settings"]
     for key in ("experiment", "grips", "objects", "episodes", "users", "perfect_total_steps", "agents", "t_test"):
         assert key in s, key
@@ -184,7 +206,7 @@ def test_serial_and_pool_give_identical_results(tiny_serial):
 
 def test_the_thesis_variant_runs():
     r = run_pilot(PilotConfig("actor-critic", users=2, episodes=1, grips=(2,), variant="thesis", max_steps=60))
-    assert r["variant"] == "thesis" and r["agent_config"]["relative_grips"] is False
+    assert r["variant"] == "thesis" and r["agent_configs"]["face-ac"]["relative_grips"] is False
     agents = r["settings"][0]["agents"]
     assert set(agents) == {"face-ac", "task-ac", "oracle"}
     # the step limit shows up as truncated episodes, never as a longer episode

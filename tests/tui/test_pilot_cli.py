@@ -88,7 +88,7 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "grid", "--variant", "best"), "unknown variant 'best': expected one of"),
     (("pilot", "grid", "--population", "x"), "unknown population 'x'"),
     (("pilot", "grid", "--users", "0"), "users must be at least 1, got 0"),
-    (("pilot", "transfer", "--users", "1", "--episodes", "1", "--grips", "2", "--workers", "1"), "transfer: "),
+    (("pilot", "transfer", "--objects", "2"), "grid only"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
     result = run_cli(*args, cwd=tmp_path)
