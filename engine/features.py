@@ -104,6 +104,12 @@ def normalise(landmarks) -> np.ndarray | None:
     infinities, or a face collapsed to a point. Any shape but (68, 2) is a
     caller's bug and raises.
     """
+    centred = _centre(landmarks)
+    return None if centred is None else centred[0] * centred[1]
+
+
+def _centre(landmarks) -> tuple[np.ndarray, float] | None:
+    """(landmarks minus their mean point, 1 / their standard deviation)."""
     if landmarks is None:
         return None
     points = np.asarray(landmarks, dtype=np.float64)
@@ -114,7 +120,7 @@ def normalise(landmarks) -> np.ndarray | None:
     var = (flat @ flat) / flat.size
     if not var > 1e-18:  # also catches NaN and inf
         return None
-    return centred * (1.0 / np.sqrt(var))
+    return centred, 1.0 / np.sqrt(var)
 
 
 _EYES = np.zeros((2, N_LANDMARKS))
@@ -172,6 +178,9 @@ class FaceFeatures:
             inputs = 2 * len(c.points)
         self._inputs = inputs
         self._point_base = (np.arange(inputs) * self.coder.size)[:, None]
+        self._base = self._point_base + self.coder._tiling_base  # (inputs, tilings)
+        #: The thesis' features need no per-frame state: the fast path.
+        self._plain = not (c.align_eyes or c.smoothing < 1.0 or c.baseline > 0) and c.tiling == "points"
         self.size = inputs * self.coder.size + 1
         self.bias = self.size - 1
         self.n_active = inputs * c.tilings + 1
@@ -182,6 +191,15 @@ class FaceFeatures:
 
     def __call__(self, landmarks) -> np.ndarray:
         c = self.config
+        if not self.dense and self._plain:
+            centred = _centre(landmarks)
+            self.last_face_present = centred is not None
+            if centred is None:
+                return self._bias_only
+            active = np.empty(self.n_active, dtype=np.int64)
+            active[:-1] = self.coder.codes(centred[0][self._points] * centred[1], self._base).ravel()
+            active[-1] = self.bias
+            return active
         points = normalise(landmarks)
         self.last_face_present = points is not None
         if points is None:
@@ -205,7 +223,7 @@ class FaceFeatures:
         if c.tiling == "coordinates":
             points = points.reshape(-1, 1)
         active = np.empty(self.n_active, dtype=np.int64)
-        np.add(self.coder.codes(points), self._point_base, out=active[:-1].reshape(-1, c.tilings))
+        active[:-1] = self.coder.codes(points, self._base).ravel()
         active[-1] = self.bias
         return active
 

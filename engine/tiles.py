@@ -51,6 +51,8 @@ class TileCoder:
         self._strides = strides
         self._tiling_base = np.arange(self.tilings, dtype=np.int64) * self.tiles_per_tiling
         self._top = (self.tiles - 1).astype(np.float64)
+        # where each tiling's grid starts, per input: (..., tilings, d)
+        self._start = self._shift[..., None, :] + self._offsets
 
     def indices(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
@@ -60,11 +62,13 @@ class TileCoder:
             raise ValueError("input contains NaN: a tile coder cannot place it")
         return self.codes(x)
 
-    def codes(self, x: np.ndarray) -> np.ndarray:
-        """``indices`` without the checks, for callers that made ``x`` themselves."""
+    def codes(self, x: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """``indices`` without the checks, for callers that made ``x``
+        themselves; ``base`` replaces the per-tiling offsets of the indices
+        (a caller that lays several coders side by side adds its own)."""
         # (..., tilings, d) grid coordinates. Clipping after the shift is the
         # same as clipping x to [low, high] first: the edge tiles absorb both.
-        coords = (x * self._scale + self._shift)[..., None, :] + self._offsets
+        coords = (x * self._scale)[..., None, :] + self._start
         np.minimum(coords, self._top, out=coords)  # faster than np.clip
         np.maximum(coords, 0.0, out=coords)
-        return coords.astype(np.int64) @ self._strides + self._tiling_base
+        return coords.astype(np.int64) @ self._strides + (self._tiling_base if base is None else base)

@@ -99,8 +99,7 @@ class ActorCriticAgent:
         if self._at is None:
             raise RuntimeError("step() or end() called before start()")
         c = self.config
-        delta = target - self.critic.value(self._at)
-        self.critic.update(self._at, c.alpha_v / self._at.size * delta)
+        delta = self.critic.td_update(self._at, target, c.alpha_v / self.critic.norm(self._at))
         actions, psi, coeff = self._grad
         self.theta_trace *= c.gamma * c.lam
         self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]

@@ -35,9 +35,12 @@ def epsilon_greedy(q: np.ndarray, actions: np.ndarray, epsilon: float, rng: np.r
     """ε-greedy over ``actions`` only, ties broken at random."""
     if epsilon > 0.0 and rng.random() < epsilon:
         return int(actions[rng.integers(actions.size)])
-    qa = q[actions]
-    best = actions[qa == qa.max()]
-    return int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+    # a dozen actions: plain Python beats numpy's per-call overhead here
+    values = q.tolist()
+    available = actions.tolist()
+    top = max(values[a] for a in available)
+    best = [a for a in available if values[a] == top]
+    return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
 
 
 def check_features(x: np.ndarray, size: int) -> np.ndarray:

@@ -90,6 +90,4 @@ class SarsaAgent:
     def _learn(self, target: float) -> None:
         if self._sa is None:
             raise RuntimeError("step() or end() called before start()")
-        delta = target - self.w.value(self._sa)
-        self.w.update(self._sa, self.config.alpha / self.w.norm(self._sa) * delta)
-        self.last.td_error = float(delta)
+        self.last.td_error = self.w.td_update(self._sa, target, self.config.alpha / self.w.norm(self._sa))

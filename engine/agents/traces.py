@@ -102,6 +102,31 @@ class TracedWeights:
             flat[at + self.n_outputs] += inv
         self.s += step * self.c
 
+    def td_update(self, at: np.ndarray, target: float, alpha: float) -> float:
+        """One TD step for the features at ``at``: δ = target − w·x, then
+        ``update(at, alpha·δ)``; returns δ. (Fused: each weight is read once.)"""
+        flat, n = self._flat, self.n_outputs
+        z_at = at + n
+        u, z = flat[at], flat[z_at]
+        delta = target - (u.sum() + self.s * z.sum())
+        step = alpha * delta
+        if self.decay == 0.0:
+            flat[at] = u + step
+            return float(delta)
+        self.c *= self.decay
+        if self.c < _FOLD_BELOW:
+            self.fold()
+            u, z = flat[at], flat[z_at]
+        inv = 1.0 / self.c
+        if self.replacing:
+            flat[at] = u - self.s * (inv - z)
+            flat[z_at] = inv
+        else:
+            flat[at] = u - self.s * inv
+            flat[z_at] = z + inv
+        self.s += step * self.c
+        return float(delta)
+
     def fold(self) -> None:
         """Back to unscaled form (u = w, z = e, c = 1, S = 0)."""
         if self.s:
@@ -172,6 +197,11 @@ class DenseTracedWeights:
         self._e *= self.decay
         self._e[:, output] += x
         self._w += step * self._e
+
+    def td_update(self, at, target: float, alpha: float) -> float:
+        delta = target - self.value(at)
+        self.update(at, alpha * delta)
+        return float(delta)
 
     def clear_traces(self) -> None:
         self._e[:] = 0.0

@@ -197,3 +197,18 @@ def test_loading_garbage_is_a_clear_error(tmp_path):
         load_agent(bad, SarsaAgent(4, 3))
     with pytest.raises(ValueError, match="no such agent file"):
         load_agent(tmp_path / "missing.npz", SarsaAgent(4, 3))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), replacing=st.booleans())
+def test_fused_td_update_equals_value_then_update(seed, replacing):
+    rng = np.random.default_rng(seed)
+    a, b = TracedWeights(20, 2, 0.81, replacing=replacing), TracedWeights(20, 2, 0.81, replacing=replacing)
+    for _ in range(300):
+        idx = rng.choice(20, size=3, replace=False)
+        out, target = int(rng.integers(2)), float(rng.normal())
+        at = a.positions(idx, out)
+        delta = target - b.value(at)
+        b.update(at, 0.1 * delta)
+        assert a.td_update(at, target, 0.1) == pytest.approx(delta)
+    assert np.allclose(a.weights, b.weights) and np.allclose(a.trace, b.trace)
