@@ -141,6 +141,8 @@ class FaceValueApp(App[int]):
         self._step_displayed: float | None = None
         self._tick_seconds = 0.0
         self._last_step_ms: float | None = None
+        self._holding = False
+        self._hold_timer = None
 
     # --- layout --------------------------------------------------------------
 
@@ -190,6 +192,7 @@ class FaceValueApp(App[int]):
         self.query_one("#task-box").border_title = f"task · {self.task_label}"
         self.query_one("#face-box").border_title = "face"
         self.query_one("#values-box").border_title = ValuePlot.TITLE
+        self.query_one(ValuePlot).on_rows = self._release_display
         self.query_one("#episodes-box").border_title = f"steps per episode [green]─ {self.task_config.perfect_steps}[/]"
         if self.face_source is not None:
             self._watch_camera()
@@ -298,6 +301,7 @@ class FaceValueApp(App[int]):
         step = session.tick(face=face, pressed=pressed)
         self.total_steps += 1
         self.unsaved = True
+        self._hold_display()
         self.query_one(ValuePlot).add(self.total_steps, step.value, step.td_error, step.pressed)
         self._show(step)
         self._step_started = started
@@ -305,6 +309,28 @@ class FaceValueApp(App[int]):
         if session.finished:
             self._finish()
         return step
+
+    # One frame per step: the widgets' updates wait for the value plot's rows
+    # (built in a thread) so the terminal gets one update, one frame after the
+    # rows are ready, not two frames apart. Never longer than HOLD_SECONDS.
+    HOLD_SECONDS = 0.1
+
+    def _hold_display(self) -> None:
+        if self._holding:
+            return
+        self._holding = True
+        self._begin_batch()
+        self._hold_timer = self.set_timer(self.HOLD_SECONDS, self._release_display)
+
+    def _release_display(self) -> None:
+        if not self._holding:
+            return
+        self._holding = False
+        if self._hold_timer is not None:
+            self._hold_timer.stop()
+            self._hold_timer = None
+        self._end_batch()
+        self.screen.check_idle()
 
     def _finish(self) -> None:
         self.pause()
@@ -339,6 +365,8 @@ class FaceValueApp(App[int]):
         if step is not None:
             if step.terminated:
                 event = "grasp"
+            elif step.truncated:
+                event = "cut"
             elif step.pressed:
                 event = "feedback"
         return TaskState(

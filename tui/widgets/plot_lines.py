@@ -5,7 +5,8 @@ sending only the rows that changed.
 plotext itself at 120x40; plotext's output is simple (runs of SGR codes,
 text, reset), so it is parsed here into ``Strip``s once per rebuild, and
 ``render_line`` hands them over (Textual's line API). Rows are compared as
-plotext wrote them, and only changed rows are marked dirty.
+plotext wrote them, and of a changed row only the span of cells that
+changed is marked dirty.
 """
 
 from __future__ import annotations
@@ -17,8 +18,11 @@ from functools import lru_cache
 from rich.color import Color
 from rich.segment import Segment
 from rich.style import Style
-from textual.geometry import Region
 from textual.strip import Strip
+
+from textual.geometry import Region
+
+from tui.widgets.changed_lines import changed_span
 
 _RUN = re.compile(r"((?:\x1b\[[0-9;]*m)*)([^\x1b]*)")
 _SGR = re.compile(r"\x1b\[([0-9;]*)m")
@@ -59,12 +63,28 @@ def _style(codes: str) -> Style:
     return Style(color=color, bgcolor=bgcolor, bold=bold)
 
 
+def row_cells(row: str) -> list:
+    """A row as ``(char, codes)`` cells (plotext writes one cell a character)."""
+    return [(ch, codes) for codes, text in _RUN.findall(row) for ch in text]
+
+
 def row_to_strip(row: str, width: int) -> Strip:
-    segments = []
+    """One plotext row as a strip of ``width`` cells. Blanks take the style
+    of what precedes them when the background is the same (a space shows no
+    foreground), and equal neighbours merge: fewer style changes, fewer
+    escape codes on the wire."""
+    texts: list[str] = []
+    styles: list[Style] = []
     for codes, text in _RUN.findall(row):
-        if text:
-            segments.append(Segment(text, _style(codes)))
-    return Strip(segments).crop_extend(0, width, None)
+        if not text:
+            continue
+        style = _style(codes)
+        if styles and (style == styles[-1] or (text.isspace() and style.bgcolor == styles[-1].bgcolor)):
+            texts[-1] += text
+        else:
+            texts.append(text)
+            styles.append(style)
+    return Strip([Segment(t, st) for t, st in zip(texts, styles)]).crop_extend(0, width, None)
 
 
 class PlotLines:
@@ -84,6 +104,9 @@ class PlotLines:
     _applied = 0
     _lock = None
     _worker_plt = None
+    #: Called on the loop after the newest rows are in place (the app uses it
+    #: to paint a step's widgets in one frame).
+    on_rows = None
 
     def snapshot(self):  # pragma: no cover - each plot's own
         raise NotImplementedError
@@ -156,6 +179,13 @@ class PlotLines:
         if seq < self._applied or not self.is_mounted:
             return
         self._applied = seq
+        try:
+            self._apply_rows(rows, strips, size)
+        finally:
+            if self.on_rows is not None:
+                self.on_rows()
+
+    def _apply_rows(self, rows: list[str], strips: list[Strip], size) -> None:
         if size != self.content_size:  # resized meanwhile: render_line rebuilds
             self._strips = None
             self.refresh()
@@ -165,10 +195,14 @@ class PlotLines:
         if old is None or old_strips is None or len(old) != len(rows):
             self.refresh()
             return
-        changed = [Region(0, y, size.width, 1) for y, (a, b) in enumerate(zip(old, rows)) if a != b]
+        changed = []
         for y, (a, b) in enumerate(zip(old, rows)):
             if a == b:
                 strips[y] = old_strips[y]  # keep the cached render of unchanged rows
+                continue
+            span = changed_span(row_cells(a), row_cells(b), size.width)
+            if span is not None and span[1] > span[0]:
+                changed.append(Region(span[0], y, span[1] - span[0], 1))  # only the cells that changed
         if changed:
             self.refresh(*changed)
 

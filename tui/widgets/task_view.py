@@ -31,7 +31,8 @@ class TaskState:
     #: The grip the user wants for this object, and who is told.
     preferred: int | None = None
     preferred_for: str = "you"
-    #: What this step was: "feedback" (a −1), "grasp" (success) or "".
+    #: What this step was: "feedback" (a −1), "grasp" (success), "cut" (the
+    #: episode reached the task's step limit) or "".
     event: str = ""
     #: A press made since the last step (applied at the next).
     pending: bool = False
@@ -54,9 +55,6 @@ class TaskView(ChangedLines, Widget):
         if state == self.state:
             return
         self.state = state
-        if self.parent is not None:  # the box around the view flashes
-            self.parent.set_class(state.event == "feedback", "-feedback")
-            self.parent.set_class(state.event == "grasp", "-grasp")
         self.update_lines()
 
     def build_text(self, size: Size) -> Text:
@@ -107,11 +105,15 @@ class TaskView(ChangedLines, Widget):
         out.append(label_obj + "\n", style="magenta")
         # what just happened
         if s.event == "feedback":
-            out.append("✖ feedback: −1 for the last move", style="bold red")
+            # the flash: one step long, one line wide (a box border that
+            # changed colour would repaint the whole box over the wire)
+            out.append(" ✖ feedback −1 ", style="bold white on red")
             if s.locked:
-                out.append(" · only 'down' until the station", style="red")
+                out.append(" only 'down' until the station", style="red")
         elif s.event == "grasp":
-            out.append(f"✔ grasped with grip {s.grip + 1} in {s.step} steps", style="bold green")
+            out.append(f" ✔ grasped with grip {s.grip + 1} in {s.step} steps ", style="bold black on green")
+        elif s.event == "cut":
+            out.append(f"◼ episode cut off after {s.step} steps (the task's limit)", style="bold yellow")
         elif s.locked:
             out.append("◀ returning to the station after feedback", style="red")
         elif s.last_action:
