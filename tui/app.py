@@ -123,6 +123,7 @@ class FaceValueApp(App[int]):
         self.writer = None
         self.record_path: Path | None = None
         self.saved_path: Path | None = None
+        self.saved_critic: Path | None = None
         self.paused = True
         self.unsaved = False
         self.total_steps = 0
@@ -553,6 +554,7 @@ class FaceValueApp(App[int]):
             if isinstance(learner, ActorCriticAgent):
                 critic = save_critic(f"{base}-critic.npz", learner, extra)
                 os.chmod(critic, 0o600)
+                self.saved_critic = critic
                 message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
         except OSError as error:
             self.notify(f"could not save the agent: {error}", severity="error", timeout=10)

@@ -283,6 +283,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"session recorded in {app.record_path}")
     if app.saved_path is not None:
         print(f"agent saved in {app.saved_path}")
+    if app.saved_critic is not None:
+        print(f"critic saved in {app.saved_critic} (--load-critic carries it to a new session)")
     return app.return_code or 0
 
 
