@@ -11,9 +11,10 @@ from tui.face_source import NoCamera, StandInCamera
 from tui.options import RunConfig
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp(tmp_path, monkeypatch):
-    # records go to ./sessions, shown relative: the same text on every run
+@pytest.fixture
+def in_tmp(tmp_path, monkeypatch):
+    """Runs the test in its own folder: records go to ./sessions and are
+    shown relative, the same text on every run (the app's test modules use it)."""
     monkeypatch.chdir(tmp_path)
 
 

@@ -3,6 +3,8 @@ single step, save, quit, and the record it leaves."""
 
 from __future__ import annotations
 
+import pytest
+
 import os
 import stat
 from pathlib import Path
@@ -15,6 +17,8 @@ from tui.app import FaceUpdate
 from tui.face_source import FaceReading
 from tui.screens.quit import QuitScreen
 from tui.screens.summary import SummaryScreen
+
+pytestmark = pytest.mark.usefixtures("in_tmp")
 
 RECORD = Path("sessions/test.jsonl")
 

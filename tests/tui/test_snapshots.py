@@ -15,6 +15,8 @@ from tui.face_source import NoCamera
 
 from tests.tui.conftest import screenshot_app
 
+pytestmark = pytest.mark.usefixtures("in_tmp")
+
 SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((120, 40), id="120x40")]
 
 
