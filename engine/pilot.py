@@ -180,8 +180,9 @@ class Job:
         return int(ss.generate_state(1)[0])
 
     def source_seed(self) -> int:
-        """Transfer: the seed of the source task the critic learns in, the
-        same in every setting (one critic per user, whatever it is given to)."""
+        """Transfer: the seed of the source task the critic learns in: the
+        same objects and initial grips for a user whatever setting the critic
+        is then given to (the learner's own draws come from ``agent_seed``)."""
         ss = np.random.SeedSequence([self.seed, _tag("transfer-source"), self.user])
         return int(ss.generate_state(1)[0])
 
