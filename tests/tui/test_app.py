@@ -3,13 +3,12 @@ single step, save, quit, and the record it leaves."""
 
 from __future__ import annotations
 
-import pytest
-
 import os
 import stat
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from engine.record import read_session
 from tests.tui.conftest import make_app, no_camera_app, person_app

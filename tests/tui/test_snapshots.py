@@ -3,17 +3,17 @@
 Deterministic: fixed seeds, no timer (the test steps the agent), no wall
 clock or frame rates on screen, records under a fixed name in a temporary
 folder, and a scripted agent (``conftest.ScriptedAgent``) so the pictures
-change when the app does, not when a learner is retuned. Update with ``pytest tests/tui --snapshot-update`` and look at the
-SVGs before committing them.
+change when the app does, not when a learner is retuned. Update with
+``pytest tests/tui --snapshot-update`` and look at the SVGs before
+committing them.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from tui.face_source import NoCamera
-
 from tests.tui.conftest import screenshot_app
+from tui.face_source import NoCamera
 
 pytestmark = pytest.mark.usefixtures("in_tmp")
 
