@@ -410,6 +410,8 @@ class FaceValueApp(App[int]):
                 return Text("tracking", style="green")
             return Text(f"tracking {r.fps:.0f} fps\n{r.latency_ms:.0f} ms behind", style="green")
         text, style = _FACE_STATUS.get(r.status, (r.status, "yellow"))
+        if r.detail.startswith("camera stopped"):
+            text, style = r.detail, "red"
         return Text(text, style=style)
 
     def _show(self, step: Step | None) -> None:
@@ -470,6 +472,9 @@ class FaceValueApp(App[int]):
                 if worker.is_cancelled:
                     break
                 self.post_message(FaceUpdate(reading))
+        except Exception as error:  # a broken camera or tracker: say so, keep the session
+            detail = f"camera stopped: {error}".splitlines()[0]
+            self.post_message(FaceUpdate(fs.FaceReading(None, fs.ENDED, detail)))
         finally:
             source.close()
 

@@ -279,3 +279,23 @@ async def test_blind_with_a_saved_agent_runs_that_agent_still_hidden():
     parts = build_agent(RunConfig(agent="blind", user="simulated", load_agent="sessions/test-agent.npz"))
     assert parts.agent_name == "task-ac" and parts.blind
     assert np.array_equal(parts.agent.learner.theta, first.parts.agent.learner.theta)
+
+
+async def test_a_camera_that_breaks_is_reported_and_the_session_goes_on():
+    from tui.face_source import StandInCamera
+
+    def broken(i):
+        if i >= 3:
+            raise OSError("device unplugged")
+        from tests.tui.conftest import still_face
+
+        return still_face(i)
+
+    app = make_app(user="webcam", face_source=StandInCamera(broken, fps=0))
+    async with app.run_test() as pilot:
+        await until(pilot, lambda: app.reading is not None and app.reading.status == "ended")
+        assert "device unplugged" in app.reading.detail
+        await start_paused(pilot)
+        await pilot.press("n")
+        assert app.session.last is not None and not app.session.last.face_present
+        assert "device unplugged" in str(app._face_status())
