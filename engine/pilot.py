@@ -182,7 +182,8 @@ class Job:
     def source_seed(self) -> int:
         """Transfer: the seed of the source task the critic learns in: the
         same objects and initial grips for a user whatever setting the critic
-        is then given to (the learner's own draws come from ``agent_seed``)."""
+        is then given to; the training learner's draws are seeded from it and
+        the user too, so each user has one critic for every setting."""
         ss = np.random.SeedSequence([self.seed, _tag("transfer-source"), self.user])
         return int(ss.generate_state(1)[0])
 

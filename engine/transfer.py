@@ -58,7 +58,10 @@ def run_transfer(which: str, task, config: AgentConfig, population: str, user: i
         raise ValueError(f"unknown transfer agent {which!r}: expected 'transferred' or 'fresh'")
     agent = make_agent(AGENT, task, rng, portable(config, task))
     if which == "transferred":
-        weights = train_critic(config, population, user, seed, episodes, rng, train_seed, task.max_steps)
+        # the training draws depend on (seed, user) alone: one critic per user,
+        # whichever setting it is handed to
+        trainer = np.random.default_rng([seed, user, train_seed])
+        weights = train_critic(config, population, user, seed, episodes, trainer, train_seed, task.max_steps)
         agent.learner.critic.set_weights(weights)
     session = Session(task, agent, make_user(population, user, seed), episodes=episodes, seed=test_seed,
                       on_step=on_step, on_episode=on_episode)
