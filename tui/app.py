@@ -317,7 +317,7 @@ class FaceValueApp(App[int]):
     HOLD_SECONDS = 0.1
 
     def _hold_display(self) -> None:
-        if self._holding:
+        if self._holding or not self.threaded_plots:  # built in place: nothing to wait for
             return
         self._holding = True
         self._begin_batch()
