@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/facevalue bench learner
+	$(BIN)/facevalue run
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q

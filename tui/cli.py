@@ -247,6 +247,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
     run.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
+    run.add_argument("--variant", default="tuned",
+                     help="agent settings: tuned (the best measured, default) or thesis (as written)")
     run.set_defaults(handler=_run)
 
 
@@ -258,7 +260,7 @@ def _run(args: argparse.Namespace) -> int:
             user=args.user, agent=args.agent, grips=args.grips, objects=None if args.infinite else args.objects,
             episodes=args.episodes, seed=args.seed, load_agent=args.load_agent, load_critic=args.load_critic,
             camera=parse_camera(args.camera), step_seconds=args.step_seconds, record=not args.no_record,
-            sessions_dir=args.sessions_dir, population=args.population,
+            sessions_dir=args.sessions_dir, population=args.population, variant=args.variant,
         )
         parts = build_agent(config)
     except ValueError as error:

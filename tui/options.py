@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.agents import AGENT_NAMES, Agent, make_agent
+from engine.agents import AGENT_NAMES, VARIANTS, Agent, make_agent, variant
 from engine.task import TaskConfig
 
 USERS = ("webcam", "simulated")
@@ -40,12 +40,17 @@ class RunConfig:
     sessions_dir: str = "sessions"
     #: The simulated users' population (``engine.users``).
     population: str = "default"
+    #: The agents' settings (``engine.agents.VARIANTS``): ``tuned``, the
+    #: best measured, or ``thesis``, the thesis' agents as written.
+    variant: str = "tuned"
 
     def __post_init__(self) -> None:
         if self.user not in USERS:
             raise ValueError(f"unknown user {self.user!r}: expected one of {', '.join(USERS)}")
         if self.agent not in AGENTS:
             raise ValueError(f"unknown agent {self.agent!r}: expected one of {', '.join(AGENTS)}")
+        if self.variant not in VARIANTS:
+            raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
         if self.population not in POPULATIONS:
             raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
         if not 1 <= self.grips <= 9:
@@ -119,7 +124,7 @@ def build_agent(config: RunConfig) -> Parts:
         if config.load_critic is not None and not name.endswith("-ac"):
             # a critic was asked for: blind then chooses among those that have one
             name = ("face-ac", "task-ac")[int(pick.integers(2))]
-    agent = make_agent(name, config.task, agent_ss)
+    agent = make_agent(name, config.task, agent_ss, variant(config.variant, name))
     loaded = {}
     if config.load_agent:
         loaded["agent"] = load_agent(config.load_agent, agent.learner)
