@@ -63,6 +63,33 @@ def _learner_only(name: str, steps: int, grips: int, seed: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def _dense_reference(steps: int, grips: int, seed: int) -> float:
+    """Steps/s of the straightforward implementation, for the ratio: the same
+    face features as a dense 0/1 vector, and traces and weights updated in
+    full every step (10 × 9201 of each)."""
+    from engine.agents.sarsa import SarsaAgent
+    from engine.features import FaceFeatures
+
+    rng = np.random.default_rng(seed)
+    face_features = FaceFeatures()
+    task = TaskConfig(grips=grips, objects=None)
+    learner = SarsaAgent(face_features.size, task.n_actions, rng=rng, dense=True)
+    face = template_face() * 200 + 100
+    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    mask = np.ones(task.n_actions, dtype=np.int8)
+
+    def dense(landmarks):
+        x = np.zeros(face_features.size)
+        x[face_features(landmarks)] = 1.0
+        return x
+
+    learner.start(dense(faces[0]), mask)
+    start = time.perf_counter()
+    for t in range(steps):
+        learner.step(-1.0 if t % 20 == 0 else 0.0, dense(faces[t % 256]), mask)
+    return steps / (time.perf_counter() - start)
+
+
 def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: int = 3) -> dict:
     import os
     import platform
@@ -75,6 +102,9 @@ def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: in
             float(np.median([_learner_only(name, steps, grips, seed + r) for r in range(repeats)])))
         median["repeats"] = repeats
         results[name] = median
+    dense = float(np.median([_dense_reference(max(steps // 10, 100), grips, seed + r) for r in range(repeats)]))
+    results["face-sarsa"]["dense_traces_steps_per_second"] = round(dense)
+    results["face-sarsa"]["speedup_over_dense_traces"] = round(results["face-sarsa"]["learner_only_steps_per_second"] / dense, 1)
     results["machine"] = {
         "cpu": platform.processor() or platform.machine(),
         "cores": os.cpu_count(),
