@@ -141,7 +141,6 @@ class FaceValueApp(App[int]):
         self._step_started: float | None = None
         self._step_displayed: float | None = None
         self._tick_seconds = 0.0
-        self._last_step_ms: float | None = None
         self._holding = False
         self._hold_timer = None
 
@@ -292,8 +291,6 @@ class FaceValueApp(App[int]):
         if session is None or session.finished:
             return None
         started, self._step_cpu = time.perf_counter(), time.process_time()
-        if self._step_started is not None and self._step_displayed is not None:
-            self._last_step_ms = (self._step_displayed - self._step_started) * 1000.0
         self._step_started, self._step_displayed = None, None
         pressed, self.pending_press = self.pending_press, False
         face = None
