@@ -92,7 +92,20 @@ class TaskConfig:
 Preference = Callable[[int], int]
 
 
-class GripSelectionEnv(gym.Env):
+class _TaskEnv(gym.Env):
+    """The state both tasks share, under the names the step loop reads."""
+
+    def _init_state(self) -> None:
+        self.episode = -1
+        self.object = 0
+        self.grip = 0
+        self.position = 0
+        self.locked = False
+        self.steps = 0
+        self.presses = 0
+
+
+class GripSelectionEnv(_TaskEnv):
     """The grip-selection task. ``info["action_mask"]`` says what is available."""
 
     metadata = {"render_modes": ["ansi"]}
@@ -116,13 +129,7 @@ class GripSelectionEnv(gym.Env):
         n_objects = INFINITE_OBJECT_SPACE if c.infinite else c.objects
         self.observation_space = gym.spaces.MultiDiscrete([n_objects, c.grips, c.track_length + 1, 2])
         self.action_space = gym.spaces.Discrete(c.n_actions)
-        self.episode = -1
-        self.object = 0
-        self.grip = 0
-        self.position = 0
-        self.locked = False
-        self.steps = 0
-        self.presses = 0
+        self._init_state()
 
     # --- state -----------------------------------------------------------
 
@@ -276,7 +283,7 @@ class CountingConfig:
         return CleverHansEnv(self, preference, strict=strict)
 
 
-class CleverHansEnv(gym.Env):
+class CleverHansEnv(_TaskEnv):
     """Counting to the user's number. A press (−1) wipes the count: start
     again. Stopping at the wrong count wipes it too; stopping at the user's
     number ends the episode.
@@ -296,13 +303,7 @@ class CleverHansEnv(gym.Env):
         c = self.config
         self.observation_space = gym.spaces.MultiDiscrete([INFINITE_OBJECT_SPACE, c.max_count + 1, 1, 1])
         self.action_space = gym.spaces.Discrete(3)
-        self.episode = -1
-        self.object = 0
-        self.grip = 0
-        self.position = 0
-        self.locked = False
-        self.steps = 0
-        self.presses = 0
+        self._init_state()
 
     def preferred_grip(self, obj: int | None = None) -> int:
         """The user's number for question ``obj`` (1..answers)."""
