@@ -110,15 +110,21 @@ class Experiment:
         return [Setting(self.name, g, o) for o in objects for g in grips] + [
             Setting(self.name, None, None, task) for task in self.other_tasks]
 
-    def agent_config(self, variant_name: str, agent: str):
-        """The variant's settings for ``agent`` (transfer's two are face actor-critics)."""
-        from engine.agents import variant
+    def agent_config(self, variant_name: str, agent: str, changes: Sequence[str] = ()):
+        """The variant's settings for ``agent`` (transfer's two are face
+        actor-critics), with ``changes`` (``KEY=VALUE``, for the face agents)."""
+        from engine.agents import set_option, variant
 
         if agent in ("transferred", "fresh"):
             from engine.transfer import AGENT
 
             agent = AGENT
-        return variant(variant_name, agent)
+        config = variant(variant_name, agent)
+        if agent.startswith("face"):
+            for change in changes:
+                key, _, value = change.partition("=")
+                config = set_option(config, key.strip(), value.strip())
+        return config
 
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -392,6 +398,8 @@ class PilotConfig:
     objects: tuple[int, ...] | None = None
     max_steps: int = 500
     record_dir: str | None = None
+    #: Changes to the face agents' settings, ``KEY=VALUE`` (``--set``).
+    changes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         from engine.agents import VARIANTS
@@ -420,13 +428,17 @@ class PilotConfig:
                     raise ValueError(f"objects must be at least 1, got {o}")
         if self.max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
+        for change in self.changes:
+            if "=" not in change:
+                raise ValueError(f"--set {change}: expected KEY=VALUE, e.g. wait_steps=0")
+        EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
 
 
 def plan(config: PilotConfig) -> list[Job]:
     """Every job of the run, longest settings and face agents first (so the
     pool's last jobs are short ones)."""
     exp = experiment(config.experiment)
-    configs = {agent: exp.agent_config(config.variant, agent) for agent in exp.agents}
+    configs = {agent: exp.agent_config(config.variant, agent, config.changes) for agent in exp.agents}
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
         Job(setting, agent, user, config.episodes, config.seed, config.population, config.variant, configs[agent],
@@ -468,7 +480,9 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         "seed": config.seed,
         "population": config.population,
         "variant": config.variant,
-        "agent_configs": {agent: dataclasses.asdict(exp.agent_config(config.variant, agent)) for agent in exp.agents},
+        "agent_configs": {agent: dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes))
+                          for agent in exp.agents},
+        "changes": list(config.changes),
         "pair": list(exp.pair),
         "calibration": list(exp.calibration),
         "users": config.users,

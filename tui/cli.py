@@ -331,6 +331,9 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     pilot.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
     pilot.add_argument("--variant", default="tuned", help="agent settings: tuned (measured options) or thesis (as written)")
+    pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
+                       help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
+                       "face.tiling=points (repeatable; for ablations)")
     pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
     pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
@@ -357,6 +360,7 @@ def _pilot(args: argparse.Namespace) -> int:
         config = PilotConfig(
             experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
             population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
+            changes=tuple(args.changes),
             max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
         )
         executor = make_executor(args.workers)

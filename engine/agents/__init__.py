@@ -220,3 +220,35 @@ def variant(name: str, agent: str = "face-sarsa", **changes) -> AgentConfig:
         raise ValueError(f"unknown variant {name!r}: expected one of {', '.join(VARIANTS)}")
     kind = "face" if agent.startswith("face") else "task"
     return replace(VARIANTS[name][kind], **changes)
+
+
+def set_option(config: AgentConfig, key: str, text: str) -> AgentConfig:
+    """``config`` with one setting changed from text: ``wait_steps=0``,
+    ``sarsa.lam=0.9``, ``face.tiling=points`` (for measured ablations)."""
+    import dataclasses
+
+    path = key.split(".")
+    if len(path) > 2:
+        raise ValueError(f"--set {key}: expected FIELD or PART.FIELD (part: sarsa, actor_critic, face)")
+    outer = config
+    inner = getattr(config, path[0], None) if len(path) == 2 else None
+    target = inner if len(path) == 2 else outer
+    if target is None or not dataclasses.is_dataclass(target):
+        raise ValueError(f"--set {key}: no part {path[0]!r}; expected sarsa, actor_critic or face")
+    names = {f.name for f in dataclasses.fields(target)}
+    if path[-1] not in names:
+        raise ValueError(f"--set {key}: no setting {path[-1]!r}; expected one of {', '.join(sorted(names))}")
+    current = getattr(target, path[-1])
+    try:
+        if isinstance(current, bool):
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            value = text.lower() in ("true", "1")
+        elif isinstance(current, (int, float, str)):
+            value = type(current)(text)
+        else:
+            raise ValueError
+    except ValueError:
+        raise ValueError(f"--set {key}={text}: expected a {type(current).__name__} like {current!r}") from None
+    changed = replace(target, **{path[-1]: value})
+    return replace(outer, **{path[0]: changed}) if len(path) == 2 else changed
