@@ -7,7 +7,7 @@ is the length of the dense vector those indices point into.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -61,9 +61,6 @@ class FaceFeatureConfig:
     #: normalised faces span about ±1.9, so ±2 covers them without waste.
     low: float = -2.0
     high: float = 2.0
-    #: Per-point ranges, shape (len(points), 2, 2) as [[xlow, ylow], [xhigh,
-    #: yhigh]]; overrides ``low``/``high`` when given.
-    point_ranges: np.ndarray | None = field(default=None, compare=False)
 
     # --- variants beyond the thesis (off by default) ------------------------
     #: Rotate each face so its eyes are level before tiling: removes in-plane
@@ -150,11 +147,6 @@ class FaceFeatures:
         self._points = np.asarray(c.points, dtype=np.int64)
         if c.baseline > 0:
             low, high = np.full(2, -c.baseline_range), np.full(2, c.baseline_range)
-        elif c.point_ranges is not None:
-            ranges = np.asarray(c.point_ranges, dtype=np.float64)
-            if ranges.shape != (len(c.points), 2, 2):
-                raise ValueError(f"point_ranges has shape {ranges.shape}: expected ({len(c.points)}, 2, 2)")
-            low, high = ranges[:, 0, :], ranges[:, 1, :]
         else:
             low, high = np.full(2, c.low), np.full(2, c.high)
         #: Dense features (a float vector) rather than active indices.

@@ -224,7 +224,6 @@ class SimulatedUser:
 
     def react(self) -> tuple[np.ndarray, bool]:
         """The face now and whether the button was pressed since the last step."""
-        c = self.config
         self._steps += 1
         return self._face(), self._press()
 

@@ -73,13 +73,6 @@ def test_wrong_landmark_shape_is_a_clear_error(shape):
         FaceFeatures()(np.zeros(shape))
 
 
-def test_point_ranges_are_checked():
-    from engine.features import FaceFeatureConfig
-
-    with pytest.raises(ValueError, match=r"expected \(23, 2, 2\)"):
-        FaceFeatures(FaceFeatureConfig(point_ranges=np.zeros((5, 2, 2))))
-
-
 def test_task_features():
     t = TaskFeatures(grips=4, objects=3)
     assert t.size == 3 + 4 + 1
