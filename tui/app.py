@@ -10,7 +10,6 @@ next step.
 
 from __future__ import annotations
 
-import os
 import secrets
 import time
 from collections.abc import Callable, Iterable
@@ -549,13 +548,10 @@ class FaceValueApp(App[int]):
         extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
                  "record": None if self.record_path is None else str(self.record_path)}
         try:
-            # weights learned from a face are the person's data too: owner-only
-            path = save_agent(f"{base}-agent.npz", learner, extra)
-            os.chmod(path, 0o600)
+            path = save_agent(f"{base}-agent.npz", learner, extra)  # owner-only, as records are
             message = f"agent saved to {self._shown_path(path)}"
             if isinstance(learner, ActorCriticAgent):
                 critic = save_critic(f"{base}-critic.npz", learner, extra)
-                os.chmod(critic, 0o600)
                 self.saved_critic = critic
                 message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
         except OSError as error:

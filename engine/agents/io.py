@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,10 @@ def _write(path, arrays: dict, meta: dict) -> Path:
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as f:
+    # weights learned from a face are the person's data too: owner-only
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # also when the file was already there
+    with os.fdopen(fd, "wb") as f:
         np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)
     return path
 

@@ -172,6 +172,7 @@ def test_save_and_load_roundtrip(tmp_path):
         fresh = make_agent(name, task, np.random.default_rng(1))
         meta = load_agent(path, fresh.learner)
         assert meta["agent"] == name and path.suffix == ".npz"
+        assert path.stat().st_mode & 0o777 == 0o600
         assert np.allclose(fresh.learner.q_values(x) if "sarsa" in name else fresh.learner.critic.values(x),
                            agent.learner.q_values(x) if "sarsa" in name else agent.learner.critic.values(x))
 
