@@ -7,6 +7,7 @@ is the length of the dense vector those indices point into.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,7 +118,7 @@ def _centre(landmarks) -> tuple[np.ndarray, float] | None:
     var = (flat @ flat) / flat.size
     if not var > 1e-18:  # also catches NaN and inf
         return None
-    return centred, 1.0 / np.sqrt(var)
+    return centred, 1.0 / math.sqrt(var)  # math: a numpy scalar's sqrt costs ~10× more
 
 
 _EYES = np.zeros((2, N_LANDMARKS))

@@ -21,13 +21,24 @@ class StepValues:
     td_error: float = 0.0
 
 
+#: A task has a handful of masks: each one's available actions, worked out once.
+_AVAILABLE: dict[tuple, np.ndarray] = {}
+
+
 def available_actions(mask) -> np.ndarray:
+    """The indices the mask allows (a shared, read-only array)."""
     mask = np.asarray(mask)
-    if mask.ndim != 1:
-        raise ValueError(f"action mask has shape {mask.shape}: expected one flag per action")
-    actions = np.flatnonzero(mask)
-    if actions.size == 0:
-        raise ValueError("action mask allows no action: at least one must be available")
+    key = (mask.shape, mask.dtype.str, mask.tobytes())
+    actions = _AVAILABLE.get(key)
+    if actions is None:
+        if mask.ndim != 1:
+            raise ValueError(f"action mask has shape {mask.shape}: expected one flag per action")
+        actions = np.flatnonzero(mask)
+        if actions.size == 0:
+            raise ValueError("action mask allows no action: at least one must be available")
+        actions.flags.writeable = False
+        if len(_AVAILABLE) < 4096:
+            _AVAILABLE[key] = actions
     return actions
 
 
@@ -38,7 +49,7 @@ def epsilon_greedy(q: np.ndarray, actions: np.ndarray, epsilon: float, rng: np.r
     # a dozen actions: plain Python beats numpy's per-call overhead here
     values = q.tolist()
     available = actions.tolist()
-    top = max(values[a] for a in available)
+    top = max([values[a] for a in available])
     best = [a for a in available if values[a] == top]
     return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
 
