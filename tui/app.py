@@ -485,7 +485,10 @@ class FaceValueApp(App[int]):
             if isinstance(screen, StartScreen):
                 screen.set_user(f"a simulated user: {message.reading.detail or 'no camera'}")
         if self.paused or self.session is None:
-            self._draw_live_face()
+            try:
+                self._draw_live_face()
+            except NoMatches:  # a frame that arrived while the app closes: nothing to draw on
+                pass
 
     def _stop_camera(self) -> None:
         source, self.face_source = self.face_source, None
