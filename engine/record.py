@@ -70,6 +70,11 @@ class SessionWriter:
     def write_episode(self, episode) -> None:
         self._write({"type": "episode", **dataclasses.asdict(episode)})
 
+    def write_end(self, **fields) -> None:
+        """The last line of a session that ended in order (a blind session
+        names its agent here, once nobody can be swayed by it)."""
+        self._write({"type": "end", **fields})
+
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
@@ -87,6 +92,8 @@ class SessionRecord:
     header: dict
     steps: list[dict] = field(default_factory=list)
     episodes: list[dict] = field(default_factory=list)
+    #: The ``end`` line, if the session ended in order.
+    end: dict | None = None
     #: What the reader skipped, one message each.
     problems: list[str] = field(default_factory=list)
 
@@ -126,6 +133,8 @@ def read_session(path: Path | str) -> SessionRecord:
             record.steps.append(entry)
         elif entry["type"] == "episode":
             record.episodes.append(entry)
+        elif entry["type"] == "end":
+            record.end = entry
         else:
             problems.append(f"{path}:{number}: skipped a line of unknown type {entry['type']!r}")
     if record is None:

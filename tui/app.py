@@ -331,8 +331,7 @@ class FaceValueApp(App[int]):
 
     def _finish(self) -> None:
         self.pause()
-        if self.writer is not None:
-            self.writer.close()
+        self._close_record()
         self._summary = SummaryScreen(self._summary_text())
         self.push_screen(self._summary)
 
@@ -594,15 +593,25 @@ class FaceValueApp(App[int]):
 
     def shutdown(self) -> None:
         """Closes the record and the camera, then exits."""
-        if self.writer is not None:
-            self.writer.close()
+        self._close_record()
         self._stop_camera()
         self.exit(0)
 
     def on_unmount(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
+        self._close_record()
         self._stop_camera()
+
+    def _close_record(self) -> None:
+        """The record's end line (naming a blind session's agent), then close."""
+        writer, self.writer = self.writer, None
+        if writer is None:
+            return
+        try:
+            writer.write_end(agent=self.parts.agent_name, steps=self.total_steps,
+                             episodes=len(self.session.history) if self.session else 0)
+        except OSError:
+            pass  # the steps are on disk already; only the end line is lost
+        writer.close()
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield SystemCommand("Feedback", "Tell the agent 'no, not that' (space)", self.action_feedback)

@@ -136,7 +136,8 @@ def build_agent(config: RunConfig) -> Parts:
 def header(config: RunConfig, parts: Parts, user: str, user_name: str | None) -> dict:
     """The session record's header."""
     return {
-        "agent": parts.agent_name,
+        # blind: the agent is named only on the record's last line, at the end
+        "agent": "blind" if parts.blind else parts.agent_name,
         "blind": parts.blind,
         "app": "facevalue run",
         "config": dataclasses.asdict(config),

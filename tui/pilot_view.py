@@ -174,7 +174,8 @@ def session_summary(record) -> dict:
     last = steps[-5:]
     return {
         "file": str(record.path),
-        "agent": str(record.header.get("agent", "?")),
+        # a blind session names its agent on its end line
+        "agent": str((record.end or {}).get("agent") or record.header.get("agent", "?")),
         "user": _user_label(record.header),
         "task": _task_label(record.header),
         "planned": record.header.get("episodes"),

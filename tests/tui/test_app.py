@@ -184,7 +184,10 @@ async def test_blind_hides_the_agent_until_the_end():
         await pilot.pause()
         assert name in app.screen.text  # revealed in the summary
         await pilot.press("q", "y")
-    assert read_session(RECORD).header["agent"] == name and read_session(RECORD).header["blind"]
+    record = read_session(RECORD)
+    # the header does not give the agent away; the end line names it
+    assert record.header["agent"] == "blind" and record.header["blind"]
+    assert record.end["agent"] == name
 
 
 async def test_no_camera_falls_back_to_a_simulated_user():
