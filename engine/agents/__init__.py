@@ -187,6 +187,9 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 
     if algorithm == "sarsa":
         learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
+    elif dense:
+        raise ValueError(f"{name}: linear (dense) face features work with Sarsa only; "
+                         "use face.tiling=points or coordinates")
     else:
         learner = ActorCriticAgent(features.size, task.n_actions, config.actor_critic, rng)
     return Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
