@@ -11,6 +11,12 @@ from engine.landmarks import template_face
 from engine.task import GripSelectionEnv, TaskConfig
 
 
+def _noisy_faces(rng: np.random.Generator) -> np.ndarray:
+    """256 jittered copies of one face in pixels: frames to cycle through."""
+    face = template_face() * 200 + 100
+    return face + rng.normal(0, 2.0, size=(256, *face.shape))
+
+
 def _time_agent(name: str, steps: int, grips: int, seed: int) -> dict:
     """Runs the agent on the task with a noisy face and random presses, so
     that features, action choice, learning and episode ends are all timed."""
@@ -18,8 +24,7 @@ def _time_agent(name: str, steps: int, grips: int, seed: int) -> dict:
     task = TaskConfig(grips=grips, objects=None)
     env = GripSelectionEnv(task)
     agent = make_agent(name, task, rng)
-    face = template_face() * 200 + 100
-    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    faces = _noisy_faces(rng)
     presses = rng.random(steps) < 0.05
     obs, info = env.reset(seed=seed)
     action = agent.start(agent.features(obs, faces[0]), info["action_mask"])
@@ -52,8 +57,7 @@ def _learner_only(name: str, steps: int, grips: int, seed: int) -> float:
     rng = np.random.default_rng(seed)
     task = TaskConfig(grips=grips, objects=None)
     agent = make_agent(name, task, rng)
-    face = template_face() * 200 + 100
-    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    faces = _noisy_faces(rng)
     obs = np.array([0, 0, 0, 0])
     mask = np.ones(task.n_actions, dtype=np.int8)
     agent.start(agent.features(obs, faces[0]), mask)
@@ -74,8 +78,7 @@ def _dense_reference(steps: int, grips: int, seed: int) -> float:
     face_features = FaceFeatures()
     task = TaskConfig(grips=grips, objects=None)
     learner = SarsaAgent(face_features.size, task.n_actions, rng=rng, dense=True)
-    face = template_face() * 200 + 100
-    faces = face + rng.normal(0, 2.0, size=(256, *face.shape))
+    faces = _noisy_faces(rng)
     mask = np.ones(task.n_actions, dtype=np.int8)
 
     def dense(landmarks):

@@ -44,12 +44,6 @@ def train_critic(config: AgentConfig, population: str, user: int, seed: int, epi
     return agent.learner.critic.weights
 
 
-def test_task(grips: int, task: str, max_steps: int = 500):
-    if task == "clever-hans":
-        return CountingConfig(max_steps=max_steps)
-    return TaskConfig(grips=grips, objects=None, max_steps=max_steps)
-
-
 def run_transfer(which: str, task, config: AgentConfig, population: str, user: int, seed: int,
                  episodes: int, rng: np.random.Generator, train_seed: int, test_seed: int,
                  on_step=None, on_episode=None) -> list[Episode]:

@@ -83,6 +83,18 @@ def _wait_for(proc, predicate):
     raise AssertionError(f"the recorder ended early: {proc.stderr.read()}")
 
 
+def _kill_9_when(tmp_path, mode, line):
+    """Starts the recording child and SIGKILLs it once it prints ``line``."""
+    proc = _start(tmp_path, mode)
+    try:
+        announced = _wait_for(proc, lambda said: said == line)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.wait()
+    return proc, announced
+
+
 def _complete_lines(path):
     data = path.read_bytes()
     lines = data.split(b"\n")
@@ -90,14 +102,8 @@ def _complete_lines(path):
 
 
 def test_kill_9_mid_session_loses_no_completed_step(tmp_path):
-    proc = _start(tmp_path, "plain")
-    try:
-        # well into the session: past its third episode
-        announced = _wait_for(proc, lambda line: line == "episode 3")
-        proc.send_signal(signal.SIGKILL)
-    finally:
-        proc.kill()
-        proc.wait()
+    # well into the session: past its third episode
+    proc, announced = _kill_9_when(tmp_path, "plain", "episode 3")
     assert proc.returncode == -signal.SIGKILL
     path = tmp_path / "killed.jsonl"
     complete, tail = _complete_lines(path)
@@ -127,13 +133,7 @@ def test_kill_9_mid_session_loses_no_completed_step(tmp_path):
 
 
 def test_a_torn_last_line_is_skipped_with_a_warning(tmp_path):
-    proc = _start(tmp_path, "torn")
-    try:
-        announced = _wait_for(proc, lambda line: line == "torn")
-        proc.send_signal(signal.SIGKILL)
-    finally:
-        proc.kill()
-        proc.wait()
+    proc, announced = _kill_9_when(tmp_path, "torn", "torn")
     path = tmp_path / "killed.jsonl"
     complete, tail = _complete_lines(path)
     assert tail.startswith(b'{"type":"step"') and announced == 25
