@@ -82,6 +82,10 @@ class UserConfig:
     press_chance: float = 0.9
     #: Chance of holding back a press already decided when the agent corrects itself.
     cancel_on_correction: float = 0.9
+    #: How many corrected mistakes a user lets go unpressed between presses:
+    #: an agent that turns back once is forgiven, one that keeps stepping
+    #: back and forth (each step "corrected" by the next) is not.
+    pardons: int = 1
     #: Steps at the station a user tolerates before pressing (grip trials
     #: included: a person who wants the task done wants the agent gone).
     station_patience: int = 6
@@ -121,6 +125,7 @@ class SimulatedUser:
         self._episode_steps = 0
         self._observed = 0  # views seen this episode
         self._last_press_view = -1  # the view the last press was about
+        self._pardoned = 0  # corrected mistakes let go since the last press
 
     # --- preferences ---------------------------------------------------------
 
@@ -205,6 +210,7 @@ class SimulatedUser:
         self._views.clear()
         self._observed = 0
         self._last_press_view = -1
+        self._pardoned = 0
 
     def observe(self, view: View) -> None:
         """The user sees the screen after a step."""
@@ -234,12 +240,15 @@ class SimulatedUser:
         # one press per mistake: views from before the last press are spent
         if seen is None or self._delayed_index(c.press_delay) <= self._last_press_view or not self._mistake(seen):
             return False
-        if now is not None and self._corrected(seen, now) and self.rng.random() < c.cancel_on_correction:
+        if now is not None and self._pardoned < c.pardons and self._corrected(seen, now) \
+                and self.rng.random() < c.cancel_on_correction:
+            self._pardoned += 1
             return False
         chance = c.press_chance * (1 - c.vigilance_drift * (np.mean(self._recent) if self._recent else 0.0))
         if self.rng.random() >= chance:
             return False
         self._last_press_view = self._observed - 1
+        self._pardoned = 0
         self._station_steps = 0
         self._track_steps = 0
         return True
