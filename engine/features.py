@@ -79,16 +79,33 @@ class FaceFeatureConfig:
     #: "linear": no tiles: the coordinates themselves (divided by
     #: ``linear_scale``) and a bias, a dense vector, so that the value is a
     #: weighted sum over all points and their noise averages out.
+    #: "pca": the user's own main directions of movement, learned online
+    #: (``ExpressionBasis``) over all 68 points, not ``points``: the face's
+    #: deviation from its running mean projected on the top ``components``
+    #: eigenvectors of its running covariance (both at rate ``pca_rate``),
+    #: in standard deviations, each tiled in 1-D over ``±pca_range``. A cue
+    #: moves several points together, so its projection rises above the
+    #: landmark noise that swamps each point.
     tiling: str = "points"
     linear_scale: float = 0.05
+    components: int = 4
+    pca_range: float = 3.0
+    pca_rate: float = 0.002
+    #: Frames before the first basis (the face is the bias alone until then)
+    #: and between refits of it.
+    pca_warmup: int = 30
+    pca_every: int = 20
     #: Weight of the newest frame in a running average of the (normalised,
     #: levelled) points: 1 uses each frame alone, as the thesis does; less
     #: averages landmark jitter away at the cost of reacting later.
     smoothing: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.tiling not in ("points", "coordinates", "linear"):
-            raise ValueError(f"tiling must be 'points', 'coordinates' or 'linear', got {self.tiling!r}")
+        if self.tiling not in ("points", "coordinates", "linear", "pca"):
+            raise ValueError(f"tiling must be 'points', 'coordinates', 'linear' or 'pca', got {self.tiling!r}")
+        if self.tiling == "pca" and not (1 <= self.components <= 2 * N_LANDMARKS and 0 < self.pca_rate <= 1):
+            raise ValueError(f"pca tiling needs 1..{2 * N_LANDMARKS} components (got {self.components}) "
+                             f"and 0 < pca_rate <= 1 (got {self.pca_rate})")
 
 
 _MEAN_68 = np.full(N_LANDMARKS, 1.0 / N_LANDMARKS)
@@ -162,9 +179,15 @@ class FaceFeatures:
             self._smoothed = None
             self.last_face_present = False
             return
+        self._basis = None
         if c.tiling == "points":
             self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
             inputs = len(c.points)
+        elif c.tiling == "pca":
+            self._basis = ExpressionBasis(2 * N_LANDMARKS, c.components, c.pca_rate, c.pca_warmup, c.pca_every)
+            low, high = np.full((c.components, 1), -c.pca_range), np.full((c.components, 1), c.pca_range)
+            self.coder = TileCoder([c.tiles], c.tilings, low, high)
+            inputs = c.components
         else:  # one 1-D coder per coordinate: inputs are (x0, y0, x1, y1, ...)
             low, high = np.broadcast_to(low, (len(c.points), 2)), np.broadcast_to(high, (len(c.points), 2))
             self.coder = TileCoder([c.tiles], c.tilings, low.reshape(-1, 1), high.reshape(-1, 1))
@@ -199,6 +222,11 @@ class FaceFeatures:
             return self._bias_only
         if c.align_eyes:
             points = level_eyes(points)
+        if self._basis is not None:
+            z = self._basis(points.ravel())
+            if z is None:
+                return self._bias_only
+            return self._tile(z)
         points = points[self._points]
         if c.smoothing < 1.0:
             if self._smoothed is None:
@@ -213,12 +241,58 @@ class FaceFeatures:
             points = deviation
         if self.dense:
             return np.append(points.ravel() * (1.0 / c.linear_scale), 1.0)
-        if c.tiling == "coordinates":
+        return self._tile(points)
+
+    def _tile(self, points: np.ndarray) -> np.ndarray:
+        if self.config.tiling != "points":
             points = points.reshape(-1, 1)
         active = np.empty(self.n_active, dtype=np.int64)
         active[:-1] = self.coder.codes(points, self._base).ravel()
         active[-1] = self.bias
         return active
+
+
+class ExpressionBasis:
+    """A user's own main directions of facial movement, learned online.
+
+    A running mean and covariance of the (normalised, levelled) points,
+    averaged over all frames so far until that is shorter than ``1 / rate``
+    frames, then exponentially; every ``every`` frames the top ``components``
+    eigenvectors are refitted (each keeps its sign from the last fit, so what
+    the agent learned about it still applies). Calling it with a frame
+    updates the statistics and returns the frame's deviation from the mean
+    on each direction, in standard deviations (``None`` before ``warmup``
+    frames).
+    """
+
+    def __init__(self, dims: int, components: int, rate: float, warmup: int = 30, every: int = 20) -> None:
+        self.components, self.rate, self.warmup, self.every = components, rate, warmup, every
+        self.mean = np.zeros(dims)
+        self.cov = np.zeros((dims, dims))
+        self.frames = 0
+        self.vectors: np.ndarray | None = None  # (dims, components)
+        self.scale: np.ndarray | None = None  # (components,) standard deviations
+
+    def __call__(self, x: np.ndarray) -> np.ndarray | None:
+        self.frames += 1
+        rate = max(1.0 / self.frames, self.rate)
+        d = x - self.mean
+        self.mean += rate * d
+        if self.frames > 1:
+            self.cov += rate * (np.outer(d, d) - self.cov)
+        if self.frames >= self.warmup and (self.vectors is None or self.frames % self.every == 0):
+            self._refit()
+        if self.vectors is None:
+            return None
+        return (d @ self.vectors) / self.scale
+
+    def _refit(self) -> None:
+        values, vectors = np.linalg.eigh(self.cov)
+        top = vectors[:, ::-1][:, : self.components]
+        if self.vectors is not None:
+            top *= np.where(np.einsum("ij,ij->j", top, self.vectors) < 0, -1.0, 1.0)
+        self.vectors = top
+        self.scale = np.sqrt(np.maximum(values[::-1][: self.components], 1e-12))
 
 
 class ValueFeatures:
