@@ -200,17 +200,17 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 #: kinds); ``tuned`` is each kind's best measured settings on the default
 #: population (infinite objects, 4 grips), so neither side of a comparison is
 #: handicapped: both get relative grips and their own history; the face
-#: agents get face features that survive landmark noise and the waiting rule
-#: (which only slows an agent that cannot see a face).
+#: agents get face features that survive landmark noise (the user's own
+#: expression basis, lightly smoothed) and the waiting rule (which only slows
+#: an agent that cannot see a face).
 _TUNED_SARSA = SarsaConfig(epsilon=0.01, traces="replacing")
 VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "thesis": {"face": AgentConfig(), "task": AgentConfig()},
     "tuned": {
         "face": AgentConfig(
-            sarsa=replace(_TUNED_SARSA, epsilon=0.05, lam=0.7),
-            face=FaceFeatureConfig(align_eyes=True, baseline=0.01, tiling="coordinates",
-                                   baseline_range=0.6, tiles=8, tilings=4),
-            relative_grips=True, history=6, wait_steps=3, task_features=True,
+            sarsa=replace(_TUNED_SARSA, epsilon=0.02),
+            face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6),
+            relative_grips=True, history=6, wait_steps=4, task_features=True,
         ),
         "task": AgentConfig(sarsa=_TUNED_SARSA, relative_grips=True, history=6),
     },

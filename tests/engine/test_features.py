@@ -4,6 +4,8 @@ import pytest
 from engine.features import (
     EXPRESSIVE_POINTS,
     ConcatFeatures,
+    ExpressionBasis,
+    FaceFeatureConfig,
     FaceFeatures,
     TaskFeatures,
     ValueFeatures,
@@ -97,3 +99,56 @@ def test_concat_offsets_each_part():
     c = ConcatFeatures(FaceFeatures(), t)
     x = c.combine(np.array([0, 9200]), t(1, 1))
     assert c.size == 9201 + 5 and x.tolist() == [0, 9200, 9201 + 1, 9201 + 3, 9201 + 4]
+
+
+def test_expression_basis_finds_a_planted_cue_under_noise():
+    rng = np.random.default_rng(1)
+    cue = np.zeros(136)
+    cue[[96, 97, 108, 109]] = 0.5  # four coordinates moving together
+    basis = ExpressionBasis(136, components=2, rate=0.002)
+    assert basis(rng.normal(0, 0.1, 136)) is None  # nothing before its warm-up
+    for _ in range(400):
+        basis(rng.normal(0, 0.1, 136) + rng.choice([-1.0, 1.0]) * 0.3 * cue)
+    assert abs(basis.vectors[:, 0] @ cue) > 0.95  # each coordinate alone has SNR 1.5; together 3
+    pleased, annoyed = basis(0.3 * cue)[0], basis(-0.3 * cue)[0]
+    assert abs(pleased - annoyed) > 1.5  # a cue is a couple of standard deviations
+
+
+def test_expression_basis_keeps_its_signs_between_refits():
+    rng = np.random.default_rng(2)
+    cue = np.zeros(10)
+    cue[:2] = 1 / np.sqrt(2)
+    basis = ExpressionBasis(10, components=1, rate=0.01, warmup=10, every=5)
+    signs = []
+    for _ in range(300):
+        basis(rng.normal(0, 0.05, 10) + rng.normal() * cue)
+        if basis.vectors is not None:
+            signs.append(np.sign(basis.vectors[:, 0] @ cue))
+    assert len(set(signs[20:])) == 1  # once found, the direction never flips
+
+
+def test_pca_face_features_size_and_warm_up():
+    f = FaceFeatures(FaceFeatureConfig(tiling="pca", components=4, tiles=3, tilings=8, pca_warmup=5))
+    assert f.size == 4 * 8 * 3 + 1
+    rng = np.random.default_rng(0)
+    frames = [face() + rng.normal(0, 0.5, (68, 2)) for _ in range(6)]
+    assert [f(x).size for x in frames] == [1, 1, 1, 1, 33, 33]  # the bias alone until the basis exists
+    assert f.last_face_present
+    with pytest.raises(ValueError, match="components"):
+        FaceFeatureConfig(tiling="pca", components=0)
+
+
+def test_expression_basis_folds_frames_in_as_one_at_a_time_would():
+    rng = np.random.default_rng(3)
+    frames = rng.normal(0, 1, (57, 6))
+    basis = ExpressionBasis(6, components=2, rate=0.05, warmup=10, every=7)
+    mean, cov = np.zeros(6), np.zeros((6, 6))
+    for n, x in enumerate(frames, start=1):
+        basis(x)
+        rate = max(1 / n, 0.05)
+        d = x - mean
+        mean += rate * d
+        if n > 1:
+            cov += rate * (np.outer(d, d) - cov)
+    basis._fold()
+    assert np.allclose(basis.cov, cov) and np.allclose(basis.mean, mean)

@@ -110,6 +110,19 @@ def test_a_user_holds_a_press_when_the_agent_turns_back_first():
     assert presses == [False, False, False]
 
 
+def test_a_user_pardons_one_step_back_but_not_a_shuffle():
+    # with the right grip, each step back is "corrected" by the next step up:
+    # a person lets the first go and presses the second
+    config = UserConfig(press_delay=1, press_chance=1.0, cancel_on_correction=1.0, track_patience=99)
+    user = SimulatedUser(config, 2)
+    right = user.preferred_grip(0, 4)
+    presses = []
+    for position, move in [(1, "up"), (0, "down"), (1, "up"), (0, "down"), (1, "up"), (2, "up")]:
+        user.observe(view(right, position=position, move=move))
+        presses.append(user.react()[1])
+    assert presses == [False, False, False, False, True, False]
+
+
 def test_no_press_for_a_good_trip():
     user = SimulatedUser(UserConfig(press_chance=1.0), 3)
     right = user.preferred_grip(0, 4)
