@@ -17,13 +17,13 @@ def _noisy_faces(rng: np.random.Generator) -> np.ndarray:
     return face + rng.normal(0, 2.0, size=(256, *face.shape))
 
 
-def _time_agent(name: str, steps: int, grips: int, seed: int) -> dict:
+def _time_agent(name: str, steps: int, grips: int, seed: int, config=None) -> dict:
     """Runs the agent on the task with a noisy face and random presses, so
     that features, action choice, learning and episode ends are all timed."""
     rng = np.random.default_rng(seed)
     task = TaskConfig(grips=grips, objects=None)
     env = GripSelectionEnv(task)
-    agent = make_agent(name, task, rng)
+    agent = make_agent(name, task, rng, config)
     faces = _noisy_faces(rng)
     presses = rng.random(steps) < 0.05
     obs, info = env.reset(seed=seed)
@@ -52,11 +52,11 @@ def _time_agent(name: str, steps: int, grips: int, seed: int) -> dict:
     }
 
 
-def _learner_only(name: str, steps: int, grips: int, seed: int) -> float:
+def _learner_only(name: str, steps: int, grips: int, seed: int, config=None) -> float:
     """Steps/s of feature construction + learner alone, without the task."""
     rng = np.random.default_rng(seed)
     task = TaskConfig(grips=grips, objects=None)
-    agent = make_agent(name, task, rng)
+    agent = make_agent(name, task, rng, config)
     faces = _noisy_faces(rng)
     obs = np.array([0, 0, 0, 0])
     mask = np.ones(task.n_actions, dtype=np.int8)
@@ -97,14 +97,19 @@ def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: in
     import os
     import platform
 
+    from engine.agents import variant
+
     results = {}
-    for name in AGENT_NAMES:
-        runs = [_time_agent(name, steps, grips, seed + r) for r in range(repeats)]
+    # the thesis' agents, and the tuned face agent the app runs by default
+    # (its expression basis costs more a frame than the thesis' tiles)
+    for label, name, config in [*((n, n, None) for n in AGENT_NAMES),
+                                ("face-sarsa-tuned", "face-sarsa", variant("tuned", "face-sarsa"))]:
+        runs = [_time_agent(name, steps, grips, seed + r, config) for r in range(repeats)]
         median = sorted(runs, key=lambda r: r["steps_per_second"])[repeats // 2]
         median["learner_only_steps_per_second"] = round(
-            float(np.median([_learner_only(name, steps, grips, seed + r) for r in range(repeats)])))
+            float(np.median([_learner_only(name, steps, grips, seed + r, config) for r in range(repeats)])))
         median["repeats"] = repeats
-        results[name] = median
+        results[label] = median
     dense = float(np.median([_dense_reference(max(steps // 10, 100), grips, seed + r) for r in range(repeats)]))
     results["face-sarsa"]["dense_traces_steps_per_second"] = round(dense)
     results["face-sarsa"]["speedup_over_dense_traces"] = round(results["face-sarsa"]["learner_only_steps_per_second"] / dense, 1)

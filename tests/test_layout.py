@@ -42,6 +42,8 @@ def test_bench_learner_prints_json_for_every_agent():
     result = run_cli("bench", "learner", "--steps", "200")
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
-    for name in ("face-sarsa", "face-ac", "task-sarsa", "task-ac"):
+    for name in ("face-sarsa", "face-ac", "task-sarsa", "task-ac", "face-sarsa-tuned"):
         assert data[name]["steps_per_second"] > 0 and data[name]["steps"] == 200
     assert data["face-sarsa"]["features"] == 9201 and data["face-sarsa"]["actions"] == 10
+    # the tuned agent's state: 4 components × 8 tilings × 3 tiles + bias, task and history features
+    assert data["face-sarsa-tuned"]["features"] == 97 + 1024 + 8 + 1 + 28
