@@ -189,7 +189,7 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
         learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
     elif dense:
         raise ValueError(f"{name}: linear (dense) face features work with Sarsa only; "
-                         "use face.tiling=points or coordinates")
+                         "use face.tiling=points, coordinates or pca")
     else:
         learner = ActorCriticAgent(features.size, task.n_actions, config.actor_critic, rng)
     return Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
