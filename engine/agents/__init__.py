@@ -204,15 +204,16 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 #: expression basis, lightly smoothed) and the waiting rule (which only slows
 #: an agent that cannot see a face).
 _TUNED_SARSA = SarsaConfig(epsilon=0.01, traces="replacing")
+_TUNED_AC = ActorCriticConfig(traces="replacing")
 VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "thesis": {"face": AgentConfig(), "task": AgentConfig()},
     "tuned": {
         "face": AgentConfig(
             sarsa=replace(_TUNED_SARSA, epsilon=0.02),
             face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6, pca_every=5),
-            relative_grips=True, history=6, wait_steps=4, task_features=True,
+            actor_critic=_TUNED_AC, relative_grips=True, history=6, wait_steps=4, task_features=True,
         ),
-        "task": AgentConfig(sarsa=_TUNED_SARSA, relative_grips=True, history=6),
+        "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),
     },
 }
 

@@ -4,7 +4,7 @@ The critic learns v(s) = w·φ(s) over the state features by TD(λ). The actor
 is a softmax over the available actions whose only input is the critic's
 value of the current state, tile-coded in one dimension (ψ(S)): it learns
 which action to take when the user seems pleased and which when not. Both
-keep accumulating traces. The critic's weights are what carries to another
+keep accumulating traces, as in the thesis (the critic's may be replacing). The critic's weights are what carries to another
 task (``save_critic``/``load_critic`` in ``engine.agents.io``).
 """
 
@@ -34,6 +34,14 @@ class ActorCriticConfig:
     value_high: float = 0.5
     value_tiles: int = 10
     value_tilings: int = 8
+    #: The critic's traces: "accumulating" (the thesis) or "replacing" (a
+    #: state repeated while the agent waits is then not blamed many times
+    #: over for one press). The actor's stay accumulating.
+    traces: str = "accumulating"
+
+    def __post_init__(self) -> None:
+        if self.traces not in ("accumulating", "replacing"):
+            raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
 
 
 class ActorCriticAgent:
@@ -45,7 +53,7 @@ class ActorCriticAgent:
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.critic = TracedWeights(n_features, 1, c.gamma * c.lam)
+        self.critic = TracedWeights(n_features, 1, c.gamma * c.lam, replacing=c.traces == "replacing")
         self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
         self.theta = np.zeros((n_actions, self.value_features.size))
         self.theta_trace = np.zeros_like(self.theta)

@@ -70,6 +70,19 @@ def test_td_lambda_critic_spreads_error_over_the_trace():
     assert np.allclose(agent.critic.weights[:, 0], [-0.25, -0.5, 0.0])
 
 
+@pytest.mark.parametrize("traces, expected", [("accumulating", -0.75), ("replacing", -0.5)])
+def test_critic_traces_on_a_repeated_state(traces, expected):
+    # the same state twice (as while waiting), then a press: accumulating
+    # traces blame it 1 + 0.5, replacing traces once
+    cfg = ActorCriticConfig(alpha_v=0.5, lam=0.5, traces=traces)
+    agent = ActorCriticAgent(2, 2, cfg, np.random.default_rng(0))
+    mask = np.array([1, 1], dtype=np.int8)
+    agent.start(np.array([0]), mask)
+    agent.step(0.0, np.array([0]), mask)  # δ = 0
+    agent.end(-1.0)  # δ = -1, α = 0.5
+    assert np.isclose(agent.critic.weights[0, 0], expected)
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), decay=st.sampled_from([0.0, 0.3, 0.9, 0.99, 1.0]))
 def test_scaled_traces_equal_dense_accumulating_traces(seed, decay):
