@@ -94,7 +94,7 @@ class FaceFeatureConfig:
     #: Frames before the first basis (the face is the bias alone until then)
     #: and between refits of it.
     pca_warmup: int = 30
-    pca_every: int = 20
+    pca_every: int = 5
     #: Weight of the newest frame in a running average of the (normalised,
     #: levelled) points, or with "pca" of their projections: 1 uses each
     #: frame alone, as the thesis does; less averages landmark jitter away at

@@ -210,7 +210,7 @@ VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "tuned": {
         "face": AgentConfig(
             sarsa=replace(_TUNED_SARSA, epsilon=0.02),
-            face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6, pca_every=5),
+            face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6),
             actor_critic=_TUNED_AC, relative_grips=True, history=6, wait_steps=4, task_features=True,
         ),
         "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),

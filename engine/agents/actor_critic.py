@@ -4,8 +4,9 @@ The critic learns v(s) = w·φ(s) over the state features by TD(λ). The actor
 is a softmax over the available actions whose only input is the critic's
 value of the current state, tile-coded in one dimension (ψ(S)): it learns
 which action to take when the user seems pleased and which when not. Both
-keep accumulating traces, as in the thesis (the critic's may be replacing). The critic's weights are what carries to another
-task (``save_critic``/``load_critic`` in ``engine.agents.io``).
+keep accumulating traces, as in the thesis (the critic's may be replacing).
+The critic's weights are what carries to another task
+(``save_critic``/``load_critic`` in ``engine.agents.io``).
 """
 
 from __future__ import annotations
