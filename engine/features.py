@@ -249,6 +249,19 @@ class FaceFeatures:
             return np.append(points.ravel() * (1.0 / c.linear_scale), 1.0)
         return self._tile(points)
 
+    def state(self) -> dict[str, np.ndarray]:
+        """The per-user state the weights depend on (the expression basis and
+        its running average; empty for every other tiling)."""
+        if self._basis is None:
+            return {}
+        smoothed = {} if self._smoothed is None else {"smoothed": self._smoothed}
+        return self._basis.state() | smoothed
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        if self._basis is not None:
+            self._basis.set_state(state)
+            self._smoothed = state["smoothed"].copy() if "smoothed" in state else None
+
     def _tile(self, points: np.ndarray) -> np.ndarray:
         if self.config.tiling != "points":
             points = points.reshape(-1, 1)
@@ -296,6 +309,26 @@ class ExpressionBasis:
         if self.vectors is None:
             return None
         return (d @ self.vectors) / self.scale
+
+    def state(self) -> dict[str, np.ndarray]:
+        """What it has learned of the user's face, to save beside weights
+        that were learned on it (they mean nothing on another basis)."""
+        self._fold()
+        state = {"mean": self.mean, "cov": self.cov, "frames": np.array(self.frames)}
+        if self.vectors is not None:
+            state |= {"vectors": self.vectors, "scale": self.scale}
+        return state
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        for name, want in (("mean", self.mean.shape), ("cov", self.cov.shape),
+                           ("vectors", (self.mean.size, self.components))):
+            if name in state and state[name].shape != want:
+                raise ValueError(f"expression basis {name} has shape {state[name].shape}, expected {want}")
+        self.mean, self.cov, self.frames = state["mean"].copy(), state["cov"].copy(), int(state["frames"])
+        self.vectors = state["vectors"].copy() if "vectors" in state else None
+        self.scale = state["scale"].copy() if "scale" in state else None
+        self._pending.clear()
+        self._rates.clear()
 
     def _fold(self) -> None:
         """``cov += r (d dᵀ − cov)`` for each pending frame, in order."""

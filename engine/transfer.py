@@ -36,12 +36,13 @@ def portable(config: AgentConfig, task) -> AgentConfig:
 
 
 def train_critic(config: AgentConfig, population: str, user: int, seed: int, episodes: int,
-                 rng: np.random.Generator, task_seed: int, max_steps: int = 500) -> np.ndarray:
-    """The critic's weights after ``episodes`` on the source task with the user."""
+                 rng: np.random.Generator, task_seed: int, max_steps: int = 500) -> tuple[np.ndarray, dict]:
+    """The critic's weights after ``episodes`` on the source task with the
+    user, and the face features' per-user state they were learned on."""
     source = TaskConfig(grips=SOURCE_GRIPS, objects=None, max_steps=max_steps)
     agent = make_agent(AGENT, source, rng, portable(config, source))
     Session(source, agent, make_user(population, user, seed), episodes=episodes, seed=task_seed).run()
-    return agent.learner.critic.weights
+    return agent.learner.critic.weights, agent.face.state()
 
 
 def run_transfer(which: str, task, config: AgentConfig, population: str, user: int, seed: int,
@@ -55,8 +56,10 @@ def run_transfer(which: str, task, config: AgentConfig, population: str, user: i
         # the training draws depend on (seed, user) alone: one critic per user,
         # whichever setting it is handed to
         trainer = np.random.default_rng([seed, user, train_seed])
-        weights = train_critic(config, population, user, seed, episodes, trainer, train_seed, task.max_steps)
+        weights, face_state = train_critic(config, population, user, seed, episodes, trainer, train_seed,
+                                           task.max_steps)
         agent.learner.critic.set_weights(weights)
+        agent.face.set_state(face_state)
     session = Session(task, agent, make_user(population, user, seed), episodes=episodes, seed=test_seed,
                       on_step=on_step, on_episode=on_episode)
     return session.run()

@@ -550,10 +550,11 @@ class FaceValueApp(App[int]):
         extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
                  "record": None if self.record_path is None else str(self.record_path)}
         try:
-            path = save_agent(f"{base}-agent.npz", learner, extra)  # owner-only, as records are
+            face = self.parts.agent.face
+            path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
             message = f"agent saved to {self._shown_path(path)}"
             if isinstance(learner, ActorCriticAgent):
-                critic = save_critic(f"{base}-critic.npz", learner, extra)
+                critic = save_critic(f"{base}-critic.npz", learner, extra, face)
                 self.saved_critic = critic
                 message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
         except OSError as error:

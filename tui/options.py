@@ -127,9 +127,9 @@ def build_agent(config: RunConfig) -> Parts:
     agent = make_agent(name, config.task, agent_ss, variant(config.variant, name))
     loaded = {}
     if config.load_agent:
-        loaded["agent"] = load_agent(config.load_agent, agent.learner)
+        loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face)
     if config.load_critic:
-        loaded["critic"] = load_critic(config.load_critic, agent.learner)
+        loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
     return Parts(agent=agent, agent_name=name, blind=config.agent == "blind", rng=app_ss, loaded=loaded)
 
 

@@ -86,6 +86,9 @@ class Agent:
         self.relative_grips = relative_grips
         self.wait_steps = wait_steps
         self.face_present = True
+        #: The face features (``None`` for an agent without a face): their
+        #: per-user state is saved and handed over with the weights.
+        self.face: FaceFeatures | None = None
         self.grip = 0
         self.since_change = 0
         self.pressed_since_change = False
@@ -192,7 +195,9 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
                          "use face.tiling=points, coordinates or pca")
     else:
         learner = ActorCriticAgent(features.size, task.n_actions, config.actor_critic, rng)
-    return Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
+    agent = Agent(name, learner, perceive, task.grips, config.relative_grips, config.wait_steps)
+    agent.face = face if perception == "face" else None
+    return agent
 
 
 #: Named settings, compared side by side in the pilot runs, per kind of

@@ -73,16 +73,35 @@ def _check(path, meta: dict, learner, part: str) -> None:
         raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}")
 
 
-def save_agent(path, learner, extra: dict | None = None) -> Path:
-    """The whole learner: weights (and the actor's), settings and sizes."""
+_BASIS = "basis_"  # prefix of the face features' per-user state in a file
+
+
+def _face_state(face) -> dict:
+    return {} if face is None else {_BASIS + k: v for k, v in face.state().items()}
+
+
+def _load_face_state(path, arrays: dict, face) -> None:
+    """Weights learned on a user's expression basis need that basis."""
+    if face is None or not face.state():
+        return
+    state = {k[len(_BASIS):]: v for k, v in arrays.items() if k.startswith(_BASIS)}
+    if not state:
+        raise ValueError(f"{path}: holds no expression basis, and this agent's face features need one "
+                         "(it was saved by an older facevalue or without its face features)")
+    face.set_state(state)
+
+
+def save_agent(path, learner, extra: dict | None = None, face=None) -> Path:
+    """The whole learner: weights (and the actor's), settings and sizes, and
+    ``face``'s per-user state (``FaceFeatures``) when it has one."""
     if isinstance(learner, SarsaAgent):
         arrays = {"w": learner.w.weights}
     else:
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
-    return _write(path, arrays, _metadata(learner, "agent", extra))
+    return _write(path, arrays | _face_state(face), _metadata(learner, "agent", extra))
 
 
-def load_agent(path, learner) -> dict:
+def load_agent(path, learner, face=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "agent")
     if meta["kind"] != learner.kind:
@@ -95,16 +114,19 @@ def load_agent(path, learner) -> dict:
             raise ValueError(f"{path}: actor is {arrays['theta'].shape}, this one is {learner.theta.shape}")
         learner.theta[:] = arrays["theta"]
         learner.theta_trace[:] = 0.0
+    _load_face_state(path, arrays, face)
     return meta
 
 
-def save_critic(path, learner: ActorCriticAgent, extra: dict | None = None) -> Path:
-    """The critic alone: the user's value function, which carries to other tasks."""
-    return _write(path, {"critic": learner.critic.weights}, _metadata(learner, "critic", extra))
+def save_critic(path, learner: ActorCriticAgent, extra: dict | None = None, face=None) -> Path:
+    """The critic alone: the user's value function, which carries to other
+    tasks (with the face features' per-user state it was learned on)."""
+    return _write(path, {"critic": learner.critic.weights} | _face_state(face), _metadata(learner, "critic", extra))
 
 
-def load_critic(path, learner: ActorCriticAgent) -> dict:
+def load_critic(path, learner: ActorCriticAgent, face=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "critic")
     learner.critic.set_weights(arrays["critic"])
+    _load_face_state(path, arrays, face)
     return meta

@@ -190,6 +190,30 @@ def test_save_and_load_roundtrip(tmp_path):
                            agent.learner.q_values(x) if "sarsa" in name else agent.learner.critic.values(x))
 
 
+def test_a_saved_tuned_face_agent_carries_its_expression_basis(tmp_path):
+    from engine.agents import variant
+    from engine.users import make_user
+
+    task = TaskConfig(grips=4, objects=None)
+    config = variant("tuned", "face-sarsa")
+    agent = make_agent("face-sarsa", task, np.random.default_rng(0), config)
+    user = make_user("default", 0, 0)
+    obs, mask = np.array([0, 0, 0, 0]), np.ones(6, dtype=np.int8)
+    agent.start(agent.features(obs, user.react()[0]), mask)
+    for _ in range(60):  # past the basis' warm-up
+        agent.step(0.0, agent.features(obs, user.react()[0]), mask)
+    path = save_agent(tmp_path / "tuned", agent.learner, face=agent.face)
+    fresh = make_agent("face-sarsa", task, np.random.default_rng(1), config)
+    load_agent(path, fresh.learner, fresh.face)
+    frame = user.react()[0]
+    # the same frame reads the same on the loaded basis: the weights still apply
+    assert np.array_equal(fresh.face(frame), agent.face(frame)) and fresh.face(frame).size > 1
+    # weights without their basis are refused, not silently misread
+    bare = save_agent(tmp_path / "bare", agent.learner)
+    with pytest.raises(ValueError, match="holds no expression basis"):
+        load_agent(bare, fresh.learner, fresh.face)
+
+
 def test_loading_a_file_for_another_size_names_both(tmp_path):
     small = make_agent("face-ac", TaskConfig(grips=2, objects=None), np.random.default_rng(0))
     path = save_critic(tmp_path / "critic", small.learner)

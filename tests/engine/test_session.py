@@ -111,13 +111,14 @@ def test_the_face_agent_runs_clever_hans_with_a_simulated_user():
 def test_transfer_hands_the_trained_critic_to_a_fresh_actor(tmp_path):
     config = variant("tuned", "face-ac")
     rng = np.random.default_rng(0)
-    weights = train_critic(config, "default", 0, 0, 2, rng, task_seed=1)
+    weights, face_state = train_critic(config, "default", 0, 0, 2, rng, task_seed=1)
     assert np.abs(weights).sum() > 0
     # the critic's size is the same in every task, so it loads anywhere
     for task in (TaskConfig(grips=8, objects=None), CountingConfig()):
         agent = make_agent("face-ac", task, np.random.default_rng(1), portable(config, task))
         agent.learner.critic.set_weights(weights)
-        save_critic(tmp_path / "c", agent.learner)
+        agent.face.set_state(face_state)
+        save_critic(tmp_path / "c", agent.learner, face=agent.face)
     episodes = run_transfer("transferred", CountingConfig(), config, "default", 0, 0, 2,
                             np.random.default_rng(2), train_seed=1, test_seed=2)
     assert len(episodes) == 2
