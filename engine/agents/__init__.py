@@ -209,7 +209,9 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 #: expression basis, lightly smoothed) and the waiting rule (which only slows
 #: an agent that cannot see a face).
 _TUNED_SARSA = SarsaConfig(epsilon=0.01, traces="replacing")
-_TUNED_AC = ActorCriticConfig(traces="replacing")
+#: The textbook actor, linear in the state: its softmax over the value alone
+#: (the thesis') could not tell a frown from being far from the station.
+_TUNED_AC = ActorCriticConfig(traces="replacing", actor_input="state", alpha_pi=0.3)
 VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "thesis": {"face": AgentConfig(), "task": AgentConfig()},
     "tuned": {

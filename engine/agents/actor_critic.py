@@ -1,10 +1,12 @@
 """Actor-critic for face valuing (Algorithm 5 of the thesis, §6.1).
 
-The critic learns v(s) = w·φ(s) over the state features by TD(λ). The actor
-is a softmax over the available actions whose only input is the critic's
-value of the current state, tile-coded in one dimension (ψ(S)): it learns
-which action to take when the user seems pleased and which when not. Both
-keep accumulating traces, as in the thesis (the critic's may be replacing).
+The critic learns v(s) = w·φ(s) over the state features by TD(λ). In the
+thesis the actor is a softmax over the available actions whose only input is
+the critic's value of the current state, tile-coded in one dimension (ψ(S)):
+it learns which action to take when the user seems pleased and which when
+not. ``actor_input`` can give it the state features instead (or as well).
+Both keep accumulating traces, as in the thesis (the critic's may be
+replacing).
 The critic's weights are what carries to another task
 (``save_critic``/``load_critic`` in ``engine.agents.io``).
 """
@@ -18,6 +20,8 @@ import numpy as np
 from engine.agents.base import StepValues, available_actions, check_features
 from engine.agents.traces import TracedWeights
 from engine.features import ValueFeatures
+
+ACTOR_INPUTS = ("value", "state", "both")
 
 
 @dataclass(frozen=True)
@@ -39,10 +43,16 @@ class ActorCriticConfig:
     #: state repeated while the agent waits is then not blamed many times
     #: over for one press). The actor's stay accumulating.
     traces: str = "accumulating"
+    #: What the actor's softmax is linear in: "value" (the thesis: the
+    #: critic's value, tiled), "state" (the state features, the textbook
+    #: actor-critic) or "both".
+    actor_input: str = "value"
 
     def __post_init__(self) -> None:
         if self.traces not in ("accumulating", "replacing"):
             raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
+        if self.actor_input not in ACTOR_INPUTS:
+            raise ValueError(f"actor_input must be one of {', '.join(ACTOR_INPUTS)}, got {self.actor_input!r}")
 
 
 class ActorCriticAgent:
@@ -56,26 +66,35 @@ class ActorCriticAgent:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.critic = TracedWeights(n_features, 1, c.gamma * c.lam, replacing=c.traces == "replacing")
         self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
-        self.theta = np.zeros((n_actions, self.value_features.size))
+        self._sees_value = c.actor_input != "state"
+        self._sees_state = c.actor_input != "value"
+        value_size = self.value_features.size if self._sees_value else 0
+        self.theta = np.zeros((n_actions, value_size + (n_features if self._sees_state else 0)))
         self.theta_trace = np.zeros_like(self.theta)
         self._at: np.ndarray | None = None  # where the last state's critic weights are
         self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.last = StepValues()
 
-    def policy(self, value: float, mask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(available actions, their probabilities, the actor's active features)."""
+    def policy(self, value: float, mask, x: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(available actions, their probabilities, the actor's active
+        features); ``x``, the state's features, if the actor sees them."""
         actions = available_actions(mask)
         if actions[-1] >= self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
-        psi = self.value_features(value)
+        if not self._sees_state:
+            psi = self.value_features(value)
+        elif not self._sees_value:
+            psi = x
+        else:
+            psi = np.concatenate([self.value_features(value), self.value_features.size + x])
         prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
         prefs -= prefs.max()
         p = np.exp(prefs)
         p /= p.sum()
         return actions, p, psi
 
-    def _act(self, at: np.ndarray, v: float, mask) -> int:
-        actions, p, psi = self.policy(v, mask)
+    def _act(self, x: np.ndarray, at: np.ndarray, v: float, mask) -> int:
+        actions, p, psi = self.policy(v, mask, x)
         i = int(np.searchsorted(np.cumsum(p), self.rng.random() * p.sum(), side="right"))
         i = min(i, actions.size - 1)
         # ∇θ log π(A|S) = ψ(S) ⊗ (1[b = A] − π(b|S)) over the available b
@@ -87,15 +106,17 @@ class ActorCriticAgent:
         return int(actions[i])
 
     def start(self, x: np.ndarray, mask) -> int:
-        at = self.critic.positions(check_features(x, self.n_features))
+        x = check_features(x, self.n_features)
+        at = self.critic.positions(x)
         self.last = StepValues()
-        return self._act(at, self.critic.value(at), mask)
+        return self._act(x, at, self.critic.value(at), mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
-        at = self.critic.positions(check_features(x, self.n_features))
+        x = check_features(x, self.n_features)
+        at = self.critic.positions(x)
         self._learn(reward + self.config.gamma * self.critic.value(at))
         # the actor sees v(S') after the critic's update, as in Algorithm 5
-        return self._act(at, self.critic.value(at), mask)
+        return self._act(x, at, self.critic.value(at), mask)
 
     def end(self, reward: float) -> None:
         self._learn(reward)
