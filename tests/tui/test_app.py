@@ -264,6 +264,22 @@ async def test_help_from_the_start_screen_and_back():
         assert type(app.screen).__name__ == "StartScreen" and app.session is None
 
 
+async def test_the_help_scrolls_on_a_short_terminal_and_any_other_key_closes_it():
+    app = make_app()
+    async with app.run_test(size=(80, 16)) as pilot:
+        await pilot.press("question_mark")
+        box = app.screen.query_one("#help-box")
+        assert box.max_scroll_y > 0  # the text is longer than the box
+        await pilot.press("end")
+        await pilot.pause()
+        assert type(app.screen).__name__ == "HelpScreen" and box.scroll_y == box.max_scroll_y
+        await pilot.press("up")
+        await pilot.pause()
+        assert box.scroll_y < box.max_scroll_y
+        await pilot.press("x")
+        assert type(app.screen).__name__ == "StartScreen"
+
+
 async def test_the_command_palette_lists_the_actions():
     app = make_app()
     async with app.run_test() as pilot:

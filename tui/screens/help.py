@@ -9,7 +9,8 @@ from textual.screen import ModalScreen
 from textual.widgets import Static
 
 HELP = """\
-[b]facevalue: teach a machine with your face[/b]        [dim]any key: back[/dim]
+[b]facevalue: teach a machine with your face[/b]
+[dim]↑↓ scroll · any other key: back[/dim]
 
 The agent carries a grip from the station [b]⌂[/b] to the object [b]◆[/b],
 ten steps away. At the station it must pick the grip [i]you[/i] want
@@ -34,6 +35,10 @@ feedback, and from your face, which it watches all along.
 """
 
 
+SCROLL_KEYS = {"up": "scroll_up", "down": "scroll_down", "pageup": "scroll_page_up",
+               "pagedown": "scroll_page_down", "home": "scroll_home", "end": "scroll_end"}
+
+
 class HelpScreen(ModalScreen[None]):
     BINDINGS = [Binding("escape,question_mark,q,enter,space", "dismiss_help", "Back", show=False)]
 
@@ -46,4 +51,7 @@ class HelpScreen(ModalScreen[None]):
 
     def on_key(self, event) -> None:
         event.stop()
+        if event.key in SCROLL_KEYS:  # on a short terminal the text is longer than the box
+            getattr(self.query_one("#help-box", VerticalScroll), SCROLL_KEYS[event.key])()
+            return
         self.dismiss(None)

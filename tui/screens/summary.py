@@ -22,7 +22,7 @@ def summary_text(agent: str, blind: bool, episodes: list[Episode], perfect: int,
     lines.append(f"presses    {presses}")
     turned = sum(e.turned_back_before_press for e in episodes)
     wrong = sum(e.wrong_trips for e in episodes)
-    lines.append(f"wrong trips {wrong}, turned back before a press: {turned}")
+    lines.append(f"wrong-grip {wrong} trips, {turned} turned back before a press")
     lines.append("")
     for start in range(0, len(episodes), 10):
         chunk = episodes[start:start + 10]
