@@ -395,6 +395,8 @@ def _pilot(args: argparse.Namespace) -> int:
                   f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")
     if results["records"]:
         out.print(f"recorded {len(results['records'])} sessions in {args.sessions_dir}")
+    elif not args.record:
+        out.print("[dim]not recorded: --record writes each session to --sessions-dir for facevalue report[/dim]")
     return 0
 
 
@@ -418,7 +420,7 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
         "record (.jsonl) or every record in a folder. Torn or malformed lines are skipped with a "
         "warning that names them.",
     )
-    report.add_argument("path", metavar="PATH", help="a session file or a folder of them")
+    report.add_argument("paths", metavar="PATH", nargs="+", help="session files or folders of them")
     report.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
     report.add_argument("--no-plot", action="store_true", help="no plot")
     report.set_defaults(handler=_report)
@@ -435,7 +437,7 @@ def _report(args: argparse.Namespace) -> int:
 
     err = Console(stderr=True, highlight=False)
     try:
-        paths = find_sessions(args.path)
+        paths = [path for given in args.paths for path in find_sessions(given)]
     except ValueError as error:
         raise CommandError(str(error)) from None
     records, failed = [], []
@@ -452,7 +454,8 @@ def _report(args: argparse.Namespace) -> int:
             err.print(f"warning: {problem}", markup=False, soft_wrap=True)
     if not records:
         raise CommandError(failed[0] if len(failed) == 1 else
-                           f"{args.path}: none of its {len(failed)} .jsonl files is a session record ({failed[0]})")
+                           f"{' '.join(args.paths)}: none of the {len(failed)} .jsonl files is a session record "
+                           f"({failed[0]})")
     for message in failed:
         err.print(f"warning: skipped {message}", markup=False, soft_wrap=True)
     summaries = [session_summary(r) for r in records]
@@ -462,7 +465,7 @@ def _report(args: argparse.Namespace) -> int:
     out = _console()
     if len(records) == 1:
         out.print(episode_table(records[0]))
-    out.print(report_table(summaries))
+    out.print(report_table(summaries, width=out.width))
     if not args.no_plot and any(s["steps"] for s in summaries):
         print(report_plot(summaries, width=out.width, color=out.is_terminal))
     return 0
@@ -489,9 +492,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``parser.parse_args``, but an unknown option is named by the command it
+    was given to (argparse would blame the top level, or ask for a COMMAND)."""
+    (commands,) = [a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not any(a in commands for a in argv) and not {"-h", "--help", "--version"} & set(argv):
+        unknown = [a for a in argv if a.startswith("-")]
+        if unknown:
+            parser.error(f"unrecognized arguments: {' '.join(unknown)} (expected a COMMAND first: "
+                         f"{', '.join(commands)})")
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse(parser, sys.argv[1:] if argv is None else list(argv))
     try:
         return args.handler(args) or 0
     except CommandError as error:

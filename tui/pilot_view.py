@@ -4,12 +4,15 @@ commands whose output can be piped."""
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
 from collections import defaultdict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -151,7 +154,7 @@ def _task_label(header: dict) -> str:
     task = header.get("task") or {}
     if not isinstance(task, dict) or "grips" not in task:
         return "?"
-    objects = "new object each episode" if task.get("objects") is None else f"{task['objects']} objects"
+    objects = "new objects" if task.get("objects") is None else f"{task['objects']} objects"
     return f"{task['grips']} grips, {objects}"
 
 
@@ -192,23 +195,67 @@ def session_summary(record) -> dict:
     }
 
 
-def report_table(summaries: list[dict]) -> Table:
-    table = Table(title=f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}", header_style="bold",
-                  caption="episodes: finished / planned (+ steps of an episode cut off); perfect: 11 steps an episode")
-    for column, justify in (("session", "left"), ("agent", "left"), ("user", "left"), ("task", "left"),
-                            ("episodes", "right"), ("steps", "right"), ("presses", "right"),
-                            ("last 5 steps/ep", "right"), ("turned back", "right"), ("trunc.", "right")):
-        table.add_column(column, justify=justify, no_wrap=column in ("agent", "user"),
-                         overflow="fold" if column == "session" else "ellipsis",
-                         min_width=12 if column == "session" else None)
-    for s in summaries:
+def _session_names(summaries: list[dict]) -> tuple[list[str], str]:
+    """Each record's name without what they all start with (a pilot run's
+    files share their run and setting), and that common start."""
+    names = [Path(s["file"]).name.removesuffix(".jsonl") for s in summaries]
+    if len(names) < 2:
+        return names, ""
+    common = os.path.commonprefix(names)
+    common = common[: common.rfind("-") + 1]  # whole parts of the name only
+    return [n[len(common):] for n in names], common
+
+
+def report_table(summaries: list[dict], width: int = 120) -> Table:
+    """``width``: the console's; the numbers keep theirs, the task wraps and
+    a long file name is cut short to fit."""
+    names, common = _session_names(summaries)
+    tasks = {s["task"] for s in summaries}
+    one_task = len(tasks) == 1  # said once, in the title
+    # a pilot run's files are named by agent and user, which the table shows
+    show_names = len(summaries) > 1 and not all(
+        re.search(re.escape(s["agent"]) + r"-user\d+\.jsonl$", s["file"]) for s in summaries)
+    title = f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}" + \
+        (f", {next(iter(tasks))}" if one_task else "") + (f" ({common}…)" if common else "")
+    table = Table(title=title, header_style="bold", box=box.SIMPLE_HEAD,
+                  caption="eps: episodes finished / planned (+ steps of one cut off); last 5: steps an episode "
+                  "over the last five (perfect: 11); back: wrong-grip trips turned back before a press; cut: "
+                  "episodes cut off at the step limit; new objects: a new object each episode")
+    columns = [("session", "left")] if show_names else []
+    columns += [("agent", "left"), ("user", "left")] + ([] if one_task else [("task", "left")])
+    columns += [("eps", "right"), ("steps", "right"), ("presses", "right"), ("last 5", "right"),
+                ("back", "right"), ("cut", "right")]
+    rows = []
+    for name, s in zip(names, summaries):
         episodes = f"{s['episodes']}/{s['planned'] if s['planned'] is not None else '?'}"
         if s["unfinished_steps"]:
             episodes += f" (+{s['unfinished_steps']})"
-        table.add_row(Path(s["file"]).name, s["agent"], s["user"], s["task"], episodes, str(s["total_steps"]),
-                      str(s["presses"]), "-" if s["last_five"] is None else f"{s['last_five']:.1f}",
-                      str(s["turned_back"]), f"[red]{s['truncated']}[/red]" if s["truncated"] else "0")
+        cells = ([name] if show_names else []) + [s["agent"], s["user"]] + ([] if one_task else [s["task"]])
+        cells += [episodes, str(s["total_steps"]), str(s["presses"]),
+                  "-" if s["last_five"] is None else f"{s['last_five']:.1f}", str(s["turned_back"]),
+                  str(s["truncated"])]
+        rows.append(cells)
+    widths = {column: max(len(column), *(len(r[i]) for r in rows)) for i, (column, _) in enumerate(columns)}
+    # each column is padded by one on both sides, with a divider between and an edge at both ends
+    spare = width - sum(widths.values()) - 3 * len(columns) - 1
+    for flexible, least in (("task", 8), ("session", 12)):
+        if flexible in widths and spare < 0:
+            cut = min(-spare, widths[flexible] - min(least, widths[flexible]))
+            widths[flexible] -= cut
+            spare += cut
+    for column, justify in columns:
+        table.add_column(column, justify=justify, width=widths[column], no_wrap=column != "task",
+                         overflow="ellipsis")
+    for cells in rows:
+        if cells[-1] != "0":
+            cells[-1] = f"[red]{cells[-1]}[/red]"
+        table.add_row(*cells)
     return table
+
+
+def _from_one(index) -> str:
+    """Episodes and objects are counted from 1 on screen, as in the app."""
+    return str(index + 1) if isinstance(index, int) else "?"
 
 
 def episode_table(record) -> Table:
@@ -216,9 +263,11 @@ def episode_table(record) -> Table:
     for column in ("episode", "object", "steps", "presses", "wrong trips", "turned back", "truncated"):
         table.add_column(column, justify="right")
     for e in record.episodes:
-        table.add_row(str(e.get("episode", "?")), str(e.get("object", "?")), str(e.get("steps", "?")),
+        table.add_row(_from_one(e.get("episode")), _from_one(e.get("object")), str(e.get("steps", "?")),
                       str(e.get("presses", "?")), str(e.get("wrong_trips", "?")),
                       str(e.get("turned_back_before_press", "?")), "yes" if e.get("truncated") else "")
+    if not record.episodes:
+        table.caption = "no episode finished"
     return table
 
 

@@ -55,8 +55,10 @@ def read_metadata(path) -> tuple[dict, dict]:
             arrays = {k: data[k] for k in data.files if k != "metadata"}
     except FileNotFoundError:
         raise ValueError(f"{path}: no such agent file") from None
-    except (OSError, KeyError, ValueError) as error:
-        raise ValueError(f"{path}: not a facevalue agent file ({error})") from None
+    except (OSError, KeyError, ValueError):
+        # numpy's own message would suggest loading it with pickles allowed
+        raise ValueError(f"{path}: not a facevalue agent file (expected the .npz archive facevalue saves "
+                         "an agent or critic in)") from None
     if meta.get("format") != FORMAT:
         raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
     return meta, arrays

@@ -53,7 +53,8 @@ def test_pilot_serial_table_matches_the_pooled_run(pilot_run, tmp_path):
     assert json.loads(serial.stdout)["settings"] == json.loads(pooled.stdout)["settings"]
     table = run_cli("pilot", "infinite", *TINY, "--workers", "1", cwd=tmp_path)
     assert table.returncode == 0, table.stderr
-    for text in ("face-sarsa", "task-sarsa", "oracle", "2 grips", "p steps", "cumulative steps", "sessions in"):
+    for text in ("face-sarsa", "task-sarsa", "oracle", "2 grips", "p steps", "cumulative steps", "sessions in",
+                 "not recorded: --record"):
         assert text in table.stdout, text
     assert not (tmp_path / "sessions").exists()  # records only when asked
 
@@ -111,3 +112,22 @@ def test_bad_lists_name_the_option(tmp_path):
 
 def test_the_command_line_knows_every_experiment():
     assert list(PILOT_EXPERIMENTS) == list(EXPERIMENTS)
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--nosuch",), "facevalue: error: unrecognized arguments: --nosuch (expected a COMMAND first: run, pilot"),
+    (("run", "--nosuch"), "facevalue run: error: unrecognized arguments: --nosuch"),
+    (("pilot", "grid", "--bad", "1"), "facevalue pilot: error: unrecognized arguments: --bad 1"),
+])
+def test_an_unknown_option_is_named_by_the_command_it_was_given_to(args, message, tmp_path):
+    result = run_cli(*args, cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1].startswith(message)
+
+
+def test_report_takes_several_paths(pilot_run):
+    where, _ = pilot_run
+    oracles = sorted(str(p) for p in (where / "records").glob("*oracle*"))
+    result = run_cli("report", *oracles, "--json", cwd=where)
+    assert result.returncode == 0, result.stderr
+    assert [s["file"] for s in json.loads(result.stdout)["sessions"]] == oracles
