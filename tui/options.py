@@ -79,15 +79,18 @@ class RunConfig:
 
 def parse_camera(text: str) -> int | str:
     """``--camera``: a device index (0, 1, ...) or a video file or image folder."""
+    from engine.camera import CameraError, check_source
+
     text = text.strip()
     if text.lstrip("-").isdigit():
         index = int(text)
         if index < 0:
             raise ValueError(f"--camera {text}: expected a device index 0, 1, ... or a video file")
         return index
-    if not Path(text).expanduser().exists():
-        raise ValueError(f"--camera {text}: no such device index, video file or image folder")
-    return str(Path(text).expanduser())
+    try:
+        return str(check_source(text))  # an image folder with no images is refused here, not in the app
+    except CameraError as error:
+        raise ValueError(f"--camera {text}: {error}") from None
 
 
 @dataclass

@@ -90,6 +90,7 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "grid", "--population", "x"), "unknown population 'x'"),
     (("pilot", "grid", "--users", "0"), "users must be at least 1, got 0"),
     (("pilot", "transfer", "--objects", "2"), "grid only"),
+    (("run", "--camera", "."), "--camera .: image folder '.' has no images"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
     result = run_cli(*args, cwd=tmp_path)
