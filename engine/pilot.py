@@ -116,9 +116,9 @@ class Experiment:
         from engine.agents import set_option, variant
 
         if agent in ("transferred", "fresh"):
-            from engine.transfer import AGENT
+            from engine.transfer import transfer_agent
 
-            agent = AGENT
+            agent = transfer_agent(variant_name)
         config = variant(variant_name, agent)
         if agent.startswith("face"):
             for change in changes:
@@ -136,9 +136,9 @@ EXPERIMENTS: dict[str, Experiment] = {
                    ("face-sarsa", "task-sarsa"), objects=(None,)),
         Experiment("actor-critic", "Chapter 6: the infinite setting with the actor-critic",
                    ("face-ac", "task-ac"), objects=(None,)),
-        Experiment("transfer", "Chapter 6's transfer: a face actor-critic's critic learned with the user "
-                   "(infinite objects, 4 grips, as many episodes), handed to a fresh actor with 2 or 8 grips or "
-                   "in the Clever Hans task, against a critic learned from scratch",
+        Experiment("transfer", "Chapter 6's transfer: a face critic learned with the user (infinite objects, "
+                   "4 grips, as many episodes), handed to a fresh agent with 2 or 8 grips or in the Clever Hans "
+                   "task, against a critic learned from scratch (thesis: the actor-critic's; tuned: shaping Sarsa)",
                    ("transferred", "fresh"), objects=(None,), grips=(2, 8), calibration=(),
                    other_tasks=(CLEVER_HANS,)),
     )
@@ -281,11 +281,11 @@ def _job_result(episodes, start: float, record: str | None) -> JobResult:
 
 def transfer_job(job: Job) -> JobResult:
     """``transfer``'s two agents (``engine.transfer``): ``transferred``, a
-    face actor-critic whose critic learned with user ``job.user`` in the
-    source setting, handed to a fresh actor in ``job.setting``; ``fresh``, the
-    same actor with a critic from scratch. Both meet the same user and the
-    same task seed; only the test session is returned (and recorded)."""
-    from engine.transfer import run_transfer
+    fresh face agent (``transfer_agent(job.variant)``) given the critic
+    learned with user ``job.user`` in the source setting; ``fresh``, the same
+    agent with a critic from scratch. Both meet the same user and the same
+    task seed; only the test session is returned (and recorded)."""
+    from engine.transfer import run_transfer, transfer_agent
     from engine.users import make_user
 
     start = time.process_time()
@@ -295,7 +295,8 @@ def transfer_job(job: Job) -> JobResult:
     try:
         episodes = run_transfer(job.agent, task, job.config, job.population, job.user, job.seed, job.episodes,
                                 np.random.default_rng(job.agent_seed()), train_seed=job.source_seed(),
-                                test_seed=job.env_seed(), on_step=recorder.on_step, on_episode=recorder.on_episode)
+                                test_seed=job.env_seed(), on_step=recorder.on_step, on_episode=recorder.on_episode,
+                                agent_name=transfer_agent(job.variant))
     finally:
         recorder.close()
     return _job_result(episodes, start, recorder.path)

@@ -309,7 +309,7 @@ PILOT_EXPERIMENTS = {
     "grid": "Experiment 1, 2/4/8 objects x 2/4/8 grips, Sarsa",
     "infinite": "Experiment 2, a new object every episode, 2/4/8 grips, Sarsa",
     "actor-critic": "chapter 6, the infinite setting with the actor-critic",
-    "transfer": "chapter 6, a face critic learned with 4 grips handed to a fresh actor with 2 or 8 grips "
+    "transfer": "chapter 6, a face critic learned with 4 grips handed to a fresh agent with 2 or 8 grips "
                 "or in the Clever Hans task, against one from scratch",
 }
 

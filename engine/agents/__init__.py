@@ -15,7 +15,7 @@ import numpy as np
 
 from engine.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
 from engine.agents.base import StepValues
-from engine.agents.sarsa import SarsaAgent, SarsaConfig
+from engine.agents.sarsa import SarsaAgent, SarsaConfig, SarsaWithCritic
 from engine.features import ConcatFeatures, FaceFeatureConfig, FaceFeatures, TaskFeatures
 from engine.task import TaskConfig
 
@@ -52,6 +52,15 @@ class AgentConfig:
     #: one-hots), so the face adds to the task features instead of replacing
     #: them. The thesis' face agent sees the face alone.
     task_features: bool = False
+    #: Sarsa only (``SarsaWithCritic``): "beside", also learn a state-value
+    #: critic (with the actor-critic's critic settings); "shaping", and learn
+    #: from the reward shaped by it. How the tuned transfer learns a critic
+    #: and hands it over. "none": no critic.
+    sarsa_critic: str = "none"
+
+    def __post_init__(self) -> None:
+        if self.sarsa_critic not in ("none", "beside", "shaping"):
+            raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
 
 
 class HistoryFeatures:
@@ -188,7 +197,12 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
             def perceive(agent: Agent, obs, landmarks):
                 return features.combine(*(compute(agent, obs, landmarks) for _, compute in parts))
 
-    if algorithm == "sarsa":
+    if algorithm == "sarsa" and config.sarsa_critic != "none":
+        if dense:
+            raise ValueError(f"{name}: sarsa_critic needs sparse face features, not face.tiling=linear")
+        learner = SarsaWithCritic(features.size, task.n_actions, config.sarsa, config.actor_critic, rng,
+                                  shaping=config.sarsa_critic == "shaping")
+    elif algorithm == "sarsa":
         learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
     elif dense:
         raise ValueError(f"{name}: linear (dense) face features work with Sarsa only; "

@@ -91,3 +91,51 @@ class SarsaAgent:
         if self._sa is None:
             raise RuntimeError("step() or end() called before start()")
         self.last.td_error = self.w.td_update(self._sa, target, self.config.alpha / self.w.norm(self._sa))
+
+
+class SarsaWithCritic(SarsaAgent):
+    """Sarsa(λ) that also learns a state-value critic v(s) = u·x(s) by TD(λ)
+    on the reward. With ``shaping`` it learns its action values from
+    r + γv(S') − v(S): potential-based shaping (Ng, Harada & Russell, 1999),
+    which leaves the best policy as it is. A critic handed over from another
+    task (chapter 6's transfer) then tells a fresh agent at once what the
+    user's face means, while its own values still come from its task's
+    rewards. ``critic_config`` supplies the critic's step size, λ and traces."""
+
+    def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
+                 critic_config=None, rng: np.random.Generator | None = None, shaping: bool = True) -> None:
+        from engine.agents.actor_critic import ActorCriticConfig
+
+        super().__init__(n_features, n_actions, config, rng)
+        self.shaping = shaping
+        self.critic_config = cc = critic_config or ActorCriticConfig()
+        self.critic = TracedWeights(n_features, 1, cc.gamma * cc.lam, replacing=cc.traces == "replacing")
+        self._critic_at: np.ndarray | None = None
+        self._potential = 0.0  # v(S) of the last state
+
+    def start(self, x: np.ndarray, mask) -> int:
+        x = self._check(x, self.n_features)
+        self._critic_at = self.critic.positions(x)
+        self._potential = self.critic.value(self._critic_at)
+        return super().start(x, mask)
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        x = self._check(x, self.n_features)
+        at = self.critic.positions(x)
+        v_next = self.critic.value(at)
+        shaped = reward + self.config.gamma * v_next - self._potential if self.shaping else reward
+        self._learn_critic(reward + self.critic_config.gamma * v_next)
+        self._critic_at = at
+        self._potential = self.critic.value(at)
+        return super().step(shaped, x, mask)
+
+    def end(self, reward: float) -> None:
+        shaped = reward - self._potential if self.shaping else reward
+        self._learn_critic(reward)
+        self.critic.clear_traces()
+        super().end(shaped)
+
+    def _learn_critic(self, target: float) -> None:
+        if self._critic_at is None:
+            raise RuntimeError("step() or end() called before start()")
+        self.critic.td_update(self._critic_at, target, self.critic_config.alpha_v / self.critic.norm(self._critic_at))

@@ -3,11 +3,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from engine.agents import AGENT_NAMES, make_agent
+from engine.agents import AGENT_NAMES, AgentConfig, make_agent
 from engine.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
 from engine.agents.io import load_agent, load_critic, save_agent, save_critic
 from engine.agents.sarsa import SarsaAgent, SarsaConfig
 from engine.agents.traces import TracedWeights
+from engine.features import FaceFeatureConfig
 from engine.task import GripSelectionEnv, TaskConfig
 
 ALL = np.ones(3, dtype=np.int8)
@@ -282,3 +283,28 @@ def test_fused_td_update_equals_value_then_update(seed, replacing):
         b.update(at, 0.1 * delta)
         assert a.td_update(at, target, 0.1) == pytest.approx(delta)
     assert np.allclose(a.weights, b.weights) and np.allclose(a.trace, b.trace)
+
+
+def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
+    from engine.agents.sarsa import SarsaWithCritic
+
+    agent = SarsaWithCritic(3, 2, SarsaConfig(alpha=0.1, lam=0.0, epsilon=0.0),
+                              ActorCriticConfig(alpha_v=0.5, lam=0.0), np.random.default_rng(0))
+    agent.critic.set_weights(np.array([[-1.0], [0.0], [0.0]]))  # v(x0) = -1: a state the user dislikes
+    mask = np.array([1, 1], dtype=np.int8)
+    a = agent.start(np.array([0]), mask)
+    agent.step(0.0, np.array([1]), mask)
+    # shaped reward 0 + v(x1) - v(x0) = +1: Q(x0, a) = 0.1 * (1 + 0 - 0); the critic's δ = 1
+    assert agent.w.weights[0, a] == pytest.approx(0.1)
+    assert agent.critic.weights[:, 0] == pytest.approx([-0.5, 0.0, 0.0])
+    agent.end(-1.0)  # shaped: -1 - v(x1) = -1; the critic's δ = -1
+    assert agent.critic.weights[1, 0] == pytest.approx(-0.5)
+
+
+def test_a_sarsa_critic_is_an_agent_option():
+    task = TaskConfig(grips=2, objects=None)
+    agent = make_agent("face-sarsa", task, np.random.default_rng(0), AgentConfig(sarsa_critic="shaping"))
+    assert agent.learner.critic.n_features == agent.learner.n_features
+    with pytest.raises(ValueError, match="sarsa_critic needs sparse face features"):
+        make_agent("face-sarsa", task, np.random.default_rng(0),
+                   AgentConfig(sarsa_critic="shaping", face=FaceFeatureConfig(tiling="linear")))

@@ -102,25 +102,26 @@ def test_clever_hans_wrong_stop_and_press_start_again():
 
 def test_the_face_agent_runs_clever_hans_with_a_simulated_user():
     task = CountingConfig()
-    config = portable(variant("tuned", "face-ac"), task)
+    config = portable(variant("tuned", "face-ac"), task, "face-ac")
     agent = make_agent("face-ac", task, np.random.default_rng(0), config)
     history = Session(task, agent, make_user("default", 1, 0), episodes=2, seed=0).run()
     assert len(history) == 2 and all(e.steps > 0 for e in history)
 
 
-def test_transfer_hands_the_trained_critic_to_a_fresh_actor(tmp_path):
-    config = variant("tuned", "face-ac")
+@pytest.mark.parametrize("agent_name", ["face-ac", "face-sarsa"])
+def test_transfer_hands_the_trained_critic_to_a_fresh_agent(tmp_path, agent_name):
+    config = variant("tuned", agent_name)
     rng = np.random.default_rng(0)
-    weights, face_state = train_critic(config, "default", 0, 0, 2, rng, task_seed=1)
+    weights, face_state = train_critic(agent_name, config, "default", 0, 0, 2, rng, task_seed=1)
     assert np.abs(weights).sum() > 0
     # the critic's size is the same in every task, so it loads anywhere
     for task in (TaskConfig(grips=8, objects=None), CountingConfig()):
-        agent = make_agent("face-ac", task, np.random.default_rng(1), portable(config, task))
+        agent = make_agent(agent_name, task, np.random.default_rng(1), portable(config, task, agent_name))
         agent.learner.critic.set_weights(weights)
         agent.face.set_state(face_state)
         save_critic(tmp_path / "c", agent.learner, face=agent.face)
     episodes = run_transfer("transferred", CountingConfig(), config, "default", 0, 0, 2,
-                            np.random.default_rng(2), train_seed=1, test_seed=2)
+                            np.random.default_rng(2), train_seed=1, test_seed=2, agent_name=agent_name)
     assert len(episodes) == 2
     with pytest.raises(ValueError, match="transfer agent"):
-        run_transfer("other", CountingConfig(), config, "default", 0, 0, 2, rng, 1, 2)
+        run_transfer("other", CountingConfig(), config, "default", 0, 0, 2, rng, 1, 2, agent_name=agent_name)
