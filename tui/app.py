@@ -536,7 +536,6 @@ class FaceValueApp(App[int]):
             self._show_idle()
 
     def action_save(self) -> None:
-        from engine.agents.actor_critic import ActorCriticAgent
         from engine.agents.io import save_agent, save_critic
 
         if self.session is None:
@@ -553,7 +552,7 @@ class FaceValueApp(App[int]):
             face = self.parts.agent.face
             path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
             message = f"agent saved to {self._shown_path(path)}"
-            if isinstance(learner, ActorCriticAgent):
+            if hasattr(learner, "critic"):  # an actor-critic, or a Sarsa with a critic beside it
                 critic = save_critic(f"{base}-critic.npz", learner, extra, face)
                 self.saved_critic = critic
                 message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"

@@ -241,7 +241,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--episodes", type=int, default=15, help="episodes in the session (default 15)")
     run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     run.add_argument("--load-agent", metavar="PATH", help="start from an agent saved with 's'")
-    run.add_argument("--load-critic", metavar="PATH", help="start an actor-critic from a saved critic (transfer)")
+    run.add_argument("--load-critic", metavar="PATH", help="start from a critic saved in an earlier session "
+                     "(face-sarsa learns from the presses shaped by it; an actor-critic's actor learns from it)")
     run.add_argument("--camera", default="0", metavar="INDEX|PATH", help="camera index, video file or image folder (default 0)")
     run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")

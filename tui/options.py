@@ -66,8 +66,11 @@ class RunConfig:
         for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
             if path is not None and not Path(path).is_file():
                 raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
-        if self.load_critic is not None and self.agent not in ("face-ac", "task-ac", "blind"):
-            raise ValueError(f"--load-critic needs an actor-critic agent (face-ac or task-ac), not {self.agent}")
+        if self.load_critic is not None and self.agent not in ("face-sarsa", "face-ac", "task-ac", "blind"):
+            raise ValueError(f"--load-critic needs an agent with a critic (face-sarsa, face-ac or task-ac), "
+                             f"not {self.agent}")
+        if self.load_critic is not None and self.agent == "face-sarsa" and self.variant == "thesis":
+            raise ValueError("--load-critic with face-sarsa needs --variant tuned: the thesis' Sarsa has no critic")
         sessions = Path(self.sessions_dir)
         if sessions.exists() and not sessions.is_dir():
             raise ValueError(f"--sessions-dir {self.sessions_dir}: is a file; expected a folder")
@@ -127,7 +130,11 @@ def build_agent(config: RunConfig) -> Parts:
         if config.load_critic is not None and not name.endswith("-ac"):
             # a critic was asked for: blind then chooses among those that have one
             name = ("face-ac", "task-ac")[int(pick.integers(2))]
-    agent = make_agent(name, config.task, agent_ss, variant(config.variant, name))
+    settings = variant(config.variant, name)
+    if config.load_critic and name.endswith("sarsa"):
+        # a Sarsa given a critic learns from the presses shaped by it (engine.transfer)
+        settings = dataclasses.replace(settings, sarsa_critic="shaping")
+    agent = make_agent(name, config.task, agent_ss, settings)
     loaded = {}
     if config.load_agent:
         loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face)

@@ -199,7 +199,8 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
 
     if algorithm == "sarsa" and config.sarsa_critic != "none":
         if dense:
-            raise ValueError(f"{name}: sarsa_critic needs sparse face features, not face.tiling=linear")
+            raise ValueError(f"{name}: sarsa_critic={config.sarsa_critic} needs sparse face features, not "
+                             "face.tiling=linear (set sarsa_critic=none)")
         learner = SarsaWithCritic(features.size, task.n_actions, config.sarsa, config.actor_critic, rng,
                                   shaping=config.sarsa_critic == "shaping")
     elif algorithm == "sarsa":
@@ -233,6 +234,9 @@ VARIANTS: dict[str, dict[str, AgentConfig]] = {
             sarsa=replace(_TUNED_SARSA, epsilon=0.02),
             face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6),
             actor_critic=_TUNED_AC, relative_grips=True, history=6, wait_steps=4, task_features=True,
+            # a critic learned beside Sarsa, which 's' saves and --load-critic carries to
+            # another session (it does not change what Sarsa learns)
+            sarsa_critic="beside",
         ),
         "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),
     },

@@ -305,6 +305,6 @@ def test_a_sarsa_critic_is_an_agent_option():
     task = TaskConfig(grips=2, objects=None)
     agent = make_agent("face-sarsa", task, np.random.default_rng(0), AgentConfig(sarsa_critic="shaping"))
     assert agent.learner.critic.n_features == agent.learner.n_features
-    with pytest.raises(ValueError, match="sarsa_critic needs sparse face features"):
+    with pytest.raises(ValueError, match="needs sparse face features"):
         make_agent("face-sarsa", task, np.random.default_rng(0),
                    AgentConfig(sarsa_critic="shaping", face=FaceFeatureConfig(tiling="linear")))

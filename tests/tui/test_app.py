@@ -140,6 +140,25 @@ async def test_save_then_quit_without_asking(tmp_path):
     assert np.array_equal(parts.agent.learner.critic.weights, app.parts.agent.learner.critic.weights)
 
 
+async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_session_is_shaped_by_it():
+    app = make_app()  # the default agent, face-sarsa (tuned)
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n", "space", "n", "n")  # a press: the critic learns something
+        await pilot.press("s")
+        await pilot.press("q")
+    assert Path("sessions/test-critic.npz").is_file()
+    from tui.options import RunConfig, build_agent
+
+    parts = build_agent(RunConfig(user="simulated", load_critic="sessions/test-critic.npz"))
+    learner = parts.agent.learner
+    assert np.abs(app.parts.agent.learner.critic.weights).sum() > 0
+    assert learner.shaping and np.array_equal(learner.critic.weights, app.parts.agent.learner.critic.weights)
+    assert not app.parts.agent.learner.shaping  # the critic only learned beside the first session's Sarsa
+    with pytest.raises(ValueError, match="needs --variant tuned"):
+        RunConfig(user="simulated", variant="thesis", load_critic="sessions/test-critic.npz")
+
+
 async def test_save_and_quit_from_the_question():
     app = make_app()
     async with app.run_test() as pilot:
