@@ -165,6 +165,12 @@ class FaceValueApp(App[int]):
     def agent_label(self) -> str:
         return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
 
+    def _started_from(self) -> str:
+        """What the agent was loaded with, for the start screen."""
+        started = [f"{part} from {Path(getattr(self.config, f'load_{part}')).name}"
+                   for part in ("agent", "critic") if part in self.parts.loaded]
+        return f"\n       {', '.join(started)}" if started and not self.parts.blind else ""
+
     @property
     def task_label(self) -> str:
         objects = "a new object each episode" if self.task_config.infinite else f"{self.task_config.objects} objects"
@@ -199,8 +205,8 @@ class FaceValueApp(App[int]):
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
         self._show_idle()
         if self.show_start:
-            self.push_screen(StartScreen(self.agent_label, self.task_label, self.user_label(), self.config.episodes,
-                                         self.task_config.max_steps), self._started)
+            self.push_screen(StartScreen(self.agent_label + self._started_from(), self.task_label, self.user_label(),
+                                         self.config.episodes, self.task_config.max_steps), self._started)
         else:
             self.begin()
             self.resume()
