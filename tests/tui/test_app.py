@@ -157,6 +157,10 @@ async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_sess
     assert not app.parts.agent.learner.shaping  # the critic only learned beside the first session's Sarsa
     with pytest.raises(ValueError, match="needs --variant tuned"):
         RunConfig(user="simulated", variant="thesis", load_critic="sessions/test-critic.npz")
+    again = make_app(load_critic="sessions/test-critic.npz")
+    async with again.run_test():
+        text = str(again.screen.query_one("#start-text").render())
+        assert "critic from test-critic.npz" in text
 
 
 async def test_save_and_quit_from_the_question():
