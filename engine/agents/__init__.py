@@ -201,8 +201,10 @@ def make_agent(name: str, task: TaskConfig, rng: np.random.Generator,
         if dense:
             raise ValueError(f"{name}: sarsa_critic={config.sarsa_critic} needs sparse face features, not "
                              "face.tiling=linear (set sarsa_critic=none)")
+        # the critic leaves out the task's one-hots, so that it carries to other tasks
+        skip = (parts[0][0].size, task_part.size) if perception == "face" and config.task_features else None
         learner = SarsaWithCritic(features.size, task.n_actions, config.sarsa, config.actor_critic, rng,
-                                  shaping=config.sarsa_critic == "shaping")
+                                  shaping=config.sarsa_critic == "shaping", skip=skip)
     elif algorithm == "sarsa":
         learner = SarsaAgent(features.size, task.n_actions, config.sarsa, rng, dense=dense)
     elif dense:

@@ -27,7 +27,7 @@ def _metadata(learner, part: str, extra: dict | None) -> dict:
         "version": __version__,
         "part": part,
         "kind": learner.kind,
-        "n_features": learner.n_features,
+        "n_features": learner.critic.n_features if part == "critic" else learner.n_features,
         "n_actions": learner.n_actions,
         "config": dataclasses.asdict(learner.config),
         **(extra or {}),
@@ -67,10 +67,10 @@ def read_metadata(path) -> tuple[dict, dict]:
 def _check(path, meta: dict, learner, part: str) -> None:
     if meta["part"] != part and not (part == "critic" and meta["kind"] == "actor-critic"):
         raise ValueError(f"{path}: holds a {meta['part']} ({meta['kind']}), expected a {part}")
-    if meta["n_features"] != learner.n_features:
-        raise ValueError(
-            f"{path}: made for {meta['n_features']} features, this agent has {learner.n_features}"
-        )
+    n_features, whose = (learner.critic.n_features, "this agent's critic") if part == "critic" else \
+        (learner.n_features, "this agent")
+    if meta["n_features"] != n_features:
+        raise ValueError(f"{path}: made for {meta['n_features']} features, {whose} has {n_features}")
     if part != "critic" and meta["n_actions"] != learner.n_actions:
         raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}")
 

@@ -100,28 +100,34 @@ class SarsaWithCritic(SarsaAgent):
     which leaves the best policy as it is. A critic handed over from another
     task (chapter 6's transfer) then tells a fresh agent at once what the
     user's face means, while its own values still come from its task's
-    rewards. ``critic_config`` supplies the critic's step size, λ and traces."""
+    rewards. ``critic_config`` supplies the critic's step size, λ and traces;
+    ``skip`` = (start, size), a block of features the critic does not see
+    (the task's one-hots: it then sees only what means the same in any task,
+    and carries to a session with other grips or objects)."""
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
-                 critic_config=None, rng: np.random.Generator | None = None, shaping: bool = True) -> None:
+                 critic_config=None, rng: np.random.Generator | None = None, shaping: bool = True,
+                 skip: tuple[int, int] | None = None) -> None:
         from engine.agents.actor_critic import ActorCriticConfig
 
         super().__init__(n_features, n_actions, config, rng)
         self.shaping = shaping
         self.critic_config = cc = critic_config or ActorCriticConfig()
-        self.critic = TracedWeights(n_features, 1, cc.gamma * cc.lam, replacing=cc.traces == "replacing")
+        self._skip = skip
+        critic_size = n_features - (skip[1] if skip else 0)
+        self.critic = TracedWeights(critic_size, 1, cc.gamma * cc.lam, replacing=cc.traces == "replacing")
         self._critic_at: np.ndarray | None = None
         self._potential = 0.0  # v(S) of the last state
 
     def start(self, x: np.ndarray, mask) -> int:
         x = self._check(x, self.n_features)
-        self._critic_at = self.critic.positions(x)
+        self._critic_at = self.critic.positions(self._critic_view(x))
         self._potential = self.critic.value(self._critic_at)
         return super().start(x, mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
         x = self._check(x, self.n_features)
-        at = self.critic.positions(x)
+        at = self.critic.positions(self._critic_view(x))
         v_next = self.critic.value(at)
         shaped = reward + self.config.gamma * v_next - self._potential if self.shaping else reward
         self._learn_critic(reward + self.critic_config.gamma * v_next)
@@ -134,6 +140,13 @@ class SarsaWithCritic(SarsaAgent):
         self._learn_critic(reward)
         self.critic.clear_traces()
         super().end(shaped)
+
+    def _critic_view(self, x: np.ndarray) -> np.ndarray:
+        if self._skip is None:
+            return x
+        start, size = self._skip
+        kept = x[(x < start) | (x >= start + size)]
+        return np.where(kept >= start, kept - size, kept)
 
     def _learn_critic(self, target: float) -> None:
         if self._critic_at is None:

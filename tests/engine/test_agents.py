@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -251,7 +253,7 @@ def test_loading_a_file_for_another_size_names_both(tmp_path):
     small = make_agent("face-ac", TaskConfig(grips=2, objects=None), np.random.default_rng(0))
     path = save_critic(tmp_path / "critic", small.learner)
     other = ActorCriticAgent(500, 4)
-    with pytest.raises(ValueError, match="made for 9201 features, this agent has 500"):
+    with pytest.raises(ValueError, match="made for 9201 features, this agent's critic has 500"):
         load_critic(path, other)
     # a critic moves to a task with another number of grips
     bigger = make_agent("face-ac", TaskConfig(grips=8, objects=None), np.random.default_rng(0))
@@ -299,6 +301,28 @@ def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
     assert agent.critic.weights[:, 0] == pytest.approx([-0.5, 0.0, 0.0])
     agent.end(-1.0)  # shaped: -1 - v(x1) = -1; the critic's δ = -1
     assert agent.critic.weights[1, 0] == pytest.approx(-0.5)
+
+
+def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and_objects(tmp_path):
+    from engine.agents import variant
+    from engine.landmarks import template_face
+
+    small = make_agent("face-sarsa", TaskConfig(grips=4, objects=4), np.random.default_rng(0),
+                       variant("tuned", "face-sarsa"))
+    small.learner.critic.set_weights(np.random.default_rng(1).normal(size=(small.learner.critic.n_features, 1)))
+    path = save_critic(tmp_path / "critic", small.learner, face=small.face)
+    big = make_agent("face-sarsa", TaskConfig(grips=8, objects=None), np.random.default_rng(0),
+                     replace(variant("tuned", "face-sarsa"), sarsa_critic="shaping"))
+    assert big.learner.n_features != small.learner.n_features
+    load_critic(path, big.learner, big.face)
+    # the same face and history, whatever the object and grip, are valued the same in both
+    face = template_face() * 200 + 100
+    for obs_small, obs_big in (([0, 0, 0, 0], [0, 0, 0, 0]), ([3, 2, 0, 0], [5, 7, 0, 0])):
+        values = []
+        for agent, obs in ((small, obs_small), (big, obs_big)):
+            x = agent.learner._critic_view(agent.features(np.array(obs), face))
+            values.append(agent.learner.critic.value(agent.learner.critic.positions(x)))
+        assert values[0] == pytest.approx(values[1])
 
 
 def test_a_sarsa_critic_is_an_agent_option():
