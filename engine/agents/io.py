@@ -98,6 +98,8 @@ def save_agent(path, learner, extra: dict | None = None, face=None) -> Path:
     ``face``'s per-user state (``FaceFeatures``) when it has one."""
     if isinstance(learner, SarsaAgent):
         arrays = {"w": learner.w.weights}
+        if hasattr(learner, "critic"):  # a Sarsa with a critic beside it keeps that too
+            arrays["critic"] = learner.critic.weights
     else:
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
     return _write(path, arrays | _face_state(face), _metadata(learner, "agent", extra))
@@ -110,6 +112,8 @@ def load_agent(path, learner, face=None) -> dict:
         raise ValueError(f"{path}: holds a {meta['kind']} agent, this one is {learner.kind}")
     if isinstance(learner, SarsaAgent):
         learner.w.set_weights(arrays["w"])
+        if hasattr(learner, "critic") and "critic" in arrays:
+            learner.critic.set_weights(arrays["critic"])
     else:
         learner.critic.set_weights(arrays["critic"])
         if arrays["theta"].shape != learner.theta.shape:

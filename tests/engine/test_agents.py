@@ -325,6 +325,18 @@ def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and
         assert values[0] == pytest.approx(values[1])
 
 
+def test_a_saved_face_sarsa_keeps_the_critic_beside_it(tmp_path):
+    from engine.agents import variant
+
+    task = TaskConfig(grips=4, objects=4)
+    agent = make_agent("face-sarsa", task, np.random.default_rng(0), variant("tuned", "face-sarsa"))
+    agent.learner.critic.set_weights(np.random.default_rng(1).normal(size=(agent.learner.critic.n_features, 1)))
+    path = save_agent(tmp_path / "agent", agent.learner, face=agent.face)
+    again = make_agent("face-sarsa", task, np.random.default_rng(0), variant("tuned", "face-sarsa"))
+    load_agent(path, again.learner, again.face)
+    assert np.array_equal(again.learner.critic.weights, agent.learner.critic.weights)
+
+
 def test_a_sarsa_critic_is_an_agent_option():
     task = TaskConfig(grips=2, objects=None)
     agent = make_agent("face-sarsa", task, np.random.default_rng(0), AgentConfig(sarsa_critic="shaping"))
