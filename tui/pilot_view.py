@@ -235,7 +235,7 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
                   "-" if s["last_five"] is None else f"{s['last_five']:.1f}", str(s["turned_back"]),
                   str(s["truncated"])]
         rows.append(cells)
-    widths = {column: max(len(column), *(len(r[i]) for r in rows)) for i, (column, _) in enumerate(columns)}
+    widths = {column: max([len(column)] + [len(r[i]) for r in rows]) for i, (column, _) in enumerate(columns)}
     # each column is padded by one on both sides, with a divider between and an edge at both ends
     spare = width - sum(widths.values()) - 3 * len(columns) - 1
     for flexible, least in (("task", 8), ("session", 12)):
