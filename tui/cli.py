@@ -366,7 +366,11 @@ def _pilot(args: argparse.Namespace) -> int:
         )
         executor = make_executor(args.workers)
     except ValueError as error:
-        raise CommandError(str(error)) from None
+        message = str(error)
+        field = message.split(" ", 1)[0].rstrip(":")
+        if field in ("users", "episodes", "seed", "grips", "objects", "max_steps"):  # the engine names its fields
+            message = f"--{field.replace('_', '-')}{message[len(field):]}"
+        raise CommandError(message) from None
     err = Console(stderr=True)
     try:
         with progress_bar(err, args.experiment, enabled=True) as progress:

@@ -88,7 +88,7 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "infinite", "--objects", "3"), "grid only"),
     (("pilot", "grid", "--variant", "best"), "unknown variant 'best': expected one of"),
     (("pilot", "grid", "--population", "x"), "unknown population 'x'"),
-    (("pilot", "grid", "--users", "0"), "users must be at least 1, got 0"),
+    (("pilot", "grid", "--users", "0"), "facevalue: --users must be at least 1, got 0"),
     (("pilot", "transfer", "--objects", "2"), "grid only"),
     (("run", "--camera", "."), "--camera .: image folder '.' has no images"),
 ])
