@@ -168,6 +168,7 @@ class FaceFeatures:
             low, high = np.full(2, -c.baseline_range), np.full(2, c.baseline_range)
         else:
             low, high = np.full(2, c.low), np.full(2, c.high)
+        self._basis: ExpressionBasis | None = None  # "pca" only
         #: Dense features (a float vector) rather than active indices.
         self.dense = c.tiling == "linear"
         if self.dense:
@@ -180,7 +181,6 @@ class FaceFeatures:
             self._smoothed = None
             self.last_face_present = False
             return
-        self._basis = None
         if c.tiling == "points":
             self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
             inputs = len(c.points)

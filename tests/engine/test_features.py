@@ -152,3 +152,12 @@ def test_expression_basis_folds_frames_in_as_one_at_a_time_would():
             cov += rate * (np.outer(d, d) - cov)
     basis._fold()
     assert np.allclose(basis.cov, cov) and np.allclose(basis.mean, mean)
+
+
+def test_linear_face_features_are_a_dense_vector_with_a_bias_and_no_per_user_state():
+    features = FaceFeatures(FaceFeatureConfig(tiling="linear"))
+    x = features(template_face() * 200 + 100)
+    assert features.dense and x.shape == (features.size,) and x[-1] == 1.0
+    assert np.count_nonzero(x[:-1]) > 0
+    assert features.state() == {}
+    assert np.array_equal(features(None), np.eye(features.size)[-1])  # no face: the bias alone
