@@ -111,8 +111,9 @@ class Experiment:
             Setting(self.name, None, None, task) for task in self.other_tasks]
 
     def agent_config(self, variant_name: str, agent: str, changes: Sequence[str] = ()):
-        """The variant's settings for ``agent`` (transfer's two are face
-        actor-critics), with ``changes`` (``KEY=VALUE``, for the face agents)."""
+        """The variant's settings for ``agent`` (transfer's two are the
+        variant's ``transfer_agent``), with ``changes`` (``KEY=VALUE``, for
+        the face agents)."""
         from engine.agents import set_option, variant
 
         if agent in ("transferred", "fresh"):

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from engine import __version__
-from engine.agents.actor_critic import ActorCriticAgent
 from engine.agents.sarsa import SarsaAgent
 
 FORMAT = "facevalue-agent/1"
@@ -124,13 +123,14 @@ def load_agent(path, learner, face=None) -> dict:
     return meta
 
 
-def save_critic(path, learner: ActorCriticAgent, extra: dict | None = None, face=None) -> Path:
-    """The critic alone: the user's value function, which carries to other
-    tasks (with the face features' per-user state it was learned on)."""
+def save_critic(path, learner, extra: dict | None = None, face=None) -> Path:
+    """The critic alone (of an actor-critic, or of a ``SarsaWithCritic``):
+    the user's value function, which carries to other tasks (with the face
+    features' per-user state it was learned on)."""
     return _write(path, {"critic": learner.critic.weights} | _face_state(face), _metadata(learner, "critic", extra))
 
 
-def load_critic(path, learner: ActorCriticAgent, face=None) -> dict:
+def load_critic(path, learner, face=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "critic")
     learner.critic.set_weights(arrays["critic"])
