@@ -214,7 +214,7 @@ class FaceFeatures:
             if centred is None:
                 return self._bias_only
             active = np.empty(self.n_active, dtype=np.int64)
-            active[:-1] = self.coder.codes(centred[0][self._points] * centred[1], self._base).ravel()
+            active[:-1] = self.coder.codes(centred[0].take(self._points, axis=0) * centred[1], self._base).ravel()
             active[-1] = self.bias
             return active
         points = normalise(landmarks)

@@ -12,8 +12,10 @@ active features, by storing both vectors scaled:
   absorbs the change so ``w`` stays put.
 
 When ``c`` gets small (``1/c`` would cost precision) or an episode ends, the
-scaled form is folded back (``u ← w``, ``z ← e``): one dense pass every ~130
-steps at γλ = 0.9, and memory never grows.
+scaled form is folded back (``u ← w``, ``z ← e``): every ~130 steps at
+γλ = 0.9, and memory never grows. A fold touches only the weights whose trace
+has been set since the episode began; the rest have z = 0, for which folding
+changes nothing.
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ class TracedWeights:
         self._rows = self._uz.reshape(n_features, 2 * n_outputs)
         self._flat = self._uz.reshape(-1)  # u of (i, k) at i·2n + k, z n further
         self._ones: dict[int, np.ndarray] = {}
+        #: True at the positions (of u, as ``positions`` gives them) whose
+        #: trace has been set since the episode began: all a fold must touch.
+        self._traced = np.zeros(self._flat.size, dtype=bool)
         self.c = 1.0
         self.s = 0.0
 
@@ -93,6 +98,7 @@ class TracedWeights:
         if self.c < _FOLD_BELOW:
             self.fold()
         inv = 1.0 / self.c
+        self._traced[at] = True
         if self.replacing:
             z_at = at + self.n_outputs
             flat[at] -= self.s * (inv - flat[z_at])
@@ -118,6 +124,7 @@ class TracedWeights:
             self.fold()
             u, z = flat[at], flat[z_at]
         inv = 1.0 / self.c
+        self._traced[at] = True
         if self.replacing:
             flat[at] = u - self.s * (inv - z)
             flat[z_at] = inv
@@ -129,17 +136,33 @@ class TracedWeights:
 
     def fold(self) -> None:
         """Back to unscaled form (u = w, z = e, c = 1, S = 0)."""
-        if self.s:
-            self._uz[:, 0, :] += self.s * self._uz[:, 1, :]
-        if self.c != 1.0:
-            self._uz[:, 1, :] *= self.c
+        self._fold(np.flatnonzero(self._traced))
+
+    def _fold(self, at: np.ndarray) -> None:
+        if 8 * at.size > self._flat.size:  # a gather would cost more than a dense pass
+            if self.s:
+                self._uz[:, 0, :] += self.s * self._uz[:, 1, :]
+            if self.c != 1.0:
+                self._uz[:, 1, :] *= self.c
+        else:
+            flat, z_at = self._flat, at + self.n_outputs
+            z = flat[z_at]
+            if self.s:
+                flat[at] += self.s * z
+            if self.c != 1.0:
+                flat[z_at] = self.c * z
         self.c = 1.0
         self.s = 0.0
 
     def clear_traces(self) -> None:
         """End of an episode: keep the weights, forget the trace."""
-        self.fold()
-        self._uz[:, 1, :] = 0.0
+        at = np.flatnonzero(self._traced)
+        self._fold(at)
+        if 8 * at.size > self._flat.size:
+            self._uz[:, 1, :] = 0.0
+        else:
+            self._flat[at + self.n_outputs] = 0.0
+        self._traced[at] = False
 
     @property
     def weights(self) -> np.ndarray:

@@ -119,10 +119,13 @@ def test_critic_traces_on_a_repeated_state(traces, expected):
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10_000), decay=st.sampled_from([0.0, 0.3, 0.9, 0.99, 1.0]))
-def test_scaled_traces_equal_dense_accumulating_traces(seed, decay):
+@given(seed=st.integers(0, 10_000), decay=st.sampled_from([0.0, 0.3, 0.9, 0.99, 1.0]),
+       n=st.sampled_from([30, 3000]), episode=st.sampled_from([97, 180]))
+def test_scaled_traces_equal_dense_accumulating_traces(seed, decay, n, episode):
+    # 3000 features: few enough are traced that folds touch only them;
+    # 180-step episodes fold mid-episode at 0.9 as well as at their ends
     rng = np.random.default_rng(seed)
-    n, k = 30, 3
+    k = 3
     fast = TracedWeights(n, k, decay)
     w = np.zeros((n, k))
     e = np.zeros((n, k))
@@ -136,7 +139,7 @@ def test_scaled_traces_equal_dense_accumulating_traces(seed, decay):
         e *= decay
         e[idx, out] += 1.0
         w += step * e
-        if t % 97 == 96:
+        if t % episode == episode - 1:
             fast.clear_traces()
             e[:] = 0
     assert np.allclose(fast.weights, w, atol=1e-8)
