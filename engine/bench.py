@@ -36,7 +36,10 @@ def _time_agent(name: str, steps: int, grips: int, seed: int, config=None) -> di
             reward += env.press()
             info["action_mask"] = env.action_mask()
         if terminated or truncated:
-            agent.end(reward)
+            if terminated:
+                agent.end(reward)
+            else:
+                agent.truncate(reward, agent.features(obs, faces[t % 256]), info["action_mask"])
             episodes += 1
             obs, info = env.reset()
             action = agent.start(agent.features(obs, faces[t % 256]), info["action_mask"])

@@ -171,8 +171,10 @@ class Session:
         previous_grip, was_at_station = env.grip, env.position == 0
         self._obs, task_reward, terminated, truncated, self._info = env.step(action)
         self._follow_trip(action, was_at_station)
-        if terminated or truncated:
+        if terminated:
             agent.end(task_reward)
+        elif truncated:  # not an end of the task: the agent learns from where it stopped
+            agent.truncate(task_reward, agent.features(self._obs, face), env.action_mask())
         if self.user is not None:
             self.user.observe(self._view(self.task.move_name(action), previous_grip, terminated))
         step = Step(

@@ -143,6 +143,11 @@ class Agent:
         self.learner.end(reward)
         self._new_episode = True
 
+    def truncate(self, reward: float, x, mask) -> None:
+        """The step limit ended the episode in the state ``x``, not the task."""
+        self.learner.truncate(reward, x, self._to_learner(mask))
+        self._new_episode = True
+
     @property
     def last(self) -> StepValues:
         return self.learner.last

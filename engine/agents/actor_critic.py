@@ -120,6 +120,15 @@ class ActorCriticAgent:
 
     def end(self, reward: float) -> None:
         self._learn(reward)
+        self._forget()
+
+    def truncate(self, reward: float, x: np.ndarray, mask) -> None:
+        """The step limit cut the episode off in S', which is not terminal:
+        learn from r + γv(S') as a step does, then forget the traces."""
+        self.step(reward, x, mask)
+        self._forget()
+
+    def _forget(self) -> None:
         self.critic.clear_traces()
         self.theta_trace[:] = 0.0
         self._at = None

@@ -83,6 +83,17 @@ class SarsaAgent:
 
     def end(self, reward: float) -> None:
         self._learn(reward)
+        self._forget()
+
+    def truncate(self, reward: float, x: np.ndarray, mask) -> None:
+        """The step limit cut the episode off in S', which is not terminal: learn
+        from r + γQ(S', A') as a step does, then forget the trace. (Ending it
+        as if terminal would tell the agent that dithering until the limit
+        leads to a value of 0: Pardo et al., "Time limits in RL", 2018.)"""
+        self.step(reward, x, mask)
+        self._forget()
+
+    def _forget(self) -> None:
         self._sa = None
         self.w.clear_traces()
         self.last.value = 0.0
@@ -138,8 +149,11 @@ class SarsaWithCritic(SarsaAgent):
     def end(self, reward: float) -> None:
         shaped = reward - self._potential if self.shaping else reward
         self._learn_critic(reward)
-        self.critic.clear_traces()
         super().end(shaped)
+
+    def _forget(self) -> None:
+        self.critic.clear_traces()
+        super()._forget()
 
     def _critic_view(self, x: np.ndarray) -> np.ndarray:
         if self._skip is None:

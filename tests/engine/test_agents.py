@@ -43,6 +43,38 @@ def test_sarsa_step_matches_hand_computation():
     assert np.allclose(agent.w.trace, 0.0)
 
 
+def test_a_truncated_episode_bootstraps_from_where_it_stopped():
+    # The step limit is not the end of the task: the last action is judged by
+    # r + γQ(S', A'), not by r alone as if S' were terminal.
+    cfg = SarsaConfig(alpha=1.0, lam=0.5, gamma=1.0, epsilon=0.0)
+    w = np.zeros((2, 3))
+    w[1] = -4.0  # S' = {1} is a bad state: Q = -4 for every action
+    ended, cut = SarsaAgent(2, 3, cfg, np.random.default_rng(0)), SarsaAgent(2, 3, cfg, np.random.default_rng(0))
+    for agent in (ended, cut):
+        agent.w.set_weights(w)
+        a = agent.start(np.array([0]), ALL)
+    ended.end(0.0)
+    cut.truncate(0.0, np.array([1]), ALL)
+    assert ended.w.weights[0, a] == 0.0  # δ = 0 − 0
+    assert cut.w.weights[0, a] == pytest.approx(-4.0)  # δ = 0 + (−4) − 0, α = 1
+    assert cut.last.td_error == pytest.approx(-4.0)
+    assert np.allclose(cut.w.trace, 0.0)
+    with pytest.raises(RuntimeError, match="before start"):
+        cut.step(0.0, np.array([0]), ALL)  # the episode is over
+
+
+def test_a_truncated_actor_critic_bootstraps_its_critic():
+    cfg = ActorCriticConfig(alpha_v=1.0, lam=0.0, gamma=1.0)
+    agent = ActorCriticAgent(2, 3, cfg, np.random.default_rng(0))
+    w = np.zeros((2, 1))
+    w[1] = -4.0
+    agent.critic.set_weights(w)
+    agent.start(np.array([0]), ALL)
+    agent.truncate(0.0, np.array([1]), ALL)
+    assert agent.critic.weights[0, 0] == pytest.approx(-4.0)
+    assert np.allclose(agent.theta_trace, 0.0) and np.allclose(agent.critic.trace, 0.0)
+
+
 def test_actor_critic_step_matches_hand_computation():
     cfg = ActorCriticConfig(alpha_v=0.2, alpha_pi=0.9, lam=0.0, gamma=1.0,
                             value_low=-1.0, value_high=1.0, value_tiles=2, value_tilings=1)

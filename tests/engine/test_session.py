@@ -125,3 +125,22 @@ def test_transfer_hands_the_trained_critic_to_a_fresh_agent(tmp_path, agent_name
     assert len(episodes) == 2
     with pytest.raises(ValueError, match="transfer agent"):
         run_transfer("other", CountingConfig(), config, "default", 0, 0, 2, rng, 1, 2, agent_name=agent_name)
+
+def test_the_step_limit_reaches_the_agent_as_a_truncation_in_its_last_state():
+    task = TaskConfig(grips=2, objects=1, max_steps=3)
+    calls = []
+
+    class Recorder(ScriptedAgent):
+        def end(self, reward):
+            calls.append(("end", reward))
+
+        def truncate(self, reward, x, mask):
+            calls.append(("truncate", reward, x.tolist(), np.flatnonzero(mask).tolist()))
+
+    up = task.up
+    session = Session(task, Recorder([0, up, up]), preference=lambda obj: 1, seed=0, episodes=1)
+    for _ in range(3):
+        step = session.tick()
+    assert step.truncated and session.history[0].truncated
+    # S' is two steps up the track with grip 0: only up and down are open there
+    assert calls == [("truncate", 0.0, [0], [task.up, task.down])]

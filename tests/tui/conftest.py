@@ -72,6 +72,9 @@ class ScriptedAgent:
     def end(self, reward: float) -> None:
         self._learn(reward)
 
+    def truncate(self, reward: float, x, mask) -> None:
+        self._learn(reward)
+
 
 def make_app(*, timer: bool = False, show_start: bool = True, face_source=None, scripted: bool = False,
              **options) -> FaceValueApp:
