@@ -393,7 +393,7 @@ class FaceValueApp(App[int]):
         elif self.config.record:
             record = f"records to {self.config.sessions_dir}/"
         else:
-            record = "not recording (--no-record)"
+            record = "not recording"
         return StatusState(running=not self.paused, agent=self.agent_label, user=self.user_label(short=True),
                            record=record,
                            saved=self.saved_path is not None and not self.unsaved)

@@ -42,10 +42,10 @@ class StatusBar(ChangedLines, Widget):
         out = Text(no_wrap=True, overflow="ellipsis")
         out.append(" ▶ running " if s.running else " ❚❚ paused ", style="bold black on green" if s.running else "bold black on yellow")
         out.append(f" agent {s.agent} ", style="bold")
+        if s.saved:  # beside the agent: at 80 columns the line's end is cut off
+            out.append("(saved) ", style="green")
         out.append("│ ", style="dim")
         out.append(s.user)
         out.append(" │ ", style="dim")
         out.append(s.record, style="dim")
-        if s.saved:
-            out.append(" │ agent saved", style="green")
         return out
