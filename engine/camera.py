@@ -188,8 +188,9 @@ def open_capture(source: int | str | Path, config: CameraConfig):
         return cv2.VideoCapture(str(path))
 
 
-def check_source(source: int | str | Path) -> int | Path:
-    """A device index, or an existing file or folder; else ``CameraError``."""
+def check_source(source: int | str | Path, probe: bool = False) -> int | Path:
+    """A device index, or an existing file or folder; else ``CameraError``.
+    ``probe``: also open a file once, so one OpenCV cannot read is refused."""
     if isinstance(source, (int, np.integer)) and not isinstance(source, bool):
         if source < 0:
             raise CameraError(f"camera index {source} is negative: expected 0, 1, ... or a video file")
@@ -201,6 +202,13 @@ def check_source(source: int | str | Path) -> int | Path:
         raise CameraError(f"camera source {str(source)!r} does not exist: expected a device index, a video file or an image folder")
     if path.is_dir() and not any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir()):
         raise CameraError(f"image folder {str(path)!r} has no images ({', '.join(IMAGE_SUFFIXES)})")
+    if probe and path.is_file():
+        capture = open_capture(path, CameraConfig())
+        opened = capture.isOpened()
+        capture.release()
+        if not opened:
+            raise CameraError(f"cannot read video {str(path)!r}: OpenCV could not open it "
+                              "(expected a video file, an image or an image folder)")
     return path
 
 

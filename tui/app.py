@@ -553,6 +553,7 @@ class FaceValueApp(App[int]):
             Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
             base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
         extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
+                 "grips": self.config.grips, "objects": self.task_config.objects, "variant": self.config.variant,
                  "record": None if self.record_path is None else str(self.record_path)}
         try:
             face = self.parts.agent.face

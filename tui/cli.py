@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 
 from engine import __version__
 
@@ -32,6 +33,10 @@ def _bench_learner(args: argparse.Namespace) -> int:
 
     from engine.bench import bench_learner
 
+    if args.steps < 1000:
+        raise CommandError(f"--steps {args.steps}: expected at least 1000 (fewer time mostly noise)")
+    if args.grips < 1:
+        raise CommandError(f"--grips {args.grips}: expected at least 1")
     print(json.dumps(bench_learner(steps=args.steps, grips=args.grips, seed=args.seed), indent=2))
     return 0
 
@@ -47,7 +52,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     )
     learner.add_argument("--steps", type=int, default=20000, help="steps timed per agent (default 20000)")
     learner.add_argument("--grips", type=int, default=8, help="grips in the task (default 8: 10 actions)")
-    learner.add_argument("--seed", type=int, default=0)
+    learner.add_argument("--seed", type=int, default=0, help="seed of the faces, presses and agents (default 0)")
     learner.set_defaults(handler=_bench_learner)
     tracker = which.add_parser(
         "tracker",
@@ -241,8 +246,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--episodes", type=int, default=15, help="episodes in the session (default 15)")
     run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     run.add_argument("--load-agent", metavar="PATH", help="start from an agent saved with 's'")
-    run.add_argument("--load-critic", metavar="PATH", help="start from a critic saved in an earlier session "
-                     "(face-sarsa learns from the presses shaped by it; an actor-critic's actor learns from it)")
+    run.add_argument("--load-critic", metavar="PATH", help="start a fresh agent of the kind that saved this critic "
+                     "with 's' (face-sarsa learns from the presses shaped by it, also with other grips or "
+                     "objects; an actor-critic's actor learns from it, with the same grips and objects)")
     run.add_argument("--camera", default="0", metavar="INDEX|PATH", help="camera index, video file or image folder (default 0)")
     run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
@@ -267,8 +273,6 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise CommandError(str(error)) from None
     if config.record:
-        from pathlib import Path
-
         sessions = Path(config.sessions_dir)
         try:
             sessions.mkdir(mode=0o700, parents=True, exist_ok=True)
@@ -302,6 +306,8 @@ def _int_list(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers separated by commas, e.g. 2,4,8") from None
     if not values or min(values) < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers of at least 1, e.g. 2,4,8")
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"{text!r}: names a setting twice; expected each number once, e.g. 2,4,8")
     return values
 
 
@@ -368,9 +374,19 @@ def _pilot(args: argparse.Namespace) -> int:
     except ValueError as error:
         message = str(error)
         field = message.split(" ", 1)[0].rstrip(":")
-        if field in ("users", "episodes", "seed", "grips", "objects", "max_steps"):  # the engine names its fields
+        if field in ("users", "episodes", "seed", "grips", "objects", "max_steps", "workers"):  # the engine names its fields
             message = f"--{field.replace('_', '-')}{message[len(field):]}"
         raise CommandError(message) from None
+    if args.out:  # before the run, not after minutes of it
+        out_dir = Path(args.out)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise CommandError(f"--out {args.out}: is a file; expected a folder")
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise CommandError(f"--out {args.out}: cannot make this folder ({error.strerror or error})") from None
+        if not os.access(out_dir, os.W_OK):
+            raise CommandError(f"--out {args.out}: this folder is not writable")
     err = Console(stderr=True)
     try:
         with progress_bar(err, args.experiment, enabled=True) as progress:

@@ -66,7 +66,10 @@ class RunConfig:
         for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
             if path is not None and not Path(path).is_file():
                 raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
-        if self.load_critic is not None and self.agent not in ("face-sarsa", "face-ac", "task-ac", "blind"):
+        if self.load_critic is not None and self.agent == "blind":
+            raise ValueError("--load-critic cannot be blind: a critic fits only the kind of agent that saved it, "
+                             "so it would give the agent away; name the agent with --agent")
+        if self.load_critic is not None and self.agent not in ("face-sarsa", "face-ac", "task-ac"):
             raise ValueError(f"--load-critic needs an agent with a critic (face-sarsa, face-ac or task-ac), "
                              f"not {self.agent}")
         if self.load_critic is not None and self.agent == "face-sarsa" and self.variant == "thesis":
@@ -91,7 +94,8 @@ def parse_camera(text: str) -> int | str:
             raise ValueError(f"--camera {text}: expected a device index 0, 1, ... or a video file")
         return index
     try:
-        return str(check_source(text))  # an image folder with no images is refused here, not in the app
+        # an image folder with no images, or a file OpenCV cannot read, is refused here, not in the app
+        return str(check_source(text, probe=True))
     except CameraError as error:
         raise ValueError(f"--camera {text}: {error}") from None
 
@@ -127,9 +131,6 @@ def build_agent(config: RunConfig) -> Parts:
         name = saved
     elif name == "blind":
         name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
-        if config.load_critic is not None and not name.endswith("-ac"):
-            # a critic was asked for: blind then chooses among those that have one
-            name = ("face-ac", "task-ac")[int(pick.integers(2))]
     settings = variant(config.variant, name)
     if config.load_critic and name.endswith("sarsa"):
         # a Sarsa given a critic learns from the presses shaped by it (engine.transfer)

@@ -61,6 +61,9 @@ class AgentConfig:
     def __post_init__(self) -> None:
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
+        for name in ("wait_steps", "history"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
 
 
 class HistoryFeatures:
@@ -285,6 +288,11 @@ def set_option(config: AgentConfig, key: str, text: str) -> AgentConfig:
         else:
             raise ValueError
     except ValueError:
-        raise ValueError(f"--set {key}={text}: expected a {type(current).__name__} like {current!r}") from None
-    changed = replace(target, **{path[-1]: value})
+        name = type(current).__name__
+        kind = {"int": "an integer", "float": "a number", "str": "a word", "bool": "true or false"}.get(name, f"a {name}")
+        raise ValueError(f"--set {key}={text}: expected {kind} like {current!r}") from None
+    try:
+        changed = replace(target, **{path[-1]: value})
+    except ValueError as error:  # the settings' own checks
+        raise ValueError(f"--set {key}={text}: {error}") from None
     return replace(outer, **{path[0]: changed}) if len(path) == 2 else changed

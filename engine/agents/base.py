@@ -54,6 +54,20 @@ def epsilon_greedy(q: np.ndarray, actions: np.ndarray, epsilon: float, rng: np.r
     return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
 
 
+def check_learning_rates(config) -> None:
+    """The settings every learner shares: step sizes above 0, λ in [0, 1],
+    γ in (0, 1], ε in [0, 1] (for a config that has them)."""
+    for name in ("alpha", "alpha_v", "alpha_pi"):
+        if hasattr(config, name) and not getattr(config, name) > 0:
+            raise ValueError(f"{name} must be above 0, got {getattr(config, name)}")
+    if not 0.0 <= config.lam <= 1.0:
+        raise ValueError(f"lam must be in [0, 1], got {config.lam}")
+    if not 0.0 < config.gamma <= 1.0:
+        raise ValueError(f"gamma must be in (0, 1], got {config.gamma}")
+    if not 0.0 <= getattr(config, "epsilon", 0.0) <= 1.0:
+        raise ValueError(f"epsilon must be in [0, 1], got {config.epsilon}")
+
+
 def check_features(x: np.ndarray, size: int) -> np.ndarray:
     x = np.asarray(x)
     if x.ndim != 1 or x.size == 0:

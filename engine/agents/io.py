@@ -63,15 +63,30 @@ def read_metadata(path) -> tuple[dict, dict]:
     return meta, arrays
 
 
+def _a(word: str) -> str:
+    return ("an " if word[:1] in "aeio" else "a ") + word
+
+
+def _saved_with(meta: dict) -> str:
+    """How the app's session that saved the file was started, as options,
+    so a size mismatch says what to run with ("" for files without it)."""
+    if "grips" not in meta:
+        return ""
+    objects = "--infinite" if meta.get("objects") is None else f"--objects {meta['objects']}"
+    return (f"; it was saved by {meta.get('agent', 'an agent')} with --grips {meta['grips']} {objects} "
+            f"--variant {meta.get('variant', 'tuned')}: start with those")
+
+
 def _check(path, meta: dict, learner, part: str) -> None:
     if meta["part"] != part and not (part == "critic" and meta["kind"] == "actor-critic"):
-        raise ValueError(f"{path}: holds a {meta['part']} ({meta['kind']}), expected a {part}")
+        raise ValueError(f"{path}: holds {_a(meta['part'])} ({meta['kind']}), expected {_a(part)}")
     n_features, whose = (learner.critic.n_features, "this agent's critic") if part == "critic" else \
         (learner.n_features, "this agent")
     if meta["n_features"] != n_features:
-        raise ValueError(f"{path}: made for {meta['n_features']} features, {whose} has {n_features}")
+        raise ValueError(f"{path}: made for {meta['n_features']} features, {whose} has {n_features}{_saved_with(meta)}")
     if part != "critic" and meta["n_actions"] != learner.n_actions:
-        raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}")
+        raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}"
+                         f"{_saved_with(meta)}")
 
 
 _BASIS = "basis_"  # prefix of the face features' per-user state in a file
@@ -108,7 +123,7 @@ def load_agent(path, learner, face=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "agent")
     if meta["kind"] != learner.kind:
-        raise ValueError(f"{path}: holds a {meta['kind']} agent, this one is {learner.kind}")
+        raise ValueError(f"{path}: holds {_a(meta['kind'])} agent, this one is {_a(learner.kind)}{_saved_with(meta)}")
     if isinstance(learner, SarsaAgent):
         learner.w.set_weights(arrays["w"])
         if hasattr(learner, "critic") and "critic" in arrays:

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.agents.base import StepValues, available_actions, check_dense, check_features, epsilon_greedy
+from engine.agents.base import (StepValues, available_actions, check_dense, check_features, check_learning_rates,
+                                epsilon_greedy)
 from engine.agents.traces import DenseTracedWeights, TracedWeights
 
 
@@ -27,6 +28,7 @@ class SarsaConfig:
     traces: str = "accumulating"
 
     def __post_init__(self) -> None:
+        check_learning_rates(self)
         if self.traces not in ("accumulating", "replacing"):
             raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
 

@@ -157,6 +157,11 @@ async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_sess
     assert not app.parts.agent.learner.shaping  # the critic only learned beside the first session's Sarsa
     with pytest.raises(ValueError, match="needs --variant tuned"):
         RunConfig(user="simulated", variant="thesis", load_critic="sessions/test-critic.npz")
+    with pytest.raises(ValueError, match="cannot be blind"):
+        RunConfig(user="simulated", agent="blind", load_critic="sessions/test-critic.npz")
+    # into an agent it does not fit: the message says how the file was made
+    with pytest.raises(ValueError, match="saved by face-sarsa with --grips 4 --objects 4 --variant tuned"):
+        build_agent(RunConfig(agent="face-ac", user="simulated", load_critic="sessions/test-critic.npz"))
     again = make_app(load_critic="sessions/test-critic.npz")
     async with again.run_test():
         text = str(again.screen.query_one("#start-text").render())

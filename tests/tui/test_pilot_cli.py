@@ -91,12 +91,25 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "grid", "--users", "0"), "facevalue: --users must be at least 1, got 0"),
     (("pilot", "transfer", "--objects", "2"), "grid only"),
     (("run", "--camera", "."), "--camera .: image folder '.' has no images"),
+    (("pilot", "infinite", "--set", "sarsa.lam=5"), "--set sarsa.lam=5: lam must be in [0, 1], got 5.0"),
+    (("pilot", "infinite", "--set", "wait_steps=-1"), "--set wait_steps=-1: wait_steps must be 0 or more"),
+    (("pilot", "infinite", "--workers", "0"), "--workers must be at least 1"),
+    (("bench", "learner", "--grips", "0"), "--grips 0: expected at least 1"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
     result = run_cli(*args, cwd=tmp_path)
     assert result.returncode == 2
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("facevalue: ") and message in last
+
+
+def test_a_file_that_is_not_a_video_or_a_folder_is_refused_before_anything_runs(tmp_path):
+    (tmp_path / "notes.txt").write_text("not a video\n")
+    result = run_cli("run", "--camera", "notes.txt", cwd=tmp_path)
+    assert result.returncode == 2 and "--camera notes.txt: cannot read video 'notes.txt'" in result.stderr
+    result = run_cli("pilot", "infinite", "--users", "1", "--out", "notes.txt", cwd=tmp_path)
+    assert result.returncode == 2 and "--out notes.txt: is a file; expected a folder" in result.stderr
+    assert "sessions" not in result.stderr  # refused before the run, not after it
 
 
 def test_report_on_garbage(tmp_path):
