@@ -205,8 +205,9 @@ class FaceValueApp(App[int]):
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
         self._show_idle()
         if self.show_start:
+            sees_face = None if self.parts.blind else not self.parts.agent_name.startswith("task-")
             self.push_screen(StartScreen(self.agent_label + self._started_from(), self.task_label, self.user_label(),
-                                         self.config.episodes, self.task_config.max_steps), self._started)
+                                         self.config.episodes, self.task_config.max_steps, sees_face), self._started)
         else:
             self.begin()
             self.resume()

@@ -405,7 +405,7 @@ def _pilot(args: argparse.Namespace) -> int:
         print(json.dumps(results))
         return 0
     out = _console()
-    out.print(pilot_table(results))
+    out.print(pilot_table(results, out.width))
     if not args.no_plot:
         print(pilot_plots(results, width=out.width, color=out.is_terminal))
     out.print(f"{len(results['settings']) * len(results['pair'] + results['calibration']) * results['users']} "

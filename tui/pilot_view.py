@@ -17,12 +17,17 @@ from rich.console import Console
 from rich.table import Table
 
 
-def _ms(summary: dict | None, digits: int = 0) -> str:
-    """mean ± std."""
+def _ms(summary: dict | None, digits: int = 0, std: bool = True) -> str:
+    """mean ± std (the mean alone without ``std``)."""
     if not summary or summary.get("mean") is None:
         return "-"
-    mean, std = summary["mean"], summary.get("std")
-    return f"{mean:.{digits}f}" if std is None else f"{mean:.{digits}f} ± {std:.{digits}f}"
+    mean, sd = summary["mean"], summary.get("std")
+    return f"{mean:.{digits}f}" if sd is None or not std else f"{mean:.{digits}f} ± {sd:.{digits}f}"
+
+
+#: Narrower than this, the pilot table shows means without their std
+#: (transfer's has a column more).
+_PILOT_TABLE_WIDTH = {"transfer": 132}
 
 
 def _p(test: dict | None) -> str:
@@ -60,28 +65,39 @@ def setting_label(setting: dict) -> str:
     return f"{objects}{setting['grips']} grips"
 
 
-def pilot_table(results: dict) -> Table:
+def pilot_table(results: dict, width: int = 120) -> Table:
+    """``width``: the console's; below ``_PILOT_TABLE_WIDTH`` (80×24 and the
+    like) the cells hold means only, so that every column stays readable."""
     episodes = results["episodes"]
+    std = width >= _PILOT_TABLE_WIDTH.get(results["experiment"], 110)
+    # narrow, transfer's third test leaves the table: its p of the presses
+    press_test = std or results["experiment"] != "transfer"
     infinite = all(s["objects"] is None for s in results["settings"])
     transfer = results["experiment"] == "transfer"
     table = Table(
         title=f"{results['experiment']}: {results['users']} {results['population']} users × {episodes} episodes"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
-        caption=f"mean ± std over users. perfect agent: 11 steps an episode, {11 * episodes} in all"
-        f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. turned back: "
-        "wrong-grip trips abandoned before any press; truncated: episodes cut off at the step limit. "
+        caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
+        f"perfect agent: 11 steps an episode, {11 * episodes} in all"
+        f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. "
+        f"{'turned back' if std else 'back'}: wrong-grip trips abandoned before any press; "
+        f"{'truncated' if std else 'cut'}: episodes cut off at the step limit. "
         f"p: paired two-tailed t-test of {' and '.join(results.get('pair', ['the first two agents']))}"
-        f"{' on total steps, presses and the first five episodes' if transfer else ''}"
+        f"{(' on total steps, presses and the first five episodes' if press_test else ' on total steps and the first five episodes (presses: in a wider terminal)') if transfer else ''}"
         f"{' (oracle: a calibration, not tested)' if results.get('calibration') else ''}",
         header_style="bold",
+        # narrow: no rules between columns, one space of padding
+        **({} if std else {"box": box.SIMPLE_HEAD, "padding": (0, 1, 0, 0), "pad_edge": False}),
     )
     columns = [("setting", "left"), ("agent", "left"), ("steps", "right"), ("presses", "right"),
-               (f"last {min(5, episodes)} steps/ep", "right"), ("turned back", "right"),
-               ("trunc.", "right"), ("p steps", "right"), ("p presses", "right")]
+               (f"last {min(5, episodes)}" + (" steps/ep" if std else ""), "right"),
+               ("turned back" if std else "back", "right"), ("trunc." if std else "cut", "right"),
+               ("p steps", "right")] + ([("p presses" if std else "p press", "right")] if press_test else [])
     if transfer:
-        columns.append(("p first 5", "right"))
+        columns.append(("p first 5" if std else "p 1st 5", "right"))
     for column, justify in columns:
-        table.add_column(column, justify=justify, no_wrap=column != "setting", min_width=11 if column == "setting" else None)
+        table.add_column(column, justify=justify, no_wrap=column != "setting",
+                         min_width=(11 if std else 7) if column == "setting" else None)
     for k, setting in enumerate(results["settings"]):
         for j, (agent, data) in enumerate(setting["agents"].items()):
             s = data["summary"]
@@ -90,13 +106,13 @@ def pilot_table(results: dict) -> Table:
             table.add_row(
                 setting_label(setting) if j == 0 else "",
                 f"[dim]{agent}[/dim]" if calibration else agent,
-                _ms(s["total_steps"]),
-                _ms(s["presses"]),
-                _ms(s["last_five_steps_per_episode"], 1),
-                _ms(s["turned_back_before_press"], 1),
+                _ms(s["total_steps"], std=std),
+                _ms(s["presses"], std=std),
+                _ms(s["last_five_steps_per_episode"], 1, std),
+                _ms(s["turned_back_before_press"], 1, std),
                 f"[red]{truncated}[/red]" if truncated else "0",
                 _p(setting["t_test"]) if j == 0 else "",
-                _p(setting["t_test_presses"]) if j == 0 else "",
+                *((_p(setting["t_test_presses"]) if j == 0 else "",) if press_test else ()),
                 *((_p(setting["t_test_first_five"]) if j == 0 else "",) if transfer else ()),
                 end_section=j == len(setting["agents"]) - 1 and k < len(results["settings"]) - 1,
             )
@@ -220,7 +236,8 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
     table = Table(title=title, header_style="bold", box=box.SIMPLE_HEAD,
                   caption="eps: episodes finished / planned (+ steps of one cut off); last 5: steps an episode "
                   "over the last five (perfect: 11); back: wrong-grip trips turned back before a press; cut: "
-                  "episodes cut off at the step limit; new objects: a new object each episode")
+                  "episodes cut off at the step limit" +
+                  ("; new objects: a new object each episode" if any("new objects" in t for t in tasks) else ""))
     columns = [("session", "left")] if show_names else []
     columns += [("agent", "left"), ("user", "left")] + ([] if one_task else [("task", "left")])
     columns += [("eps", "right"), ("steps", "right"), ("presses", "right"), ("last 5", "right"),
@@ -282,8 +299,10 @@ def report_plot(summaries: list[dict], width: int | None = None, color: bool = T
     lines: list[tuple[str, list[float]]] = []
     with_steps = [s for s in summaries if s["steps"]]
     if len(with_steps) <= 8:
-        for s in with_steps:
-            lines.append((f"{s['agent']} {s['user']}", np.cumsum(s["steps"]).tolist()))
+        labels = [f"{s['agent']} {s['user']}" for s in with_steps]
+        for i, s in enumerate(with_steps):
+            label = labels[i] if labels.count(labels[i]) == 1 else f"{labels[i]} ({Path(s['file']).stem})"
+            lines.append((label, np.cumsum(s["steps"]).tolist()))
     else:
         by_agent: dict[str, list[list[int]]] = defaultdict(list)
         for s in with_steps:

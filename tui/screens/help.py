@@ -22,7 +22,7 @@ feedback, and from your face, which it watches all along.
                 back to the station; counts at the next step
   [b]p[/b]             pause / resume
   [b]n[/b]             one step while paused
-  [b]s[/b]             save the agent (and an actor-critic's critic)
+  [b]s[/b]             save the agent (and its critic, if it has one)
   [b]?[/b]             this help     [b]ctrl+p[/b]  all commands
   [b]q[/b]             quit (asks first if the agent is unsaved)
 
