@@ -339,6 +339,7 @@ class FaceValueApp(App[int]):
     def _finish(self) -> None:
         self.pause()
         self._close_record()
+        self.query_one(StatusBar).show(self._status_state())  # "recorded in", not "recording to"
         self._summary = SummaryScreen(self._summary_text())
         self.push_screen(self._summary)
 
@@ -390,7 +391,8 @@ class FaceValueApp(App[int]):
 
     def _status_state(self) -> StatusState:
         if self.record_path is not None:
-            record = f"recording to {self._shown_path(self.record_path.parent)}/"
+            verb = "recording to" if self.writer is not None else "recorded in"  # closed at the session's end
+            record = f"{verb} {self._shown_path(self.record_path.parent)}/"
         elif self.config.record:
             record = f"records to {self.config.sessions_dir}/"
         else:

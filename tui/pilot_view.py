@@ -233,7 +233,7 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
         re.search(re.escape(s["agent"]) + r"-user\d+\.jsonl$", s["file"]) for s in summaries)
     title = f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}" + \
         (f", {next(iter(tasks))}" if one_task else "") + (f" ({common}…)" if common else "")
-    table = Table(title=title, header_style="bold", box=box.SIMPLE_HEAD,
+    table = Table(title=title, header_style="bold", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0), pad_edge=False,
                   caption="eps: episodes finished / planned (+ steps of one cut off); last 5: steps an episode "
                   "over the last five (perfect: 11); back: wrong-grip trips turned back before a press; cut: "
                   "episodes cut off at the step limit" +
@@ -244,6 +244,7 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
                 ("back", "right"), ("cut", "right")]
     rows = []
     for name, s in zip(names, summaries):
+        name = name.replace(f"-{s['agent']}-", "-")  # the app's names hold the agent, which has its column
         episodes = f"{s['episodes']}/{s['planned'] if s['planned'] is not None else '?'}"
         if s["unfinished_steps"]:
             episodes += f" (+{s['unfinished_steps']})"
@@ -253,9 +254,9 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
                   str(s["truncated"])]
         rows.append(cells)
     widths = {column: max([len(column)] + [len(r[i]) for r in rows]) for i, (column, _) in enumerate(columns)}
-    # each column is padded by one on both sides, with a divider between and an edge at both ends
-    spare = width - sum(widths.values()) - 3 * len(columns) - 1
-    for flexible, least in (("task", 8), ("session", 12)):
+    # each column is padded by one on its right, with a one-space divider between and an edge at both ends
+    spare = width - sum(widths.values()) - 2 * len(columns) - 1
+    for flexible, least in (("task", 8), ("session", 8), ("user", 7), ("agent", 8)):
         if flexible in widths and spare < 0:
             cut = min(-spare, widths[flexible] - min(least, widths[flexible]))
             widths[flexible] -= cut

@@ -37,5 +37,6 @@ def test_long_names_in_a_mixed_folder_are_cut_short_not_the_numbers():
                  summary("sessions/20261213-162744-54b4-infinite-infinite-grips-2-face-sarsa-user000.jsonl")]
     text = render(summaries, 120)
     assert max(len(line) for line in text.splitlines()) <= 120
-    assert "12345" in text and "162538-face-sarsa-def18c" in text
-    assert "162744-54b4-infinite-infinite-grips-2-face-sarsa-user000" not in text and "…" in text
+    # the agent has its own column, so it leaves the names
+    assert "12345" in text and "162538-def18c" in text and "162538-face-sarsa" not in text
+    assert "162744-54b4-infinite-infinite-grips-2-user000" not in text and "…" in text
