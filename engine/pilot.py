@@ -672,7 +672,8 @@ def write_figures(results: dict, out: Path) -> list[Path]:
             std = data["cumulative_steps"]["std"]
             if std is not None and agent not in results["calibration"]:
                 std = np.array([np.nan if s is None else s for s in std])
-                ax.fill_between(episodes, mean - std, mean + std, alpha=0.15, color=line.get_color())
+                # steps are never below 0, whatever the spread
+                ax.fill_between(episodes, np.maximum(mean - std, 0), mean + std, alpha=0.15, color=line.get_color())
         ax.plot(episodes, episodes * setting["perfect_steps_per_episode"], color="black", linewidth=1,
                 linestyle="--", label="perfect")
         p = setting["t_test"]["p_value"]
