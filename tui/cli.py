@@ -33,8 +33,8 @@ def _bench_learner(args: argparse.Namespace) -> int:
 
     from engine.bench import bench_learner
 
-    if args.steps < 1000:
-        raise CommandError(f"--steps {args.steps}: expected at least 1000 (fewer time mostly noise)")
+    if args.steps < 100:
+        raise CommandError(f"--steps {args.steps}: expected at least 100 (the default, 20000, times well)")
     if args.grips < 1:
         raise CommandError(f"--grips {args.grips}: expected at least 1")
     print(json.dumps(bench_learner(steps=args.steps, grips=args.grips, seed=args.seed), indent=2))
