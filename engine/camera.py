@@ -203,13 +203,19 @@ def check_source(source: int | str | Path, probe: bool = False) -> int | Path:
     if path.is_dir() and not any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir()):
         raise CameraError(f"image folder {str(path)!r} has no images ({', '.join(IMAGE_SUFFIXES)})")
     if probe and path.is_file():
-        capture = open_capture(path, CameraConfig())
-        opened = capture.isOpened()
-        capture.release()
-        if not opened:
-            raise CameraError(f"cannot read video {str(path)!r}: OpenCV could not open it "
-                              "(expected a video file, an image or an image folder)")
+        probe_file(path)
     return path
+
+
+def probe_file(path, opener=open_capture, config: CameraConfig | None = None) -> None:
+    """Opens a file once: a file OpenCV cannot open never will, so say so
+    now, in one line (``CameraError``)."""
+    capture = opener(path, config or CameraConfig())
+    opened = capture.isOpened()
+    capture.release()
+    if not opened:
+        raise CameraError(f"cannot read video {str(path)!r}: OpenCV could not open it "
+                          "(expected a video file, an image or an image folder)")
 
 
 class Camera:
@@ -256,12 +262,7 @@ class Camera:
 
     def start(self) -> "Camera":
         if self.is_file:
-            # A file OpenCV cannot open never will: say so now, in one line.
-            probe = self._opener(self.source, self.config)
-            opened = probe.isOpened()
-            probe.release()
-            if not opened:
-                raise CameraError(f"cannot read video {str(self.source)!r}: OpenCV could not open it")
+            probe_file(self.source, self._opener, self.config)
         self._stop.clear()
         self._set_status(CameraStatus.OPENING, f"opening {self._name()}")
         self._supervisor = threading.Thread(target=self._supervise, name="camera-supervisor", daemon=True)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.agents.base import StepValues, available_actions, check_features, check_learning_rates
+from engine.agents.base import StepValues, available_actions, check_features, check_learner_settings
 from engine.agents.traces import TracedWeights
 from engine.features import ValueFeatures
 
@@ -49,7 +49,7 @@ class ActorCriticConfig:
     actor_input: str = "value"
 
     def __post_init__(self) -> None:
-        check_learning_rates(self)
+        check_learner_settings(self)
         if self.traces not in ("accumulating", "replacing"):
             raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
         if self.actor_input not in ACTOR_INPUTS:

@@ -54,7 +54,7 @@ def epsilon_greedy(q: np.ndarray, actions: np.ndarray, epsilon: float, rng: np.r
     return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
 
 
-def check_learning_rates(config) -> None:
+def check_learner_settings(config) -> None:
     """The settings every learner shares: step sizes above 0, λ in [0, 1],
     γ in (0, 1], ε in [0, 1] (for a config that has them)."""
     for name in ("alpha", "alpha_v", "alpha_pi"):

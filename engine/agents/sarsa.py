@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.agents.base import (StepValues, available_actions, check_dense, check_features, check_learning_rates,
+from engine.agents.base import (StepValues, available_actions, check_dense, check_features, check_learner_settings,
                                 epsilon_greedy)
 from engine.agents.traces import DenseTracedWeights, TracedWeights
 
@@ -28,7 +28,7 @@ class SarsaConfig:
     traces: str = "accumulating"
 
     def __post_init__(self) -> None:
-        check_learning_rates(self)
+        check_learner_settings(self)
         if self.traces not in ("accumulating", "replacing"):
             raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
 

@@ -158,10 +158,7 @@ class TracedWeights:
         """End of an episode: keep the weights, forget the trace."""
         at = np.flatnonzero(self._traced)
         self._fold(at)
-        if 8 * at.size > self._flat.size:
-            self._uz[:, 1, :] = 0.0
-        else:
-            self._flat[at + self.n_outputs] = 0.0
+        self._flat[at + self.n_outputs] = 0.0  # no other trace is non-zero
         self._traced[at] = False
 
     @property
