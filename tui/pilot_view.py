@@ -25,10 +25,6 @@ def _ms(summary: dict | None, digits: int = 0, std: bool = True) -> str:
     return f"{mean:.{digits}f}" if sd is None or not std else f"{mean:.{digits}f} ± {sd:.{digits}f}"
 
 
-#: Narrower than this, the pilot table shows means without their std
-#: (transfer's has a column more).
-_PILOT_TABLE_WIDTH = {"transfer": 132}
-
 
 def _p(test: dict | None) -> str:
     if not test or test.get("p_value") is None:
@@ -66,14 +62,14 @@ def setting_label(setting: dict) -> str:
 
 
 def pilot_table(results: dict, width: int = 120) -> Table:
-    """``width``: the console's; below ``_PILOT_TABLE_WIDTH`` (80×24 and the
-    like) the cells hold means only, so that every column stays readable."""
+    """``width``: the console's; narrower than the table with every std
+    (80×24 and the like), the cells hold means only, so that every column
+    stays readable, and transfer's test of the presses leaves the table."""
     episodes = results["episodes"]
-    std = width >= _PILOT_TABLE_WIDTH.get(results["experiment"], 110)
-    # narrow, transfer's third test leaves the table: its p of the presses
-    press_test = std or results["experiment"] != "transfer"
     infinite = all(s["objects"] is None for s in results["settings"])
     transfer = results["experiment"] == "transfer"
+    std = width >= (132 if transfer else 110)  # transfer's table has a column more
+    press_test = std or not transfer
     table = Table(
         title=f"{results['experiment']}: {results['users']} {results['population']} users × {episodes} episodes"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",

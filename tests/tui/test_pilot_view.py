@@ -40,3 +40,19 @@ def test_long_names_in_a_mixed_folder_are_cut_short_not_the_numbers():
     # the agent has its own column, so it leaves the names
     assert "12345" in text and "162538-def18c" in text and "162538-face-sarsa" not in text
     assert "162744-54b4-infinite-infinite-grips-2-user000" not in text and "…" in text
+
+
+def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
+    from engine.pilot import PilotConfig, run_pilot
+    from tui.pilot_view import pilot_table
+
+    for experiment in ("infinite", "transfer"):
+        results = run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=(2,), max_steps=60))
+        for width in (80, 140):
+            console = Console(width=width, record=True, color_system=None)
+            console.print(pilot_table(results, width))
+            lines = console.export_text().splitlines()
+            assert max(len(line.rstrip()) for line in lines) <= width
+            assert not any("…" in line for line in lines)  # no cell or header cut short
+            assert any(line.lstrip(" │").startswith("2 grips") for line in lines)  # the setting is named whole
+            assert any("±" in line for line in lines if "grips" in line) == (width == 140)
