@@ -68,14 +68,20 @@ class SarsaAgent:
         return a, float(q[a])
 
     def start(self, x: np.ndarray, mask) -> int:
-        x = self._check(x, self.n_features)
+        return self._start(self._check(x, self.n_features), mask)
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        return self._step(reward, self._check(x, self.n_features), mask)
+
+    def _start(self, x: np.ndarray, mask) -> int:
+        """``start`` for features already checked."""
         a, q = self._choose(x, mask)
         self._sa = self.w.positions(x, a)
         self.last = StepValues(value=q, td_error=0.0)
         return a
 
-    def step(self, reward: float, x: np.ndarray, mask) -> int:
-        x = self._check(x, self.n_features)
+    def _step(self, reward: float, x: np.ndarray, mask) -> int:
+        """``step`` for features already checked."""
         a, q_next = self._choose(x, mask)
         self._learn(reward + self.config.gamma * q_next)
         self._sa = self.w.positions(x, a)
@@ -136,7 +142,7 @@ class SarsaWithCritic(SarsaAgent):
         x = self._check(x, self.n_features)
         self._critic_at = self.critic.positions(self._critic_view(x))
         self._potential = self.critic.value(self._critic_at)
-        return super().start(x, mask)
+        return self._start(x, mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
         x = self._check(x, self.n_features)
@@ -146,7 +152,7 @@ class SarsaWithCritic(SarsaAgent):
         self._learn_critic(reward + self.critic_config.gamma * v_next)
         self._critic_at = at
         self._potential = self.critic.value(at)
-        return super().step(shaped, x, mask)
+        return self._step(shaped, x, mask)
 
     def end(self, reward: float) -> None:
         shaped = reward - self._potential if self.shaping else reward
