@@ -577,8 +577,13 @@ class FaceValueApp(App[int]):
             self._summary.update(self._summary_text())
 
     def action_help(self) -> None:
-        if not isinstance(self.screen, HelpScreen):
-            self.push_screen(HelpScreen())
+        if isinstance(self.screen, HelpScreen):
+            return
+        # the agent waits while the person reads: no steps they cannot see or press on
+        running = self.session is not None and not self.session.finished and not self.paused
+        if running:
+            self.pause()
+        self.push_screen(HelpScreen(), lambda _: self.resume() if running else None)
 
     def action_quit_session(self) -> None:
         if isinstance(self.screen, QuitScreen):
@@ -630,4 +635,9 @@ class FaceValueApp(App[int]):
         yield SystemCommand("Save agent", "Save the agent's weights (s)", self.action_save)
         yield SystemCommand("Help", "Keys and what the screen shows (?)", self.action_help)
         yield SystemCommand("Quit", "End the session (q)", self.action_quit_session)
-        yield from super().get_system_commands(screen)
+        # Textual's own "Quit" would exit at once, past the unsaved-agent question
+        yield from (command for command in super().get_system_commands(screen) if command.title != "Quit")
+
+    async def action_quit(self) -> None:
+        """Any other way Textual quits asks first too."""
+        self.action_quit_session()

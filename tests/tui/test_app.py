@@ -120,6 +120,45 @@ async def test_quit_writes_the_record_after_asking():
     assert record.problems == []
 
 
+async def test_every_quit_asks_while_the_agent_is_unsaved():
+    """The palette once offered Textual's own Quit too, which exited at
+    once and lost the agent."""
+    app = make_app()
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n")
+        quits = [c for c in app.get_system_commands(app.screen) if c.title == "Quit"]
+        assert len(quits) == 1
+        quits[0].callback()
+        await pilot.pause()
+        assert isinstance(app.screen, QuitScreen)
+        await pilot.press("n")  # stay
+        await app.run_action("quit")  # Textual's action, as bound elsewhere
+        await pilot.pause()
+        assert isinstance(app.screen, QuitScreen) and app.is_running
+        await pilot.press("n")
+
+
+async def test_the_help_pauses_a_running_session_and_closing_it_resumes():
+    app = make_app(timer=True, step_seconds=0.01)
+    async with app.run_test() as pilot:
+        await pilot.press("enter")
+        await until(pilot, lambda: app.total_steps >= 2)
+        await pilot.press("question_mark")
+        assert app.paused
+        frozen = app.total_steps
+        for _ in range(5):
+            await pilot.pause(0.02)
+        assert app.total_steps == frozen
+        await pilot.press("x")
+        assert not app.paused
+        await until(pilot, lambda: app.total_steps > frozen)
+        await pilot.press("p")
+        await pilot.press("question_mark")
+        await pilot.press("x")
+        assert app.paused  # paused before the help: still paused after it
+
+
 async def test_save_then_quit_without_asking(tmp_path):
     app = make_app(agent="face-ac")
     async with app.run_test() as pilot:
