@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from rich.text import Text
-from textual import on, work
+from textual import events, on, work
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -57,6 +57,9 @@ class FaceUpdate(Message):
 
     def can_replace(self, message: Message) -> bool:
         return isinstance(message, FaceUpdate)
+
+#: The smallest terminal the layout shows whole in (app.tcss)
+MIN_WIDTH, MIN_HEIGHT = 80, 24
 
 
 class FaceValueApp(App[int]):
@@ -125,6 +128,7 @@ class FaceValueApp(App[int]):
         self.saved_critic: Path | None = None
         self.paused = True
         self.unsaved = False
+        self._said_too_small = False
         self.total_steps = 0
         self.pending_press = False
         self.reading: fs.FaceReading | None = None
@@ -211,6 +215,13 @@ class FaceValueApp(App[int]):
         else:
             self.begin()
             self.resume()
+
+    def on_resize(self, event: events.Resize) -> None:
+        small = event.size.width < MIN_WIDTH or event.size.height < MIN_HEIGHT
+        if small and not self._said_too_small:
+            self.notify(f"the terminal is {event.size.width}×{event.size.height}: facevalue needs "
+                        f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything", severity="warning", timeout=8)
+        self._said_too_small = small  # said once each time it becomes too small
 
     def _started(self, start: bool | None) -> None:
         if not start:

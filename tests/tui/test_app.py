@@ -385,3 +385,18 @@ async def test_a_camera_that_breaks_is_reported_and_the_session_goes_on():
         await pilot.press("n")
         assert app.session.last is not None and not app.session.last.face_present
         assert "device unplugged" in str(app._face_status())
+
+
+async def test_a_terminal_below_80x24_is_told_once_each_time_it_becomes_too_small():
+    app = make_app()
+    async with app.run_test(size=(60, 20)) as pilot:
+        await pilot.pause()
+        said = [n.message for n in app._notifications]
+        assert len(said) == 1 and "60×20" in said[0] and "80×24" in said[0]
+        await pilot.resize_terminal(70, 20)  # still too small: said already
+        await pilot.pause()
+        assert len(app._notifications) == 1
+    app = make_app()
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert not any("terminal" in n.message for n in app._notifications)
