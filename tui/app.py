@@ -183,7 +183,9 @@ class FaceValueApp(App[int]):
     def user_label(self, short: bool = False) -> str:
         if short:
             if self.user is None and self.session is not None or (self.session is None and self.config.user == "webcam" and not self.fallback):
-                return "you, on camera" if self.face_source is not None else "you"
+                if self.face_source is None:
+                    return "you"
+                return "you, on camera" if isinstance(self.config.camera, int) else "you, on file"
             return "simulated (no camera)" if self.fallback else "simulated user"
         if self.session is not None:
             if self.user is None:

@@ -99,7 +99,10 @@ class TrackerSource(FaceSource):
 
     def __init__(self, camera: int | str | Path) -> None:
         self.camera = camera
-        self.describe = f"camera {camera}" if isinstance(camera, int) else f"video {camera}"
+        if isinstance(camera, int):
+            self.describe = f"camera {camera}"
+        else:
+            self.describe = f"{'images in' if Path(camera).is_dir() else 'video'} {camera}"
         self._tracker = None
         self._rate = _Rate()
         self._error: str | None = None

@@ -400,3 +400,11 @@ async def test_a_terminal_below_80x24_is_told_once_each_time_it_becomes_too_smal
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
         assert not any("terminal" in n.message for n in app._notifications)
+
+
+def test_the_sensor_is_named_for_what_it_reads(tmp_path):
+    from tui.face_source import TrackerSource
+
+    assert TrackerSource(0).describe == "camera 0"
+    assert TrackerSource(str(tmp_path)).describe == f"images in {tmp_path}"
+    assert TrackerSource(str(tmp_path / "me.mp4")).describe == f"video {tmp_path / 'me.mp4'}"
