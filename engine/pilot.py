@@ -628,14 +628,28 @@ def _episode_rows(setting: dict) -> Iterator[dict]:
                 }
 
 
+def output_names(results: dict) -> set[str]:
+    """The files ``write_outputs`` writes for ``results`` (with figures)."""
+    names = {"results.json", f"{results['experiment']}.png"}
+    for setting in results["settings"]:
+        names |= {f"{setting['experiment']}-{setting['name']}.{kind}" for kind in ("csv", "png")}
+    return names
+
+
 def write_outputs(results: dict, out: Path | str, figures: bool = True) -> list[Path]:
     """``results.json``, ``EXPERIMENT-SETTING.csv`` (one row per agent, user
     and episode) and, with ``figures``, PNGs of cumulative steps. Returns the
-    paths written."""
+    paths written. The files of an earlier run in ``out`` that this one does
+    not rewrite are removed, so that the folder holds one run, not a mix;
+    nothing else there is touched."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     path = out / "results.json"
+    try:
+        earlier = output_names(json.loads(path.read_text(encoding="utf-8")))
+    except (OSError, ValueError, KeyError, TypeError):
+        earlier = set()  # no earlier run, or not one of ours: leave everything
     path.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     written.append(path)
     for setting in results["settings"]:
@@ -647,6 +661,8 @@ def write_outputs(results: dict, out: Path | str, figures: bool = True) -> list[
         written.append(path)
     if figures:
         written.extend(write_figures(results, out))
+    for name in earlier - {p.name for p in written}:
+        (out / name).unlink(missing_ok=True)
     return written
 
 

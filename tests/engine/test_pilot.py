@@ -3,6 +3,7 @@ across executors, outputs, and records written from worker processes."""
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import math
@@ -230,6 +231,16 @@ def test_outputs(tiny_serial, tmp_path):
     assert all(r["objects"] == "" for r in rows)
     png = (tmp_path / "out" / "infinite.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_outputs_replace_an_earlier_run_whole(tiny_serial, tmp_path):
+    earlier = copy.deepcopy(tiny_serial)
+    earlier["settings"].append(dict(earlier["settings"][0], name="infinite-grips-4", grips=4))
+    write_outputs(earlier, tmp_path, figures=False)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert (tmp_path / "infinite-infinite-grips-4.csv").exists()
+    write_outputs(tiny_serial, tmp_path, figures=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["infinite-infinite-grips-2.csv", "notes.txt", "results.json"]
 
 
 def test_records_from_worker_processes(tmp_path):
