@@ -102,8 +102,25 @@ class FaceFeatureConfig:
     smoothing: float = 1.0
 
     def __post_init__(self) -> None:
+        # written so that NaN fails every check: ``--set`` parses "nan" as a number
         if self.tiling not in ("points", "coordinates", "linear", "pca"):
             raise ValueError(f"tiling must be 'points', 'coordinates', 'linear' or 'pca', got {self.tiling!r}")
+        if not self.points or not all(0 <= p < N_LANDMARKS for p in self.points):
+            raise ValueError(f"points must be landmark indices 0..{N_LANDMARKS - 1}, at least one, got {self.points}")
+        for name in ("tiles", "tilings", "pca_warmup", "pca_every"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("baseline_range", "linear_scale", "pca_range"):  # widths and divisors
+            if not 0 < getattr(self, name) < math.inf:
+                raise ValueError(f"{name} must be above 0 and finite, got {getattr(self, name)}")
+        if not 0 < self.smoothing <= 1:  # 0 would keep the first frame forever; above 1 overshoots
+            raise ValueError(f"smoothing must be in (0, 1] (1: each frame alone), got {self.smoothing}")
+        if not 0 <= self.baseline <= 1:
+            raise ValueError(f"baseline must be in [0, 1] (0: absolute positions), got {self.baseline}")
+        # low and high are the tile range only of points and coordinates without a baseline
+        uses_range = self.tiling in ("points", "coordinates") and self.baseline == 0
+        if uses_range and not -math.inf < self.low < self.high < math.inf:
+            raise ValueError(f"low must be below high, both finite, got low={self.low}, high={self.high}")
         if self.tiling == "pca" and not (1 <= self.components <= 2 * N_LANDMARKS and 0 < self.pca_rate <= 1):
             raise ValueError(f"pca tiling needs 1..{2 * N_LANDMARKS} components (got {self.components}) "
                              f"and 0 < pca_rate <= 1 (got {self.pca_rate})")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -54,10 +55,11 @@ def read_metadata(path) -> tuple[dict, dict]:
             arrays = {k: data[k] for k in data.files if k != "metadata"}
     except FileNotFoundError:
         raise ValueError(f"{path}: no such agent file") from None
-    except (OSError, KeyError, ValueError):
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as error:
         # numpy's own message would suggest loading it with pickles allowed
-        raise ValueError(f"{path}: not a facevalue agent file (expected the .npz archive facevalue saves "
-                         "an agent or critic in)") from None
+        what = {EOFError: "is empty, ", zipfile.BadZipFile: "is a truncated or damaged archive, "}.get(type(error), "")
+        raise ValueError(f"{path}: {what}not a facevalue agent file (expected the .npz archive facevalue "
+                         "saves an agent or critic in)") from None
     if meta.get("format") != FORMAT:
         raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
     return meta, arrays

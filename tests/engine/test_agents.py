@@ -307,6 +307,19 @@ def test_loading_garbage_is_a_clear_error(tmp_path):
         load_agent(tmp_path / "missing.npz", SarsaAgent(4, 3))
 
 
+def test_loading_an_empty_or_truncated_file_says_which_it_is(tmp_path):
+    agent = SarsaAgent(4000, 3)
+    whole = save_agent(tmp_path / "agent", agent).read_bytes()
+    empty, cut = tmp_path / "empty.npz", tmp_path / "cut.npz"
+    empty.write_bytes(b"")
+    cut.write_bytes(whole[:5000])
+    for load in (load_agent, load_critic):
+        with pytest.raises(ValueError, match=f"{empty}: is empty, not a facevalue agent file"):
+            load(empty, agent)
+        with pytest.raises(ValueError, match=f"{cut}: is a truncated or damaged archive, not a facevalue agent file"):
+            load(cut, agent)
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 10_000), replacing=st.booleans())
 def test_fused_td_update_equals_value_then_update(seed, replacing):

@@ -161,3 +161,34 @@ def test_linear_face_features_are_a_dense_vector_with_a_bias_and_no_per_user_sta
     assert np.count_nonzero(x[:-1]) > 0
     assert features.state() == {}
     assert np.array_equal(features(None), np.eye(features.size)[-1])  # no face: the bias alone
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"tiles": 0}, "tiles must be at least 1, got 0"),
+    ({"tilings": 0}, "tilings must be at least 1, got 0"),
+    ({"tiling": "pca", "pca_every": 0}, "pca_every must be at least 1, got 0"),
+    ({"pca_warmup": -1}, "pca_warmup must be at least 1"),
+    ({"smoothing": -1.0}, r"smoothing must be in \(0, 1\]"),
+    ({"smoothing": 5.0}, r"smoothing must be in \(0, 1\]"),
+    ({"smoothing": 0.0}, r"smoothing must be in \(0, 1\]"),  # the first frame forever
+    ({"smoothing": float("nan")}, "smoothing"),
+    ({"baseline": -0.1}, r"baseline must be in \[0, 1\]"),
+    ({"baseline": 0.1, "baseline_range": 0.0}, "baseline_range must be above 0"),
+    ({"tiling": "linear", "linear_scale": 0.0}, "linear_scale must be above 0"),
+    ({"tiling": "pca", "pca_range": float("inf")}, "pca_range must be above 0 and finite"),
+    ({"low": 2.0}, "low must be below high"),
+    ({"tiling": "coordinates", "high": float("nan")}, "low must be below high"),
+    ({"points": (17, 68)}, "points must be landmark indices 0..67"),
+    ({"points": ()}, "points must be landmark indices"),
+    ({"tiling": "hex"}, "tiling must be"),
+])
+def test_face_settings_that_would_break_or_mislead_are_refused(changes, message):
+    with pytest.raises(ValueError, match=message):
+        FaceFeatureConfig(**changes)
+
+
+def test_face_settings_keep_their_meaningful_edges():
+    FaceFeatureConfig(baseline=0.0, smoothing=1.0, tiles=1, tilings=1, pca_every=1)  # off, each frame, coarsest
+    # low and high are the tile range only of points or coordinates without a baseline
+    FaceFeatureConfig(tiling="pca", low=3.0)
+    FaceFeatureConfig(baseline=0.05, low=3.0)
