@@ -360,7 +360,8 @@ class PoolExecutor:
             context.set_forkserver_preload(["engine.pilot", "engine.session", "engine.agents", "engine.users"])
         else:
             context = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=context) as pool:
+        jobs = list(jobs)  # no more processes than jobs
+        with cf.ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(jobs))), mp_context=context) as pool:
             futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
             try:
                 for future in cf.as_completed(futures):
@@ -472,6 +473,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         if progress:
             progress(done, len(jobs))
     elapsed = time.perf_counter() - started
+    workers = getattr(executor, "workers", None)
     settings = [summarise_setting(s, exp, config, results) for s in exp.settings(config.grips, config.objects)]
     users = [make_user(config.population, i, config.seed) for i in range(config.users)]
     return {
@@ -491,7 +493,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         "user_models": [{"index": i, "name": u.name, "config": dataclasses.asdict(u.config)} for i, u in enumerate(users)],
         "episodes": config.episodes,
         "max_steps": config.max_steps,
-        "workers": getattr(executor, "workers", None),
+        "workers": None if workers is None else min(workers, len(jobs)),  # the processes the run had
         "elapsed_seconds": round(elapsed, 3),
         "cpu_seconds": round(sum(r.cpu_seconds for r in results.values()), 3),
         "records": sorted(r.record for r in results.values() if r.record) if config.record_dir else None,

@@ -301,10 +301,10 @@ def _run(args: argparse.Namespace) -> int:
 def _int_list(text: str) -> tuple[int, ...]:
     """``2,4,8`` (argparse names the option in its message)."""
     try:
-        values = tuple(int(v) for v in text.split(",") if v.strip())
+        values = tuple(int(v) for v in text.split(","))  # an empty item is refused, not skipped
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers separated by commas, e.g. 2,4,8") from None
-    if not values or min(values) < 1:
+    if min(values) < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers of at least 1, e.g. 2,4,8")
     if len(set(values)) != len(values):
         raise argparse.ArgumentTypeError(f"{text!r}: names a setting twice; expected each number once, e.g. 2,4,8")

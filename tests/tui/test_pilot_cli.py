@@ -94,6 +94,10 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "infinite", "--set", "sarsa.lam=5"), "--set sarsa.lam=5: lam must be in [0, 1], got 5.0"),
     (("pilot", "infinite", "--set", "wait_steps=-1"), "--set wait_steps=-1: wait_steps must be 0 or more"),
     (("pilot", "infinite", "--workers", "0"), "--workers must be at least 1"),
+    (("pilot", "infinite", "--set", "face.tiles=0"), "--set face.tiles=0: tiles must be at least 1, got 0"),
+    (("pilot", "infinite", "--set", "face.tilings=0"), "--set face.tilings=0: tilings must be at least 1, got 0"),
+    (("pilot", "infinite", "--set", "face.pca_every=0"), "--set face.pca_every=0: pca_every must be at least 1"),
+    (("pilot", "infinite", "--set", "face.smoothing=-1"), "--set face.smoothing=-1: smoothing must be in (0, 1]"),
     (("bench", "learner", "--grips", "0"), "--grips 0: expected at least 1"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
@@ -119,9 +123,34 @@ def test_report_on_garbage(tmp_path):
     assert result.stderr.count("\n") == 1
 
 
-def test_bad_lists_name_the_option(tmp_path):
-    result = run_cli("pilot", "grid", "--grips", "2,four", cwd=tmp_path)
-    assert result.returncode == 2 and "--grips" in result.stderr and "'2,four'" in result.stderr
+@pytest.mark.parametrize("grips", ["2,four", "4,,8", "4,8,"])
+def test_bad_lists_name_the_option(grips, tmp_path):
+    result = run_cli("pilot", "grid", "--grips", grips, cwd=tmp_path)
+    assert result.returncode == 2 and "--grips" in result.stderr and f"'{grips}'" in result.stderr
+
+
+def test_the_pilot_reports_the_workers_it_can_use(tmp_path):
+    result = run_cli("pilot", "infinite", "--users", "1", "--episodes", "1", "--grips", "2", "--workers", "64",
+                     "--no-plot", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "3 sessions in" in result.stdout and " on 3 workers " in result.stdout  # a process per session, no more
+    result = run_cli("pilot", "infinite", "--users", "1", "--episodes", "1", "--grips", "2", "--workers", "64",
+                     "--json", cwd=tmp_path)
+    assert json.loads(result.stdout)["workers"] == 3
+
+
+@pytest.mark.parametrize("flag", ["--load-agent", "--load-critic"])
+def test_an_empty_or_truncated_agent_file_is_one_line(flag, tmp_path):
+    from engine.agents.io import save_agent
+    from engine.agents.sarsa import SarsaAgent
+
+    (tmp_path / "empty.npz").write_bytes(b"")
+    whole = save_agent(tmp_path / "whole", SarsaAgent(4000, 3)).read_bytes()
+    (tmp_path / "cut.npz").write_bytes(whole[:5000])
+    expected = "not a facevalue agent file (expected the .npz archive facevalue saves an agent or critic in)"
+    for name, problem in (("empty.npz", "is empty"), ("cut.npz", "is a truncated or damaged archive")):
+        result = run_cli("run", "--agent", "face-ac", "--user", "simulated", flag, name, "--no-record", cwd=tmp_path)
+        assert result.returncode == 2 and result.stderr == f"facevalue: {name}: {problem}, {expected}\n"
 
 
 def test_the_command_line_knows_every_experiment():
