@@ -126,6 +126,7 @@ class FaceValueApp(App[int]):
         self.record_path: Path | None = None
         self.saved_path: Path | None = None
         self.saved_critic: Path | None = None
+        self.saved_at_step = 0  # the agent in saved_path is the one after this many steps
         self.paused = True
         self.unsaved = False
         self._said_too_small = False
@@ -583,6 +584,7 @@ class FaceValueApp(App[int]):
             self.notify(f"could not save the agent: {error}", severity="error", timeout=10)
             return
         self.saved_path = path
+        self.saved_at_step = self.total_steps
         self.unsaved = False
         self.notify(message, timeout=6)
         self._show_idle()

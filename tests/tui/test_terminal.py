@@ -146,3 +146,24 @@ def test_a_file_saved_for_another_agent_is_refused_in_one_line(tmp_path):
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert "features" in result.stderr
+
+
+def test_quitting_after_an_earlier_save_says_what_was_not_saved(terminal, tmp_path):
+    t = terminal("run", "--user", "simulated", "--step-seconds", "0.02")
+    t.read_until("an agent learns what you want")
+    t.send("\r")
+    t.read_until("Episode 1/15")
+    t.send("s")
+    t.read_until("agent saved to")
+    [record] = (tmp_path / "sessions").glob("*.jsonl")
+    steps = len(read_session(record).steps)
+    while len(read_session(record).steps) < steps + 5:
+        t.read_until("step")
+    t.send("q")
+    t.read_until("Quit?")
+    t.send("y")  # without saving again
+    t.read_until("were not saved")
+    assert t.wait() == 0
+    said = re.search(r"agent saved in \S+-agent\.npz at step (\d+) \(the (\d+) steps after it were not saved\)",
+                     t.seen.replace("\r\n", " "))
+    assert said and int(said[2]) >= 5, t.seen[-400:]
