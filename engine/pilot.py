@@ -630,6 +630,23 @@ def _episode_rows(setting: dict) -> Iterator[dict]:
                 }
 
 
+def read_results(path: Path | str) -> dict:
+    """A pilot's ``results.json`` (or the ``--out`` folder holding it)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.json"
+    try:
+        results = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise ValueError(f"{path}: not a pilot's results ({error})") from None
+    if not isinstance(results, dict) or results.get("format") != FORMAT:
+        found = results.get("format") if isinstance(results, dict) else type(results).__name__
+        raise ValueError(f"{path}: format {found!r}, expected a pilot's results ({FORMAT!r})")
+    return results
+
+
 def output_names(results: dict) -> set[str]:
     """The files ``write_outputs`` writes for ``results`` (with figures)."""
     names = {"results.json", f"{results['experiment']}.png"}

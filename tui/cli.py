@@ -441,9 +441,10 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
         help="summarise recorded sessions",
         description="A summary table and a plot of cumulative steps per episode for one session "
         "record (.jsonl) or every record in a folder. Torn or malformed lines are skipped with a "
-        "warning that names them.",
+        "warning that names them. A pilot's --out folder (its results.json) shows the pilot's "
+        "table and plots again.",
     )
-    report.add_argument("paths", metavar="PATH", nargs="+", help="session files or folders of them")
+    report.add_argument("paths", metavar="PATH", nargs="+", help="session files, folders of them, or a pilot's --out folder")
     report.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
     report.add_argument("--no-plot", action="store_true", help="no plot")
     report.set_defaults(handler=_report)
@@ -455,14 +456,26 @@ def _report(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
+    from engine.pilot import read_results
     from engine.record import find_sessions, read_session
     from tui.pilot_view import episode_table, report_plot, report_table, session_summary
 
     err = Console(stderr=True, highlight=False)
+    pilots, found = [], {}  # a path named twice (or a file and its folder) is read once
     try:
-        paths = [path for given in args.paths for path in find_sessions(given)]
+        for given in args.paths:
+            if Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl")):
+                pilots.append(read_results(given))  # a pilot's --out folder
+                continue
+            for path in find_sessions(given):
+                found.setdefault(path.resolve(), path)
     except ValueError as error:
         raise CommandError(str(error)) from None
+    if pilots and not (args.json and found):  # with sessions too, the JSON holds both
+        _report_pilots(pilots, json_out=args.json, plot=not args.no_plot)
+        if not found:
+            return 0
+    paths = list(found.values())
     records, failed = [], []
     for path in paths:
         with warnings.catch_warnings():
@@ -483,7 +496,7 @@ def _report(args: argparse.Namespace) -> int:
         err.print(f"warning: skipped {message}", markup=False, soft_wrap=True)
     summaries = [session_summary(r) for r in records]
     if args.json:
-        print(json.dumps({"sessions": summaries, "skipped": failed}))
+        print(json.dumps({"sessions": summaries, "skipped": failed, **({"pilots": pilots} if pilots else {})}))
         return 0
     out = _console()
     if len(records) == 1:
@@ -492,6 +505,22 @@ def _report(args: argparse.Namespace) -> int:
     if not args.no_plot and any(s["steps"] for s in summaries):
         print(report_plot(summaries, width=out.width, color=out.is_terminal))
     return 0
+
+
+def _report_pilots(pilots: list[dict], json_out: bool, plot: bool) -> None:
+    """The table and plots a pilot printed, again, from its results."""
+    import json
+
+    from tui.pilot_view import pilot_plots, pilot_table
+
+    if json_out:
+        print(json.dumps(pilots[0] if len(pilots) == 1 else pilots))
+        return
+    out = _console()
+    for results in pilots:
+        out.print(pilot_table(results, out.width))
+        if plot:
+            print(pilot_plots(results, width=out.width, color=out.is_terminal))
 
 
 # --- the parser ------------------------------------------------------------

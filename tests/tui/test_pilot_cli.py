@@ -71,6 +71,29 @@ def test_report_on_a_folder_and_a_file(pilot_run):
     assert summary["steps"] == data["steps_per_episode"][0] and summary["presses"] == data["presses"][0]
 
 
+def test_report_reads_a_file_named_twice_once(pilot_run):
+    where, _ = pilot_run
+    one = sorted((where / "records").glob("*oracle*"))[0]
+    result = run_cli("report", "records", str(one), str(one), "--json", cwd=where)
+    assert len(json.loads(result.stdout)["sessions"]) == 6
+
+
+def test_report_on_a_pilots_out_folder_shows_the_pilot_again(pilot_run, tmp_path):
+    where, pooled = pilot_run
+    table = run_cli("report", "out", "--no-plot", cwd=where)
+    assert table.returncode == 0, table.stderr
+    for text in ("face-sarsa", "task-sarsa", "oracle", "2 grips", "p steps"):
+        assert text in table.stdout, text
+    again = run_cli("report", "out", "--json", cwd=where)
+    assert json.loads(again.stdout)["settings"] == json.loads(pooled.stdout)["settings"]
+    both = json.loads(run_cli("report", "out", "records", "--json", cwd=where).stdout)
+    assert len(both["sessions"]) == 6 and both["pilots"][0]["experiment"] == "infinite"
+    (tmp_path / "results.json").write_text('{"format": "something else"}')
+    refused = run_cli("report", str(tmp_path))
+    assert refused.returncode == 2
+    assert f"{tmp_path / 'results.json'}: format 'something else', expected a pilot's results" in refused.stderr
+
+
 def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     where, _ = pilot_run
     source = sorted((where / "records").glob("*task-sarsa*"))[0]
