@@ -207,15 +207,15 @@ def check_source(source: int | str | Path, probe: bool = False) -> int | Path:
     return path
 
 
-def probe_file(path, opener=open_capture, config: CameraConfig | None = None) -> None:
+def probe_file(path, opener=open_capture, config: CameraConfig | None = None,
+               expected: str = "a video file, an image or an image folder") -> None:
     """Opens a file once: a file OpenCV cannot open never will, so say so
-    now, in one line (``CameraError``)."""
+    now, in one line (``CameraError``); ``expected``: what the caller takes."""
     capture = opener(path, config or CameraConfig())
     opened = capture.isOpened()
     capture.release()
     if not opened:
-        raise CameraError(f"cannot read video {str(path)!r}: OpenCV could not open it "
-                          "(expected a video file, an image or an image folder)")
+        raise CameraError(f"cannot read video {str(path)!r}: OpenCV could not open it (expected {expected})")
 
 
 class Camera:

@@ -286,13 +286,16 @@ class FileResult:
 def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, progress: bool = False):
     """Yields a ``FileResult`` for an image, or for every frame of a video
     (read through the camera thread, in order, none dropped)."""
-    from engine.camera import IMAGE_SUFFIXES, CameraConfig, CameraError, check_source
+    from engine.camera import IMAGE_SUFFIXES, CameraConfig, CameraError, probe_file
 
-    if not Path(path).exists():
-        raise CameraError(f"{str(path)!r} does not exist: expected an image or a video file")
-    source = check_source(path)
-    if isinstance(source, int) or source.is_dir():
-        raise CameraError(f"{str(path)!r} is not a file: expected an image or a video file")
+    expected = "an image or a video file"
+    source = Path(path)
+    if not source.exists():
+        raise CameraError(f"{str(path)!r} does not exist: expected {expected}")
+    if not source.is_file():
+        raise CameraError(f"{str(path)!r} is not a file: expected {expected}")
+    if source.suffix.lower() not in IMAGE_SUFFIXES:
+        probe_file(source, expected=expected)
     with Landmarker(config, progress=progress) as landmarker:
         if source.suffix.lower() in IMAGE_SUFFIXES:
             import cv2

@@ -269,6 +269,13 @@ def test_landmarks_command_on_photos_and_video(bundle, face_video, tmp_path):
     result = run_cli("landmarks", str(tmp_path / "missing.png"))
     assert result.returncode == 2 and result.stdout == ""
     assert result.stderr.strip().splitlines() == [f"facevalue: '{tmp_path / 'missing.png'}' does not exist: expected an image or a video file"]
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "broken.mp4").write_bytes(b"not a video")
+    # what this command takes, not what --camera takes (an image folder too)
+    for given, said in ((tmp_path / "empty", "is not a file: expected an image or a video file"),
+                        (tmp_path / "broken.mp4", "OpenCV could not open it (expected an image or a video file)")):
+        result = run_cli("landmarks", str(given))
+        assert result.returncode == 2 and result.stderr.strip().endswith(said), result.stderr
 
 
 def test_a_bundle_mediapipe_cannot_load_is_one_clear_error_at_open(tmp_path, face_video):
