@@ -29,6 +29,32 @@ from engine import __version__
 FORMAT = "facevalue-session/1"
 DEFAULT_DIR = Path("sessions")
 
+#: The fields whose type readers rely on, by line type ("task.grips": in the
+#: header's ``task``). One that is absent is fine (fields come and go between
+#: writers); one of another type makes a step or episode line skipped, like a
+#: malformed one, and a header refused.
+FIELD_TYPES = {
+    "header": {"agent": "a string", "episodes": "an integer", "task": "an object", "task.grips": "an integer",
+               "task.objects": "an integer or null", "task.track_length": "an integer",
+               "task.max_steps": "an integer", "task.answers": "an integer"},
+    "step": {"time": "a number", "episode": "an integer", "step": "an integer", "object": "an integer",
+             "grip": "an integer", "position": "an integer", "action": "an integer", "reward": "a number",
+             "pressed": "true or false", "value": "a number", "td_error": "a number",
+             "face_present": "true or false", "terminated": "true or false", "truncated": "true or false"},
+    "episode": {"episode": "an integer", "object": "an integer", "steps": "an integer", "presses": "an integer",
+                "wrong_trips": "an integer", "turned_back_before_press": "an integer",
+                "truncated": "true or false"},
+}
+# json.loads gives exact types: bool is not taken for an integer, nor NaN refused as a number
+_IS = {
+    "a string": lambda v: type(v) is str,
+    "an object": lambda v: type(v) is dict,
+    "an integer": lambda v: type(v) is int,
+    "an integer or null": lambda v: v is None or type(v) is int,
+    "a number": lambda v: type(v) in (int, float),
+    "true or false": lambda v: type(v) is bool,
+}
+
 
 def _landmarks(points: np.ndarray | None):
     return None if points is None else np.round(points, 2).tolist()
@@ -98,9 +124,26 @@ class SessionRecord:
     problems: list[str] = field(default_factory=list)
 
 
+def _wrong_type(entry: dict) -> str | None:
+    """The first field of ``entry`` of the wrong type, described; ``None`` if none is."""
+    fields = FIELD_TYPES.get(entry["type"], {}) if isinstance(entry["type"], str) else {}
+    for name, expected in fields.items():
+        value = entry
+        for key in name.split("."):
+            if not isinstance(value, dict) or key not in value:
+                break
+            value = value[key]
+        else:
+            if not _IS[expected](value):
+                return f"{name!r} is {json.dumps(value)[:40]}, expected {expected}"
+    return None
+
+
 def read_session(path: Path | str) -> SessionRecord:
-    """Reads a session file. A torn or malformed line is skipped with a
-    warning naming it; everything else recorded is kept."""
+    """Reads a session file. A torn or malformed line, or one with a field of
+    the wrong type (``FIELD_TYPES``), is skipped with a warning naming it, and
+    everything else recorded is kept; a file that does not start with a valid
+    header is refused (``ValueError``)."""
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8", errors="replace").split("\n")
@@ -125,10 +168,15 @@ def read_session(path: Path | str) -> SessionRecord:
             what = "torn last line (the session was cut off while writing it)" if torn else f"malformed line ({error})"
             problems.append(f"{path}:{number}: skipped a {what}")
             continue
+        wrong = _wrong_type(entry)
         if record is None:
             if entry["type"] != "header" or entry.get("format") != FORMAT:
                 raise ValueError(f"{path}:{number}: expected a {FORMAT} header, got {line[:80]!r}")
+            if wrong:
+                raise ValueError(f"{path}:{number}: not a valid header: {wrong}")
             record = SessionRecord(path=path, header=entry)
+        elif wrong:
+            problems.append(f"{path}:{number}: skipped a line: the {entry['type']}'s {wrong}")
         elif entry["type"] == "step":
             record.steps.append(entry)
         elif entry["type"] == "episode":

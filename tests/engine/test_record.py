@@ -192,3 +192,33 @@ def test_find_sessions(tmp_path):
         find_sessions(tmp_path / "nope")
     b, a = _write(tmp_path / "b.jsonl", HEADER), _write(tmp_path / "a.jsonl", HEADER)
     assert find_sessions(tmp_path) == [a, b] and find_sessions(a) == [a]
+
+
+def test_a_line_with_a_field_of_the_wrong_type_is_skipped_and_named(tmp_path):
+    episode = {"type": "episode", "episode": 0, "object": 0, "steps": 2, "presses": 1, "truncated": False}
+    path = _write(tmp_path / "s.jsonl", HEADER, STEP,
+                  json.dumps({"type": "step", "episode": "x", "step": 2}),
+                  json.dumps({"type": "step", "episode": 0, "step": 2, "reward": None}),
+                  json.dumps({"type": "step", "episode": 0, "step": True}),  # JSON's true is not an integer
+                  json.dumps({**episode, "presses": "7"}), STEP, json.dumps(episode))
+    with pytest.warns(UserWarning) as caught:
+        record = read_session(path)
+    assert len(record.steps) == 2 and record.episodes == [episode]
+    assert [str(w.message) for w in caught] == record.problems == [
+        f"{path}:3: skipped a line: the step's 'episode' is \"x\", expected an integer",
+        f"{path}:4: skipped a line: the step's 'reward' is null, expected a number",
+        f"{path}:5: skipped a line: the step's 'step' is true, expected an integer",
+        f"{path}:6: skipped a line: the episode's 'presses' is \"7\", expected an integer",
+    ]
+
+
+def test_a_header_with_a_field_of_the_wrong_type_is_refused(tmp_path):
+    header = {"type": "header", "format": FORMAT, "agent": "face-sarsa", "episodes": 15,
+              "task": {"grips": 4, "objects": None, "track_length": 10, "max_steps": 500}}
+    assert read_session(_write(tmp_path / "good.jsonl", json.dumps(header))).header == header
+    bad = {**header, "task": {**header["task"], "grips": "four"}}
+    with pytest.raises(ValueError, match=r"bad\.jsonl:1: not a valid header: 'task\.grips' is \"four\", "
+                       r"expected an integer"):
+        read_session(_write(tmp_path / "bad.jsonl", json.dumps(bad), STEP))
+    with pytest.raises(ValueError, match=r"'task' is \[4\], expected an object"):
+        read_session(_write(tmp_path / "list.jsonl", json.dumps({**header, "task": [4]})))
