@@ -26,6 +26,15 @@ def _ms(summary: dict | None, digits: int = 0, std: bool = True) -> str:
 
 
 
+def _count(n, thing: str) -> str:
+    """``1 grip``, ``4 grips``."""
+    return f"{n} {thing}{'' if n == 1 else 's'}"
+
+
+def _and(words: list[str]) -> str:
+    return " and ".join(words) if len(words) < 3 else f"{', '.join(words[:-1])} and {words[-1]}"
+
+
 def _p(test: dict | None) -> str:
     if not test or test.get("p_value") is None:
         return "-"
@@ -57,39 +66,46 @@ def progress_bar(console: Console, description: str, enabled: bool = True) -> It
 def setting_label(setting: dict) -> str:
     if setting.get("task", "grip-selection") == "clever-hans":
         return f"Clever Hans, {setting.get('answers', '?')} answers"
-    objects = "" if setting["objects"] is None else f"{setting['objects']} objects, "
-    return f"{objects}{setting['grips']} grips"
+    objects = "" if setting["objects"] is None else f"{_count(setting['objects'], 'object')}, "
+    return f"{objects}{_count(setting['grips'], 'grip')}"
 
 
 def pilot_table(results: dict, width: int = 120) -> Table:
     """``width``: the console's; narrower than the table with every std
     (80×24 and the like), the cells hold means only, so that every column
-    stays readable, and transfer's test of the presses leaves the table."""
+    stays readable, and transfer's test of the presses leaves the table;
+    narrower than 80, the columns are one space apart and only the test of
+    the steps stays."""
     episodes = results["episodes"]
     infinite = all(s["objects"] is None for s in results["settings"])
     transfer = results["experiment"] == "transfer"
     std = width >= (132 if transfer else 110)  # transfer's table has a column more
-    press_test = std or not transfer
+    tight = width < 80
+    tests = {"presses": std or not (transfer or tight), **({"the first five episodes": not tight} if transfer else {})}
+    shown = ["total steps"] + [t for t, on in tests.items() if on]
+    hidden = [t for t, on in tests.items() if not on]
     table = Table(
-        title=f"{results['experiment']}: {results['users']} {results['population']} users × {episodes} episodes"
+        title=f"{results['experiment']}: {_count(results['users'], results['population'] + ' user')} × "
+        f"{_count(episodes, 'episode')}"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
         caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
         f"perfect agent: 11 steps an episode, {11 * episodes} in all"
         f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. "
         f"{'turned back' if std else 'back'}: wrong-grip trips abandoned before any press; "
         f"{'truncated' if std else 'cut'}: episodes cut off at the step limit. "
-        f"p: paired two-tailed t-test of {' and '.join(results.get('pair', ['the first two agents']))}"
-        f"{(' on total steps, presses and the first five episodes' if press_test else ' on total steps and the first five episodes (presses: in a wider terminal)') if transfer else ''}"
+        f"p: paired two-tailed t-test of {' and '.join(results.get('pair', ['the first two agents']))} "
+        f"on {_and(shown)}{f' ({_and(hidden)}: in a wider terminal)' if hidden else ''}"
         f"{' (oracle: a calibration, not tested)' if results.get('calibration') else ''}",
         header_style="bold",
-        # narrow: no rules between columns, one space of padding
-        **({} if std else {"box": box.SIMPLE_HEAD, "padding": (0, 1, 0, 0), "pad_edge": False}),
+        # narrow: no rules between columns, one space of padding; tight: not even that
+        **({} if std else {"box": box.SIMPLE_HEAD, "padding": 0 if tight else (0, 1, 0, 0), "pad_edge": False,
+                           "show_edge": not tight}),
     )
     columns = [("setting", "left"), ("agent", "left"), ("steps", "right"), ("presses", "right"),
                (f"last {min(5, episodes)}" + (" steps/ep" if std else ""), "right"),
                ("turned back" if std else "back", "right"), ("trunc." if std else "cut", "right"),
-               ("p steps", "right")] + ([("p presses" if std else "p press", "right")] if press_test else [])
-    if transfer:
+               ("p steps", "right")] + ([("p presses" if std else "p press", "right")] if tests["presses"] else [])
+    if tests.get("the first five episodes"):
         columns.append(("p first 5" if std else "p 1st 5", "right"))
     for column, justify in columns:
         table.add_column(column, justify=justify, no_wrap=column != "setting",
@@ -108,8 +124,8 @@ def pilot_table(results: dict, width: int = 120) -> Table:
                 _ms(s["turned_back_before_press"], 1, std),
                 f"[red]{truncated}[/red]" if truncated else "0",
                 _p(setting["t_test"]) if j == 0 else "",
-                *((_p(setting["t_test_presses"]) if j == 0 else "",) if press_test else ()),
-                *((_p(setting["t_test_first_five"]) if j == 0 else "",) if transfer else ()),
+                *((_p(setting["t_test_presses"]) if j == 0 else "",) if tests["presses"] else ()),
+                *((_p(setting["t_test_first_five"]) if j == 0 else "",) if tests.get("the first five episodes") else ()),
                 end_section=j == len(setting["agents"]) - 1 and k < len(results["settings"]) - 1,
             )
     return table
@@ -124,6 +140,14 @@ def _size(width: int | None, rows: int) -> tuple[int, int]:
 def _episode_ticks(n: int) -> list[int]:
     step = next(s for s in (1, 2, 5, 10, 20, 50, 100) if n / s <= 8)
     return [1] + list(range(step, n + 1, step)) if step > 1 else list(range(1, n + 1))
+
+
+#: Without colour, the marks that tell the lines apart (the perfect line's is "dot")
+_MARKERS = ("braille", "x", "o", "+", "*", "#", "%", "=")
+
+
+def _marker(i: int, color: bool) -> str:
+    return "braille" if color else _MARKERS[i % len(_MARKERS)]
 
 
 def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> str:
@@ -144,7 +168,7 @@ def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> 
         episodes = list(range(1, setting["episodes"] + 1))
         for i, (agent, data) in enumerate(setting["agents"].items()):
             plt.plot(episodes, data["cumulative_steps"]["mean"], label=agent if k == 0 else None,
-                     color=colors[i % len(colors)], marker="braille")
+                     color=colors[i % len(colors)], marker=_marker(i, color))
         plt.plot(episodes, [e * setting["perfect_steps_per_episode"] for e in episodes],
                  label="perfect" if k == 0 else None, color="gray", marker="dot")
         plt.title(setting_label(setting) + f"  p={_p(setting['t_test'])}")
@@ -164,10 +188,25 @@ def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> 
 
 def _task_label(header: dict) -> str:
     task = header.get("task") or {}
-    if not isinstance(task, dict) or "grips" not in task:
+    if "answers" in task:  # the counting task transfer tests on
+        return f"Clever Hans, {task['answers']} answers"
+    if "grips" not in task:
         return "?"
-    objects = "new objects" if task.get("objects") is None else f"{task['objects']} objects"
-    return f"{task['grips']} grips, {objects}"
+    objects = "new objects" if task.get("objects") is None else _count(task["objects"], "object")
+    return f"{_count(task['grips'], 'grip')}, {objects}"
+
+
+#: A task label as the report's task column writes it ("4g ∞", "4g 2o",
+#: "CH 5a"): whole, it would wrap in 80 columns
+_ABBREVIATIONS = (("Clever Hans, ", "CH "), (" answers", "a"), (" grips,", "g"), (" grip,", "g"),
+                  ("new objects", "∞"), (" objects", "o"), (" object", "o"))
+_TASK_LEGEND = "g: grips, o: objects, ∞: a new object every episode"
+
+
+def _short_task(label: str) -> str:
+    for long, short in _ABBREVIATIONS:
+        label = label.replace(long, short)
+    return label
 
 
 def _user_label(header: dict) -> str:
@@ -178,14 +217,12 @@ def _user_label(header: dict) -> str:
 
 
 def session_summary(record) -> dict:
-    """Totals of one ``SessionRecord``: its finished episodes, and the steps
-    recorded after the last of them (an episode cut off)."""
+    """Totals of one ``SessionRecord``. Steps and presses count every
+    recorded step, an episode cut off included; ``steps`` (the plot's),
+    ``last_five``, ``turned_back`` and ``truncated`` are of finished episodes."""
     episodes = record.episodes
-    steps = [int(e.get("steps", 0)) for e in episodes]
-    after = 0
-    if record.steps:
-        last_done = max((e.get("episode", -1) for e in episodes), default=-1)
-        after = sum(1 for s in record.steps if s.get("episode", -1) > last_done)
+    steps = [e.get("steps", 0) for e in episodes]
+    last_done = max((e.get("episode", -1) for e in episodes), default=-1)
     last = steps[-5:]
     return {
         "file": str(record.path),
@@ -196,71 +233,78 @@ def session_summary(record) -> dict:
         "planned": record.header.get("episodes"),
         "episodes": len(episodes),
         "steps": steps,
-        "total_steps": sum(steps),
-        "recorded_steps": len(record.steps),
-        "unfinished_steps": after,
-        "presses": sum(int(e.get("presses", 0)) for e in episodes),
+        "total_steps": len(record.steps),
+        "unfinished_steps": sum(1 for s in record.steps if s.get("episode", -1) > last_done),
+        "presses": sum(s.get("pressed", False) for s in record.steps),
         "last_five": sum(last) / len(last) if last else None,
-        "turned_back": sum(int(e.get("turned_back_before_press", 0)) for e in episodes),
-        "truncated": sum(bool(e.get("truncated")) for e in episodes),
+        "turned_back": sum(e.get("turned_back_before_press", 0) for e in episodes),
+        "truncated": sum(e.get("truncated", False) for e in episodes),
         "problems": list(record.problems),
     }
 
 
 def _session_names(summaries: list[dict]) -> tuple[list[str], str]:
-    """Each record's name without what they all start with (a pilot run's
-    files share their run and setting), and that common start."""
-    names = [Path(s["file"]).name.removesuffix(".jsonl") for s in summaries]
-    if len(names) < 2:
-        return names, ""
+    """What tells each record's file apart from the others', its agent, user
+    and task left to their columns, and what all of them start with. A pilot
+    file (RUN-EXPERIMENT-SETTING-AGENT-userNNN) is told apart by its run, an
+    app's (STAMP-AGENT-XXXXXX) by its time stamp and tag."""
+    names = []
+    for s in summaries:
+        name = Path(s["file"]).name.removesuffix(".jsonl")
+        name = re.sub(rf"^(\d{{8}}-\d{{6}}-[0-9a-f]{{4}})-.+-{re.escape(s['agent'])}-user\d+$", r"\1", name)
+        names.append(name.replace(f"-{s['agent']}-", "-"))
+    if len(set(names)) == 1:  # one session, or one pilot run: no column, the title names it
+        return [], names[0]
     common = os.path.commonprefix(names)
     common = common[: common.rfind("-") + 1]  # whole parts of the name only
     return [n[len(common):] for n in names], common
 
 
 def report_table(summaries: list[dict], width: int = 120) -> Table:
-    """``width``: the console's; the numbers keep theirs, the task wraps and
-    a long file name is cut short to fit."""
+    """``width``: the console's. Narrow, the columns are one space apart, and
+    then a long name (its start), user or agent is cut short; the numbers keep
+    their width."""
     names, common = _session_names(summaries)
     tasks = {s["task"] for s in summaries}
     one_task = len(tasks) == 1  # said once, in the title
-    # a pilot run's files are named by agent and user, which the table shows
-    show_names = len(summaries) > 1 and not all(
-        re.search(re.escape(s["agent"]) + r"-user\d+\.jsonl$", s["file"]) for s in summaries)
     title = f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}" + \
-        (f", {next(iter(tasks))}" if one_task else "") + (f" ({common}…)" if common else "")
-    table = Table(title=title, header_style="bold", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0), pad_edge=False,
-                  caption="eps: episodes finished / planned (+ steps of one cut off); last 5: steps an episode "
-                  "over the last five (perfect: 11); back: wrong-grip trips turned back before a press; cut: "
-                  "episodes cut off at the step limit" +
-                  ("; new objects: a new object each episode" if any("new objects" in t for t in tasks) else ""))
-    columns = [("session", "left")] if show_names else []
+        (f", {next(iter(tasks))}" if one_task else "") + (f" ({common}{'…' if names else ''})" if common else "")
+    caption = "eps: episodes finished / planned (+ steps of one cut off, counted in steps and presses); last 5: " \
+        "steps an episode over the last five finished (perfect: 11); back: wrong-grip trips turned back before " \
+        "a press; cut: episodes cut off at the step limit" + \
+        (f"; task: {_TASK_LEGEND}" if not one_task else "; new objects: a new object each episode"
+         if "new objects" in title else "")
+    columns = [("session", "left")] if names else []
     columns += [("agent", "left"), ("user", "left")] + ([] if one_task else [("task", "left")])
     columns += [("eps", "right"), ("steps", "right"), ("presses", "right"), ("last 5", "right"),
                 ("back", "right"), ("cut", "right")]
     rows = []
-    for name, s in zip(names, summaries):
-        name = name.replace(f"-{s['agent']}-", "-")  # the app's names hold the agent, which has its column
+    for s, name in zip(summaries, names or [None] * len(summaries)):
         episodes = f"{s['episodes']}/{s['planned'] if s['planned'] is not None else '?'}"
         if s["unfinished_steps"]:
             episodes += f" (+{s['unfinished_steps']})"
-        cells = ([name] if show_names else []) + [s["agent"], s["user"]] + ([] if one_task else [s["task"]])
+        cells = ([name] if names else []) + [s["agent"], s["user"]] + ([] if one_task else [_short_task(s["task"])])
         cells += [episodes, str(s["total_steps"]), str(s["presses"]),
                   "-" if s["last_five"] is None else f"{s['last_five']:.1f}", str(s["turned_back"]),
                   str(s["truncated"])]
         rows.append(cells)
     widths = {column: max([len(column)] + [len(r[i]) for r in rows]) for i, (column, _) in enumerate(columns)}
-    # each column is padded by one on its right, with a one-space divider between and an edge at both ends
-    spare = width - sum(widths.values()) - 2 * len(columns) - 1
-    for flexible, least in (("task", 8), ("session", 8), ("user", 7), ("agent", 8)):
+    # roomy: each column padded by one on its right, a one-space divider between and an edge at both ends;
+    # else only the divider
+    roomy = sum(widths.values()) + 2 * len(columns) <= width
+    spare = width - sum(widths.values()) - (2 * len(columns) if roomy else len(columns) - 1)
+    for flexible, least in (("session", 8), ("user", 7), ("agent", 8), ("task", 5)):
         if flexible in widths and spare < 0:
             cut = min(-spare, widths[flexible] - min(least, widths[flexible]))
             widths[flexible] -= cut
             spare += cut
+    table = Table(title=title, caption=caption, header_style="bold", box=box.SIMPLE_HEAD, pad_edge=False,
+                  padding=(0, 1, 0, 0) if roomy else 0, show_edge=roomy)
     for column, justify in columns:
-        table.add_column(column, justify=justify, width=widths[column], no_wrap=column != "task",
-                         overflow="ellipsis")
+        table.add_column(column, justify=justify, width=widths[column], no_wrap=True, overflow="ellipsis")
     for cells in rows:
+        if names and len(cells[0]) > widths["session"]:
+            cells[0] = "…" + cells[0][1 - widths["session"]:]  # a name's end tells it apart: a run's or a session's tag
         if cells[-1] != "0":
             cells[-1] = f"[red]{cells[-1]}[/red]"
         table.add_row(*cells)
@@ -286,8 +330,9 @@ def episode_table(record) -> Table:
 
 
 def report_plot(summaries: list[dict], width: int | None = None, color: bool = True) -> str:
-    """Cumulative steps per episode: one line per session, or, with more
-    than eight, the mean of each agent's sessions."""
+    """Cumulative steps per finished episode (an episode cut off is left
+    out): one line per session, or, with more than eight, the mean of each
+    agent's sessions."""
     import numpy as np
     import plotext as plt
 
@@ -309,12 +354,12 @@ def report_plot(summaries: list[dict], width: int | None = None, color: bool = T
             n = min(len(r) for r in runs)
             lines.append((f"{agent} (mean of {len(runs)}{tasks})", np.mean([np.cumsum(r[:n]) for r in runs], axis=0).tolist()))
     longest = max((len(y) for _, y in lines), default=0)
-    for label, y in lines:
-        plt.plot(list(range(1, len(y) + 1)), y, label=label, marker="braille")
+    for i, (label, y) in enumerate(lines):
+        plt.plot(list(range(1, len(y) + 1)), y, label=label, marker=_marker(i, color))
     if longest:
         plt.plot(list(range(1, longest + 1)), [11 * e for e in range(1, longest + 1)], label="perfect",
                  color="gray", marker="dot")
-    plt.title("cumulative steps per episode")
+    plt.title("cumulative steps per finished episode")
     plt.xticks(_episode_ticks(longest))
     plt.xlabel("episode")
     plt.limit_size(False, False)

@@ -1,10 +1,17 @@
-"""The report's summary table fits the terminal it is printed to."""
+"""The report's and the pilot's tables fit the terminal they are printed
+to, the report counts what was recorded, and the plots tell their lines
+apart without colour."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
+import pytest
 from rich.console import Console
 
-from tui.pilot_view import report_table
+from engine.record import SessionRecord
+from tui.pilot_view import pilot_plots, pilot_table, report_plot, report_table, session_summary
 
 
 def summary(file, agent="face-sarsa", user="default-0", task="2 grips, new objects", steps=525):
@@ -32,19 +39,63 @@ def test_a_pilot_runs_records_fit_80_columns_with_every_number_whole():
     assert "session" not in header  # the names say only agent and user: no column for them
 
 
-def test_long_names_in_a_mixed_folder_are_cut_short_not_the_numbers():
+def test_names_in_a_mixed_folder_keep_what_tells_them_apart_and_the_numbers_whole():
     summaries = [summary("sessions/20261213-162538-face-sarsa-def18c.jsonl", task="4 grips, 4 objects", steps=12345),
                  summary("sessions/20261213-162744-54b4-infinite-infinite-grips-2-face-sarsa-user000.jsonl")]
     text = render(summaries, 120)
     assert max(len(line) for line in text.splitlines()) <= 120
-    # the agent has its own column, so it leaves the names
+    # the agent, user and task have their own columns, so they leave the names, as does the common date
     assert "12345" in text and "162538-def18c" in text and "162538-face-sarsa" not in text
-    assert "162744-54b4-infinite-infinite-grips-2-user000" not in text and "…" in text
+    assert "162744-54b4" in text and "infinite-grips-2" not in text and "(20261213-…)" in text
+
+
+def test_rows_of_two_runs_and_a_cut_session_are_told_apart_on_one_line_each():
+    runs = {"162744-54b4": "2 grips, new objects", "163012-9f0e": "4 grips, new objects"}
+    summaries = [summary(f"a/20261213-{run}-infinite-infinite-grips-{task[0]}-{agent}-user00{u}.jsonl", agent,
+                         f"default-{u}", task) for run, task in runs.items()
+                 for agent in ("face-sarsa", "task-sarsa") for u in range(2)]
+    summaries.append({**summary("b/20261213-170101-face-sarsa-0a1b2c.jsonl", task="4 grips, 4 objects"),
+                      "episodes": 0, "unfinished_steps": 232, "total_steps": 232, "last_five": None})
+    summaries.append(summary("b/first.jsonl"))
+    for width in (80, 120):
+        text = render(summaries, width)
+        lines = text.splitlines()
+        assert max(len(line) for line in lines) <= width
+        rows = [line for line in lines if "default-" in line]
+        assert len(rows) == len(summaries)  # nothing wraps
+        # each row's session is the end of its name (the run's or the session's tag), the rest being common
+        names = [row.split()[0].lstrip("…") for row in rows]
+        assert len(set(names)) == 4 and names[-1] == "first"
+        stamps = [f"20261213-{run}" for run in runs for _ in range(4)] + ["20261213-170101-0a1b2c"]
+        assert all(stamp.endswith(name) for stamp, name in zip(stamps, names))
+        assert all(f" {task} " in rows[i] for i, task in ((0, "2g ∞"), (4, "4g ∞"), (8, "4g 4o")))
+        assert "0/15 (+232)" in rows[8] and "g: grips, o: objects, ∞: a new object" in " ".join(lines)
+
+
+def record(steps, episodes):
+    return SessionRecord(path=Path("s.jsonl"), header={"agent": "face-sarsa", "episodes": 15,
+                                                       "task": {"grips": 4, "objects": None}},
+                         steps=steps, episodes=episodes)
+
+
+def test_steps_and_presses_count_every_recorded_step_an_episode_cut_off_included():
+    def steps(episode, n, pressed):
+        return [{"type": "step", "episode": episode, "step": k + 1, "pressed": k in pressed} for k in range(n)]
+
+    first_cut = session_summary(record(steps(0, 232, range(0, 170, 5)), []))
+    assert (first_cut["total_steps"], first_cut["presses"], first_cut["unfinished_steps"]) == (232, 34, 232)
+    assert first_cut["episodes"] == 0 and first_cut["steps"] == [] and first_cut["last_five"] is None
+    finished = {"type": "episode", "episode": 0, "steps": 20, "presses": 2, "turned_back_before_press": 1,
+                "truncated": False}
+    later_cut = session_summary(record(steps(0, 20, {3, 9}) + steps(1, 7, {6}), [finished]))
+    assert (later_cut["total_steps"], later_cut["presses"], later_cut["unfinished_steps"]) == (27, 3, 7)
+    assert later_cut["steps"] == [20] and later_cut["last_five"] == 20.0  # finished episodes only
+    row = [line for line in render([first_cut], 80).splitlines() if "face-sarsa" in line]
+    assert row[0].split()[-6:] == ["(+232)", "232", "34", "-", "0", "0"]
 
 
 def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
     from engine.pilot import PilotConfig, run_pilot
-    from tui.pilot_view import pilot_table
 
     for experiment in ("infinite", "transfer"):
         results = run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=(2,), max_steps=60))
@@ -56,3 +107,53 @@ def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
             assert not any("…" in line for line in lines)  # no cell or header cut short
             assert any(line.lstrip(" │").startswith("2 grips") for line in lines)  # the setting is named whole
             assert any("±" in line for line in lines if "grips" in line) == (width == 140)
+
+
+@pytest.fixture(scope="module")
+def two_settings():
+    from engine.pilot import PilotConfig, run_pilot
+
+    return {experiment: run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=grips, max_steps=60))
+            for experiment, grips in (("infinite", (2, 4)), ("transfer", (2,)))}
+
+
+def test_the_pilot_table_keeps_the_setting_column_at_60_columns(two_settings):
+    for experiment, labels in (("infinite", ("2 grips", "4 grips")), ("transfer", ("2 grips", "Clever"))):
+        console = Console(width=60, record=True, color_system=None)
+        console.print(pilot_table(two_settings[experiment], 60))
+        lines = console.export_text().splitlines()
+        assert max(len(line.rstrip()) for line in lines) <= 60
+        assert not any("…" in line for line in lines)  # no cell or header cut short
+        header = next(line for line in lines if line.startswith("setting"))
+        assert header.split()[:4] == ["setting", "agent", "steps", "presses"]
+        for label in labels:  # each block of rows is named
+            assert any(line.startswith(label) for line in lines), label
+        assert "in a wider terminal" in " ".join(lines)  # what left the table says so
+
+
+def legend_marks(text, labels):
+    """The two-character mark drawn before each label in a plot's legend."""
+    marks = [re.search(rf"(\S\S) {re.escape(label)}(?!\S)", text) for label in labels]
+    assert all(marks), text
+    return [m.group(1) for m in marks]
+
+
+def test_without_colour_each_line_of_a_plot_has_its_own_mark(two_settings):
+    results = two_settings["infinite"]
+    agents = list(results["settings"][0]["agents"]) + ["perfect"]
+    assert len(set(legend_marks(pilot_plots(results, width=100, color=False), agents))) == len(agents)
+    summaries = [{**summary(f"{agent}.jsonl", agent), "steps": [30 + 5 * i, 20, 11]}
+                 for i, agent in enumerate(("face-sarsa", "task-sarsa", "oracle"))]
+    labels = [f"{s['agent']} {s['user']}" for s in summaries] + ["perfect"]
+    text = report_plot(summaries, width=100, color=False)
+    assert len(set(legend_marks(text, labels))) == len(labels)
+    assert "cumulative steps per finished episode" in text
+
+
+def test_one_of_a_thing_is_said_in_the_singular():
+    from tui.pilot_view import _short_task, _task_label, setting_label
+
+    assert setting_label({"objects": 1, "grips": 1}) == "1 object, 1 grip"
+    assert setting_label({"objects": None, "grips": 4}) == "4 grips"
+    assert _task_label({"task": {"grips": 1, "objects": 1}}) == "1 grip, 1 object"
+    assert _short_task("1 grip, 1 object") == "1g 1o" and _short_task("4 grips, new objects") == "4g ∞"
