@@ -351,8 +351,12 @@ def report_plot(summaries: list[dict], width: int | None = None, color: bool = T
             by_agent[s["agent"]].append(s["steps"])
         tasks = "" if len({s["task"] for s in with_steps}) == 1 else ", all tasks"
         for agent, runs in by_agent.items():
-            n = min(len(r) for r in runs)
-            lines.append((f"{agent} (mean of {len(runs)}{tasks})", np.mean([np.cumsum(r[:n]) for r in runs], axis=0).tolist()))
+            # the sessions that got furthest: one quit early would cut every line short
+            n = max(len(r) for r in runs)
+            full = [r for r in runs if len(r) == n]
+            shorter = f", {len(runs) - len(full)} shorter left out" if len(full) < len(runs) else ""
+            lines.append((f"{agent} (mean of {len(full)}{tasks}{shorter})",
+                          np.mean([np.cumsum(r) for r in full], axis=0).tolist()))
     longest = max((len(y) for _, y in lines), default=0)
     for i, (label, y) in enumerate(lines):
         plt.plot(list(range(1, len(y) + 1)), y, label=label, marker=_marker(i, color))

@@ -157,3 +157,11 @@ def test_one_of_a_thing_is_said_in_the_singular():
     assert setting_label({"objects": None, "grips": 4}) == "4 grips"
     assert _task_label({"task": {"grips": 1, "objects": 1}}) == "1 grip, 1 object"
     assert _short_task("1 grip, 1 object") == "1g 1o" and _short_task("4 grips, new objects") == "4g ∞"
+
+
+def test_a_session_quit_early_does_not_cut_its_agents_mean_short():
+    full = [{**summary(f"f{i}.jsonl"), "steps": [40, 30, 20, 11]} for i in range(9)]
+    early = {**summary("early.jsonl"), "steps": [50]}
+    text = report_plot(full + [early], width=100, color=False)
+    assert "face-sarsa (mean of 9, 1 shorter left out)" in text
+    assert "101" in text  # the mean reaches episode 4 (40 + 30 + 20 + 11 steps), not episode 1
