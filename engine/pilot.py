@@ -647,11 +647,16 @@ def read_results(path: Path | str) -> dict:
     return results
 
 
+def setting_file(setting: dict, kind: str) -> str:
+    """``EXPERIMENT-SETTING.csv`` / ``.png``."""
+    return f"{setting['experiment']}-{setting['name']}.{kind}"
+
+
 def output_names(results: dict) -> set[str]:
     """The files ``write_outputs`` writes for ``results`` (with figures)."""
     names = {"results.json", f"{results['experiment']}.png"}
     for setting in results["settings"]:
-        names |= {f"{setting['experiment']}-{setting['name']}.{kind}" for kind in ("csv", "png")}
+        names |= {setting_file(setting, kind) for kind in ("csv", "png")}
     return names
 
 
@@ -672,7 +677,7 @@ def write_outputs(results: dict, out: Path | str, figures: bool = True) -> list[
     path.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     written.append(path)
     for setting in results["settings"]:
-        path = out / f"{setting['experiment']}-{setting['name']}.csv"
+        path = out / setting_file(setting, "csv")
         with path.open("w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
             writer.writeheader()
@@ -724,7 +729,7 @@ def write_figures(results: dict, out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
         draw(ax, setting)
         fig.tight_layout()
-        path = out / f"{setting['experiment']}-{setting['name']}.png"
+        path = out / setting_file(setting, "png")
         fig.savefig(path)
         plt.close(fig)
         written.append(path)

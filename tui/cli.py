@@ -363,7 +363,7 @@ def _pilot(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from engine.pilot import PilotConfig, make_executor, run_pilot, write_outputs
-    from tui.pilot_view import pilot_plots, pilot_table, progress_bar
+    from tui.pilot_view import progress_bar
 
     try:
         config = PilotConfig(
@@ -407,9 +407,7 @@ def _pilot(args: argparse.Namespace) -> int:
         print(json.dumps(results))
         return 0
     out = _console()
-    out.print(pilot_table(results, out.width))
-    if not args.no_plot:
-        print(pilot_plots(results, width=out.width, color=out.is_terminal))
+    _print_pilot(out, results, plot=not args.no_plot)
     out.print(f"{len(results['settings']) * len(results['pair'] + results['calibration']) * results['users']} "
               f"sessions in {results['elapsed_seconds']:.1f} s on {results['workers']} "
               f"worker{'s' if results['workers'] != 1 else ''} ({results['cpu_seconds']:.1f} s of CPU)")
@@ -507,20 +505,24 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report_pilots(pilots: list[dict], json_out: bool, plot: bool) -> None:
-    """The table and plots a pilot printed, again, from its results."""
-    import json
-
+def _print_pilot(out, results: dict, plot: bool) -> None:
+    """A pilot's table and, with ``plot``, its plots: after the run, and again in report."""
     from tui.pilot_view import pilot_plots, pilot_table
+
+    out.print(pilot_table(results, out.width))
+    if plot:
+        print(pilot_plots(results, width=out.width, color=out.is_terminal))
+
+
+def _report_pilots(pilots: list[dict], json_out: bool, plot: bool) -> None:
+    import json
 
     if json_out:
         print(json.dumps(pilots[0] if len(pilots) == 1 else pilots))
         return
     out = _console()
     for results in pilots:
-        out.print(pilot_table(results, out.width))
-        if plot:
-            print(pilot_plots(results, width=out.width, color=out.is_terminal))
+        _print_pilot(out, results, plot)
 
 
 # --- the parser ------------------------------------------------------------
