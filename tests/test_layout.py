@@ -8,7 +8,7 @@ from engine import __version__
 
 def test_engine_never_loads_textual():
     code = (
-        "import sys, engine, engine.agents, engine.task, engine.features, engine.bench\n"
+        "import sys, engine, engine.learning.agents, engine.world.task, engine.learning.features, engine.bench.learner\n"
         "import pkgutil, importlib\n"
         "for m in pkgutil.walk_packages(engine.__path__, 'engine.'):\n"
         "    importlib.import_module(m.name)\n"

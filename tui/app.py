@@ -1,7 +1,7 @@
 """``facevalue run``: a live face-valuing session in the terminal.
 
 One timer (``step_seconds``, 0.3 s as in the thesis) calls ``advance``,
-which drives the engine's one step loop (``engine.session.Session.tick``)
+which drives the engine's one step loop (``engine.run.session.Session.tick``)
 and then updates the widgets that changed. A thread worker owns the camera
 and the tracker and posts the newest face as a message that replaces a
 stale queued one. A key press between two steps is the feedback for the
@@ -26,8 +26,8 @@ from textual.screen import Screen
 from textual.widgets import Footer
 from textual.worker import get_current_worker
 
-from engine.session import Episode, Session, Step
-from tui import face_source as fs
+from engine.run.session import Episode, Session, Step
+from engine.sensor import face_source as fs
 from tui.options import Parts, RunConfig, build_agent, header
 from tui.screens.help import HelpScreen
 from tui.screens.quit import QuitScreen
@@ -244,8 +244,8 @@ class FaceValueApp(App[int]):
 
     def begin(self) -> None:
         """Builds the session: a person on camera, or a simulated user."""
-        from engine.record import SessionWriter
-        from engine.users import make_user
+        from engine.run.record import SessionWriter
+        from engine.world.users import make_user
 
         c = self.config
         if self.config.user == "webcam" and self.fallback is None and self.reading is not None \
@@ -559,7 +559,7 @@ class FaceValueApp(App[int]):
             self._show_idle()
 
     def action_save(self) -> None:
-        from engine.agents.io import save_agent, save_critic
+        from engine.learning.agents.io import save_agent, save_critic
 
         if self.session is None:
             return

@@ -41,8 +41,8 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def _stand_in_faces(seed: int, n: int = 90):
-    from engine.users import make_user
-    from engine.users.face import head_pose
+    from engine.world.users import make_user
+    from engine.world.users.face import head_pose
 
     rng = np.random.default_rng(seed)
     neutral = make_user("clean", 1, seed).neutral
@@ -68,7 +68,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     from textual.drivers.headless_driver import HeadlessDriver
 
     from tui.app import FaceValueApp
-    from tui.face_source import StandInCamera
+    from engine.sensor.face_source import StandInCamera
     from tui.options import RunConfig
 
     class CountingDriver(HeadlessDriver):

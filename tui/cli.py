@@ -31,7 +31,7 @@ def _not_built(name: str, issue: int):
 def _bench_learner(args: argparse.Namespace) -> int:
     import json
 
-    from engine.bench import bench_learner
+    from engine.bench.learner import bench_learner
 
     if args.steps < 100:
         raise CommandError(f"--steps {args.steps}: expected at least 100 (the default, 20000, times well)")
@@ -106,8 +106,8 @@ def _bench_tui(args: argparse.Namespace) -> int:
 def _bench_tracker(args: argparse.Namespace) -> int:
     import json
 
-    from engine.models import ModelError
-    from engine.tracker_bench import bench_tracker
+    from engine.sensor.models import ModelError
+    from engine.bench.tracker import bench_tracker
 
     try:
         result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
@@ -125,9 +125,9 @@ def _landmarks(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from engine.camera import CameraError
-    from engine.models import ModelError
-    from engine.tracker import TrackerConfig, draw_points, landmarks_in_file
+    from engine.sensor.camera import CameraError
+    from engine.sensor.models import ModelError
+    from engine.sensor.tracker import TrackerConfig, draw_points, landmarks_in_file
 
     frames, times, last = [], [], None
     try:
@@ -159,7 +159,7 @@ def _landmarks(args: argparse.Namespace) -> int:
 
 
 def _models_install(args: argparse.Namespace) -> int:
-    from engine import models
+    from engine.sensor import models
 
     before = models.installed()
     try:
@@ -177,7 +177,7 @@ def _models_info(args: argparse.Namespace) -> int:
     import json
     from dataclasses import asdict
 
-    from engine import models
+    from engine.sensor import models
 
     info = models.installed()
     if args.json:
@@ -313,7 +313,7 @@ def _int_list(text: str) -> tuple[int, ...]:
     return values
 
 
-#: engine.pilot.EXPERIMENTS, named here so that --help does not load the engine.
+#: engine.experiments.pilot.EXPERIMENTS, named here so that --help does not load the engine.
 PILOT_EXPERIMENTS = {
     "grid": "Experiment 1, 2/4/8 objects x 2/4/8 grips, Sarsa",
     "infinite": "Experiment 2, a new object every episode, 2/4/8 grips, Sarsa",
@@ -362,7 +362,7 @@ def _pilot(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from engine.pilot import PilotConfig, make_executor, run_pilot, write_outputs
+    from engine.experiments.pilot import PilotConfig, make_executor, run_pilot, write_outputs
     from tui.pilot_view import progress_bar
 
     try:
@@ -454,8 +454,8 @@ def _report(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from engine.pilot import read_results
-    from engine.record import find_sessions, read_session
+    from engine.experiments.pilot import read_results
+    from engine.run.record import find_sessions, read_session
     from tui.pilot_view import episode_table, report_plot, report_table, session_summary
 
     err = Console(stderr=True, highlight=False)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.agents import AGENT_NAMES, VARIANTS, Agent, make_agent, variant
-from engine.task import TaskConfig
+from engine.learning.agents import AGENT_NAMES, VARIANTS, Agent, make_agent, variant
+from engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
 AGENTS = AGENT_NAMES + ("blind",)
@@ -38,9 +38,9 @@ class RunConfig:
     step_seconds: float = 0.3
     record: bool = True
     sessions_dir: str = "sessions"
-    #: The simulated users' population (``engine.users``).
+    #: The simulated users' population (``engine.world.users``).
     population: str = "default"
-    #: The agents' settings (``engine.agents.VARIANTS``): ``tuned``, the
+    #: The agents' settings (``engine.learning.agents.VARIANTS``): ``tuned``, the
     #: best measured, or ``thesis``, the thesis' agents as written.
     variant: str = "tuned"
 
@@ -85,7 +85,7 @@ class RunConfig:
 
 def parse_camera(text: str) -> int | str:
     """``--camera``: a device index (0, 1, ...) or a video file or image folder."""
-    from engine.camera import CameraError, check_source
+    from engine.sensor.camera import CameraError, check_source
 
     text = text.strip()
     if text.lstrip("-").isdigit():
@@ -115,14 +115,14 @@ class Parts:
 def build_agent(config: RunConfig) -> Parts:
     """The agent, with any saved weights loaded. Blind picks one at random
     from the seed (the person never sees which until the end)."""
-    from engine.agents.io import load_agent, load_critic
+    from engine.learning.agents.io import load_agent, load_critic
 
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     pick, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
     name = config.agent
     if name == "blind" and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
-        from engine.agents.io import read_metadata
+        from engine.learning.agents.io import read_metadata
 
         saved = read_metadata(config.load_agent)[0].get("agent")
         if saved not in AGENT_NAMES:
@@ -133,7 +133,7 @@ def build_agent(config: RunConfig) -> Parts:
         name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
     settings = variant(config.variant, name)
     if config.load_critic and name.endswith("sarsa"):
-        # a Sarsa given a critic learns from the presses shaped by it (engine.transfer)
+        # a Sarsa given a critic learns from the presses shaped by it (engine.experiments.transfer)
         settings = dataclasses.replace(settings, sarsa_critic="shaping")
     agent = make_agent(name, config.task, agent_ss, settings)
     loaded = {}

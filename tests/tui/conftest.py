@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tui.app import FaceValueApp
-from tui.face_source import NoCamera, StandInCamera
+from engine.sensor.face_source import NoCamera, StandInCamera
 from tui.options import RunConfig
 
 
@@ -19,8 +19,8 @@ def in_tmp(tmp_path, monkeypatch):
 
 
 def still_face(i: int) -> np.ndarray:
-    from engine.users import make_user
-    from engine.users.face import head_pose
+    from engine.world.users import make_user
+    from engine.world.users.face import head_pose
 
     return head_pose(make_user("clean", 3, 0).neutral, (320.0, 240.0), 60.0, 0.0)
 
@@ -34,7 +34,7 @@ class ScriptedAgent:
     name = "scripted"
 
     def __init__(self, task) -> None:
-        from engine.agents.base import StepValues
+        from engine.learning.agents.base import StepValues
 
         self.task, self.learner, self.face_present = task, None, True
         self._values = StepValues

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.record import read_session
+from engine.run.record import read_session
 from tests.tui.conftest import make_app, no_camera_app, person_app
 from tui.app import FaceUpdate
-from tui.face_source import FaceReading
+from engine.sensor.face_source import FaceReading
 from tui.screens.quit import QuitScreen
 from tui.screens.summary import SummaryScreen
 
@@ -368,7 +368,7 @@ async def test_blind_with_a_saved_agent_runs_that_agent_still_hidden():
 
 
 async def test_a_camera_that_breaks_is_reported_and_the_session_goes_on():
-    from tui.face_source import StandInCamera
+    from engine.sensor.face_source import StandInCamera
 
     def broken(i):
         if i >= 3:
@@ -403,7 +403,7 @@ async def test_a_terminal_below_80x24_is_told_once_each_time_it_becomes_too_smal
 
 
 def test_the_sensor_is_named_for_what_it_reads(tmp_path):
-    from tui.face_source import TrackerSource
+    from engine.sensor.face_source import TrackerSource
 
     assert TrackerSource(0).describe == "camera 0"
     assert TrackerSource(str(tmp_path)).describe == f"images in {tmp_path}"

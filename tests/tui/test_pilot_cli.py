@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from engine.pilot import EXPERIMENTS
+from engine.experiments.pilot import EXPERIMENTS
 from tui.cli import PILOT_EXPERIMENTS
 
 
@@ -164,8 +164,8 @@ def test_the_pilot_reports_the_workers_it_can_use(tmp_path):
 
 @pytest.mark.parametrize("flag", ["--load-agent", "--load-critic"])
 def test_an_empty_or_truncated_agent_file_is_one_line(flag, tmp_path):
-    from engine.agents.io import save_agent
-    from engine.agents.sarsa import SarsaAgent
+    from engine.learning.agents.io import save_agent
+    from engine.learning.agents.sarsa import SarsaAgent
 
     (tmp_path / "empty.npz").write_bytes(b"")
     whole = save_agent(tmp_path / "whole", SarsaAgent(4000, 3)).read_bytes()

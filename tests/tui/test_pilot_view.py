@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from engine.record import SessionRecord
+from engine.run.record import SessionRecord
 from tui.pilot_view import pilot_plots, pilot_table, report_plot, report_table, session_summary
 
 
@@ -95,7 +95,7 @@ def test_steps_and_presses_count_every_recorded_step_an_episode_cut_off_included
 
 
 def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
-    from engine.pilot import PilotConfig, run_pilot
+    from engine.experiments.pilot import PilotConfig, run_pilot
 
     for experiment in ("infinite", "transfer"):
         results = run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=(2,), max_steps=60))
@@ -111,7 +111,7 @@ def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
 
 @pytest.fixture(scope="module")
 def two_settings():
-    from engine.pilot import PilotConfig, run_pilot
+    from engine.experiments.pilot import PilotConfig, run_pilot
 
     return {experiment: run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=grips, max_steps=60))
             for experiment, grips in (("infinite", (2, 4)), ("transfer", (2,)))}

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from engine.record import read_session
+from engine.run.record import read_session
 
 ANSI = re.compile(r"\x1b\[[0-9;?<>=]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]|\x1b\][^\x07]*\x07")
 
@@ -136,9 +136,9 @@ def test_bad_options_are_one_line_errors(tmp_path):
 def test_a_file_saved_for_another_agent_is_refused_in_one_line(tmp_path):
     import numpy as np
 
-    from engine.agents import make_agent
-    from engine.agents.io import save_agent
-    from engine.task import TaskConfig
+    from engine.learning.agents import make_agent
+    from engine.learning.agents.io import save_agent
+    from engine.world.task import TaskConfig
 
     agent = make_agent("task-sarsa", TaskConfig(), np.random.default_rng(0))
     path = save_agent(tmp_path / "task.npz", agent.learner)

@@ -1,0 +1,1 @@
+"""Benchmarks (``facevalue bench``): each returns a JSON-ready dict."""

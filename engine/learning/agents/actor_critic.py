@@ -1,0 +1,147 @@
+"""Actor-critic for face valuing (Algorithm 5 of the thesis, §6.1).
+
+The critic learns v(s) = w·φ(s) over the state features by TD(λ). In the
+thesis the actor is a softmax over the available actions whose only input is
+the critic's value of the current state, tile-coded in one dimension (ψ(S)):
+it learns which action to take when the user seems pleased and which when
+not. ``actor_input`` can give it the state features instead (or as well).
+Both keep accumulating traces, as in the thesis (the critic's may be
+replacing).
+The critic's weights are what carries to another task
+(``save_critic``/``load_critic`` in ``engine.learning.agents.io``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.learning.agents.base import StepValues, available_actions, check_features, check_learner_settings
+from engine.learning.agents.traces import TracedWeights
+from engine.learning.features import ValueFeatures
+
+ACTOR_INPUTS = ("value", "state", "both")
+
+
+@dataclass(frozen=True)
+class ActorCriticConfig:
+    """The thesis gives no values; these are ours, chosen on the pilot runs."""
+
+    #: Critic step size, divided by the number of active state features.
+    alpha_v: float = 0.1
+    #: Actor step size, divided by the number of active value features.
+    alpha_pi: float = 0.1
+    lam: float = 0.9
+    gamma: float = 1.0
+    #: Range of the critic value the actor tiles (values outside are clipped).
+    value_low: float = -2.0
+    value_high: float = 0.5
+    value_tiles: int = 10
+    value_tilings: int = 8
+    #: The critic's traces: "accumulating" (the thesis) or "replacing" (a
+    #: state repeated while the agent waits is then not blamed many times
+    #: over for one press). The actor's stay accumulating.
+    traces: str = "accumulating"
+    #: What the actor's softmax is linear in: "value" (the thesis: the
+    #: critic's value, tiled), "state" (the state features, the textbook
+    #: actor-critic) or "both".
+    actor_input: str = "value"
+
+    def __post_init__(self) -> None:
+        check_learner_settings(self)
+        if self.traces not in ("accumulating", "replacing"):
+            raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
+        if self.actor_input not in ACTOR_INPUTS:
+            raise ValueError(f"actor_input must be one of {', '.join(ACTOR_INPUTS)}, got {self.actor_input!r}")
+
+
+class ActorCriticAgent:
+    kind = "actor-critic"
+
+    def __init__(self, n_features: int, n_actions: int, config: ActorCriticConfig | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.config = c = config or ActorCriticConfig()
+        self.n_features = n_features
+        self.n_actions = n_actions
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.critic = TracedWeights(n_features, 1, c.gamma * c.lam, replacing=c.traces == "replacing")
+        self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
+        self._sees_value = c.actor_input != "state"
+        self._sees_state = c.actor_input != "value"
+        value_size = self.value_features.size if self._sees_value else 0
+        self.theta = np.zeros((n_actions, value_size + (n_features if self._sees_state else 0)))
+        self.theta_trace = np.zeros_like(self.theta)
+        self._at: np.ndarray | None = None  # where the last state's critic weights are
+        self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.last = StepValues()
+
+    def policy(self, value: float, mask, x: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(available actions, their probabilities, the actor's active
+        features); ``x``, the state's features, if the actor sees them."""
+        actions = available_actions(mask)
+        if actions[-1] >= self.n_actions:
+            raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
+        if not self._sees_state:
+            psi = self.value_features(value)
+        elif not self._sees_value:
+            psi = x
+        else:
+            psi = np.concatenate([self.value_features(value), self.value_features.size + x])
+        prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
+        prefs -= prefs.max()
+        p = np.exp(prefs)
+        p /= p.sum()
+        return actions, p, psi
+
+    def _act(self, x: np.ndarray, at: np.ndarray, v: float, mask) -> int:
+        actions, p, psi = self.policy(v, mask, x)
+        i = int(np.searchsorted(np.cumsum(p), self.rng.random() * p.sum(), side="right"))
+        i = min(i, actions.size - 1)
+        # ∇θ log π(A|S) = ψ(S) ⊗ (1[b = A] − π(b|S)) over the available b
+        coeff = -p
+        coeff[i] += 1.0
+        self._grad = (actions, psi, coeff)
+        self._at = at
+        self.last.value = v
+        return int(actions[i])
+
+    def start(self, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        at = self.critic.positions(x)
+        self.last = StepValues()
+        return self._act(x, at, self.critic.value(at), mask)
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        at = self.critic.positions(x)
+        self._learn(reward + self.config.gamma * self.critic.value(at))
+        # the actor sees v(S') after the critic's update, as in Algorithm 5
+        return self._act(x, at, self.critic.value(at), mask)
+
+    def end(self, reward: float) -> None:
+        self._learn(reward)
+        self._forget()
+
+    def truncate(self, reward: float, x: np.ndarray, mask) -> None:
+        """The step limit cut the episode off in S', which is not terminal:
+        learn from r + γv(S') as a step does, then forget the traces."""
+        self.step(reward, x, mask)
+        self._forget()
+
+    def _forget(self) -> None:
+        self.critic.clear_traces()
+        self.theta_trace[:] = 0.0
+        self._at = None
+        self.last.value = 0.0
+
+    def _learn(self, target: float) -> None:
+        if self._at is None:
+            raise RuntimeError("step() or end() called before start()")
+        c = self.config
+        delta = self.critic.td_update(self._at, target, c.alpha_v / self.critic.norm(self._at))
+        actions, psi, coeff = self._grad
+        self.theta_trace *= c.gamma * c.lam
+        self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]
+        self.theta += (c.alpha_pi / psi.size * delta) * self.theta_trace
+        self.last.td_error = float(delta)

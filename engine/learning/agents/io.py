@@ -1,0 +1,155 @@
+"""Saving and loading learners: one ``.npz`` holding the weights and a JSON
+metadata entry (what the agent is, its settings and sizes).
+
+Loading goes into an agent built the same way, so a file made for another
+feature or action count is refused with both sizes named.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from engine import __version__
+from engine.learning.agents.sarsa import SarsaAgent
+
+FORMAT = "facevalue-agent/1"
+
+
+def _metadata(learner, part: str, extra: dict | None) -> dict:
+    return {
+        "format": FORMAT,
+        "version": __version__,
+        "part": part,
+        "kind": learner.kind,
+        "n_features": learner.critic.n_features if part == "critic" else learner.n_features,
+        "n_actions": learner.n_actions,
+        "config": dataclasses.asdict(learner.config),
+        **(extra or {}),
+    }
+
+
+def _write(path, arrays: dict, meta: dict) -> Path:
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # weights learned from a face are the person's data too: owner-only
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # also when the file was already there
+    with os.fdopen(fd, "wb") as f:
+        np.savez(f, metadata=np.array(json.dumps(meta)), **arrays)
+    return path
+
+
+def read_metadata(path) -> tuple[dict, dict]:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["metadata"]))
+            arrays = {k: data[k] for k in data.files if k != "metadata"}
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such agent file") from None
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        # numpy's own message would suggest loading it with pickles allowed
+        what = {EOFError: "is empty, ", zipfile.BadZipFile: "is a truncated or damaged archive, "}.get(type(error), "")
+        raise ValueError(f"{path}: {what}not a facevalue agent file (expected the .npz archive facevalue "
+                         "saves an agent or critic in)") from None
+    if meta.get("format") != FORMAT:
+        raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+    return meta, arrays
+
+
+def _a(word: str) -> str:
+    return ("an " if word[:1] in "aeio" else "a ") + word
+
+
+def _saved_with(meta: dict) -> str:
+    """How the app's session that saved the file was started, as options,
+    so a size mismatch says what to run with ("" for files without it)."""
+    if "grips" not in meta:
+        return ""
+    objects = "--infinite" if meta.get("objects") is None else f"--objects {meta['objects']}"
+    return (f"; it was saved by {meta.get('agent', 'an agent')} with --grips {meta['grips']} {objects} "
+            f"--variant {meta.get('variant', 'tuned')}: start with those")
+
+
+def _check(path, meta: dict, learner, part: str) -> None:
+    if meta["part"] != part and not (part == "critic" and meta["kind"] == "actor-critic"):
+        raise ValueError(f"{path}: holds {_a(meta['part'])} ({meta['kind']}), expected {_a(part)}")
+    n_features, whose = (learner.critic.n_features, "this agent's critic") if part == "critic" else \
+        (learner.n_features, "this agent")
+    if meta["n_features"] != n_features:
+        raise ValueError(f"{path}: made for {meta['n_features']} features, {whose} has {n_features}{_saved_with(meta)}")
+    if part != "critic" and meta["n_actions"] != learner.n_actions:
+        raise ValueError(f"{path}: made for {meta['n_actions']} actions, this agent has {learner.n_actions}"
+                         f"{_saved_with(meta)}")
+
+
+_BASIS = "basis_"  # prefix of the face features' per-user state in a file
+
+
+def _face_state(face) -> dict:
+    return {} if face is None else {_BASIS + k: v for k, v in face.state().items()}
+
+
+def _load_face_state(path, arrays: dict, face) -> None:
+    """Weights learned on a user's expression basis need that basis."""
+    if face is None or not face.state():
+        return
+    state = {k[len(_BASIS):]: v for k, v in arrays.items() if k.startswith(_BASIS)}
+    if not state:
+        raise ValueError(f"{path}: holds no expression basis, and this agent's face features need one "
+                         "(it was saved by an older facevalue or without its face features)")
+    face.set_state(state)
+
+
+def save_agent(path, learner, extra: dict | None = None, face=None) -> Path:
+    """The whole learner: weights (and the actor's), settings and sizes, and
+    ``face``'s per-user state (``FaceFeatures``) when it has one."""
+    if isinstance(learner, SarsaAgent):
+        arrays = {"w": learner.w.weights}
+        if hasattr(learner, "critic"):  # a Sarsa with a critic beside it keeps that too
+            arrays["critic"] = learner.critic.weights
+    else:
+        arrays = {"critic": learner.critic.weights, "theta": learner.theta}
+    return _write(path, arrays | _face_state(face), _metadata(learner, "agent", extra))
+
+
+def load_agent(path, learner, face=None) -> dict:
+    meta, arrays = read_metadata(path)
+    _check(path, meta, learner, "agent")
+    if meta["kind"] != learner.kind:
+        raise ValueError(f"{path}: holds {_a(meta['kind'])} agent, this one is {_a(learner.kind)}{_saved_with(meta)}")
+    if isinstance(learner, SarsaAgent):
+        learner.w.set_weights(arrays["w"])
+        if hasattr(learner, "critic") and "critic" in arrays:
+            learner.critic.set_weights(arrays["critic"])
+    else:
+        learner.critic.set_weights(arrays["critic"])
+        if arrays["theta"].shape != learner.theta.shape:
+            raise ValueError(f"{path}: actor is {arrays['theta'].shape}, this one is {learner.theta.shape}")
+        learner.theta[:] = arrays["theta"]
+        learner.theta_trace[:] = 0.0
+    _load_face_state(path, arrays, face)
+    return meta
+
+
+def save_critic(path, learner, extra: dict | None = None, face=None) -> Path:
+    """The critic alone (of an actor-critic, or of a ``SarsaWithCritic``):
+    the user's value function, which carries to other tasks (with the face
+    features' per-user state it was learned on)."""
+    return _write(path, {"critic": learner.critic.weights} | _face_state(face), _metadata(learner, "critic", extra))
+
+
+def load_critic(path, learner, face=None) -> dict:
+    meta, arrays = read_metadata(path)
+    _check(path, meta, learner, "critic")
+    learner.critic.set_weights(arrays["critic"])
+    _load_face_state(path, arrays, face)
+    return meta

@@ -1,0 +1,218 @@
+"""The step loop: the one place that knows the order of a step.
+
+Every 0.3 s (the app's timer) or as fast as it can (the pilot runner), one
+``tick``: read the face and whether the button was pressed since the last
+tick, give the press to the task (−1 for the transition the user just saw,
+and only ``down`` from then on), let the agent learn and choose, act, record,
+and show the user the result.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.learning.agents import Agent
+from engine.world.task import CountingConfig, TaskConfig
+from engine.world.users import SimulatedUser, View
+
+
+@dataclass
+class Step:
+    """What one tick produced: what the app draws and the record keeps."""
+
+    time: float
+    episode: int
+    #: Steps taken in this episode, this one included.
+    step: int
+    object: int
+    grip: int
+    position: int
+    action: int
+    action_name: str
+    #: The actions the agent could choose from (the mask it saw).
+    available: list[int]
+    #: The reward the learner received this tick (the press, for the last action).
+    reward: float
+    pressed: bool
+    value: float
+    td_error: float
+    landmarks: np.ndarray | None
+    face_present: bool
+    terminated: bool
+    truncated: bool
+
+
+@dataclass
+class Episode:
+    """One finished episode, for the tables and plots."""
+
+    episode: int
+    object: int
+    steps: int
+    presses: int
+    #: Trips towards the object with the wrong grip that the agent turned back
+    #: from before any press: the face told it before the button did.
+    turned_back_before_press: int
+    #: Trips towards the object with the wrong grip, all told.
+    wrong_trips: int
+    truncated: bool
+
+
+@dataclass
+class _Trip:
+    wrong: bool = False
+    pressed: bool = False
+
+
+class Session:
+    """A run of ``episodes`` episodes of one agent with one user.
+
+    ``user`` is a simulated user or ``None`` (a person: ``tick`` is given the
+    face from the camera and the key presses). ``preference`` says which grip
+    the user wants for an object; with a simulated user it is the user's own.
+    ``on_step`` and ``on_episode`` see every result (the recorder, the UI).
+    """
+
+    def __init__(
+        self,
+        task: TaskConfig | CountingConfig,
+        agent: Agent,
+        user: SimulatedUser | None = None,
+        *,
+        episodes: int = 15,
+        seed: int = 0,
+        preference: Callable[[int], int] | None = None,
+        on_step: Callable[[Step], None] | None = None,
+        on_episode: Callable[[Episode], None] | None = None,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        if preference is None:
+            if user is None:
+                raise ValueError("a session without a simulated user needs the person's preference")
+
+            choices = task.answers if isinstance(task, CountingConfig) else task.grips
+
+            def preference(obj: int) -> int:
+                return user.preferred_grip(obj, choices)
+
+        self.task = task
+        self.agent = agent
+        self.user = user
+        self.episodes = episodes
+        self.env = task.make_env(preference)
+        self.on_step = on_step
+        self.on_episode = on_episode
+        self.clock = clock
+        self._seed = seed
+        self._obs, self._info = None, None
+        self._start_of_episode = True
+        self._episode_done = True
+        self._trip = _Trip()
+        self._turned_back = 0
+        self._wrong_trips = 0
+        self.history: list[Episode] = []
+        self.last: Step | None = None
+
+    @property
+    def finished(self) -> bool:
+        return len(self.history) >= self.episodes
+
+    def _new_episode(self) -> None:
+        seed = self._seed if self.env.episode < 0 else None
+        self._obs, self._info = self.env.reset(seed=seed)
+        self._start_of_episode = True
+        self._episode_done = False
+        self._trip = _Trip()
+        self._turned_back = 0
+        self._wrong_trips = 0
+        if self.user is not None:
+            self.user.new_episode()
+            self.user.observe(self._view(None, self.env.grip))
+
+    def _view(self, move: str | None, previous_grip: int, grasped: bool = False) -> View:
+        env = self.env
+        counting = isinstance(self.task, CountingConfig)
+        return View(object=env.object, grip=env.grip, position=env.position, last_move=move,
+                    previous_grip=previous_grip, locked=env.locked, grasped=grasped,
+                    grips=self.task.answers if counting else self.task.grips,
+                    track_length=self.task.track_length, task="count" if counting else "grip")
+
+    def tick(self, face=None, pressed: bool = False) -> Step:
+        """One step. ``face``: landmarks from the camera (``None``: the simulated
+        user's, or no face); ``pressed``: the person's key since the last tick,
+        on top of the simulated user's button."""
+        if self.finished:
+            raise RuntimeError(f"the session has finished its {self.episodes} episodes")
+        if self._episode_done:
+            self._new_episode()
+        env, agent = self.env, self.agent
+        if self.user is not None:
+            user_face, user_pressed = self.user.react()
+            face = user_face if face is None else face
+            pressed = pressed or user_pressed
+        reward = 0.0
+        if pressed:
+            reward = env.press()
+            if self._trip.wrong:
+                self._trip.pressed = True
+        mask = env.action_mask()
+        x = agent.features(self._obs, face, reward)
+        if self._start_of_episode:
+            # a press before the first action judges nothing this episode did
+            action = agent.start(x, mask)
+            self._start_of_episode = False
+        else:
+            action = agent.step(reward, x, mask)
+        value, td_error = agent.last.value, agent.last.td_error
+        previous_grip, was_at_station = env.grip, env.position == 0
+        self._obs, task_reward, terminated, truncated, self._info = env.step(action)
+        self._follow_trip(action, was_at_station)
+        if terminated:
+            agent.end(task_reward)
+        elif truncated:  # not an end of the task: the agent learns from where it stopped
+            agent.truncate(task_reward, agent.features(self._obs, face), env.action_mask())
+        if self.user is not None:
+            self.user.observe(self._view(self.task.move_name(action), previous_grip, terminated))
+        step = Step(
+            time=self.clock(), episode=env.episode, step=env.steps, object=env.object, grip=env.grip,
+            position=env.position, action=action, action_name=self.task.action_name(action),
+            available=np.flatnonzero(mask).tolist(), reward=reward, pressed=bool(pressed),
+            value=float(value), td_error=float(td_error),
+            landmarks=None if face is None else np.asarray(face, dtype=float),
+            face_present=bool(agent.face_present), terminated=terminated, truncated=truncated,
+        )
+        self.last = step
+        if self.on_step:
+            self.on_step(step)
+        if terminated or truncated:
+            self._episode_done = True
+            done = Episode(episode=env.episode, object=env.object, steps=env.steps, presses=env.presses,
+                           turned_back_before_press=self._turned_back, wrong_trips=self._wrong_trips,
+                           truncated=truncated)
+            self.history.append(done)
+            if self.on_episode:
+                self.on_episode(done)
+        return step
+
+    def _follow_trip(self, action: int, was_at_station: bool) -> None:
+        env = self.env
+        if isinstance(self.task, CountingConfig):
+            return  # no trips to turn back from
+        if was_at_station and env.position == 1:
+            self._trip = _Trip(wrong=env.grip != env.preferred_grip())
+            self._wrong_trips += self._trip.wrong
+        elif action == self.task.down and self._trip.wrong and not self._trip.pressed and not env.locked:
+            self._turned_back += 1
+            self._trip.wrong = False
+        if env.position == 0:
+            self._trip = _Trip()
+
+    def run(self) -> list[Episode]:
+        """Headless: tick until every episode is done (the pilot runner)."""
+        while not self.finished:
+            self.tick()
+        return self.history

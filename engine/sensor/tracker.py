@@ -1,0 +1,330 @@
+"""Face landmarks: MediaPipe's FaceLandmarker, mapped to the iBUG 68 points.
+
+``Landmarker`` turns one image into 68 pixel points (or ``None``: no face is
+a normal result). ``FaceTracker`` joins it to a ``Camera`` for the app.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from engine.sensor.camera import Camera, CameraConfig, CameraStatus, quiet_stderr
+from engine.landmarks import N_LANDMARKS
+
+#: MediaPipe face-mesh index for each iBUG/dlib point, in iBUG order: jaw
+#: 0-16, brows 17-26, nose 27-35, eyes 36-47, outer lips 48-59, inner lips
+#: 60-67. Source: the table in issue 4, chosen among public tables (which
+#: disagree on about 22 points: jaw, brow ends, nose bridge, inner lip) by
+#: comparison with dlib's 68-point predictor on a real photo. It uses only
+#: points 0-467, so the iris placeholders of the offline build never matter.
+IBUG_FROM_MESH: tuple[int, ...] = (
+    127, 234, 93, 58, 172, 136, 149, 148, 152, 377, 378, 365, 397, 288, 323, 454, 356,  # jaw
+    70, 63, 105, 66, 107,  # brow, image left
+    336, 296, 334, 293, 300,  # brow, image right
+    168, 197, 5, 4,  # nose bridge
+    75, 97, 2, 326, 305,  # lower nose
+    33, 160, 158, 133, 153, 144,  # eye, image left
+    362, 385, 387, 263, 373, 380,  # eye, image right
+    61, 39, 37, 0, 267, 269, 291, 321, 314, 17, 84, 91,  # outer lips
+    78, 82, 13, 312, 308, 317, 14, 87,  # inner lips
+)
+assert len(IBUG_FROM_MESH) == N_LANDMARKS and max(IBUG_FROM_MESH) < 468
+
+
+class FaceStatus(str, enum.Enum):
+    """What a ``FaceFrame`` says about the sensor, for the UI to show."""
+
+    TRACKING = "tracking"  # a face, points valid
+    NO_FACE = "no-face"  # frames arrive, no face in them
+    NO_CAMERA = "no-camera"  # the source cannot be opened (absent, busy)
+    RECONNECTING = "reconnecting"  # frames stopped; reopening with back-off
+    ENDED = "ended"  # a video file ended (loop=False), or the tracker closed
+    OPENING = "opening"  # no frame yet
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """FaceLandmarker settings (MediaPipe's defaults) and the bundle to use."""
+
+    min_detection_confidence: float = 0.5
+    min_presence_confidence: float = 0.5
+    min_tracking_confidence: float = 0.5
+    #: A ``.task`` bundle; ``None`` means the installed one (installed on
+    #: first use if there is none).
+    model_path: str | None = None
+
+
+@dataclass(frozen=True)
+class FaceFrame:
+    """One result. ``points`` is (68, 2) float pixel coordinates (x right, y
+    down) in iBUG order, or ``None`` when ``present`` is False. Times are
+    ``time.monotonic()`` seconds: when the frame was grabbed and when its
+    landmarks were ready. ``index`` is the camera's frame counter (-1 when
+    there was no frame); ``detail`` is a line for the UI."""
+
+    points: np.ndarray | None
+    captured_at: float
+    detected_at: float
+    present: bool
+    status: FaceStatus
+    index: int = -1
+    detail: str = ""
+
+
+def mesh_to_ibug(mesh: np.ndarray) -> np.ndarray:
+    """(478 or 468, k) mesh points -> (68, k) iBUG points."""
+    return mesh[list(IBUG_FROM_MESH)]
+
+
+def resolve_model(model_path: str | None = None, progress: bool = False) -> str:
+    """The bundle to load: the given one (checked) or the installed one."""
+    from engine.sensor import models
+
+    if model_path is not None:
+        models.check_bundle(Path(model_path))
+        return str(model_path)
+    return models.ensure_bundle(progress=progress).path
+
+
+class Landmarker:
+    """FaceLandmarker in VIDEO mode on one face.
+
+    Give frames in time order: ``detect`` turns ``captured_at`` (seconds) into
+    strictly increasing millisecond timestamps as VIDEO mode requires. Use
+    one instance from one thread, and ``close()`` it (or use ``with``):
+    MediaPipe's own finaliser prints an exception when left to run at exit.
+    """
+
+    def __init__(self, config: TrackerConfig | None = None, progress: bool = False) -> None:
+        from mediapipe.tasks.python import BaseOptions, vision
+
+        from engine.sensor.camera import load_cv2
+
+        self._cv2 = load_cv2()
+        self.config = c = config or TrackerConfig()
+        self.model_path = resolve_model(c.model_path, progress=progress)
+        options = vision.FaceLandmarkerOptions(
+            base_options=BaseOptions(model_asset_path=self.model_path),
+            running_mode=vision.RunningMode.VIDEO,
+            num_faces=1,
+            min_face_detection_confidence=c.min_detection_confidence,
+            min_face_presence_confidence=c.min_presence_confidence,
+            min_tracking_confidence=c.min_tracking_confidence,
+        )
+        # Creation prints TFLite and glog lines to fd 2; keep them off the terminal.
+        try:
+            with quiet_stderr():
+                self._landmarker = vision.FaceLandmarker.create_from_options(options)
+        except (RuntimeError, ValueError) as error:
+            from engine.sensor.models import ModelError
+
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ModelError(f"MediaPipe cannot load {self.model_path!r}: {reason}") from None
+        self._t0: float | None = None
+        self._last_ms = -1
+
+    def timestamp_ms(self, captured_at: float) -> int:
+        """Milliseconds since the first frame, forced strictly increasing."""
+        if self._t0 is None:
+            self._t0 = captured_at
+        ms = max(int(round((captured_at - self._t0) * 1000.0)), self._last_ms + 1)
+        self._last_ms = ms
+        return ms
+
+    def detect(self, image: np.ndarray, captured_at: float | None = None, bgr: bool = True) -> np.ndarray | None:
+        """(68, 2) pixel points of the face in ``image`` (H×W×3 uint8), or
+        ``None`` when there is none. ``captured_at`` is the frame's time in
+        seconds on the source's clock (``Frame.media_time``): MediaPipe
+        smooths points over time, so it must advance as the video does."""
+        import mediapipe as mp
+
+        if self._landmarker is None:
+            raise RuntimeError("Landmarker is closed")
+        image = np.asarray(image)
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise ValueError(f"image has shape {image.shape} and dtype {image.dtype}: expected H×W×3 uint8")
+        # cvtColor: a strided numpy flip costs 30 times as much (1.1 ms a frame).
+        rgb = self._cv2.cvtColor(image, self._cv2.COLOR_BGR2RGB) if bgr else np.ascontiguousarray(image)
+        frame = mp.Image(image_format=mp.ImageFormat.SRGB, data=rgb)
+        ms = self.timestamp_ms(time.monotonic() if captured_at is None else captured_at)
+        result = self._landmarker.detect_for_video(frame, ms)
+        if not result.face_landmarks:
+            return None
+        mesh = result.face_landmarks[0]
+        h, w = image.shape[:2]
+        # Only the 68 mapped points: converting all 478 costs more than the mapping.
+        return np.array([(mesh[i].x * w, mesh[i].y * h) for i in IBUG_FROM_MESH], dtype=np.float64)
+
+    def close(self) -> None:
+        if self._landmarker is not None:
+            with quiet_stderr():
+                self._landmarker.close()
+            self._landmarker = None
+
+    def __enter__(self) -> "Landmarker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+_CAMERA_TO_FACE = {
+    CameraStatus.OPENING: FaceStatus.OPENING,
+    CameraStatus.NO_CAMERA: FaceStatus.NO_CAMERA,
+    CameraStatus.RECONNECTING: FaceStatus.RECONNECTING,
+    CameraStatus.ENDED: FaceStatus.ENDED,
+    CameraStatus.CLOSED: FaceStatus.ENDED,
+    CameraStatus.RUNNING: FaceStatus.NO_FACE,
+}
+
+
+class FaceTracker:
+    """The sensor for the app: a camera and a landmarker, read in one thread.
+
+    ::
+
+        tracker = FaceTracker()            # settings: TrackerConfig, CameraConfig
+        tracker.open(0)                    # device index, video file or image folder
+        while running:                     # in a worker thread
+            face = tracker.read()          # -> FaceFrame, within about `timeout` s
+            ...                            # face.points is (68, 2) or None; face.status
+        tracker.close()
+
+    ``open`` raises ``CameraError`` for a source that can never work (a
+    missing file) and ``ModelError`` when no model can be installed; every
+    other fault (no camera, unplugged, file ended) is a ``FaceFrame.status``.
+    ``read`` never raises for those: without a frame it returns a
+    ``FaceFrame`` with ``present=False``, ``index=-1`` and the camera's
+    status. The landmarker is made by, and belongs to, the thread that calls
+    ``open``: call ``read`` from that thread (the app's worker) only.
+    """
+
+    def __init__(self, config: TrackerConfig | None = None, camera_config: CameraConfig | None = None) -> None:
+        self.config = config or TrackerConfig()
+        self.camera_config = camera_config or CameraConfig()
+        self.camera: Camera | None = None
+        self._landmarker: Landmarker | None = None
+        self._owner: int | None = None
+        self._lock = threading.Lock()
+
+    def open(self, camera: int | str | Path, progress: bool = False, opener=None) -> "FaceTracker":
+        self.close()
+        model_path = resolve_model(self.config.model_path, progress=progress)
+        kwargs = {} if opener is None else {"opener": opener}
+        camera_ = Camera(camera, self.camera_config, **kwargs)  # a bad path raises before the model loads
+        landmarker = Landmarker(dataclasses.replace(self.config, model_path=model_path))
+        try:
+            camera_.start()
+        except BaseException:
+            landmarker.close()
+            raise
+        with self._lock:
+            self._landmarker, self._owner = landmarker, threading.get_ident()
+        self.camera = camera_
+        return self
+
+    def read(self, timeout: float = 1.0) -> FaceFrame:
+        self._own_landmarker()  # raises when called from a thread that does not own it
+        camera = self.camera
+        if camera is None:
+            now = time.monotonic()
+            return FaceFrame(None, now, now, False, FaceStatus.ENDED, detail="tracker not open")
+        frame = camera.read(timeout=timeout)
+        if frame is None:
+            now = time.monotonic()
+            return FaceFrame(None, now, now, False, _CAMERA_TO_FACE[camera.status], detail=camera.detail)
+        with self._lock:
+            landmarker = self._own_landmarker()
+            if landmarker is None:  # closed meanwhile
+                now = time.monotonic()
+                return FaceFrame(None, frame.captured_at, now, False, FaceStatus.ENDED, frame.index, "tracker closed")
+            points = landmarker.detect(frame.image, frame.media_time)
+        detected_at = time.monotonic()
+        if points is None:
+            return FaceFrame(None, frame.captured_at, detected_at, False, FaceStatus.NO_FACE, frame.index, "no face in view")
+        return FaceFrame(points, frame.captured_at, detected_at, True, FaceStatus.TRACKING, frame.index, "tracking")
+
+    def _own_landmarker(self) -> Landmarker | None:
+        me = threading.get_ident()
+        if self._landmarker is not None and self._owner != me:
+            raise RuntimeError(f"FaceTracker.read() called from thread {me}: it belongs to thread {self._owner}, which opened it")
+        return self._landmarker
+
+    def close(self) -> None:
+        camera, self.camera = self.camera, None
+        if camera is not None:
+            camera.stop()
+        with self._lock:
+            if self._landmarker is not None:
+                self._landmarker.close()
+            self._landmarker, self._owner = None, None
+
+    def __enter__(self) -> "FaceTracker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class FileResult:
+    """One frame of ``landmarks_in_file``."""
+
+    frame: int
+    points: np.ndarray | None
+    detect_ms: float
+    image: np.ndarray
+
+
+def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, progress: bool = False):
+    """Yields a ``FileResult`` for an image, or for every frame of a video
+    (read through the camera thread, in order, none dropped)."""
+    from engine.sensor.camera import IMAGE_SUFFIXES, CameraConfig, CameraError, probe_file
+
+    expected = "an image or a video file"
+    source = Path(path)
+    if not source.exists():
+        raise CameraError(f"{str(path)!r} does not exist: expected {expected}")
+    if not source.is_file():
+        raise CameraError(f"{str(path)!r} is not a file: expected {expected}")
+    if source.suffix.lower() not in IMAGE_SUFFIXES:
+        probe_file(source, expected=expected)
+    with Landmarker(config, progress=progress) as landmarker:
+        if source.suffix.lower() in IMAGE_SUFFIXES:
+            import cv2
+
+            image = cv2.imread(str(source), cv2.IMREAD_COLOR)
+            if image is None:
+                raise CameraError(f"cannot read image {str(source)!r}: OpenCV could not decode it")
+            start = time.perf_counter()
+            points = landmarker.detect(image, 0.0)
+            yield FileResult(0, points, (time.perf_counter() - start) * 1000, image)
+            return
+        with Camera(source, CameraConfig(realtime=False, loop=False)) as camera:
+            while (frame := camera.read(timeout=30)) is not None:
+                start = time.perf_counter()
+                points = landmarker.detect(frame.image, frame.media_time)
+                yield FileResult(frame.position, points, (time.perf_counter() - start) * 1000, frame.image)
+
+
+def draw_points(image: np.ndarray, points: np.ndarray | None) -> np.ndarray:
+    """A copy of ``image`` with the 68 points drawn (green dots, numbered
+    every fifth), for ``facevalue landmarks --draw``."""
+    import cv2
+
+    out = image.copy()
+    if points is None:
+        return out
+    radius = max(1, round(min(out.shape[:2]) / 300))
+    for i, (x, y) in enumerate(np.round(points).astype(int)):
+        cv2.circle(out, (int(x), int(y)), radius, (0, 255, 0), -1, cv2.LINE_AA)
+        if i % 5 == 0:
+            cv2.putText(out, str(i), (int(x) + 2, int(y) - 2), cv2.FONT_HERSHEY_PLAIN, 0.6, (0, 200, 255), 1, cv2.LINE_AA)
+    return out

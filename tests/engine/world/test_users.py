@@ -1,0 +1,143 @@
+import numpy as np
+import pytest
+
+from engine.learning.features import normalise
+from engine.landmarks import interocular
+from engine.world.users import POPULATIONS, STYLES, make_population, make_user
+from engine.world.users.user import SimulatedUser, UserConfig, View
+
+
+def view(grip, pref_right=None, position=0, move="grip", obj=0, grips=4, previous=None):
+    return View(object=obj, grip=grip, position=position, last_move=move,
+                previous_grip=grip if previous is None else previous, locked=False, grasped=False,
+                grips=grips, track_length=10)
+
+
+def cue_sequence(user, grips, steps=6):
+    """Faces while the user watches the agent hold each grip at the station."""
+    faces = []
+    for g in grips:
+        for _ in range(steps):
+            user.observe(view(g))
+            faces.append(user.react()[0])
+    return np.array(faces)
+
+
+def test_a_user_is_reproducible_from_population_index_and_seed():
+    a, b = make_user("default", 3, 7), make_user("default", 3, 7)
+    assert a.config == b.config and np.array_equal(a.neutral, b.neutral)
+    assert np.array_equal(cue_sequence(a, [0, 1, 2]), cue_sequence(b, [0, 1, 2]))
+    c = make_user("default", 4, 7)
+    assert c.config != a.config and not np.array_equal(c.neutral, a.neutral)
+
+
+def test_faces_are_68_points_in_image_pixels():
+    user = make_user("default", 0, 0)
+    faces = cue_sequence(user, [0, 1])
+    assert faces.shape[1:] == (68, 2)
+    assert (faces[..., 0] > 0).all() and (faces[..., 0] < 640).all()
+    assert (faces[..., 1] > 0).all() and (faces[..., 1] < 480).all()
+    assert 40 < interocular(faces[0]) < 90  # a 640×480 webcam's face
+
+
+def test_population_spans_every_cue_style_and_nuisance():
+    users = make_population("default", 40, 0)
+    styles = {(tuple(u.config.pleased), tuple(u.config.annoyed)) for u in users}
+    assert len(styles) == len(STYLES)
+    assert {u.config.face_delay for u in users} == {1, 2, 3}
+    assert min(u.config.amplitude for u in users) < 0.04  # some subtle users
+    assert all(u.config.landmark_noise_px > 0 and u.config.head_roll > 0 for u in users)
+    assert set(POPULATIONS) >= {"default", "clean"}
+
+
+def test_preferences_are_hidden_per_object_and_stable_in_any_order():
+    user = make_user("default", 0, 0)
+    forward = [user.preferred_grip(o, 4) for o in range(50)]
+    other = make_user("default", 0, 0)
+    backward = [other.preferred_grip(o, 4) for o in reversed(range(50))][::-1]
+    assert forward == backward and len(set(forward)) == 4  # every grip wanted for some object
+
+
+@pytest.mark.parametrize("delay", [0, 2])
+def test_the_face_reacts_after_its_delay(delay):
+    config = UserConfig(face_delay=delay, onset=1.0)
+    user = SimulatedUser(config, 1)
+    right = user.preferred_grip(0, 4)
+    wrong = (right + 1) % 4
+    faces = cue_sequence(user, [right, wrong], steps=5)
+    # pleased while the right grip is in view, annoyed `delay` steps after the wrong one appears
+    pleased, annoyed = faces[4], faces[9]
+    assert not np.allclose(pleased, annoyed)
+    assert np.allclose(faces[5 + delay - 1], pleased) and np.allclose(faces[5 + delay], annoyed)
+
+
+def test_cues_mean_different_things_for_different_users():
+    """Pleased-minus-annoyed movement differs in direction between styles."""
+    directions = []
+    for style in ("expressive", "brows-only", "tight-smile"):
+        pleased, annoyed = STYLES[style]
+        user = SimulatedUser(UserConfig(pleased=pleased, annoyed=annoyed, face_delay=0, onset=1.0), 5)
+        right = user.preferred_grip(0, 4)
+        faces = cue_sequence(user, [right, (right + 1) % 4], steps=3)
+        d = (normalise(faces[2]) - normalise(faces[5])).ravel()
+        directions.append(d / np.linalg.norm(d))
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert abs(directions[i] @ directions[j]) < 0.8
+
+
+def test_press_comes_after_the_press_delay_for_a_wrong_trip():
+    config = UserConfig(press_delay=2, press_chance=1.0, cancel_on_correction=0.0)
+    user = SimulatedUser(config, 2)
+    wrong = (user.preferred_grip(0, 4) + 1) % 4
+    presses = []
+    for position in range(1, 5):
+        user.observe(view(wrong, position=position, move="up"))
+        presses.append(user.react()[1])
+    assert presses.index(True) == 2  # the first wrong step, two steps late
+    assert sum(presses) == 1  # what it saw before pressing is spent: one press, not one a step
+
+
+def test_a_user_holds_a_press_when_the_agent_turns_back_first():
+    config = UserConfig(press_delay=2, press_chance=1.0, cancel_on_correction=1.0)
+    user = SimulatedUser(config, 2)
+    wrong = (user.preferred_grip(0, 4) + 1) % 4
+    moves = [(1, "up"), (0, "down"), (0, "grip")]
+    presses = []
+    for position, move in moves:
+        user.observe(view(wrong, position=position, move=move))
+        presses.append(user.react()[1])
+    assert presses == [False, False, False]
+
+
+def test_a_user_pardons_one_step_back_but_not_a_shuffle():
+    # with the right grip, each step back is "corrected" by the next step up:
+    # a person lets the first go and presses the second
+    config = UserConfig(press_delay=1, press_chance=1.0, cancel_on_correction=1.0, track_patience=99)
+    user = SimulatedUser(config, 2)
+    right = user.preferred_grip(0, 4)
+    presses = []
+    for position, move in [(1, "up"), (0, "down"), (1, "up"), (0, "down"), (1, "up"), (2, "up")]:
+        user.observe(view(right, position=position, move=move))
+        presses.append(user.react()[1])
+    assert presses == [False, False, False, False, True, False]
+
+
+def test_no_press_for_a_good_trip():
+    user = SimulatedUser(UserConfig(press_chance=1.0), 3)
+    right = user.preferred_grip(0, 4)
+    presses = []
+    for position in range(1, 11):
+        user.observe(view(right, position=position, move="up"))
+        presses.append(user.react()[1])
+    assert not any(presses)
+
+
+def test_cues_fade_with_habituation():
+    config = UserConfig(habituation_steps=50, habituation_floor=0.3, face_delay=0, onset=1.0)
+    user = SimulatedUser(config, 4)
+    wrong = (user.preferred_grip(0, 4) + 1) % 4
+    faces = cue_sequence(user, [wrong], steps=200)
+    rest = user.neutral * config.face_px + np.asarray(config.centre)
+    early, late = np.abs(faces[1] - rest).max(), np.abs(faces[-1] - rest).max()
+    assert late < 0.5 * early
