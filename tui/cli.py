@@ -313,17 +313,9 @@ def _int_list(text: str) -> tuple[int, ...]:
     return values
 
 
-#: engine.experiments.pilot.EXPERIMENTS, named here so that --help does not load the engine.
-PILOT_EXPERIMENTS = {
-    "grid": "Experiment 1, 2/4/8 objects x 2/4/8 grips, Sarsa",
-    "infinite": "Experiment 2, a new object every episode, 2/4/8 grips, Sarsa",
-    "actor-critic": "chapter 6, the infinite setting with the actor-critic",
-    "transfer": "chapter 6, a face critic learned with 4 grips handed to a fresh agent with 2 or 8 grips "
-                "or in the Clever Hans task, against one from scratch",
-}
-
-
 def _add_pilot(sub: argparse._SubParsersAction) -> None:
+    from engine.experiments.catalog import EXPERIMENTS
+
     pilot = sub.add_parser(
         "pilot",
         help="scripted experiments with simulated users",
@@ -331,10 +323,10 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
         "agent and the task-feature agent (and the oracle, a calibration that is told whether its "
         "grip is right) each work with the same simulated users, compared by a paired two-tailed "
         "t-test. Deterministic from --seed whatever the number of workers. "
-        + "; ".join(f"{name}: {what}" for name, what in PILOT_EXPERIMENTS.items()) + ".",
+        + "; ".join(f"{name}: {e.summary}" for name, e in EXPERIMENTS.items()) + ".",
     )
-    pilot.add_argument("experiment", metavar="EXPERIMENT", choices=list(PILOT_EXPERIMENTS),
-                       help=f"one of {', '.join(PILOT_EXPERIMENTS)}")
+    pilot.add_argument("experiment", metavar="EXPERIMENT", choices=list(EXPERIMENTS),
+                       help=f"one of {', '.join(EXPERIMENTS)}")
     pilot.add_argument("--users", type=int, default=20, help="simulated users, the same for every agent (default 20)")
     pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
     pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
@@ -362,7 +354,10 @@ def _pilot(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from engine.experiments.pilot import PilotConfig, make_executor, run_pilot, write_outputs
+    from engine.errors import ConfigError
+    from engine.experiments.executors import make_executor
+    from engine.experiments.outputs import write_outputs
+    from engine.experiments.pilot import PilotConfig, run_pilot
     from tui.pilot_view import progress_bar
 
     try:
@@ -373,12 +368,10 @@ def _pilot(args: argparse.Namespace) -> int:
             max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
         )
         executor = make_executor(args.workers)
+    except ConfigError as error:  # the engine's field is this command's option
+        raise CommandError(f"--{error.field.replace('_', '-')}{str(error)[len(error.field):]}") from None
     except ValueError as error:
-        message = str(error)
-        field = message.split(" ", 1)[0].rstrip(":")
-        if field in ("users", "episodes", "seed", "grips", "objects", "max_steps", "workers"):  # the engine names its fields
-            message = f"--{field.replace('_', '-')}{message[len(field):]}"
-        raise CommandError(message) from None
+        raise CommandError(str(error)) from None
     if args.out:  # before the run, not after minutes of it
         out_dir = Path(args.out)
         if out_dir.exists() and not out_dir.is_dir():
@@ -454,7 +447,7 @@ def _report(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from engine.experiments.pilot import read_results
+    from engine.experiments.results import read_results
     from engine.run.record import find_sessions, read_session
     from tui.pilot_view import episode_table, report_plot, report_table, session_summary
 

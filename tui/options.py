@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.learning.agents import AGENT_NAMES, VARIANTS, Agent, make_agent, variant
+from engine.learning.agents import AGENT_NAMES, Agent, make_agent
+from engine.learning.variants import VARIANTS, variant
 from engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")

@@ -100,7 +100,7 @@ def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: in
     import os
     import platform
 
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
 
     results = {}
     # the thesis' agents, and the tuned face agent the app runs by default

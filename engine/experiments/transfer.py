@@ -78,3 +78,30 @@ def run_transfer(which: str, task, config: AgentConfig, population: str, user: i
     session = Session(task, agent, make_user(population, user, seed), episodes=episodes, seed=test_seed,
                       on_step=on_step, on_episode=on_episode)
     return session.run()
+
+
+def transfer_job(job) -> JobResult:  # noqa: F821 (imported below)
+    """``transfer``'s two agents: ``transferred``, a fresh face agent
+    (``transfer_agent(job.variant)``) given the critic learned with user
+    ``job.user`` in the source setting; ``fresh``, the same agent with a
+    critic from scratch. Both meet the same user and the same task seed;
+    only the test session is returned (and recorded)."""
+    import time
+
+    from engine.experiments.jobs import JobResult
+    from engine.run.builder import open_record
+
+    start = time.process_time()
+    task = job.setting.task_config(job.max_steps)
+    spec = job.user_spec()
+    recorder = open_record(task, spec, spec.make(), job.header(source_task=job.source_seed()), job.record_dir,
+                           job.record_name)
+    try:
+        episodes = run_transfer(job.agent, task, job.config, job.population, job.user, job.seed, job.episodes,
+                                np.random.default_rng(job.agent_seed()), train_seed=job.source_seed(),
+                                test_seed=job.env_seed(), agent_name=transfer_agent(job.variant),
+                                on_step=recorder and recorder.write_step, on_episode=recorder and recorder.write_episode)
+    finally:
+        if recorder is not None:
+            recorder.close()
+    return JobResult.of(episodes, start, recorder and recorder.path)

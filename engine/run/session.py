@@ -160,7 +160,8 @@ class Session:
             if self._trip.wrong:
                 self._trip.pressed = True
         mask = env.action_mask()
-        x = agent.features(self._obs, face, reward)
+        percept = agent.perceive(self._obs, face, reward, self._info)
+        x = percept.x
         if self._start_of_episode:
             # a press before the first action judges nothing this episode did
             action = agent.start(x, mask)
@@ -174,7 +175,7 @@ class Session:
         if terminated:
             agent.end(task_reward)
         elif truncated:  # not an end of the task: the agent learns from where it stopped
-            agent.truncate(task_reward, agent.features(self._obs, face), env.action_mask())
+            agent.truncate(task_reward, agent.perceive(self._obs, face, 0.0, self._info).x, env.action_mask())
         if self.user is not None:
             self.user.observe(self._view(self.task.move_name(action), previous_grip, terminated))
         step = Step(
@@ -183,7 +184,7 @@ class Session:
             available=np.flatnonzero(mask).tolist(), reward=reward, pressed=bool(pressed),
             value=float(value), td_error=float(td_error),
             landmarks=None if face is None else np.asarray(face, dtype=float),
-            face_present=bool(agent.face_present), terminated=terminated, truncated=truncated,
+            face_present=bool(percept.face_present), terminated=terminated, truncated=truncated,
         )
         self.last = step
         if self.on_step:

@@ -166,6 +166,8 @@ class GripSelectionEnv(_TaskEnv):
             "presses": self.presses,
             "grasped": grasped,
             "unavailable_action": False,
+            # privileged: what the oracle agent is told (the observation hides the user's grip)
+            "grip_is_right": self.grip == self.preferred_grip(),
         }
 
     # --- Gymnasium API ----------------------------------------------------

@@ -36,14 +36,16 @@ class ScriptedAgent:
     def __init__(self, task) -> None:
         from engine.learning.agents.base import StepValues
 
-        self.task, self.learner, self.face_present = task, None, True
+        self.task, self.learner = task, None
         self._values = StepValues
         self.last = StepValues()
         self._try, self._value, self._obs = 0, 0.0, None
 
-    def features(self, obs, landmarks, *more):
-        self._obs, self.face_present = obs, landmarks is not None
-        return obs
+    def perceive(self, obs, landmarks, *more):
+        from engine.learning.agents import Percept
+
+        self._obs = obs
+        return Percept(obs, face_present=landmarks is not None)
 
     def _choose(self, mask) -> int:
         t = self.task

@@ -10,8 +10,7 @@ import sys
 
 import pytest
 
-from engine.experiments.pilot import EXPERIMENTS
-from tui.cli import PILOT_EXPERIMENTS
+from engine.experiments.catalog import EXPERIMENTS
 
 
 def run_cli(*args, cwd=None):
@@ -177,7 +176,11 @@ def test_an_empty_or_truncated_agent_file_is_one_line(flag, tmp_path):
 
 
 def test_the_command_line_knows_every_experiment():
-    assert list(PILOT_EXPERIMENTS) == list(EXPERIMENTS)
+    result = run_cli("pilot", "--help", cwd=".")
+    assert result.returncode == 0
+    help_text = " ".join(result.stdout.split())
+    for name, exp in EXPERIMENTS.items():
+        assert f"{name}: {' '.join(exp.summary.split())}" in help_text
 
 
 @pytest.mark.parametrize("args, message", [

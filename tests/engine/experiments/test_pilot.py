@@ -9,27 +9,19 @@ import json
 import math
 import os
 import stat
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from engine.experiments.pilot import (
-    EXPERIMENTS,
-    Job,
-    JobResult,
-    PilotConfig,
-    PoolExecutor,
-    SerialExecutor,
-    Setting,
-    make_executor,
-    mean_std,
-    paired_t_test,
-    plan,
-    run_pilot,
-    summarise_agent,
-    write_outputs,
-)
+from engine.experiments.catalog import EXPERIMENTS, Setting
+from engine.experiments.executors import PoolExecutor, SerialExecutor, make_executor
+from engine.experiments.jobs import Job, JobResult
+from engine.experiments.outputs import write_outputs
+from engine.experiments.pilot import PilotConfig, plan, run_pilot
+from engine.experiments.results import summarise_agent
+from engine.experiments.statistics import mean_std, paired_t_test
 from engine.run.record import read_session
 
 # --- statistics ---------------------------------------------------------------
@@ -79,7 +71,7 @@ def test_summarise_agent_per_user_lists_and_last_five():
                   turned_back_before_press=[0, 2, 1, 0, 0, 0, 0], wrong_trips=[4, 3, 1, 0, 0, 0, 0],
                   truncated=[True] + [False] * 6),
     ]
-    s = summarise_agent(runs, 11)
+    s = asdict(summarise_agent(runs, 11))
     assert s["total_steps"] == [106, 606] and s["presses"] == [5, 12]
     assert s["steps_per_episode"][1] == [500, 40, 22, 11, 11, 11, 11]
     assert s["turned_back_before_press"] == [1, 3] and s["wrong_trips"] == [3, 8] and s["truncated"] == [0, 1]
@@ -101,7 +93,7 @@ def test_plan_covers_every_setting_agent_and_user():
     assert {j.setting.objects for j in plan(PilotConfig("infinite", users=1))} == {None}
     assert {j.agent for j in plan(PilotConfig("actor-critic", users=1))} == {"face-ac", "task-ac", "oracle"}
     # each agent gets its own kind's settings of the variant
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
 
     for job in plan(PilotConfig("infinite", users=1, grips=(2,))):
         assert job.config == variant("tuned", job.agent)
@@ -175,9 +167,7 @@ def test_results_schema(tiny_serial):
                 "episodes", "pair", "calibration", "user_models"):
         assert key in r, key
     assert r["variant"] == "tuned" and r["seed"] == 3 and r["population"] == "default"
-    from dataclasses import asdict
-
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
 
     assert set(r["agent_configs"]) == {"face-sarsa", "task-sarsa", "oracle"}
     for agent, config in r["agent_configs"].items():

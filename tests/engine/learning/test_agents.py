@@ -261,7 +261,7 @@ def test_save_and_load_roundtrip(tmp_path):
 
 
 def test_a_saved_tuned_face_agent_carries_its_expression_basis(tmp_path):
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
     from engine.world.users import make_user
 
     task = TaskConfig(grips=4, objects=None)
@@ -352,7 +352,7 @@ def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
 
 
 def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and_objects(tmp_path):
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
     from engine.landmarks import template_face
 
     small = make_agent("face-sarsa", TaskConfig(grips=4, objects=4), np.random.default_rng(0),
@@ -374,7 +374,7 @@ def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and
 
 
 def test_a_saved_face_sarsa_keeps_the_critic_beside_it(tmp_path):
-    from engine.learning.agents import variant
+    from engine.learning.variants import variant
 
     task = TaskConfig(grips=4, objects=4)
     agent = make_agent("face-sarsa", task, np.random.default_rng(0), variant("tuned", "face-sarsa"))

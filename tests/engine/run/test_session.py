@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from engine.learning.agents import make_agent, variant
+from engine.learning.agents import make_agent
+from engine.learning.variants import variant
 from engine.learning.agents.io import save_critic
 from engine.run.session import Session
 from engine.world.task import CleverHansEnv, CountingConfig, TaskConfig
@@ -20,10 +21,11 @@ class ScriptedAgent:
 
         self.actions = list(actions)
         self.last = StepValues()
-        self.face_present = False
 
-    def features(self, obs, landmarks, reward=0.0):
-        return np.array([0])
+    def perceive(self, obs, landmarks, reward=0.0, info=None):
+        from engine.learning.agents import Percept
+
+        return Percept(np.array([0]), face_present=False)
 
     def start(self, x, mask):
         return self.actions.pop(0)

@@ -1,0 +1,141 @@
+"""The experiments: which settings, which agents, and how a job of each runs.
+
+An *experiment* is a list of *settings* (a task: grips × objects); in each
+setting every agent of the experiment's *pair* (compared blind: the user
+model never knows which runs) and its calibration agents (the ``oracle``,
+never in the t-test) run one session with each of the same simulated users.
+
+Cheap to import (no numpy): the command line lists the experiments from here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from engine.names import ORACLE
+
+GRIP_TASK = "grip-selection"
+CLEVER_HANS = "clever-hans"
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One task configuration of an experiment."""
+
+    experiment: str
+    #: Grips of the grip-selection task (``None`` for the Clever Hans task).
+    grips: int | None
+    #: ``None``: the infinite setting (a new object every episode).
+    objects: int | None
+    #: ``grip-selection`` or ``clever-hans`` (transfer's second task).
+    task: str = GRIP_TASK
+
+    @property
+    def name(self) -> str:
+        if self.task == CLEVER_HANS:
+            return CLEVER_HANS
+        objects = "infinite" if self.objects is None else f"objects-{self.objects}"
+        return f"{objects}-grips-{self.grips}"
+
+    def task_config(self, max_steps: int = 500):
+        from engine.world.task import CountingConfig, TaskConfig
+
+        if self.task == CLEVER_HANS:
+            return CountingConfig(max_steps=max_steps)
+        return TaskConfig(grips=self.grips, objects=self.objects, max_steps=max_steps)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    description: str
+    #: The two agents the t-test compares, (a, b): statistic is of a − b.
+    pair: tuple[str, str]
+    objects: tuple[int | None, ...]
+    grips: tuple[int, ...] = (2, 4, 8)
+    #: Agents reported beside the pair, not compared by the t-test.
+    calibration: tuple[str, ...] = (ORACLE,)
+    #: Settings of other tasks, after the grip settings.
+    other_tasks: tuple[str, ...] = ()
+    #: One line for ``facevalue pilot --help``.
+    summary: str = ""
+
+    @property
+    def agents(self) -> tuple[str, ...]:
+        return self.pair + self.calibration
+
+    def settings(self, grips: Sequence[int] | None = None,
+                 objects: Sequence[int | None] | None = None) -> list[Setting]:
+        grips = tuple(grips) if grips else self.grips
+        objects = tuple(objects) if objects else self.objects
+        return [Setting(self.name, g, o) for o in objects for g in grips] + [
+            Setting(self.name, None, None, task) for task in self.other_tasks]
+
+    def learner_name(self, agent: str, variant_name: str) -> str:
+        """The named agent (``engine.names.AGENT_NAMES``) that ``agent`` runs."""
+        return agent
+
+    def agent_config(self, variant_name: str, agent: str, changes: Sequence[str] = ()):
+        """The variant's settings for ``agent``, with ``changes`` (``KEY=VALUE``,
+        for the face agents)."""
+        from engine.learning.variants import set_option, variant
+
+        agent = self.learner_name(agent, variant_name)
+        config = variant(variant_name, agent)
+        if agent.startswith("face"):
+            for change in changes:
+                key, _, value = change.partition("=")
+                config = set_option(config, key.strip(), value.strip())
+        return config
+
+    def run_job(self, job):
+        """One session of ``job`` (in whichever process the executor chose)."""
+        from engine.experiments.jobs import session_job
+
+        return session_job(job)
+
+
+@dataclass(frozen=True)
+class TransferExperiment(Experiment):
+    """Chapter 6's transfer (``engine.experiments.transfer``): its two agents,
+    ``transferred`` and ``fresh``, are both the variant's transfer agent."""
+
+    def learner_name(self, agent: str, variant_name: str) -> str:
+        from engine.experiments.transfer import transfer_agent
+
+        return transfer_agent(variant_name)
+
+    def run_job(self, job):
+        from engine.experiments.transfer import transfer_job
+
+        return transfer_job(job)
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment("grid", "Experiment 1 (§5.3): 2, 4, 8 objects × 2, 4, 8 grips, Sarsa(λ)",
+                   ("face-sarsa", "task-sarsa"), objects=(2, 4, 8),
+                   summary="Experiment 1, 2/4/8 objects x 2/4/8 grips, Sarsa"),
+        Experiment("infinite", "Experiment 2 (§5.4): a new object every episode, Sarsa(λ)",
+                   ("face-sarsa", "task-sarsa"), objects=(None,),
+                   summary="Experiment 2, a new object every episode, 2/4/8 grips, Sarsa"),
+        Experiment("actor-critic", "Chapter 6: the infinite setting with the actor-critic",
+                   ("face-ac", "task-ac"), objects=(None,),
+                   summary="chapter 6, the infinite setting with the actor-critic"),
+        TransferExperiment(
+            "transfer", "Chapter 6's transfer: a face critic learned with the user (infinite objects, "
+            "4 grips, as many episodes), handed to a fresh agent with 2 or 8 grips or in the Clever Hans "
+            "task, against a critic learned from scratch (thesis: the actor-critic's; tuned: shaping Sarsa)",
+            ("transferred", "fresh"), objects=(None,), grips=(2, 8), calibration=(), other_tasks=(CLEVER_HANS,),
+            summary="chapter 6, a face critic learned with 4 grips handed to a fresh agent with 2 or 8 grips "
+                    "or in the Clever Hans task, against one from scratch"),
+    )
+}
+
+
+def experiment(name: str) -> Experiment:
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}: expected one of {', '.join(EXPERIMENTS)}")
+    return EXPERIMENTS[name]

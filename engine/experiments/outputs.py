@@ -1,0 +1,154 @@
+"""A pilot's outputs: ``results.json``, one CSV per setting (a row per
+agent, user and episode) and PNG figures (matplotlib, imported only there),
+all from the results' JSON form (``engine.experiments.results``). Nothing
+here draws on a terminal: ``tui.pilot_view`` does that."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from engine.experiments.catalog import CLEVER_HANS, GRIP_TASK
+
+CSV_FIELDS = ("experiment", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",
+              "presses", "turned_back_before_press", "wrong_trips", "truncated")
+
+
+def _episode_rows(setting: dict) -> Iterator[dict]:
+    for agent, data in setting["agents"].items():
+        for user, steps in enumerate(data["steps_per_episode"]):
+            cumulative = np.cumsum(steps)
+            for episode, n in enumerate(steps):
+                yield {
+                    "experiment": setting["experiment"], "setting": setting["name"],
+                    "grips": "" if setting["grips"] is None else setting["grips"],
+                    "objects": "" if setting["objects"] is None else setting["objects"], "agent": agent,
+                    "user": user, "episode": episode, "steps": n, "cumulative_steps": int(cumulative[episode]),
+                    "presses": data["presses_per_episode"][user][episode],
+                    "turned_back_before_press": data["turned_back_per_episode"][user][episode],
+                    "wrong_trips": data["wrong_trips_per_episode"][user][episode],
+                    "truncated": int(data["truncated_per_episode"][user][episode]),
+                }
+
+
+def setting_file(setting: dict, kind: str) -> str:
+    """``EXPERIMENT-SETTING.csv`` / ``.png``."""
+    return f"{setting['experiment']}-{setting['name']}.{kind}"
+
+
+def output_names(results: dict) -> set[str]:
+    """The files ``write_outputs`` writes for ``results`` (with figures)."""
+    names = {"results.json", f"{results['experiment']}.png"}
+    for setting in results["settings"]:
+        names |= {setting_file(setting, kind) for kind in ("csv", "png")}
+    return names
+
+
+def write_outputs(results: dict, out: Path | str, figures: bool = True) -> list[Path]:
+    """``results.json``, ``EXPERIMENT-SETTING.csv`` (one row per agent, user
+    and episode) and, with ``figures``, PNGs of cumulative steps. Returns the
+    paths written. The files of an earlier run in ``out`` that this one does
+    not rewrite are removed, so that the folder holds one run, not a mix;
+    nothing else there is touched."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    path = out / "results.json"
+    try:
+        earlier = output_names(json.loads(path.read_text(encoding="utf-8")))
+    except (OSError, ValueError, KeyError, TypeError):
+        earlier = set()  # no earlier run, or not one of ours: leave everything
+    path.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+    written.append(path)
+    for setting in results["settings"]:
+        path = out / setting_file(setting, "csv")
+        with path.open("w", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(_episode_rows(setting))
+        written.append(path)
+    if figures:
+        written.extend(write_figures(results, out))
+    for name in earlier - {p.name for p in written}:
+        (out / name).unlink(missing_ok=True)
+    return written
+
+
+def write_figures(results: dict, out: Path) -> list[Path]:
+    """One PNG per setting and one of the whole experiment: mean cumulative
+    steps over users per episode (± one standard deviation), with the perfect
+    agent's 11 a step (the thesis' Figures 5.3–5.5 and 6.1)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    settings = results["settings"]
+    written = []
+
+    def draw(ax, setting, legend=True):
+        episodes = np.arange(1, setting["episodes"] + 1)
+        for agent, data in setting["agents"].items():
+            mean = np.array(data["cumulative_steps"]["mean"])
+            style = {"linestyle": ":", "linewidth": 1.2} if agent in results["calibration"] else {"linewidth": 1.8}
+            line, = ax.plot(episodes, mean, marker="o", markersize=3, label=agent, **style)
+            std = data["cumulative_steps"]["std"]
+            if std is not None and agent not in results["calibration"]:
+                std = np.array([np.nan if s is None else s for s in std])
+                # steps are never below 0, whatever the spread
+                ax.fill_between(episodes, np.maximum(mean - std, 0), mean + std, alpha=0.15, color=line.get_color())
+        ax.plot(episodes, episodes * setting["perfect_steps_per_episode"], color="black", linewidth=1,
+                linestyle="--", label="perfect")
+        p = setting["t_test"]["p_value"]
+        ax.set_title(setting_title(setting) + ("" if p is None else f" (p = {p:.2g})"), fontsize=9)
+        ax.set_xlabel("episode")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_ylabel("cumulative steps (mean over users)")
+        ax.grid(alpha=0.3)
+        if legend:
+            ax.legend(fontsize=7)
+
+    for setting in settings:
+        fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
+        draw(ax, setting)
+        fig.tight_layout()
+        path = out / setting_file(setting, "png")
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    rows, cols = grid_shape(settings)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), dpi=110, squeeze=False)
+    for k, setting in enumerate(settings):
+        draw(axes[k // cols][k % cols], setting, legend=k == 0)
+    for k in range(len(settings), rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    fig.suptitle(f"{results['experiment']}: {results['users']} users, {results['population']} population, "
+                 f"{results['variant']} agents")
+    fig.tight_layout()
+    path = out / f"{results['experiment']}.png"
+    fig.savefig(path)
+    plt.close(fig)
+    written.append(path)
+    return written
+
+
+def setting_title(setting: dict) -> str:
+    if setting.get("task", GRIP_TASK) == CLEVER_HANS:
+        return f"Clever Hans ({setting.get('answers', '?')} answers)"
+    objects = "new object each episode" if setting["objects"] is None else f"{setting['objects']} objects"
+    return f"{setting['grips']} grips, {objects}"
+
+
+def grid_shape(settings: list[dict]) -> tuple[int, int]:
+    """Rows (objects) × columns (grips) when the settings form that grid."""
+    grips = {s["grips"] for s in settings}
+    objects = {s["objects"] for s in settings}
+    if None not in grips and len(grips) * len(objects) == len(settings):
+        return len(objects), len(grips)
+    cols = min(3, len(settings))
+    return -(-len(settings) // cols), cols

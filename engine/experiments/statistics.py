@@ -1,0 +1,69 @@
+"""The statistics of a pilot: scipy's paired two-tailed t-test, and means
+and sample standard deviations, as JSON-safe dicts (NaN becomes null)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterable, Sequence
+from typing import TypedDict
+
+import numpy as np
+
+
+class MeanStd(TypedDict):
+    mean: float | None
+    #: Sample standard deviation (ddof 1); null with one value.
+    std: float | None
+
+
+class TTest(TypedDict, total=False):
+    #: What was compared: ``total_steps``, ``presses`` or ``first_five_steps``.
+    measure: str
+    #: The agents, a and b: the statistic is of a − b.
+    a: str
+    b: str
+    n: int
+    mean_difference: float | None
+    #: Null when the test is undefined (fewer than two pairs, or every difference the same).
+    statistic: float | None
+    p_value: float | None
+    #: Why the test is undefined, when it is.
+    note: str
+
+
+def _num(x) -> float | None:
+    """A JSON-safe float (NaN and infinities become null)."""
+    x = float(x)
+    return None if not math.isfinite(x) else x
+
+
+def mean_std(values: Iterable[float]) -> MeanStd:
+    """Mean and sample standard deviation (ddof 1; null with one value)."""
+    v = np.asarray(list(values), dtype=float)
+    return {"mean": _num(v.mean()) if v.size else None, "std": _num(v.std(ddof=1)) if v.size > 1 else None}
+
+
+def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_steps",
+                  names: tuple[str, str] = ("a", "b")) -> TTest:
+    """Paired two-tailed t-test (scipy.stats.ttest_rel) of a − b.
+
+    ``statistic`` and ``p_value`` are null when the test is undefined (fewer
+    than two pairs, or every difference the same: say both agents hit the
+    step limit in every episode; ``note`` says so)."""
+    from scipy import stats
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired t-test needs as many values in each group, got {a.size} and {b.size}")
+    diff = a - b
+    out = {"measure": measure, "a": names[0], "b": names[1], "n": int(a.size),
+           "mean_difference": _num(diff.mean()) if a.size else None, "statistic": None, "p_value": None}
+    if a.size >= 2 and np.ptp(diff) == 0:
+        out["note"] = f"every difference is {diff[0]:g}: the t-test is undefined"
+    elif a.size >= 2:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # zero variance: nan, reported as null
+            result = stats.ttest_rel(a, b)
+        out["statistic"], out["p_value"] = _num(result.statistic), _num(result.pvalue)
+    return out

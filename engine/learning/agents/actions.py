@@ -1,0 +1,45 @@
+"""Action-side wrappers: between the task's action mask and the learner's
+actions, in the order the agent lists them (masks inwards, actions out)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.learning.agents.perception import GripMemory
+
+
+class WaitForFace:
+    """At the station, after every grip change (and at the start of an
+    episode), only re-selecting the held grip for ``steps`` steps, so the
+    user's face has time to react (§5.2.3)."""
+
+    def __init__(self, steps: int, memory: GripMemory) -> None:
+        self.steps = steps
+        self.memory = memory
+
+    def mask(self, mask: np.ndarray) -> np.ndarray:
+        grip = self.memory.grip
+        if self.memory.since_change < self.steps and mask[grip]:
+            waiting = np.zeros_like(mask)
+            waiting[grip] = 1
+            return waiting
+        return mask
+
+    def action(self, action: int) -> int:
+        return action
+
+
+class RelativeGrips:
+    """Grip actions relative to the grip held: keep, next, the one after…
+    The task still receives grip_k."""
+
+    def __init__(self, grips: int, memory: GripMemory) -> None:
+        self.grips = grips
+        self.memory = memory
+
+    def mask(self, mask: np.ndarray) -> np.ndarray:
+        order = (self.memory.grip + np.arange(self.grips)) % self.grips
+        return np.concatenate([mask[order], mask[self.grips:]])
+
+    def action(self, action: int) -> int:
+        return (self.memory.grip + action) % self.grips if action < self.grips else action

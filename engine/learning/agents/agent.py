@@ -1,0 +1,119 @@
+"""A named agent: a learner, what it perceives, and its action wrappers.
+
+``perceive(obs, landmarks, reward, info)`` turns what the step loop has into
+a ``Percept`` (and updates the agent's memory of its own actions);
+``start``/``step`` take the task's mask and return a task action, in the
+RL-Glue shape of the learners underneath.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.learning.agents.actions import RelativeGrips, WaitForFace
+from engine.learning.agents.actor_critic import ActorCriticAgent
+from engine.learning.agents.base import StepValues
+from engine.learning.agents.config import AgentConfig
+from engine.learning.agents.perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
+                                               TaskPart)
+from engine.learning.agents.sarsa import SarsaAgent, SarsaWithCritic
+from engine.learning.features import FaceFeatures
+from engine.names import AGENT_NAMES, AGENTS, ORACLE
+
+
+class Agent:
+    def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=()) -> None:
+        self.name = name
+        self.learner = learner
+        self.perception = perception
+        self.memory = memory
+        #: Action wrappers (``engine.learning.agents.actions``), outermost first.
+        self.actions = tuple(actions)
+
+    @property
+    def face(self) -> FaceFeatures | None:
+        """The face features (``None`` for an agent without a face)."""
+        return self.perception.face
+
+    def perceive(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> Percept:
+        """``reward``: what this tick brought (a press), known before the
+        features are, so the agent's memory can include it."""
+        self.memory.see(int(obs[1]), reward)
+        return self.perception(obs, landmarks, info, self.memory)
+
+    def features(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> np.ndarray:
+        """``perceive``'s features alone (for loops that need no more)."""
+        return self.perceive(obs, landmarks, reward, info).x
+
+    def _to_learner(self, mask) -> np.ndarray:
+        mask = np.asarray(mask)
+        for wrapper in self.actions:
+            mask = wrapper.mask(mask)
+        return mask
+
+    def _to_task(self, action: int) -> int:
+        for wrapper in reversed(self.actions):
+            action = wrapper.action(action)
+        return action
+
+    def start(self, x, mask) -> int:
+        return self._to_task(self.learner.start(x, self._to_learner(mask)))
+
+    def step(self, reward: float, x, mask) -> int:
+        return self._to_task(self.learner.step(reward, x, self._to_learner(mask)))
+
+    def end(self, reward: float) -> None:
+        self.learner.end(reward)
+        self.memory.end_episode()
+
+    def truncate(self, reward: float, x, mask) -> None:
+        """The step limit ended the episode in the state ``x``, not the task."""
+        self.learner.truncate(reward, x, self._to_learner(mask))
+        self.memory.end_episode()
+
+    @property
+    def last(self) -> StepValues:
+        return self.learner.last
+
+
+def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | None = None) -> Agent:
+    """The agent called ``name`` (``engine.names.AGENTS``, or the ``oracle``)
+    for ``task``, drawing from ``rng``."""
+    config = config or AgentConfig()
+    memory = GripMemory()
+    if name == ORACLE:
+        learner = SarsaAgent(4 * task.grips, task.n_actions, config.sarsa, rng)
+        return Agent(name, learner, Perception(OraclePart(task.grips)), memory)
+    if name not in AGENTS:
+        raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
+    kind = AGENTS[name]
+    parts = []
+    if kind.sees == "face":
+        parts.append(FacePart(FaceFeatures(config.face)))
+    if kind.sees == "task" or config.task_features:
+        parts.append(TaskPart(task.grips, task.objects))
+    if config.history:
+        parts.append(HistoryPart(config.history))
+    perception = Perception(*parts)
+    dense = perception.dense
+    if kind.learns == "sarsa" and config.sarsa_critic != "none":
+        if dense:
+            raise ValueError(f"{name}: sarsa_critic={config.sarsa_critic} needs sparse face features, not "
+                             "face.tiling=linear (set sarsa_critic=none)")
+        # the critic leaves out the task's one-hots, so that it carries to other tasks
+        skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None
+        learner = SarsaWithCritic(perception.size, task.n_actions, config.sarsa, config.actor_critic, rng,
+                                  shaping=config.sarsa_critic == "shaping", skip=skip)
+    elif kind.learns == "sarsa":
+        learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, dense=dense)
+    elif dense:
+        raise ValueError(f"{name}: linear (dense) face features work with Sarsa only; "
+                         "use face.tiling=points, coordinates or pca")
+    else:
+        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
+    actions = []
+    if config.wait_steps:
+        actions.append(WaitForFace(config.wait_steps, memory))
+    if config.relative_grips:
+        actions.append(RelativeGrips(task.grips, memory))
+    return Agent(name, learner, perception, memory, actions)

@@ -1,0 +1,45 @@
+"""Everything that varies between agents of one kind, in one dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from engine.learning.agents.actor_critic import ActorCriticConfig
+from engine.learning.agents.sarsa import SarsaConfig
+from engine.learning.features import FaceFeatureConfig
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    sarsa: SarsaConfig = field(default_factory=SarsaConfig)
+    actor_critic: ActorCriticConfig = field(default_factory=ActorCriticConfig)
+    face: FaceFeatureConfig = field(default_factory=FaceFeatureConfig)
+    #: Grip actions relative to the grip held (keep, next, the one after…)
+    #: instead of absolute: "keep" is then an action the agent can learn to
+    #: take to wait for the user's face, and "next" a search that carries
+    #: from object to object. The task still receives grip_k.
+    relative_grips: bool = False
+    #: Add to the state a one-hot of (at the station or not) × (steps since
+    #: the grip last changed, capped here; 0 = no such features): the agent
+    #: can learn how long this user's face takes to react.
+    history: int = 0
+    #: A waiting rule: at the station, after every grip change (and at the
+    #: start of an episode), only re-selecting the held grip is allowed for
+    #: this many steps, so the user's face has time to react (§5.2.3: the
+    #: agent may repeat an action so the user can respond). 0: no rule.
+    wait_steps: int = 0
+    #: Face agents only: also see what the task agent sees (object and grip
+    #: one-hots). The thesis' face agent sees the face alone.
+    task_features: bool = False
+    #: Sarsa only (``SarsaWithCritic``): "beside", also learn a state-value
+    #: critic (with the actor-critic's critic settings); "shaping", and learn
+    #: from the reward shaped by it (how the tuned transfer hands a critic
+    #: over). "none": no critic.
+    sarsa_critic: str = "none"
+
+    def __post_init__(self) -> None:
+        if self.sarsa_critic not in ("none", "beside", "shaping"):
+            raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
+        for name in ("wait_steps", "history"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

@@ -1,0 +1,136 @@
+"""What an agent sees: feature parts side by side, one way.
+
+Each part has a ``size`` and is called with what the step loop has (the
+task's observation and ``info``, the landmarks) and the agent's memory of
+its own recent actions; it returns its active indices (a dense face part:
+its vector). ``Perception`` joins the parts and returns a ``Percept``: the
+learner's features and whether a face was seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.learning.features import FaceFeatures, TaskFeatures
+
+
+@dataclass(frozen=True)
+class Percept:
+    #: The learner's state: active indices, or a float vector (dense face features).
+    x: np.ndarray
+    #: Whether a usable face was in view (always true for an agent without a face).
+    face_present: bool = True
+
+
+class GripMemory:
+    """The agent's own recent history: the grip it holds, the steps since it
+    last changed, and whether the user pressed since then."""
+
+    def __init__(self) -> None:
+        self.grip = 0
+        self.since_change = 0
+        self.pressed_since_change = False
+        self._new_episode = True
+
+    def see(self, grip: int, reward: float) -> None:
+        """``reward``: what this tick brought (a press), known before the features are."""
+        if self._new_episode or grip != self.grip:
+            self.since_change = 0
+            self.pressed_since_change = False
+        else:
+            self.since_change += 1
+        self.pressed_since_change |= reward < 0
+        self._new_episode = False
+        self.grip = grip
+
+    def end_episode(self) -> None:
+        self._new_episode = True
+
+
+class FacePart:
+    """The face features (the thesis' face valuing)."""
+
+    def __init__(self, features: FaceFeatures) -> None:
+        self.features = features
+        self.size = features.size
+        self.dense = features.dense
+
+    def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
+        return self.features(landmarks)
+
+
+class TaskPart:
+    """What the reward-only agent sees: the object and the grip, one-hot."""
+
+    dense = False
+
+    def __init__(self, grips: int, objects: int | None) -> None:
+        self.features = TaskFeatures(grips, objects)
+        self.size = self.features.size
+
+    def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
+        return self.features(int(obs[0]), int(obs[1]))
+
+
+class HistoryPart:
+    """(at the station?) × (steps since the grip changed, 0..cap) × (pressed
+    since then?): one-hot. The last is the memory the task agent gets from
+    its object feature ("this grip was pressed"), but it carries to the next
+    object."""
+
+    dense = False
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self.size = 4 * (cap + 1)
+
+    def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
+        at_station, since, pressed = obs[2] == 0, memory.since_change, memory.pressed_since_change
+        return np.array([(2 * int(pressed) + int(at_station)) * (self.cap + 1) + min(since, self.cap)],
+                        dtype=np.int64)
+
+
+class OraclePart:
+    """The oracle's privileged sight, from the task's ``info``: whether its
+    grip is the user's, whether it is at the station and which grip it holds
+    (so re-selecting it can be learned to be a no-op). One feature of
+    4 × grips, no bias, nothing shared between states."""
+
+    dense = False
+
+    def __init__(self, grips: int) -> None:
+        self.grips = grips
+        self.size = 4 * grips
+
+    def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
+        return np.array([(2 * bool(info["grip_is_right"]) + (obs[2] == 0)) * self.grips + obs[1]])
+
+
+class Perception:
+    """Parts side by side, each in its own block; after a dense face part
+    the sparse parts become one-hot blocks of its vector."""
+
+    def __init__(self, *parts) -> None:
+        self.parts = parts
+        self.dense = parts[0].dense
+        self.size = int(sum(p.size for p in parts))
+        #: The face features (``None`` for an agent without a face): their
+        #: per-user state is saved and handed over with the weights.
+        self.face = next((p.features for p in parts if isinstance(p, FacePart)), None)
+        self._offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
+
+    def __call__(self, obs, landmarks, info, memory: GripMemory) -> Percept:
+        parts = self.parts
+        if len(parts) == 1:
+            x = parts[0](obs, landmarks, info, memory)
+        elif self.dense:
+            x = np.zeros(self.size)
+            x[: parts[0].size] = parts[0](obs, landmarks, info, memory)
+            for part, offset in zip(parts[1:], self._offsets[1:]):
+                x[part(obs, landmarks, info, memory) + offset] = 1.0
+        else:
+            x = np.concatenate([part(obs, landmarks, info, memory) + offset
+                                for part, offset in zip(parts, self._offsets)])
+        return Percept(x, True if self.face is None else self.face.last_face_present)

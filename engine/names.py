@@ -1,0 +1,35 @@
+"""The names the command line offers, each defined once, cheap to import
+(no numpy): ``--help`` and option checks read them without loading the engine."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class AgentKind:
+    #: "face": the user's face (the thesis' face valuing); "task": the
+    #: object and the grip (the baseline that learns from the presses alone).
+    sees: str
+    #: "sarsa" (Sarsa(λ), Algorithm 4) or "actor-critic" (Algorithm 5).
+    learns: str
+
+
+#: The four agents of the thesis' comparisons.
+AGENTS = {
+    "face-sarsa": AgentKind("face", "sarsa"),
+    "task-sarsa": AgentKind("task", "sarsa"),
+    "face-ac": AgentKind("face", "actor-critic"),
+    "task-ac": AgentKind("task", "actor-critic"),
+}
+AGENT_NAMES = tuple(AGENTS)
+#: Calibration only: tabular Sarsa told whether its grip is the user's; it
+#: shows what the user's press policy makes learnable.
+ORACLE = "oracle"
+#: ``facevalue run --agent blind``: one of ``AGENT_NAMES``, hidden until the end.
+BLIND = "blind"
+
+
+def sees_face(agent: str) -> bool:
+    """Whether the named agent sees the face (the oracle does not)."""
+    return agent in AGENTS and AGENTS[agent].sees == "face"
