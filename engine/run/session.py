@@ -94,10 +94,8 @@ class Session:
             if user is None:
                 raise ValueError("a session without a simulated user needs the person's preference")
 
-            choices = task.answers if isinstance(task, CountingConfig) else task.grips
-
             def preference(obj: int) -> int:
-                return user.preferred_grip(obj, choices)
+                return user.preferred_grip(obj, task.choices)
 
         self.task = task
         self.agent = agent
@@ -137,8 +135,7 @@ class Session:
         env = self.env
         counting = isinstance(self.task, CountingConfig)
         return View(object=env.object, grip=env.grip, position=env.position, last_move=move,
-                    previous_grip=previous_grip, locked=env.locked, grasped=grasped,
-                    grips=self.task.answers if counting else self.task.grips,
+                    previous_grip=previous_grip, locked=env.locked, grasped=grasped, grips=self.task.choices,
                     track_length=self.task.track_length, task="count" if counting else "grip")
 
     def tick(self, face=None, pressed: bool = False) -> Step:
@@ -200,8 +197,8 @@ class Session:
 
     def _follow_trip(self, action: int, was_at_station: bool) -> None:
         env = self.env
-        if isinstance(self.task, CountingConfig):
-            return  # no trips to turn back from
+        if not self.task.has_trips:
+            return
         if was_at_station and env.position == 1:
             self._trip = _Trip(wrong=env.grip != env.preferred_grip())
             self._wrong_trips += self._trip.wrong

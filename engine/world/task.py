@@ -30,6 +30,10 @@ import numpy as np
 INFINITE_OBJECT_SPACE = 2**31 - 1
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     grips: int = 4
@@ -40,6 +44,9 @@ class TaskConfig:
     #: Steps after which an episode is truncated. Generous: a learner that
     #: needs it has failed, and the results must show it.
     max_steps: int = 500
+
+    #: There are trips to the object, and a wrong one to turn back from.
+    has_trips = True
 
     def __post_init__(self) -> None:
         if self.grips < 1:
@@ -54,6 +61,17 @@ class TaskConfig:
     @property
     def infinite(self) -> bool:
         return self.objects is None
+
+    @property
+    def label(self) -> str:
+        """The setting, for people: "4 grips, a new object each episode"."""
+        objects = "a new object each episode" if self.infinite else _count(self.objects, "object")
+        return f"{_count(self.grips, 'grip')}, {objects}"
+
+    @property
+    def choices(self) -> int:
+        """How many answers a user can prefer: here, a grip for each object."""
+        return self.grips
 
     @property
     def n_actions(self) -> int:
@@ -261,6 +279,18 @@ class CountingConfig:
 
     n_actions = 3
     tap, wait, stop = 0, 1, 2
+    #: The agent never leaves its place: nothing to turn back from.
+    has_trips = False
+
+    @property
+    def label(self) -> str:
+        """The setting, for people: "Clever Hans, 5 answers"."""
+        return f"Clever Hans, {_count(self.answers, 'answer')}"
+
+    @property
+    def choices(self) -> int:
+        """How many answers a user can prefer: a number for each question."""
+        return self.answers
 
     @property
     def max_count(self) -> int:
