@@ -133,10 +133,9 @@ class Session:
 
     def _view(self, move: str | None, previous_grip: int, grasped: bool = False) -> View:
         env = self.env
-        counting = isinstance(self.task, CountingConfig)
         return View(object=env.object, grip=env.grip, position=env.position, last_move=move,
                     previous_grip=previous_grip, locked=env.locked, grasped=grasped, grips=self.task.choices,
-                    track_length=self.task.track_length, task="count" if counting else "grip")
+                    track_length=self.task.track_length, judge=self.task.judge)
 
     def tick(self, face=None, pressed: bool = False) -> Step:
         """One step. ``face``: landmarks from the camera (``None``: the simulated

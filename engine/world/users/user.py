@@ -7,7 +7,8 @@ and finger react to what it saw a few steps earlier (its reaction delay),
 and a camera's nuisances are on top: head motion, landmark noise, blinks,
 idle expressions, and cues that fade as the user habituates.
 
-Nothing here knows which agent is running.
+Nothing here knows which agent is running, nor which task: what the user
+makes of a step is the judgement of the task's judge (``View.judge``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from engine.world.task import CountingJudge, GripJudge, TaskConfig
 from engine.world.users.face import ACTION_UNITS, BLINK, head_pose, neutral_face
 
 
@@ -26,6 +28,7 @@ class View:
     """What a person watching the screen sees after a step."""
 
     object: int
+    #: The grip held; in the counting task, the count so far.
     grip: int
     position: int
     #: "grip", "up", "down", or None at the start of an episode.
@@ -34,11 +37,12 @@ class View:
     previous_grip: int
     locked: bool
     grasped: bool
+    #: How many answers the user can prefer (the task's ``choices``: grips,
+    #: or in the counting task the largest number the user may think of).
     grips: int
     track_length: int
-    #: "grip" (the grip-selection task) or "count" (Clever Hans: ``grip`` is
-    #: the count so far, ``grips`` the largest number the user may think of).
-    task: str = "grip"
+    #: How a user who wants this task done judges what it sees (the task's).
+    judge: GripJudge | CountingJudge = TaskConfig.judge
 
 
 @dataclass(frozen=True)
@@ -119,8 +123,10 @@ class SimulatedUser:
         self._scale = 1.0
         self._roll = 0.0
         self._steps = 0
-        self._station_steps = 0
-        self._track_steps = 0
+        #: Steps in a row at the station and away from it since the last
+        #: press: how long the user has waited, for the judge.
+        self.station_steps = 0
+        self.track_steps = 0
         self._recent = deque(maxlen=3)
         self._episode_steps = 0
         self._observed = 0  # views seen this episode
@@ -138,66 +144,9 @@ class SimulatedUser:
             grip = self._preferences[(obj, grips)] = int(np.random.default_rng(key).integers(grips))
         return grip
 
-    # --- what the user feels --------------------------------------------------
-
-    def _number(self, v: View) -> int:
-        return 1 + self.preferred_grip(v.object, v.grips)
-
-    def satisfaction(self, v: View) -> float:
-        """How the user feels about what it sees, in [−1, 1]."""
-        if v.task == "count":
-            # tense while the count climbs, relieved at the number, upset past it
-            if v.grasped:
-                return 1.0
-            if v.last_move == "stop":
-                return -0.8
-            n = self._number(v)
-            return -0.2 if v.grip < n else (0.8 if v.grip == n else -1.0)
-        right = v.grip == self.preferred_grip(v.object, v.grips)
-        if v.grasped:
-            return 1.0
-        if v.locked:
-            return -0.3
-        if v.position == 0:
-            return 0.6 if right else -0.6
-        if v.last_move == "up":
-            return 1.0 if right else -1.0
-        return -0.8 if right else 0.4  # moving away: bad with the right grip, good with a wrong one
-
-    def _mistake(self, v: View) -> bool:
-        """Would a person who wants the task done press at what it sees?"""
-        if v.locked or v.grasped:
-            return False
-        if v.task == "count":
-            # tapped past the number, stopped at the wrong one, or dawdling
-            return v.grip > self._number(v) or v.last_move == "stop" or \
-                self._station_steps > 4 * v.grips + self.config.station_patience
-        right = v.grip == self.preferred_grip(v.object, v.grips)
-        # heading for the object with the wrong grip, or away with the right one
-        if (not right and v.last_move == "up") or (right and v.last_move == "down"):
-            return True
-        if v.position > 0:
-            # shuffling on the track: more steps out than the position gained
-            # (with the wrong grip, any time out there past patience)
-            wasted = self._track_steps - (0 if not right else v.position)
-            return wasted > self.config.track_patience
-        # throwing away the right grip, or dithering at the station
-        threw_away = v.last_move == "grip" and v.previous_grip != v.grip and \
-            v.previous_grip == self.preferred_grip(v.object, v.grips)
-        return threw_away or self._station_steps > self.config.station_patience
-
-    def _corrected(self, seen: View, now: View) -> bool:
-        """Has the agent, since ``seen``, undone the mistake it showed there?"""
-        if now.task == "count":
-            return now.last_move == "stop" and now.grasped
-        right = self.preferred_grip(now.object, now.grips)
-        if seen.position > 0 or seen.last_move in ("up", "down"):
-            if seen.last_move == "down" and seen.grip == right:
-                return now.last_move == "up"  # moving on again
-            return now.last_move == "down" or now.position == 0  # turned back
-        if seen.previous_grip == right and seen.grip != right:
-            return now.grip == right  # took the right grip back
-        return now.position > 0  # stopped dithering
+    def wanted(self, v: View) -> int:
+        """What this user wants for what is in view: a grip, or a number (from 0)."""
+        return self.preferred_grip(v.object, v.grips)
 
     # --- the step interface ----------------------------------------------------
 
@@ -205,8 +154,8 @@ class SimulatedUser:
         if self._episode_steps:
             self._recent.append(self._episode_steps <= 16)
         self._episode_steps = 0
-        self._station_steps = 0
-        self._track_steps = 0
+        self.station_steps = 0
+        self.track_steps = 0
         self._views.clear()
         self._observed = 0
         self._last_press_view = -1
@@ -217,8 +166,8 @@ class SimulatedUser:
         self._views.append(view)
         self._observed += 1
         self._episode_steps += 1
-        self._station_steps = self._station_steps + 1 if view.position == 0 else 0
-        self._track_steps = self._track_steps + 1 if view.position > 0 else 0
+        self.station_steps = self.station_steps + 1 if view.position == 0 else 0
+        self.track_steps = self.track_steps + 1 if view.position > 0 else 0
 
     def _delayed(self, delay: int) -> View | None:
         """What the user saw ``delay`` steps ago (``None``: nothing yet)."""
@@ -233,6 +182,11 @@ class SimulatedUser:
         self._steps += 1
         return self._face(), self._press()
 
+    def _mistake(self, v: View) -> bool:
+        """Would a person who wants the task done press at what it sees? Not
+        at an agent already locked into going back, nor at a grasp."""
+        return not (v.locked or v.grasped) and v.judge.mistake(v, self)
+
     def _press(self) -> bool:
         c = self.config
         seen = self._delayed(c.press_delay)
@@ -240,7 +194,7 @@ class SimulatedUser:
         # one press per mistake: views from before the last press are spent
         if seen is None or self._delayed_index(c.press_delay) <= self._last_press_view or not self._mistake(seen):
             return False
-        if now is not None and self._pardoned < c.pardons and self._corrected(seen, now) \
+        if now is not None and self._pardoned < c.pardons and now.judge.corrected(seen, now, self) \
                 and self.rng.random() < c.cancel_on_correction:
             self._pardoned += 1
             return False
@@ -249,15 +203,15 @@ class SimulatedUser:
             return False
         self._last_press_view = self._observed - 1
         self._pardoned = 0
-        self._station_steps = 0
-        self._track_steps = 0
+        self.station_steps = 0
+        self.track_steps = 0
         return True
 
     def _face(self) -> np.ndarray:
         c, rng = self.config, self.rng
         seen = self._delayed(c.face_delay)
         # until the first thing seen this episode is due, the face stays as it was
-        target = self.satisfaction(seen) if seen is not None else self._expression
+        target = seen.judge.satisfaction(seen, self) if seen is not None else self._expression
         self._expression += c.onset * (target - self._expression)
         size = c.amplitude
         if c.habituation_steps > 0:
