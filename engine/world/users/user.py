@@ -31,7 +31,8 @@ class View:
     #: The grip held; in the counting task, the count so far.
     grip: int
     position: int
-    #: "grip", "up", "down", or None at the start of an episode.
+    #: The task's name for the move ("grip", "up", "down"; "tap", "wait",
+    #: "stop"), or None at the start of an episode.
     last_move: str | None
     #: The grip held before the last action (to see a grip being thrown away).
     previous_grip: int
