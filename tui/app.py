@@ -10,7 +10,6 @@ next step.
 
 from __future__ import annotations
 
-import secrets
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -26,9 +25,11 @@ from textual.screen import Screen
 from textual.widgets import Footer
 from textual.worker import get_current_worker
 
-from engine.run.session import Episode, Session, Step
+from engine.run.session import Episode, Step
 from engine.sensor import face_source as fs
-from tui.options import Parts, RunConfig, build_agent, header
+from engine.sensor.status import FaceStatus
+from tui.live_run import LiveRun, shown_path
+from tui.options import Parts, RunConfig, build_agent
 from tui.screens.help import HelpScreen
 from tui.screens.quit import QuitScreen
 from tui.screens.start import StartScreen
@@ -39,13 +40,8 @@ from tui.widgets.status_bar import StatusBar, StatusState
 from tui.widgets.task_view import TaskState, TaskView
 from tui.widgets.value_plot import ValuePlot
 
-_FACE_STATUS = {
-    fs.NO_FACE: ("no face in view", "yellow"),
-    fs.NO_CAMERA: ("no camera", "red"),
-    fs.OPENING: ("opening the camera…", "yellow"),
-    fs.RECONNECTING: ("camera lost: reconnecting", "red"),
-    fs.ENDED: ("the video ended", "yellow"),
-}
+#: How each face status is shown (its words are the status's own label).
+_FACE_STYLE = {FaceStatus.NO_CAMERA: "red", FaceStatus.RECONNECTING: "red"}
 
 
 class FaceUpdate(Message):
@@ -101,52 +97,29 @@ class FaceValueApp(App[int]):
         #: Build the plots' rows in a worker thread (False: on the event loop).
         self.threaded_plots = threaded_plots
         self.config = config
-        self.parts = parts or build_agent(config)
         self.task_config = config.task
+        self.live = LiveRun(config, parts or build_agent(config), face_source, record_name, clock)
         self.use_timer = timer
         self.show_start = show_start
-        self.record_name = record_name
-        self.clock = clock
         self.show_timing = show_timing
-        # who the user is: decided now for --user simulated or no camera,
-        # at the start for a webcam (its first readings may say there is none)
-        self.face_source: fs.FaceSource | None = None
-        self.fallback: str | None = None
-        if config.user == "webcam":
-            source = face_source or fs.open_face_source(config.camera)
-            if isinstance(source, fs.NoCamera):
-                self.fallback = source.detail
-            else:
-                self.face_source = source
-        elif face_source is not None:  # a simulated user, its face from a stand-in camera
-            self.face_source = face_source
-        self.session: Session | None = None
-        self.user = None
-        self.writer = None
-        self.record_path: Path | None = None
-        self.saved_path: Path | None = None
-        self.saved_critic: Path | None = None
-        self.saved_at_step = 0  # the agent in saved_path is the one after this many steps
         self.paused = True
-        self.unsaved = False
         self._said_too_small = False
-        self.total_steps = 0
-        self.pending_press = False
         self.reading: fs.FaceReading | None = None
-        self._preferences: dict[int, int] = {}
         self._timer = None
         self._last_face_draw = 0.0
         self._summary: SummaryScreen | None = None
-        #: For the bench: ``step_timer(started, displayed, tick_seconds,
-        #: cpu_seconds)`` after every screen update that follows a step
-        #: (perf_counter seconds; CPU seconds of the whole process).
-        self.step_timer: Callable[[float, float, float, float], None] | None = None
-        self._step_cpu = 0.0
-        self._step_started: float | None = None
-        self._step_displayed: float | None = None
-        self._tick_seconds = 0.0
         self._holding = False
         self._hold_timer = None
+
+    # what the run holds, under the names the widgets' code reads
+    parts = property(lambda self: self.live.parts)
+    session = property(lambda self: self.live.session)
+    user = property(lambda self: self.live.user)
+    fallback = property(lambda self: self.live.fallback)
+    face_source = property(lambda self: self.live.face_source)
+    total_steps = property(lambda self: self.live.total_steps)
+    unsaved = property(lambda self: self.live.unsaved)
+    pending_press = property(lambda self: self.live.pending_press)
 
     # --- layout --------------------------------------------------------------
 
@@ -166,42 +139,14 @@ class FaceValueApp(App[int]):
         yield StatusBar(id="status")
         yield Footer()
 
-    @property
-    def agent_label(self) -> str:
-        return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
-
     def _started_from(self) -> str:
         """What the agent was loaded with, for the start screen."""
         started = [f"{part} from {Path(getattr(self.config, f'load_{part}')).name}"
                    for part in ("agent", "critic") if part in self.parts.loaded]
         return f"\n       {', '.join(started)}" if started and not self.parts.blind else ""
 
-    @property
-    def task_label(self) -> str:
-        objects = "a new object each episode" if self.task_config.infinite else f"{self.task_config.objects} objects"
-        return f"{self.task_config.grips} grips, {objects}"
-
-    def user_label(self, short: bool = False) -> str:
-        if short:
-            if self.user is None and self.session is not None or (self.session is None and self.config.user == "webcam" and not self.fallback):
-                if self.face_source is None:
-                    return "you"
-                return "you, on camera" if isinstance(self.config.camera, int) else "you, on file"
-            return "simulated (no camera)" if self.fallback else "simulated user"
-        if self.session is not None:
-            if self.user is None:
-                return f"you, on {self.config.camera if isinstance(self.config.camera, str) else 'camera ' + str(self.config.camera)}"
-            if self.fallback:
-                return f"a simulated user: {self.fallback}"
-            return "a simulated user"
-        if self.config.user == "simulated":
-            return "a simulated user (--user simulated)"
-        if self.fallback:
-            return f"a simulated user: {self.fallback}"
-        return f"you, on {self.face_source.describe}"
-
     def on_mount(self) -> None:
-        self.query_one("#task-box").border_title = f"task · {self.task_label}"
+        self.query_one("#task-box").border_title = f"task · {self.task_config.label}"
         self.query_one("#face-box").border_title = "face"
         self.query_one("#values-box").border_title = ValuePlot.TITLE
         self.query_one(ValuePlot).on_rows = self._release_display
@@ -212,9 +157,10 @@ class FaceValueApp(App[int]):
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
         self._show_idle()
         if self.show_start:
-            sees_face = None if self.parts.blind else not self.parts.agent_name.startswith("task-")
-            self.push_screen(StartScreen(self.agent_label + self._started_from(), self.task_label, self.user_label(),
-                                         self.config.episodes, self.task_config.max_steps, sees_face), self._started)
+            sees_face = None if self.parts.blind else self.parts.sees_face
+            self.push_screen(StartScreen(self.live.agent_label + self._started_from(), self.task_config.label,
+                                         self.live.user_label(), self.config.episodes, self.task_config.max_steps,
+                                         sees_face), self._started)
         else:
             self.begin()
             self.resume()
@@ -235,64 +181,17 @@ class FaceValueApp(App[int]):
 
     # --- the session ---------------------------------------------------------
 
-    def _person_preference(self, obj: int) -> int:
-        """A person's grip for each object: drawn at random from the seed, and
-        shown to the person only."""
-        if obj not in self._preferences:
-            self._preferences[obj] = int(self.parts.rng.integers(self.task_config.grips))
-        return self._preferences[obj]
-
     def begin(self) -> None:
         """Builds the session: a person on camera, or a simulated user."""
-        from engine.run.record import SessionWriter
-        from engine.world.users import make_user
-
-        c = self.config
-        if self.config.user == "webcam" and self.fallback is None and self.reading is not None \
-                and self.reading.status == fs.NO_CAMERA:
-            self.fallback = self.reading.detail or "no camera"
+        if self.live.camera_missing(self.reading):
             self._stop_camera()
-        person = c.user == "webcam" and self.fallback is None
-        if person:
-            self.user, preference, kind, name = None, self._person_preference, "person", None
-        else:
-            self.user = make_user(c.population, 0, c.seed)
-            preference, kind, name = None, "simulated", self.user.name
-        if c.record:
-            head = header(c, self.parts, kind, name)
-            head["camera"] = str(c.camera) if c.user == "webcam" else None
-            head["fallback"] = self.fallback
-            name_ = self.record_name
-            if name_ is None and self.parts.blind:  # the file name must not give the agent away
-                name_ = f"{time.strftime('%Y%m%d-%H%M%S')}-blind-{secrets.token_hex(3)}.jsonl"
-            try:
-                self.writer = SessionWriter(c.sessions_dir, head, name=name_)
-                self.record_path = self.writer.path
-            except OSError as error:
-                self.notify(f"not recording: {error}", severity="error", timeout=15)
-        self.session = Session(self.task_config, self.parts.agent, self.user, episodes=c.episodes, seed=c.seed,
-                               preference=preference, on_step=self._record_step, on_episode=self._on_episode,
-                               clock=self.clock)
+        self.live.begin(on_episode=self._on_episode,
+                        on_record_error=lambda message, seconds: self.notify(message, severity="error",
+                                                                             timeout=seconds))
         self._show_idle()
 
-    def _record_step(self, step: Step) -> None:
-        if self.writer is not None:
-            try:
-                self.writer.write_step(step)
-            except OSError as error:
-                self._record_failed(error)
-
     def _on_episode(self, episode: Episode) -> None:
-        if self.writer is not None:
-            try:
-                self.writer.write_episode(episode)
-            except OSError as error:
-                self._record_failed(error)
         self.query_one(EpisodePlot).add(episode.steps)
-
-    def _record_failed(self, error: OSError) -> None:
-        self.notify(f"recording stopped: {error}", severity="error", timeout=10)
-        self.writer = None
 
     def _on_timer(self) -> None:
         if self._closing or self._closed:
@@ -310,20 +209,13 @@ class FaceValueApp(App[int]):
         session = self.session
         if session is None or session.finished:
             return None
-        started, self._step_cpu = time.perf_counter(), time.process_time()
-        self._step_started, self._step_displayed = None, None
-        pressed, self.pending_press = self.pending_press, False
         face = None
         if self.face_source is not None and self.reading is not None and self.reading.points is not None:
             face = self.reading.points
-        step = session.tick(face=face, pressed=pressed)
-        self.total_steps += 1
-        self.unsaved = True
+        step = self.live.tick(face)
         self._hold_display()
         self.query_one(ValuePlot).add(self.total_steps, step.value, step.td_error, step.pressed)
         self._show(step)
-        self._step_started = started
-        self._tick_seconds = time.perf_counter() - started
         if session.finished:
             self._finish()
         return step
@@ -352,25 +244,17 @@ class FaceValueApp(App[int]):
 
     def _finish(self) -> None:
         self.pause()
-        self._close_record()
+        self.live.close()
         self.query_one(StatusBar).show(self._status_state())  # "recorded in", not "recording to"
         self._summary = SummaryScreen(self._summary_text())
         self.push_screen(self._summary)
 
     def _summary_text(self) -> str:
         return summary_text(self.parts.agent_name, self.parts.blind, self.session.history,
-                            self.task_config.perfect_steps, self._shown_path(self.record_path),
-                            self._shown_path(self.saved_path))
+                            self.task_config.perfect_steps, shown_path(self.live.record_path),
+                            shown_path(self.live.saved_path))
 
     # --- drawing -------------------------------------------------------------
-
-    def _shown_path(self, path: Path | None) -> str | None:
-        if path is None:
-            return None
-        try:
-            return str(path.resolve().relative_to(Path.cwd()))
-        except ValueError:
-            return str(path)
 
     def _task_state(self, step: Step | None) -> TaskState:
         env = self.session.env if self.session is not None else None
@@ -400,20 +284,21 @@ class FaceValueApp(App[int]):
             locked=bool(env.locked) if env is not None else False,
             last_action=step.action_name if step is not None else None,
             preferred=preferred, preferred_for=who, event=event,
-            pending=self.pending_press, paused=self.paused and self.session is not None,
+            pending=self.live.pending_press, paused=self.paused and self.session is not None,
         )
 
     def _status_state(self) -> StatusState:
-        if self.record_path is not None:
-            verb = "recording to" if self.writer is not None else "recorded in"  # closed at the session's end
-            record = f"{verb} {self._shown_path(self.record_path.parent)}/"
+        path = self.live.record_path
+        if path is not None:
+            verb = "recording to" if self.live.recording else "recorded in"  # closed at the session's end
+            record = f"{verb} {shown_path(path.parent)}/"
         elif self.config.record:
             record = f"records to {self.config.sessions_dir}/"
         else:
             record = "not recording"
-        return StatusState(running=not self.paused, agent=self.agent_label, user=self.user_label(short=True),
-                           record=record,
-                           saved=self.saved_path is not None and not self.unsaved)
+        return StatusState(running=not self.paused, agent=self.live.agent_label,
+                           user=self.live.user_label(short=True), record=record,
+                           saved=self.live.saved_path is not None and not self.live.unsaved)
 
     def _face_status(self) -> Text:
         if self.face_source is None:
@@ -423,11 +308,12 @@ class FaceValueApp(App[int]):
         r = self.reading
         if r is None:
             return Text("opening the camera…", style="yellow")
-        if r.status == fs.TRACKING:
+        if r.status == FaceStatus.TRACKING:
             if not self.show_timing:
                 return Text("tracking", style="green")
             return Text(f"tracking {r.fps:.0f} fps\n{r.latency_ms:.0f} ms behind", style="green")
-        text, style = _FACE_STATUS.get(r.status, (r.status, "yellow"))
+        status = FaceStatus(r.status)
+        text, style = status.label, _FACE_STYLE.get(status, "yellow")
         if r.detail.startswith("camera stopped"):
             text, style = r.detail, "red"
         return Text(text, style=style)
@@ -470,13 +356,6 @@ class FaceValueApp(App[int]):
                 break
             await asyncio.sleep(0.005)
 
-    def post_display_hook(self) -> None:
-        if self._step_started is not None:
-            self._step_displayed = time.perf_counter()
-            if self.step_timer is not None:
-                self.step_timer(self._step_started, self._step_displayed, self._tick_seconds,
-                                time.process_time() - self._step_cpu)
-
     # --- the camera ----------------------------------------------------------
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="camera")
@@ -492,14 +371,14 @@ class FaceValueApp(App[int]):
                 self.post_message(FaceUpdate(reading))
         except Exception as error:  # a broken camera or tracker: say so, keep the session
             detail = f"camera stopped: {error}".splitlines()[0]
-            self.post_message(FaceUpdate(fs.FaceReading(None, fs.ENDED, detail)))
+            self.post_message(FaceUpdate(fs.FaceReading(None, FaceStatus.ENDED, detail)))
         finally:
             source.close()
 
     @on(FaceUpdate)
     def _face_update(self, message: FaceUpdate) -> None:
-        first_no_camera = message.reading.status == fs.NO_CAMERA and (
-            self.reading is None or self.reading.status != fs.NO_CAMERA)
+        first_no_camera = message.reading.status == FaceStatus.NO_CAMERA and (
+            self.reading is None or self.reading.status != FaceStatus.NO_CAMERA)
         self.reading = message.reading
         if self.session is None and first_no_camera and self.config.user == "webcam":
             # before the start: say now that a simulated user will take over
@@ -513,7 +392,7 @@ class FaceValueApp(App[int]):
                 pass
 
     def _stop_camera(self) -> None:
-        source, self.face_source = self.face_source, None
+        source, self.live.face_source = self.live.face_source, None
         self.workers.cancel_group(self, "camera")
         if source is not None:
             source.close()
@@ -537,7 +416,7 @@ class FaceValueApp(App[int]):
     def action_feedback(self) -> None:
         if self.session is None or self.session.finished:
             return
-        self.pending_press = True
+        self.live.pending_press = True
         self._show_idle()
 
     def action_pause(self) -> None:
@@ -559,33 +438,13 @@ class FaceValueApp(App[int]):
             self._show_idle()
 
     def action_save(self) -> None:
-        from engine.learning.agents.io import save_agent, save_critic
-
         if self.session is None:
             return
-        learner = self.parts.agent.learner
-        if self.record_path is not None:
-            base = self.record_path.with_suffix("")
-        else:
-            Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
-            base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
-        extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
-                 "grips": self.config.grips, "objects": self.task_config.objects, "variant": self.config.variant,
-                 "record": None if self.record_path is None else str(self.record_path)}
         try:
-            face = self.parts.agent.face
-            path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
-            message = f"agent saved to {self._shown_path(path)}"
-            if hasattr(learner, "critic"):  # an actor-critic, or a Sarsa with a critic beside it
-                critic = save_critic(f"{base}-critic.npz", learner, extra, face)
-                self.saved_critic = critic
-                message += f"\ncritic (for --load-critic) to {self._shown_path(critic)}"
+            message = self.live.save()
         except OSError as error:
             self.notify(f"could not save the agent: {error}", severity="error", timeout=10)
             return
-        self.saved_path = path
-        self.saved_at_step = self.total_steps
-        self.unsaved = False
         self.notify(message, timeout=6)
         self._show_idle()
         if self._summary is not None and self.screen is self._summary:
@@ -617,31 +476,19 @@ class FaceValueApp(App[int]):
                 elif not was_paused:
                     self.resume()
 
-            self.push_screen(QuitScreen(self._shown_path(self.record_path)), chosen)
+            self.push_screen(QuitScreen(shown_path(self.live.record_path)), chosen)
         else:
             self.shutdown()
 
     def shutdown(self) -> None:
         """Closes the record and the camera, then exits."""
-        self._close_record()
+        self.live.close()
         self._stop_camera()
         self.exit(0)
 
     def on_unmount(self) -> None:
-        self._close_record()
+        self.live.close()
         self._stop_camera()
-
-    def _close_record(self) -> None:
-        """The record's end line (naming a blind session's agent), then close."""
-        writer, self.writer = self.writer, None
-        if writer is None:
-            return
-        try:
-            writer.write_end(agent=self.parts.agent_name, steps=self.total_steps,
-                             episodes=len(self.session.history) if self.session else 0)
-        except OSError:
-            pass  # the steps are on disk already; only the end line is lost
-        writer.close()
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield SystemCommand("Feedback", "Tell the agent 'no, not that' (space)", self.action_feedback)

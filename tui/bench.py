@@ -67,9 +67,28 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     os.environ["TEXTUAL_COLOR_SYSTEM"] = color_system
     from textual.drivers.headless_driver import HeadlessDriver
 
-    from tui.app import FaceValueApp
     from engine.sensor.face_source import StandInCamera
+    from tui.app import FaceValueApp
     from tui.options import RunConfig
+
+    class TimedApp(FaceValueApp):
+        """The app, timing each step from the timer firing to the last screen
+        update it caused: ``step_timer(started, displayed, tick_seconds, cpu_seconds)``."""
+
+        step_timer = None
+        _step: tuple[float, float, float] | None = None  # started, CPU then, tick seconds
+
+        def advance(self):
+            started, cpu = time.perf_counter(), time.process_time()
+            step = super().advance()
+            if step is not None:
+                self._step = (started, cpu, time.perf_counter() - started)
+            return step
+
+        def post_display_hook(self) -> None:
+            if self._step is not None and self.step_timer is not None:
+                started, cpu, tick = self._step
+                self.step_timer(started, time.perf_counter(), tick, time.process_time() - cpu)
 
     class CountingDriver(HeadlessDriver):
         """A terminal that counts what it is sent."""
@@ -87,7 +106,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         config = RunConfig(user="simulated", agent=agent, episodes=100_000, seed=seed,
                            step_seconds=step_seconds, sessions_dir=sessions)
         camera = StandInCamera(_stand_in_faces(seed), fps=30.0)
-        app = FaceValueApp(config, face_source=camera, show_start=False, driver_class=CountingDriver,
+        app = TimedApp(config, face_source=camera, show_start=False, driver_class=CountingDriver,
                            threaded_plots=threaded_plots)
         shown: dict[float, tuple[float, float]] = {}
         ticks: dict[float, float] = {}

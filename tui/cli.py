@@ -286,14 +286,8 @@ def _run(args: argparse.Namespace) -> int:
 
     app = FaceValueApp(config, parts=parts)
     app.run()
-    if app.record_path is not None:
-        print(f"session recorded in {app.record_path}")
-    if app.saved_path is not None:
-        later = app.total_steps - app.saved_at_step if app.unsaved else 0
-        when = f" at step {app.saved_at_step} (the {later} steps after it were not saved)" if later else ""
-        print(f"agent saved in {app.saved_path}{when}")
-    if app.saved_critic is not None:
-        print(f"critic saved in {app.saved_critic} (--load-critic carries it to a new session)")
+    for line in app.live.outcome().lines():
+        print(line)
     return app.return_code or 0
 
 

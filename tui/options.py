@@ -14,11 +14,13 @@ import numpy as np
 
 from engine.learning.agents import AGENT_NAMES, Agent, make_agent
 from engine.learning.variants import VARIANTS, variant
+from engine.names import AGENTS as KINDS
+from engine.names import BLIND, sees_face
+from engine.world.users import POPULATIONS
 from engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
-AGENTS = AGENT_NAMES + ("blind",)
-POPULATIONS = ("default", "clean")
+AGENTS = AGENT_NAMES + (BLIND,)
 
 
 @dataclass(frozen=True)
@@ -67,7 +69,7 @@ class RunConfig:
         for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
             if path is not None and not Path(path).is_file():
                 raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
-        if self.load_critic is not None and self.agent == "blind":
+        if self.load_critic is not None and self.agent == BLIND:
             raise ValueError("--load-critic cannot be blind: a critic fits only the kind of agent that saved it, "
                              "so it would give the agent away; name the agent with --agent")
         if self.load_critic is not None and self.agent not in ("face-sarsa", "face-ac", "task-ac"):
@@ -111,6 +113,8 @@ class Parts:
     blind: bool
     rng: np.random.Generator
     loaded: dict = field(default_factory=dict)
+    #: Whether the agent reads the face (the start screen says so unless blind).
+    sees_face: bool = True
 
 
 def build_agent(config: RunConfig) -> Parts:
@@ -121,7 +125,7 @@ def build_agent(config: RunConfig) -> Parts:
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     pick, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
     name = config.agent
-    if name == "blind" and config.load_agent:
+    if name == BLIND and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
         from engine.learning.agents.io import read_metadata
 
@@ -130,10 +134,10 @@ def build_agent(config: RunConfig) -> Parts:
             raise ValueError(f"--load-agent {config.load_agent}: does not say which agent it holds; "
                              "use --agent NAME instead of blind")
         name = saved
-    elif name == "blind":
+    elif name == BLIND:
         name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
     settings = variant(config.variant, name)
-    if config.load_critic and name.endswith("sarsa"):
+    if config.load_critic and KINDS[name].learns == "sarsa":
         # a Sarsa given a critic learns from the presses shaped by it (engine.experiments.transfer)
         settings = dataclasses.replace(settings, sarsa_critic="shaping")
     agent = make_agent(name, config.task, agent_ss, settings)
@@ -142,20 +146,5 @@ def build_agent(config: RunConfig) -> Parts:
         loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face)
     if config.load_critic:
         loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
-    return Parts(agent=agent, agent_name=name, blind=config.agent == "blind", rng=app_ss, loaded=loaded)
-
-
-def header(config: RunConfig, parts: Parts, user: str, user_name: str | None) -> dict:
-    """The session record's header."""
-    return {
-        # blind: the agent is named only on the record's last line, at the end
-        "agent": "blind" if parts.blind else parts.agent_name,
-        "blind": parts.blind,
-        "app": "facevalue run",
-        "config": dataclasses.asdict(config),
-        "task": dataclasses.asdict(config.task),
-        "seed": config.seed,
-        "episodes": config.episodes,
-        "user": {"kind": user, "name": user_name, "population": config.population if user == "simulated" else None},
-        "step_seconds": config.step_seconds,
-    }
+    return Parts(agent=agent, agent_name=name, blind=config.agent == BLIND, rng=app_ss, loaded=loaded,
+                 sees_face=sees_face(name))

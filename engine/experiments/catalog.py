@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from engine.names import ORACLE
+from engine.names import ORACLE, sees_face
 
 GRIP_TASK = "grip-selection"
 CLEVER_HANS = "clever-hans"
@@ -83,7 +83,7 @@ class Experiment:
 
         agent = self.learner_name(agent, variant_name)
         config = variant(variant_name, agent)
-        if agent.startswith("face"):
+        if sees_face(agent):
             for change in changes:
                 key, _, value = change.partition("=")
                 config = set_option(config, key.strip(), value.strip())

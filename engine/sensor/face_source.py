@@ -20,24 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
-# Status names the widgets show; the tracker's ``FaceStatus`` values map onto them.
-TRACKING = "tracking"
-NO_FACE = "no-face"
-NO_CAMERA = "no-camera"
-OPENING = "opening"
-RECONNECTING = "reconnecting"
-ENDED = "ended"
-
+from engine.sensor.status import FaceStatus
 
 @dataclass(frozen=True)
 class FaceReading:
-    """One reading: ``points`` (68, 2) pixels or ``None``; ``status`` one of the
-    names above; ``fps`` frames with landmarks per second over the last
+    """One reading: ``points`` (68, 2) pixels or ``None``; ``status`` what
+    the sensor says of the face; ``fps`` frames with landmarks per second over the last
     second or so; ``latency_ms`` from grab to landmarks; ``detail`` a line
     for the screen."""
 
     points: np.ndarray | None
-    status: str
+    status: FaceStatus
     detail: str = ""
     fps: float = 0.0
     latency_ms: float = 0.0
@@ -70,7 +63,7 @@ class NoCamera(FaceSource):
 
     def read(self, timeout: float = 0.5) -> FaceReading:
         self._closed.wait(timeout)
-        return FaceReading(None, NO_CAMERA, self.detail)
+        return FaceReading(None, FaceStatus.NO_CAMERA, self.detail)
 
     def close(self) -> None:
         self._closed.set()
@@ -123,12 +116,12 @@ class TrackerSource(FaceSource):
     def read(self, timeout: float = 0.5) -> FaceReading:
         if self._tracker is None:
             time.sleep(timeout)
-            return FaceReading(None, NO_CAMERA, self._error or f"{self.describe} is not open")
+            return FaceReading(None, FaceStatus.NO_CAMERA, self._error or f"{self.describe} is not open")
         frame = self._tracker.read(timeout=timeout)
-        status = getattr(frame.status, "value", str(frame.status))
+        status = frame.status
         fps = self._rate.add(frame.detected_at) if frame.index >= 0 else 0.0
         latency = (frame.detected_at - frame.captured_at) * 1000.0 if frame.index >= 0 else 0.0
-        detail = frame.detail or status
+        detail = frame.detail or status.value
         return FaceReading(frame.points if frame.present else None, status, detail, fps, latency, frame.index)
 
     def close(self) -> None:
@@ -161,18 +154,18 @@ class StandInCamera(FaceSource):
             wait = self._next - now
             if wait > timeout:
                 self._closed.wait(timeout)
-                return FaceReading(None, OPENING, "waiting for a frame")
+                return FaceReading(None, FaceStatus.OPENING, "waiting for a frame")
             if wait > 0:
                 self._closed.wait(wait)
             self._next += 1.0 / self.fps
         if self._closed.is_set():
-            return FaceReading(None, ENDED, "closed")
+            return FaceReading(None, FaceStatus.ENDED, "closed")
         i, self._index = self._index, self._index + 1
         points = self.faces(i)
         fps = self._rate.add(self.clock())
         if points is None:
-            return FaceReading(None, NO_FACE, "no face in view", fps, 0.0, i)
-        return FaceReading(np.asarray(points, dtype=float), TRACKING, "tracking", fps, 0.0, i)
+            return FaceReading(None, FaceStatus.NO_FACE, "no face in view", fps, 0.0, i)
+        return FaceReading(np.asarray(points, dtype=float), FaceStatus.TRACKING, "tracking", fps, 0.0, i)
 
     def close(self) -> None:
         self._closed.set()

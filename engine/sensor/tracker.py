@@ -7,7 +7,6 @@ a normal result). ``FaceTracker`` joins it to a ``Camera`` for the app.
 from __future__ import annotations
 
 import dataclasses
-import enum
 import threading
 import time
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from engine.sensor.camera import Camera, CameraConfig, CameraStatus, quiet_stderr
+from engine.sensor.status import FaceStatus
 from engine.landmarks import N_LANDMARKS
 
 #: MediaPipe face-mesh index for each iBUG/dlib point, in iBUG order: jaw
@@ -36,17 +36,6 @@ IBUG_FROM_MESH: tuple[int, ...] = (
     78, 82, 13, 312, 308, 317, 14, 87,  # inner lips
 )
 assert len(IBUG_FROM_MESH) == N_LANDMARKS and max(IBUG_FROM_MESH) < 468
-
-
-class FaceStatus(str, enum.Enum):
-    """What a ``FaceFrame`` says about the sensor, for the UI to show."""
-
-    TRACKING = "tracking"  # a face, points valid
-    NO_FACE = "no-face"  # frames arrive, no face in them
-    NO_CAMERA = "no-camera"  # the source cannot be opened (absent, busy)
-    RECONNECTING = "reconnecting"  # frames stopped; reopening with back-off
-    ENDED = "ended"  # a video file ended (loop=False), or the tracker closed
-    OPENING = "opening"  # no frame yet
 
 
 @dataclass(frozen=True)

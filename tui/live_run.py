@@ -1,0 +1,234 @@
+"""A live run: the session behind ``facevalue run``, outside the widgets.
+
+It decides once who the user is (a person on the camera, or a simulated
+user when there is none), builds the session with the engine's one builder,
+owns the record, the step count and saving, and says what the app shows.
+The app draws; ``cli`` reads the run's ``outcome()``. No Textual here.
+"""
+
+from __future__ import annotations
+
+import secrets
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from engine.run.builder import BuiltSession, UserSpec, build_session
+from engine.run.session import Episode, Session, Step
+from engine.sensor import face_source as fs
+from engine.sensor.status import FaceStatus
+from tui.options import Parts, RunConfig
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a finished run leaves behind, for the command line to say."""
+
+    record_path: Path | None
+    saved_path: Path | None
+    saved_critic: Path | None
+    saved_at_step: int
+    #: Steps taken after the last save (0: the saved agent is the last one).
+    unsaved_steps: int
+
+    def lines(self) -> list[str]:
+        lines = []
+        if self.record_path is not None:
+            lines.append(f"session recorded in {self.record_path}")
+        if self.saved_path is not None:
+            later = self.unsaved_steps
+            when = f" at step {self.saved_at_step} (the {later} steps after it were not saved)" if later else ""
+            lines.append(f"agent saved in {self.saved_path}{when}")
+        if self.saved_critic is not None:
+            lines.append(f"critic saved in {self.saved_critic} (--load-critic carries it to a new session)")
+        return lines
+
+
+class LiveRun:
+    """``face_source`` replaces the camera (tests, the bench)."""
+
+    def __init__(self, config: RunConfig, parts: Parts, face_source: fs.FaceSource | None = None,
+                 record_name: str | None = None, clock: Callable[[], float] = time.time) -> None:
+        self.config = config
+        self.parts = parts
+        self.task = config.task
+        self.record_name = record_name
+        self.clock = clock
+        #: Why a simulated user stands in for the person (``None``: it does not).
+        self.fallback: str | None = None
+        self.face_source: fs.FaceSource | None = None
+        if config.user == "webcam":
+            source = face_source or fs.open_face_source(config.camera)
+            if isinstance(source, fs.NoCamera):
+                self.fallback = source.detail
+            else:
+                self.face_source = source
+        elif face_source is not None:  # a simulated user, its face from a stand-in camera
+            self.face_source = face_source
+        self.built: BuiltSession | None = None
+        self.total_steps = 0
+        #: The person's key since the last step: the feedback for the next one.
+        self.pending_press = False
+        self.unsaved = False
+        self.saved_path: Path | None = None
+        self.saved_critic: Path | None = None
+        self.saved_at_step = 0  # the agent in saved_path is the one after this many steps
+        self._preferences: dict[int, int] = {}
+
+    # --- who the user is --------------------------------------------------------
+
+    @property
+    def person(self) -> bool:
+        """A person at the screen (decided at ``begin``; before it, the expectation)."""
+        return self.config.user == "webcam" and self.fallback is None
+
+    def camera_missing(self, reading: fs.FaceReading | None) -> bool:
+        """Before the start: a camera that says it is absent hands the session
+        to a simulated user. True if it did (the app then stops the camera)."""
+        if self.built is None and self.person and reading is not None and reading.status == FaceStatus.NO_CAMERA:
+            self.fallback = reading.detail or "no camera"
+            return True
+        return False
+
+    def _person_preference(self, obj: int) -> int:
+        """A person's grip for each object: drawn at random from the seed, and
+        shown to the person only."""
+        if obj not in self._preferences:
+            self._preferences[obj] = int(self.parts.rng.integers(self.task.grips))
+        return self._preferences[obj]
+
+    # --- the session ------------------------------------------------------------
+
+    @property
+    def session(self) -> Session | None:
+        return None if self.built is None else self.built.session
+
+    @property
+    def user(self):
+        """The simulated user, or ``None`` (a person, or not begun)."""
+        return None if self.built is None else self.built.user
+
+    @property
+    def record_path(self) -> Path | None:
+        return None if self.built is None else self.built.record_path
+
+    @property
+    def recording(self) -> bool:
+        return self.built is not None and self.built.recorder is not None and self.built.recorder.open
+
+    def begin(self, on_episode: Callable[[Episode], None] | None = None,
+              on_record_error: Callable[[str, float], None] | None = None) -> None:
+        """Builds the session; ``on_record_error(message, seconds)`` hears of a
+        record that could not be written (the session goes on without it)."""
+        c = self.config
+        user = UserSpec() if self.person else UserSpec(c.population, 0, c.seed)
+
+        def build(record: bool) -> BuiltSession:
+            return build_session(
+                self.task, self.parts.agent, user, episodes=c.episodes, seed=c.seed, header=self._header(),
+                record_dir=c.sessions_dir if record else None, record_name=self._record_name(),
+                preference=self._person_preference if self.person else None, on_episode=on_episode,
+                on_record_error=lambda error: on_record_error and on_record_error(f"recording stopped: {error}", 10),
+                clock=self.clock)
+        try:
+            self.built = build(c.record)
+        except OSError as error:
+            if on_record_error:
+                on_record_error(f"not recording: {error}", 15)
+            self.built = build(False)
+
+    def _header(self) -> dict:
+        c, parts = self.config, self.parts
+        return {
+            # blind: the agent is named only on the record's last line, at the end
+            "agent": "blind" if parts.blind else parts.agent_name,
+            "blind": parts.blind,
+            "app": "facevalue run",
+            "config": asdict(c),
+            "seed": c.seed,
+            "episodes": c.episodes,
+            "step_seconds": c.step_seconds,
+            "camera": str(c.camera) if c.user == "webcam" else None,
+            "fallback": self.fallback,
+        }
+
+    def _record_name(self) -> str | None:
+        if self.record_name is None and self.parts.blind:  # the file name must not give the agent away
+            return f"{time.strftime('%Y%m%d-%H%M%S')}-blind-{secrets.token_hex(3)}.jsonl"
+        return self.record_name
+
+    def tick(self, face) -> Step:
+        """One step of the engine's loop, with the person's press since the last."""
+        pressed, self.pending_press = self.pending_press, False
+        step = self.session.tick(face=face, pressed=pressed)
+        self.total_steps += 1
+        self.unsaved = True
+        return step
+
+    def save(self) -> str:
+        """Saves the agent (and its critic, if it has one); returns what to tell
+        the person. Raises ``OSError``."""
+        from engine.learning.agents.io import save_agent, save_critic
+
+        learner = self.parts.agent.learner
+        if self.record_path is not None:
+            base = self.record_path.with_suffix("")
+        else:
+            Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
+            base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
+        extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
+                 "grips": self.config.grips, "objects": self.task.objects, "variant": self.config.variant,
+                 "record": None if self.record_path is None else str(self.record_path)}
+        face = self.parts.agent.face
+        path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
+        message = f"agent saved to {shown_path(path)}"
+        if hasattr(learner, "critic"):  # an actor-critic, or a Sarsa with a critic beside it
+            self.saved_critic = save_critic(f"{base}-critic.npz", learner, extra, face)
+            message += f"\ncritic (for --load-critic) to {shown_path(self.saved_critic)}"
+        self.saved_path = path
+        self.saved_at_step = self.total_steps
+        self.unsaved = False
+        return message
+
+    def close(self) -> None:
+        """The record's end line (naming a blind session's agent), then close."""
+        if self.built is not None:
+            self.built.close(agent=self.parts.agent_name, steps=self.total_steps,
+                             episodes=len(self.session.history))
+
+    def outcome(self) -> RunOutcome:
+        return RunOutcome(self.record_path, self.saved_path, self.saved_critic, self.saved_at_step,
+                          self.total_steps - self.saved_at_step if self.unsaved else 0)
+
+    # --- what the screen says -----------------------------------------------------
+
+    @property
+    def agent_label(self) -> str:
+        return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
+
+    def user_label(self, short: bool = False) -> str:
+        if short:
+            if not self.person:
+                return "simulated (no camera)" if self.fallback else "simulated user"
+            if self.face_source is None:
+                return "you"
+            return "you, on camera" if isinstance(self.config.camera, int) else "you, on file"
+        if self.config.user == "simulated":
+            return "a simulated user (--user simulated)" if self.built is None else "a simulated user"
+        if self.fallback:
+            return f"a simulated user: {self.fallback}"
+        if self.built is not None:
+            camera = self.config.camera
+            return f"you, on {camera if isinstance(camera, str) else 'camera ' + str(camera)}"
+        return f"you, on {self.face_source.describe}"
+
+
+def shown_path(path: Path | None) -> str | None:
+    """A path as the person would type it: relative to here when it is below here."""
+    if path is None:
+        return None
+    try:
+        return str(path.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
