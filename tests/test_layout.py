@@ -1,9 +1,15 @@
 """The engine stays pure and the command line answers."""
 
+import ast
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 from engine import __version__
+
+ENGINE = Path(__file__).resolve().parents[1] / "engine"
 
 
 def test_engine_never_loads_textual():
@@ -18,6 +24,33 @@ def test_engine_never_loads_textual():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def imported_modules(folder: Path) -> dict[str, set[str]]:
+    """Every module each file under ``folder`` imports, at the top or inside a function."""
+    found = {}
+    for path in sorted(folder.rglob("*.py")):
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names |= {alias.name for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names |= {node.module} | {f"{node.module}.{alias.name}" for alias in node.names}
+        found[str(path.relative_to(ENGINE.parent))] = names
+    return found
+
+
+@pytest.mark.parametrize("folder, forbidden", [
+    ("", ("textual", "tui")),
+    ("sensor", ("engine.learning",)),
+    ("learning", ("engine.sensor", "engine.run")),
+])
+def test_the_engine_folders_import_only_down_the_data_flow(folder, forbidden):
+    files = imported_modules(ENGINE / folder)
+    assert files, f"no Python files in engine/{folder}"
+    bad = {path: sorted(m for m in names if any(m == f or m.startswith(f + ".") for f in forbidden))
+           for path, names in files.items()}
+    assert not {path: names for path, names in bad.items() if names}
 
 
 def run_cli(*args):
