@@ -28,7 +28,7 @@ import numpy as np
 from engine.learning.agents import AgentConfig, make_agent
 from engine.names import AGENTS
 from engine.run.session import Episode, Session
-from engine.world.task import CountingConfig, TaskConfig
+from engine.world.task import TaskConfig
 from engine.world.users import make_user
 
 SOURCE_GRIPS = 4
@@ -45,7 +45,7 @@ def portable(config: AgentConfig, task, agent: str, learning_critic: bool = Fals
     beside it (shaped by a critic still learning, its critic was worse)."""
     sarsa_critic = ("beside" if learning_critic else "shaping") if AGENTS[agent].learns == "sarsa" else "none"
     config = replace(config, task_features=False, sarsa_critic=sarsa_critic)
-    if isinstance(task, CountingConfig):  # taps, not grips: nothing to wait on or to make relative
+    if not task.grips:  # Clever Hans taps: no grips to wait on or to make relative
         config = replace(config, relative_grips=False, wait_steps=0)
     return config
 
