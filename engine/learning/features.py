@@ -212,7 +212,7 @@ class FaceFeatures:
             inputs = 2 * len(c.points)
         self._inputs = inputs
         self._point_base = (np.arange(inputs) * self.coder.size)[:, None]
-        self._base = self._point_base + self.coder._tiling_base  # (inputs, tilings)
+        self._base = self._point_base + self.coder.first_index  # (inputs, tilings)
         #: The thesis' features need no per-frame state: the fast path.
         self._plain = not (c.align_eyes or c.smoothing < 1.0 or c.baseline > 0) and c.tiling == "points"
         self.size = inputs * self.coder.size + 1

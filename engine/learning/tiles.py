@@ -49,7 +49,9 @@ class TileCoder:
         for i in range(self.dims - 2, -1, -1):
             strides[i] = strides[i + 1] * self.tiles[i + 1]
         self._strides = strides
-        self._tiling_base = np.arange(self.tilings, dtype=np.int64) * self.tiles_per_tiling
+        #: ``first_index[j]``: the index of tiling j's first tile, which
+        #: ``codes`` adds to a tile's place within its tiling.
+        self.first_index = np.arange(self.tilings, dtype=np.int64) * self.tiles_per_tiling
         self._top = (self.tiles - 1).astype(np.float64)
         # where each tiling's grid starts, per input: (..., tilings, d)
         self._start = self._shift[..., None, :] + self._offsets
@@ -64,11 +66,11 @@ class TileCoder:
 
     def codes(self, x: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """``indices`` without the checks, for callers that made ``x``
-        themselves; ``base`` replaces the per-tiling offsets of the indices
-        (a caller that lays several coders side by side adds its own)."""
+        themselves; ``base`` replaces ``first_index`` (a caller that lays
+        several coders side by side passes it shifted by each one's offset)."""
         # (..., tilings, d) grid coordinates. Clipping after the shift is the
         # same as clipping x to [low, high] first: the edge tiles absorb both.
         coords = (x * self._scale)[..., None, :] + self._start
         np.minimum(coords, self._top, out=coords)  # faster than np.clip
         np.maximum(coords, 0.0, out=coords)
-        return coords.astype(np.int64) @ self._strides + (self._tiling_base if base is None else base)
+        return coords.astype(np.int64) @ self._strides + (self.first_index if base is None else base)
