@@ -1,9 +1,4 @@
-"""State features: the task's, the face's, and the critic value's.
-
-Every feature set here is binary and sparse: calling one returns the indices
-of its active features (``int64``), the last of which is its bias. ``size``
-is the length of the dense vector those indices point into.
-"""
+"""The face's features: its landmarks, tile-coded or as they are."""
 
 from __future__ import annotations
 
@@ -13,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.landmarks import N_LANDMARKS
+from engine.learning.features.face_pca import ExpressionBasis
+from engine.learning.features.normalise import centre, level_eyes, normalise
 from engine.learning.tiles import TileCoder
 
 #: The 23 expressive points the face features use. The thesis keeps 23 of the
@@ -27,27 +24,6 @@ EXPRESSIVE_POINTS: tuple[int, ...] = (
     30,  # nose tip
     48, 50, 51, 52, 54, 56, 57, 58,  # mouth: corners, upper and lower lip
 )
-
-
-class TaskFeatures:
-    """One-hot object + one-hot grip + bias: ``m + n + 1`` features.
-
-    In the infinite setting object ids are episode counters; they take the
-    slot ``id % object_slots`` (1024 by default), so no two objects of a
-    session shorter than that share a slot and the weight vector stays a
-    fixed size.
-    """
-
-    def __init__(self, grips: int, objects: int | None, object_slots: int = 1024) -> None:
-        self.grips = grips
-        self.object_slots = objects if objects is not None else object_slots
-        self.size = self.object_slots + grips + 1
-        self.bias = self.size - 1
-
-    def __call__(self, obj: int, grip: int) -> np.ndarray:
-        if not 0 <= grip < self.grips:
-            raise ValueError(f"grip {grip} out of range: expected 0..{self.grips - 1}")
-        return np.array([obj % self.object_slots, self.object_slots + grip, self.bias], dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -126,51 +102,6 @@ class FaceFeatureConfig:
                              f"and 0 < pca_rate <= 1 (got {self.pca_rate})")
 
 
-_MEAN_68 = np.full(N_LANDMARKS, 1.0 / N_LANDMARKS)
-
-
-def normalise(landmarks) -> np.ndarray | None:
-    """Landmarks minus their mean point, divided by their standard deviation
-    (one scalar over both axes, so the face keeps its aspect ratio).
-
-    ``None`` for a frame without a usable face: ``None`` itself, NaNs or
-    infinities, or a face collapsed to a point. Any shape but (68, 2) is a
-    caller's bug and raises.
-    """
-    centred = _centre(landmarks)
-    return None if centred is None else centred[0] * centred[1]
-
-
-def _centre(landmarks) -> tuple[np.ndarray, float] | None:
-    """(landmarks minus their mean point, 1 / their standard deviation)."""
-    if landmarks is None:
-        return None
-    points = np.asarray(landmarks, dtype=np.float64)
-    if points.shape != (N_LANDMARKS, 2):
-        raise ValueError(f"landmarks have shape {points.shape}: expected ({N_LANDMARKS}, 2) in the iBUG 68-point layout")
-    centred = points - _MEAN_68 @ points
-    flat = centred.ravel()
-    var = (flat @ flat) / flat.size
-    if not var > 1e-18:  # also catches NaN and inf
-        return None
-    return centred, 1.0 / math.sqrt(var)  # math: a numpy scalar's sqrt costs ~10× more
-
-
-_EYES = np.zeros((2, N_LANDMARKS))
-_EYES[0, 36:42] = _EYES[1, 42:48] = 1.0 / 6
-
-
-def level_eyes(points: np.ndarray) -> np.ndarray:
-    """Rotates a centred face about its mean so the eye centres are level."""
-    left, right = _EYES @ points
-    dx, dy = right - left
-    norm = np.hypot(dx, dy)
-    if not norm > 0:
-        return points
-    c, s = dx / norm, dy / norm
-    return points @ np.array([[c, -s], [s, c]])
-
-
 class FaceFeatures:
     """Tile-coded landmarks: ``len(points) × tilings × tiles²`` + bias (9201).
 
@@ -226,7 +157,7 @@ class FaceFeatures:
     def __call__(self, landmarks) -> np.ndarray:
         c = self.config
         if not self.dense and self._plain:
-            centred = _centre(landmarks)
+            centred = centre(landmarks)
             self.last_face_present = centred is not None
             if centred is None:
                 return self._bias_only
@@ -286,121 +217,3 @@ class FaceFeatures:
         active[:-1] = self.coder.codes(points, self._base).ravel()
         active[-1] = self.bias
         return active
-
-
-class ExpressionBasis:
-    """A user's own main directions of facial movement, learned online.
-
-    A running mean and covariance of the (normalised, levelled) points,
-    averaged over all frames so far until that is shorter than ``1 / rate``
-    frames, then exponentially; every ``every`` frames the top ``components``
-    eigenvectors are refitted (each keeps its sign from the last fit, so what
-    the agent learned about it still applies). Calling it with a frame
-    updates the statistics and returns the frame's deviation from the mean
-    on each direction, in standard deviations (``None`` before ``warmup``
-    frames).
-    """
-
-    def __init__(self, dims: int, components: int, rate: float, warmup: int = 30, every: int = 20) -> None:
-        self.components, self.rate, self.warmup, self.every = components, rate, warmup, every
-        self.mean = np.zeros(dims)
-        self.cov = np.zeros((dims, dims))
-        self.frames = 0
-        self.vectors: np.ndarray | None = None  # (dims, components)
-        self.scale: np.ndarray | None = None  # (components,) standard deviations
-        # deviations and rates not yet in ``cov``: it is only read at a refit,
-        # so frames are folded in then, in one product instead of one a frame
-        self._pending: list[np.ndarray] = []
-        self._rates: list[float] = []
-
-    def __call__(self, x: np.ndarray) -> np.ndarray | None:
-        self.frames += 1
-        rate = max(1.0 / self.frames, self.rate)
-        d = x - self.mean
-        self.mean += rate * d
-        if self.frames > 1:
-            self._pending.append(d)
-            self._rates.append(rate)
-        if self.frames >= self.warmup and (self.vectors is None or self.frames % self.every == 0):
-            self._refit()
-        if self.vectors is None:
-            return None
-        return (d @ self.vectors) / self.scale
-
-    def state(self) -> dict[str, np.ndarray]:
-        """What it has learned of the user's face, to save beside weights
-        that were learned on it (they mean nothing on another basis)."""
-        self._fold()
-        state = {"mean": self.mean, "cov": self.cov, "frames": np.array(self.frames)}
-        if self.vectors is not None:
-            state |= {"vectors": self.vectors, "scale": self.scale}
-        return state
-
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
-        for name, want in (("mean", self.mean.shape), ("cov", self.cov.shape),
-                           ("vectors", (self.mean.size, self.components))):
-            if name in state and state[name].shape != want:
-                raise ValueError(f"expression basis {name} has shape {state[name].shape}, expected {want}")
-        self.mean, self.cov, self.frames = state["mean"].copy(), state["cov"].copy(), int(state["frames"])
-        self.vectors = state["vectors"].copy() if "vectors" in state else None
-        self.scale = state["scale"].copy() if "scale" in state else None
-        self._pending.clear()
-        self._rates.clear()
-
-    def _fold(self) -> None:
-        """``cov += r (d dᵀ − cov)`` for each pending frame, in order."""
-        if not self._pending:
-            return
-        rates = np.asarray(self._rates)
-        keep = np.cumprod((1.0 - rates)[::-1])[::-1]  # what survives from each frame on
-        after = np.append(keep[1:], 1.0)  # what survives of each frame's own term
-        d = np.asarray(self._pending)
-        self.cov = keep[0] * self.cov + (d.T * (rates * after)) @ d
-        self._pending.clear()
-        self._rates.clear()
-
-    def _refit(self) -> None:
-        self._fold()
-        if self.vectors is None:  # the first fit: a full eigendecomposition
-            values, vectors = np.linalg.eigh(self.cov)
-            top, values = vectors[:, ::-1][:, : self.components], values[::-1][: self.components]
-        else:
-            # later fits follow the subspace from the last one (two steps of
-            # subspace iteration, then Rayleigh-Ritz): ~50× cheaper than a
-            # full eigh of 136 × 136, which would stall the app's step
-            q = self.vectors
-            for _ in range(2):
-                q, _ = np.linalg.qr(self.cov @ q)
-            values, rotation = np.linalg.eigh(q.T @ self.cov @ q)
-            top, values = q @ rotation[:, ::-1], values[::-1]
-            top *= np.where(np.einsum("ij,ij->j", top, self.vectors) < 0, -1.0, 1.0)
-        self.vectors = top
-        self.scale = np.sqrt(np.maximum(values, 1e-12))
-
-
-class ValueFeatures:
-    """The actor's state in Chapter 6: the critic's value estimate, tile-coded
-    in one dimension (clipped to ``[low, high]``), plus bias."""
-
-    def __init__(self, low: float = -2.0, high: float = 0.5, tiles: int = 10, tilings: int = 8) -> None:
-        self.coder = TileCoder([tiles], tilings, [low], [high])
-        self.size = self.coder.size + 1
-        self.bias = self.size - 1
-
-    def __call__(self, value: float) -> np.ndarray:
-        if not np.isfinite(value):
-            raise ValueError(f"critic value {value!r} is not finite")
-        return np.append(self.coder.indices([value]), self.bias)
-
-
-class ConcatFeatures:
-    """Several feature sets side by side (for variants that add, say, the
-    current grip to the face). Each part keeps its own bias."""
-
-    def __init__(self, *parts) -> None:
-        self.parts = parts
-        self._offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
-        self.size = int(sum(p.size for p in parts))
-
-    def combine(self, *active: np.ndarray) -> np.ndarray:
-        return np.concatenate([a + o for a, o in zip(active, self._offsets)])

@@ -1,0 +1,95 @@
+"""The user's own main directions of facial movement, learned online."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ExpressionBasis:
+    """A user's own main directions of facial movement, learned online.
+
+    A running mean and covariance of the (normalised, levelled) points,
+    averaged over all frames so far until that is shorter than ``1 / rate``
+    frames, then exponentially; every ``every`` frames the top ``components``
+    eigenvectors are refitted (each keeps its sign from the last fit, so what
+    the agent learned about it still applies). Calling it with a frame
+    updates the statistics and returns the frame's deviation from the mean
+    on each direction, in standard deviations (``None`` before ``warmup``
+    frames).
+    """
+
+    def __init__(self, dims: int, components: int, rate: float, warmup: int = 30, every: int = 20) -> None:
+        self.components, self.rate, self.warmup, self.every = components, rate, warmup, every
+        self.mean = np.zeros(dims)
+        self.cov = np.zeros((dims, dims))
+        self.frames = 0
+        self.vectors: np.ndarray | None = None  # (dims, components)
+        self.scale: np.ndarray | None = None  # (components,) standard deviations
+        # deviations and rates not yet in ``cov``: it is only read at a refit,
+        # so frames are folded in then, in one product instead of one a frame
+        self._pending: list[np.ndarray] = []
+        self._rates: list[float] = []
+
+    def __call__(self, x: np.ndarray) -> np.ndarray | None:
+        self.frames += 1
+        rate = max(1.0 / self.frames, self.rate)
+        d = x - self.mean
+        self.mean += rate * d
+        if self.frames > 1:
+            self._pending.append(d)
+            self._rates.append(rate)
+        if self.frames >= self.warmup and (self.vectors is None or self.frames % self.every == 0):
+            self._refit()
+        if self.vectors is None:
+            return None
+        return (d @ self.vectors) / self.scale
+
+    def state(self) -> dict[str, np.ndarray]:
+        """What it has learned of the user's face, to save beside weights
+        that were learned on it (they mean nothing on another basis)."""
+        self._fold()
+        state = {"mean": self.mean, "cov": self.cov, "frames": np.array(self.frames)}
+        if self.vectors is not None:
+            state |= {"vectors": self.vectors, "scale": self.scale}
+        return state
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        for name, want in (("mean", self.mean.shape), ("cov", self.cov.shape),
+                           ("vectors", (self.mean.size, self.components))):
+            if name in state and state[name].shape != want:
+                raise ValueError(f"expression basis {name} has shape {state[name].shape}, expected {want}")
+        self.mean, self.cov, self.frames = state["mean"].copy(), state["cov"].copy(), int(state["frames"])
+        self.vectors = state["vectors"].copy() if "vectors" in state else None
+        self.scale = state["scale"].copy() if "scale" in state else None
+        self._pending.clear()
+        self._rates.clear()
+
+    def _fold(self) -> None:
+        """``cov += r (d dᵀ − cov)`` for each pending frame, in order."""
+        if not self._pending:
+            return
+        rates = np.asarray(self._rates)
+        keep = np.cumprod((1.0 - rates)[::-1])[::-1]  # what survives from each frame on
+        after = np.append(keep[1:], 1.0)  # what survives of each frame's own term
+        d = np.asarray(self._pending)
+        self.cov = keep[0] * self.cov + (d.T * (rates * after)) @ d
+        self._pending.clear()
+        self._rates.clear()
+
+    def _refit(self) -> None:
+        self._fold()
+        if self.vectors is None:  # the first fit: a full eigendecomposition
+            values, vectors = np.linalg.eigh(self.cov)
+            top, values = vectors[:, ::-1][:, : self.components], values[::-1][: self.components]
+        else:
+            # later fits follow the subspace from the last one (two steps of
+            # subspace iteration, then Rayleigh-Ritz): ~50× cheaper than a
+            # full eigh of 136 × 136, which would stall the app's step
+            q = self.vectors
+            for _ in range(2):
+                q, _ = np.linalg.qr(self.cov @ q)
+            values, rotation = np.linalg.eigh(q.T @ self.cov @ q)
+            top, values = q @ rotation[:, ::-1], values[::-1]
+            top *= np.where(np.einsum("ij,ij->j", top, self.vectors) < 0, -1.0, 1.0)
+        self.vectors = top
+        self.scale = np.sqrt(np.maximum(values, 1e-12))
