@@ -6,11 +6,14 @@ one the whole vector. ``size`` is the length of the vector either describes.
 """
 
 from engine.learning.features.concat import ConcatFeatures
-from engine.learning.features.face import EXPRESSIVE_POINTS, FaceFeatureConfig, FaceFeatures
-from engine.learning.features.face_pca import ExpressionBasis
-from engine.learning.features.normalise import level_eyes, normalise
+from engine.learning.features.face import EXPRESSIVE_POINTS, FaceEncoder, FaceFeatureConfig, FaceFeatures
+from engine.learning.features.face_linear import DenseCoordinates
+from engine.learning.features.face_pca import ExpressionBasis, ExpressionTiles
+from engine.learning.features.face_points import CoordinateTiles, PointTiles
+from engine.learning.features.normalise import PointFilter, level_eyes, normalise
 from engine.learning.features.task import TaskFeatures
 from engine.learning.features.value import ValueFeatures
 
-__all__ = ["EXPRESSIVE_POINTS", "ConcatFeatures", "ExpressionBasis", "FaceFeatureConfig", "FaceFeatures",
+__all__ = ["EXPRESSIVE_POINTS", "ConcatFeatures", "CoordinateTiles", "DenseCoordinates", "ExpressionBasis",
+           "ExpressionTiles", "FaceEncoder", "FaceFeatureConfig", "FaceFeatures", "PointFilter", "PointTiles",
            "TaskFeatures", "ValueFeatures", "level_eyes", "normalise"]

@@ -1,16 +1,17 @@
-"""The face's features: its landmarks, tile-coded or as they are."""
+"""The face's features: the settings, and the encoder each ``tiling`` names."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from engine.landmarks import N_LANDMARKS
-from engine.learning.features.face_pca import ExpressionBasis
-from engine.learning.features.normalise import centre, level_eyes, normalise
-from engine.learning.tiles import TileCoder
+from engine.learning.features.face_linear import DenseCoordinates
+from engine.learning.features.face_pca import ExpressionTiles
+from engine.learning.features.face_points import CoordinateTiles, PointTiles
 
 #: The 23 expressive points the face features use. The thesis keeps 23 of the
 #: 68 and drops the jaw (it moves with head pose and speech, not expression);
@@ -79,7 +80,7 @@ class FaceFeatureConfig:
 
     def __post_init__(self) -> None:
         # written so that NaN fails every check: ``--set`` parses "nan" as a number
-        if self.tiling not in ("points", "coordinates", "linear", "pca"):
+        if self.tiling not in _ENCODERS:
             raise ValueError(f"tiling must be 'points', 'coordinates', 'linear' or 'pca', got {self.tiling!r}")
         if not self.points or not all(0 <= p < N_LANDMARKS for p in self.points):
             raise ValueError(f"points must be landmark indices 0..{N_LANDMARKS - 1}, at least one, got {self.points}")
@@ -102,118 +103,32 @@ class FaceFeatureConfig:
                              f"and 0 < pca_rate <= 1 (got {self.pca_rate})")
 
 
-class FaceFeatures:
-    """Tile-coded landmarks: ``len(points) × tilings × tiles²`` + bias (9201).
+class FaceEncoder(Protocol):
+    """What every face encoder offers; ``FaceFeatures`` makes the one a config names."""
 
-    ``__call__`` returns the active indices; with no usable face it returns
-    the bias alone and sets ``last_face_present`` to ``False``.
-    """
+    config: FaceFeatureConfig
+    size: int
+    bias: int
+    #: Features active at once (all of them when dense).
+    n_active: int
+    #: Returns a float vector of ``size`` rather than active indices.
+    dense: bool
+    #: Whether the last frame had a usable face (without one: the bias alone).
+    last_face_present: bool
 
-    def __init__(self, config: FaceFeatureConfig | None = None) -> None:
-        self.config = c = config or FaceFeatureConfig()
-        self._points = np.asarray(c.points, dtype=np.int64)
-        if c.baseline > 0:
-            low, high = np.full(2, -c.baseline_range), np.full(2, c.baseline_range)
-        else:
-            low, high = np.full(2, c.low), np.full(2, c.high)
-        self._basis: ExpressionBasis | None = None  # "pca" only
-        #: Dense features (a float vector) rather than active indices.
-        self.dense = c.tiling == "linear"
-        if self.dense:
-            self.size = 2 * len(c.points) + 1
-            self.bias = self.size - 1
-            self.n_active = self.size
-            self._bias_only = np.zeros(self.size)
-            self._bias_only[-1] = 1.0
-            self._resting = None
-            self._smoothed = None
-            self.last_face_present = False
-            return
-        if c.tiling == "points":
-            self.coder = TileCoder([c.tiles, c.tiles], c.tilings, low, high)
-            inputs = len(c.points)
-        elif c.tiling == "pca":
-            self._basis = ExpressionBasis(2 * N_LANDMARKS, c.components, c.pca_rate, c.pca_warmup, c.pca_every)
-            low, high = np.full((c.components, 1), -c.pca_range), np.full((c.components, 1), c.pca_range)
-            self.coder = TileCoder([c.tiles], c.tilings, low, high)
-            inputs = c.components
-        else:  # one 1-D coder per coordinate: inputs are (x0, y0, x1, y1, ...)
-            low, high = np.broadcast_to(low, (len(c.points), 2)), np.broadcast_to(high, (len(c.points), 2))
-            self.coder = TileCoder([c.tiles], c.tilings, low.reshape(-1, 1), high.reshape(-1, 1))
-            inputs = 2 * len(c.points)
-        self._inputs = inputs
-        self._point_base = (np.arange(inputs) * self.coder.size)[:, None]
-        self._base = self._point_base + self.coder.first_index  # (inputs, tilings)
-        #: The thesis' features need no per-frame state: the fast path.
-        self._plain = not (c.align_eyes or c.smoothing < 1.0 or c.baseline > 0) and c.tiling == "points"
-        self.size = inputs * self.coder.size + 1
-        self.bias = self.size - 1
-        self.n_active = inputs * c.tilings + 1
-        self._bias_only = np.array([self.bias], dtype=np.int64)
-        self._resting: np.ndarray | None = None  # the running average face
-        self._smoothed: np.ndarray | None = None
-        self.last_face_present = False
-
-    def __call__(self, landmarks) -> np.ndarray:
-        c = self.config
-        if not self.dense and self._plain:
-            centred = centre(landmarks)
-            self.last_face_present = centred is not None
-            if centred is None:
-                return self._bias_only
-            active = np.empty(self.n_active, dtype=np.int64)
-            active[:-1] = self.coder.codes(centred[0].take(self._points, axis=0) * centred[1], self._base).ravel()
-            active[-1] = self.bias
-            return active
-        points = normalise(landmarks)
-        self.last_face_present = points is not None
-        if points is None:
-            return self._bias_only
-        if c.align_eyes:
-            points = level_eyes(points)
-        if self._basis is not None:
-            z = self._basis(points.ravel())
-            if z is None:
-                return self._bias_only
-            if c.smoothing < 1.0:
-                if self._smoothed is None:
-                    self._smoothed = z.copy()
-                self._smoothed += c.smoothing * (z - self._smoothed)
-                z = self._smoothed
-            return self._tile(z)
-        points = points[self._points]
-        if c.smoothing < 1.0:
-            if self._smoothed is None:
-                self._smoothed = points.copy()
-            self._smoothed += c.smoothing * (points - self._smoothed)
-            points = self._smoothed
-        if c.baseline > 0:
-            if self._resting is None:
-                self._resting = points.copy()
-            deviation = points - self._resting
-            self._resting += c.baseline * deviation
-            points = deviation
-        if self.dense:
-            return np.append(points.ravel() * (1.0 / c.linear_scale), 1.0)
-        return self._tile(points)
+    def __call__(self, landmarks) -> np.ndarray: ...
 
     def state(self) -> dict[str, np.ndarray]:
-        """The per-user state the weights depend on (the expression basis and
-        its running average; empty for every other tiling)."""
-        if self._basis is None:
-            return {}
-        smoothed = {} if self._smoothed is None else {"smoothed": self._smoothed}
-        return self._basis.state() | smoothed
+        """The per-user state the weights depend on, to save beside them."""
 
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
-        if self._basis is not None:
-            self._basis.set_state(state)
-            self._smoothed = state["smoothed"].copy() if "smoothed" in state else None
+    def set_state(self, state: dict[str, np.ndarray]) -> None: ...
 
-    def _tile(self, points: np.ndarray) -> np.ndarray:
-        if self.config.tiling != "points":
-            points = points.reshape(-1, 1)
-        active = np.empty(self.n_active, dtype=np.int64)
-        active[:-1] = self.coder.codes(points, self._base).ravel()
-        active[-1] = self.bias
-        return active
+
+_ENCODERS = {"points": PointTiles, "coordinates": CoordinateTiles, "linear": DenseCoordinates, "pca": ExpressionTiles}
+
+
+# capitalised as the class it replaces, which every caller builds
+def FaceFeatures(config: FaceFeatureConfig | None = None) -> FaceEncoder:
+    """The face encoder ``config.tiling`` names: the thesis' by default."""
+    config = config or FaceFeatureConfig()
+    return _ENCODERS[config.tiling](config)

@@ -1,8 +1,60 @@
-"""The user's own main directions of facial movement, learned online."""
+"""The face on the user's own main directions of movement, learned online, tile-coded."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+from engine.landmarks import N_LANDMARKS
+from engine.learning.features.face_tiles import TiledFace
+from engine.learning.features.normalise import level_eyes, normalise
+from engine.learning.tiles import TileCoder
+
+if TYPE_CHECKING:
+    from engine.learning.features.face import FaceFeatureConfig
+
+
+class ExpressionTiles(TiledFace):
+    """``tiling="pca"``: the face's coordinates on its ``ExpressionBasis``
+    (all 68 points), each tiled in 1-D over ``±pca_range``:
+    ``components × tilings × tiles`` + bias. The bias alone until the first
+    basis is fitted."""
+
+    def __init__(self, config: FaceFeatureConfig) -> None:
+        c = config
+        low, high = np.full((c.components, 1), -c.pca_range), np.full((c.components, 1), c.pca_range)
+        super().__init__(c, TileCoder([c.tiles], c.tilings, low, high), c.components)
+        self.basis = ExpressionBasis(2 * N_LANDMARKS, c.components, c.pca_rate, c.pca_warmup, c.pca_every)
+        self._smoothed: np.ndarray | None = None  # the running average of the projections
+
+    def __call__(self, landmarks) -> np.ndarray:
+        c = self.config
+        points = normalise(landmarks)
+        self.last_face_present = points is not None
+        if points is None:
+            return self._bias_only
+        if c.align_eyes:
+            points = level_eyes(points)
+        z = self.basis(points.ravel())
+        if z is None:
+            return self._bias_only
+        if c.smoothing < 1.0:
+            if self._smoothed is None:
+                self._smoothed = z.copy()
+            self._smoothed += c.smoothing * (z - self._smoothed)
+            z = self._smoothed
+        return self._tile(z.reshape(-1, 1))
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The expression basis and the running average on it: the weights
+        mean nothing without them."""
+        smoothed = {} if self._smoothed is None else {"smoothed": self._smoothed}
+        return self.basis.state() | smoothed
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.basis.set_state(state)
+        self._smoothed = state["smoothed"].copy() if "smoothed" in state else None
 
 
 class ExpressionBasis:

@@ -51,3 +51,37 @@ def level_eyes(points: np.ndarray) -> np.ndarray:
         return points
     c, s = dx / norm, dy / norm
     return points @ np.array([[c, -s], [s, c]])
+
+
+class PointFilter:
+    """A frame's chosen points, normalised, then as configured: levelled,
+    averaged over frames (``smoothing`` < 1: the newest frame's weight) and
+    taken as their deviation from a running average, the user's resting face
+    (``baseline`` > 0: its rate). ``None`` without a usable face; the array
+    returned may be the filter's own, to read before the next frame."""
+
+    def __init__(self, points, align_eyes: bool = False, smoothing: float = 1.0, baseline: float = 0.0) -> None:
+        self.points = np.asarray(points, dtype=np.int64)
+        self.align_eyes, self.smoothing, self.baseline = align_eyes, smoothing, baseline
+        self._smoothed: np.ndarray | None = None
+        self._resting: np.ndarray | None = None
+
+    def __call__(self, landmarks) -> np.ndarray | None:
+        points = normalise(landmarks)
+        if points is None:
+            return None
+        if self.align_eyes:
+            points = level_eyes(points)
+        points = points[self.points]
+        if self.smoothing < 1.0:
+            if self._smoothed is None:
+                self._smoothed = points.copy()
+            self._smoothed += self.smoothing * (points - self._smoothed)
+            points = self._smoothed
+        if self.baseline > 0:
+            if self._resting is None:
+                self._resting = points.copy()
+            deviation = points - self._resting
+            self._resting += self.baseline * deviation
+            points = deviation
+        return points

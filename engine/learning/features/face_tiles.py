@@ -1,0 +1,43 @@
+"""What the tiled face encoders share: one coder per input, side by side, and a bias."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from engine.learning.tiles import TileCoder
+
+if TYPE_CHECKING:
+    from engine.learning.features.face import FaceFeatureConfig
+
+
+class TiledFace:
+    """Sparse face features: ``inputs`` rows coded by ``coder``, each row into
+    its own block of ``coder.size`` indices, then the bias."""
+
+    dense = False
+
+    def __init__(self, config: FaceFeatureConfig, coder: TileCoder, inputs: int) -> None:
+        self.config = config
+        self.coder = coder
+        self._base = (np.arange(inputs) * coder.size)[:, None] + coder.first_index  # (inputs, tilings)
+        self.size = inputs * coder.size + 1
+        self.bias = self.size - 1
+        self.n_active = inputs * coder.tilings + 1
+        self._bias_only = np.array([self.bias], dtype=np.int64)
+        self.last_face_present = False
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The per-user state the weights depend on: none, unless an encoder says."""
+        return {}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        pass
+
+    def _tile(self, rows: np.ndarray) -> np.ndarray:
+        """The active indices of ``rows`` (inputs × the coder's dimensions), then the bias."""
+        active = np.empty(self.n_active, dtype=np.int64)
+        active[:-1] = self.coder.codes(rows, self._base).ravel()
+        active[-1] = self.bias
+        return active
