@@ -13,12 +13,8 @@ from engine.learning.features.face_linear import DenseCoordinates
 from engine.learning.features.face_pca import ExpressionTiles
 from engine.learning.features.face_points import CoordinateTiles, PointTiles
 
-#: The 23 expressive points the face features use. The thesis keeps 23 of the
-#: 68 and drops the jaw (it moves with head pose and speech, not expression);
-#: it does not list them, so these are ours: the brows at both ends and the
-#: middle (raise, frown), the upper and lower lids (widen, squint, blink), the
-#: nose tip (a reference the cues move against), and the mouth corners and
-#: lip midpoints (smile, press, open).
+#: The 23 expressive points the face features use: the thesis' count, our
+#: choice (it lists none), no jaw. Why these: docs/features.md.
 EXPRESSIVE_POINTS: tuple[int, ...] = (
     17, 19, 21, 22, 24, 26,  # brows: outer, middle, inner of each
     37, 38, 40, 41, 43, 44, 46, 47,  # eyelids: upper and lower of each eye
@@ -29,40 +25,33 @@ EXPRESSIVE_POINTS: tuple[int, ...] = (
 
 @dataclass(frozen=True)
 class FaceFeatureConfig:
-    """The thesis' face features (§5.1.1): 23 points × 4 tilings × 10×10 + bias."""
+    """The thesis' face features (§5.1.1): 23 points × 4 tilings × 10×10 + bias.
+
+    The variants, and why each exists: docs/features.md.
+    """
 
     points: tuple[int, ...] = EXPRESSIVE_POINTS
     tilings: int = 4
     tiles: int = 10
-    #: Tile range in normalised units (landmarks minus their mean, divided by
-    #: their standard deviation over both axes). The thesis gives no range;
-    #: normalised faces span about ±1.9, so ±2 covers them without waste.
+    #: Tile range in normalised units (see ``normalise``); the thesis gives
+    #: none, and normalised faces span about ±1.9.
     low: float = -2.0
     high: float = 2.0
 
     # --- variants beyond the thesis (off by default) ------------------------
-    #: Rotate each face so its eyes are level before tiling: removes in-plane
-    #: head roll, which mean/std normalisation keeps.
+    #: Rotate each face so its eyes are level: removes in-plane head roll.
     align_eyes: bool = False
-    #: Rate of a running average of each point (the user's own resting face);
-    #: when > 0, points are tiled as their deviation from it, over
-    #: ``±baseline_range``, so that a cue of a few hundredths of the face's
-    #: size crosses tiles. 0 tiles absolute positions, as the thesis does.
+    #: When > 0, points are coded as their deviation from a running average
+    #: at this rate (the user's resting face), over ``±baseline_range``;
+    #: 0 codes absolute positions, as the thesis does.
     baseline: float = 0.0
     baseline_range: float = 0.25
-    #: "points": each point's (x, y) tiled in 2-D, as the thesis does;
-    #: "coordinates": each coordinate tiled on its own in 1-D, which
-    #: generalises along every axis a cue does not move (an additive model);
-    #: "linear": no tiles: the coordinates themselves (divided by
-    #: ``linear_scale``) and a bias, a dense vector, so that the value is a
-    #: weighted sum over all points and their noise averages out.
-    #: "pca": the user's own main directions of movement, learned online
-    #: (``ExpressionBasis``) over all 68 points, not ``points``: the face's
-    #: deviation from its running mean projected on the top ``components``
-    #: eigenvectors of its running covariance (both at rate ``pca_rate``),
-    #: in standard deviations, each tiled in 1-D over ``±pca_range``. A cue
-    #: moves several points together, so its projection rises above the
-    #: landmark noise that swamps each point.
+    #: The encoder: "points", each point's (x, y) tiled in 2-D (the thesis);
+    #: "coordinates", each coordinate tiled in 1-D; "linear", the coordinates
+    #: divided by ``linear_scale``, untiled (dense); "pca", the face (all 68
+    #: points) on its top ``components`` directions of movement, learned
+    #: online at ``pca_rate``, in standard deviations, tiled in 1-D over
+    #: ``±pca_range``.
     tiling: str = "points"
     linear_scale: float = 0.05
     components: int = 4
@@ -72,10 +61,9 @@ class FaceFeatureConfig:
     #: and between refits of it.
     pca_warmup: int = 30
     pca_every: int = 5
-    #: Weight of the newest frame in a running average of the (normalised,
-    #: levelled) points, or with "pca" of their projections: 1 uses each
-    #: frame alone, as the thesis does; less averages landmark jitter away at
-    #: the cost of reacting later.
+    #: Weight of the newest frame in a running average of the points (with
+    #: "pca", of their projections): 1 uses each frame alone, as the thesis
+    #: does; less averages jitter away but reacts later.
     smoothing: float = 1.0
 
     def __post_init__(self) -> None:

@@ -60,14 +60,12 @@ class ExpressionTiles(TiledFace):
 class ExpressionBasis:
     """A user's own main directions of facial movement, learned online.
 
-    A running mean and covariance of the (normalised, levelled) points,
-    averaged over all frames so far until that is shorter than ``1 / rate``
-    frames, then exponentially; every ``every`` frames the top ``components``
-    eigenvectors are refitted (each keeps its sign from the last fit, so what
-    the agent learned about it still applies). Calling it with a frame
-    updates the statistics and returns the frame's deviation from the mean
-    on each direction, in standard deviations (``None`` before ``warmup``
-    frames).
+    A running mean and covariance of the points (averaged over all frames
+    until ``1 / rate`` of them, then exponentially), whose top ``components``
+    eigenvectors are refitted every ``every`` frames, each keeping its sign.
+    Calling it with a frame updates the statistics and returns the frame's
+    deviation from the mean on each direction, in standard deviations
+    (``None`` before ``warmup`` frames). The details: docs/features.md.
     """
 
     def __init__(self, dims: int, components: int, rate: float, warmup: int = 30, every: int = 20) -> None:
@@ -77,8 +75,7 @@ class ExpressionBasis:
         self.frames = 0
         self.vectors: np.ndarray | None = None  # (dims, components)
         self.scale: np.ndarray | None = None  # (components,) standard deviations
-        # deviations and rates not yet in ``cov``: it is only read at a refit,
-        # so frames are folded in then, in one product instead of one a frame
+        # deviations and rates not yet in ``cov``: folded in at a refit, in one product
         self._pending: list[np.ndarray] = []
         self._rates: list[float] = []
 
@@ -134,9 +131,8 @@ class ExpressionBasis:
             values, vectors = np.linalg.eigh(self.cov)
             top, values = vectors[:, ::-1][:, : self.components], values[::-1][: self.components]
         else:
-            # later fits follow the subspace from the last one (two steps of
-            # subspace iteration, then Rayleigh-Ritz): ~50× cheaper than a
-            # full eigh of 136 × 136, which would stall the app's step
+            # later fits: subspace iteration from the last basis, then Rayleigh-Ritz;
+            # ~50× cheaper than a full eigh, which would stall the app's step
             q = self.vectors
             for _ in range(2):
                 q, _ = np.linalg.qr(self.cov @ q)
