@@ -1,6 +1,7 @@
 """What every learner shares: the RL-Glue shape and the values it exposes.
 
-A learner sees binary features as active indices and an action mask, and
+A learner sees the state's features (binary ones as their active indices,
+or a float vector for a learner built ``dense``) and an action mask, and
 answers with an action: ``start(x, mask)``, ``step(reward, x, mask)``,
 ``end(reward)``. After each call ``last`` holds what that step produced, for
 the UI's plots and the session record.

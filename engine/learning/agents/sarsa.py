@@ -1,5 +1,6 @@
-"""Sarsa(λ) with accumulating traces and linear function approximation
-(Algorithm 4 of the thesis; Algorithm 2 with face features as the state)."""
+"""Sarsa(λ) with linear function approximation and accumulating traces (the
+thesis) or replacing ones (dense features always accumulate): Algorithm 4 of
+the thesis; Algorithm 2 with face features as the state."""
 
 from __future__ import annotations
 
