@@ -16,7 +16,7 @@ import numpy as np
 from engine.learning.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
 from engine.learning.agents.base import StepValues
 from engine.learning.agents.sarsa import SarsaAgent, SarsaConfig, SarsaWithCritic
-from engine.learning.features import ConcatFeatures, FaceEncoder, FaceFeatureConfig, FaceFeatures, TaskFeatures
+from engine.learning.features import ConcatFeatures, FaceFeatureConfig, FaceFeatures, TaskFeatures
 from engine.world.task import TaskConfig
 
 AGENT_NAMES = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
@@ -100,7 +100,7 @@ class Agent:
         self.face_present = True
         #: The face features (``None`` for an agent without a face): their
         #: per-user state is saved and handed over with the weights.
-        self.face: FaceEncoder | None = None
+        self.face: FaceFeatures | None = None
         self.grip = 0
         self.since_change = 0
         self.pressed_since_change = False
