@@ -1,0 +1,122 @@
+"""The face's features: the settings, and the encoder each ``tiling`` names."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from engine.landmarks import N_LANDMARKS
+from engine.learning.features.face_linear import DenseCoordinates
+from engine.learning.features.face_pca import ExpressionTiles
+from engine.learning.features.face_points import CoordinateTiles, PointTiles
+
+#: The 23 expressive points the face features use: the thesis' count, our
+#: choice (it lists none), no jaw. Why these: docs/features.md.
+EXPRESSIVE_POINTS: tuple[int, ...] = (
+    17, 19, 21, 22, 24, 26,  # brows: outer, middle, inner of each
+    37, 38, 40, 41, 43, 44, 46, 47,  # eyelids: upper and lower of each eye
+    30,  # nose tip
+    48, 50, 51, 52, 54, 56, 57, 58,  # mouth: corners, upper and lower lip
+)
+
+
+@dataclass(frozen=True)
+class FaceFeatureConfig:
+    """The thesis' face features (§5.1.1): 23 points × 4 tilings × 10×10 + bias.
+
+    The variants, and why each exists: docs/features.md.
+    """
+
+    points: tuple[int, ...] = EXPRESSIVE_POINTS
+    tilings: int = 4
+    tiles: int = 10
+    #: Tile range in normalised units (see ``normalise``); the thesis gives
+    #: none, and normalised faces span about ±1.9.
+    low: float = -2.0
+    high: float = 2.0
+
+    # --- variants beyond the thesis (off by default) ------------------------
+    #: Rotate each face so its eyes are level: removes in-plane head roll.
+    align_eyes: bool = False
+    #: When > 0, points are coded as their deviation from a running average
+    #: at this rate (the user's resting face), over ``±baseline_range``;
+    #: 0 codes absolute positions, as the thesis does.
+    baseline: float = 0.0
+    baseline_range: float = 0.25
+    #: The encoder: "points", each point's (x, y) tiled in 2-D (the thesis);
+    #: "coordinates", each coordinate tiled in 1-D; "linear", the coordinates
+    #: divided by ``linear_scale``, untiled (dense); "pca", the face (all 68
+    #: points) on its top ``components`` directions of movement, learned
+    #: online at ``pca_rate``, in standard deviations, tiled in 1-D over
+    #: ``±pca_range``.
+    tiling: str = "points"
+    linear_scale: float = 0.05
+    components: int = 4
+    pca_range: float = 3.0
+    pca_rate: float = 0.002
+    #: Frames before the first basis (the face is the bias alone until then)
+    #: and between refits of it.
+    pca_warmup: int = 30
+    pca_every: int = 5
+    #: Weight of the newest frame in a running average of the points (with
+    #: "pca", of their projections): 1 uses each frame alone, as the thesis
+    #: does; less averages jitter away but reacts later.
+    smoothing: float = 1.0
+
+    def __post_init__(self) -> None:
+        # written so that NaN fails every check: ``--set`` parses "nan" as a number
+        if self.tiling not in _ENCODERS:
+            raise ValueError(f"tiling must be 'points', 'coordinates', 'linear' or 'pca', got {self.tiling!r}")
+        if not self.points or not all(0 <= p < N_LANDMARKS for p in self.points):
+            raise ValueError(f"points must be landmark indices 0..{N_LANDMARKS - 1}, at least one, got {self.points}")
+        for name in ("tiles", "tilings", "pca_warmup", "pca_every"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("baseline_range", "linear_scale", "pca_range"):  # widths and divisors
+            if not 0 < getattr(self, name) < math.inf:
+                raise ValueError(f"{name} must be above 0 and finite, got {getattr(self, name)}")
+        if not 0 < self.smoothing <= 1:  # 0 would keep the first frame forever; above 1 overshoots
+            raise ValueError(f"smoothing must be in (0, 1] (1: each frame alone), got {self.smoothing}")
+        if not 0 <= self.baseline <= 1:
+            raise ValueError(f"baseline must be in [0, 1] (0: absolute positions), got {self.baseline}")
+        # low and high are the tile range only of points and coordinates without a baseline
+        uses_range = self.tiling in ("points", "coordinates") and self.baseline == 0
+        if uses_range and not -math.inf < self.low < self.high < math.inf:
+            raise ValueError(f"low must be below high, both finite, got low={self.low}, high={self.high}")
+        if self.tiling == "pca" and not (1 <= self.components <= 2 * N_LANDMARKS and 0 < self.pca_rate <= 1):
+            raise ValueError(f"pca tiling needs 1..{2 * N_LANDMARKS} components (got {self.components}) "
+                             f"and 0 < pca_rate <= 1 (got {self.pca_rate})")
+
+
+class FaceEncoder(Protocol):
+    """What every face encoder offers; ``FaceFeatures`` makes the one a config names."""
+
+    config: FaceFeatureConfig
+    size: int
+    bias: int
+    #: Features active at once (all of them when dense).
+    n_active: int
+    #: Returns a float vector of ``size`` rather than active indices.
+    dense: bool
+    #: Whether the last frame had a usable face (without one: the bias alone).
+    last_face_present: bool
+
+    def __call__(self, landmarks) -> np.ndarray: ...
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The per-user state the weights depend on, to save beside them."""
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None: ...
+
+
+_ENCODERS = {"points": PointTiles, "coordinates": CoordinateTiles, "linear": DenseCoordinates, "pca": ExpressionTiles}
+
+
+# capitalised as the class it replaces, which every caller builds
+def FaceFeatures(config: FaceFeatureConfig | None = None) -> FaceEncoder:
+    """The face encoder ``config.tiling`` names: the thesis' by default."""
+    config = config or FaceFeatureConfig()
+    return _ENCODERS[config.tiling](config)
