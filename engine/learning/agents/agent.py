@@ -17,7 +17,7 @@ from engine.learning.agents.config import AgentConfig
 from engine.learning.agents.perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
 from engine.learning.agents.sarsa import SarsaAgent, SarsaWithCritic
-from engine.learning.features import FaceFeatures
+from engine.learning.features import FaceEncoder, FaceFeatures
 from engine.names import AGENT_NAMES, AGENTS, ORACLE
 
 
@@ -31,7 +31,7 @@ class Agent:
         self.actions = tuple(actions)
 
     @property
-    def face(self) -> FaceFeatures | None:
+    def face(self) -> FaceEncoder | None:
         """The face features (``None`` for an agent without a face)."""
         return self.perception.face
 

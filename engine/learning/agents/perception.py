@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.learning.features import FaceFeatures, TaskFeatures
+from engine.learning.features import ConcatFeatures, FaceEncoder, TaskFeatures
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class GripMemory:
 class FacePart:
     """The face features (the thesis' face valuing)."""
 
-    def __init__(self, features: FaceFeatures) -> None:
+    def __init__(self, features: FaceEncoder) -> None:
         self.features = features
         self.size = features.size
         self.dense = features.dense
@@ -119,7 +119,7 @@ class Perception:
         #: The face features (``None`` for an agent without a face): their
         #: per-user state is saved and handed over with the weights.
         self.face = next((p.features for p in parts if isinstance(p, FacePart)), None)
-        self._offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
+        self._blocks = ConcatFeatures(*parts)
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> Percept:
         parts = self.parts
@@ -128,9 +128,8 @@ class Perception:
         elif self.dense:
             x = np.zeros(self.size)
             x[: parts[0].size] = parts[0](obs, landmarks, info, memory)
-            for part, offset in zip(parts[1:], self._offsets[1:]):
+            for part, offset in zip(parts[1:], self._blocks.offsets[1:]):
                 x[part(obs, landmarks, info, memory) + offset] = 1.0
         else:
-            x = np.concatenate([part(obs, landmarks, info, memory) + offset
-                                for part, offset in zip(parts, self._offsets)])
+            x = self._blocks.combine(*(part(obs, landmarks, info, memory) for part in parts))
         return Percept(x, True if self.face is None else self.face.last_face_present)

@@ -11,8 +11,9 @@ class ConcatFeatures:
 
     def __init__(self, *parts) -> None:
         self.parts = parts
-        self._offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
+        #: Where each part's block starts.
+        self.offsets = np.cumsum([0] + [p.size for p in parts[:-1]])
         self.size = int(sum(p.size for p in parts))
 
     def combine(self, *active: np.ndarray) -> np.ndarray:
-        return np.concatenate([a + o for a, o in zip(active, self._offsets)])
+        return np.concatenate([a + o for a, o in zip(active, self.offsets)])
