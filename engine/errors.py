@@ -7,6 +7,10 @@ class ConfigError(ValueError):
     option for it; ``detail`` says what is wrong with it."""
 
     def __init__(self, field: str, detail: str) -> None:
-        super().__init__(f"{field}{'' if detail.startswith(':') else ' '}{detail}")
         self.field = field
         self.detail = detail
+        super().__init__(self.naming(field))
+
+    def naming(self, name: str) -> str:
+        """The message, with the field called ``name`` (a front end's option)."""
+        return f"{name}{'' if self.detail.startswith(':') else ' '}{self.detail}"

@@ -363,7 +363,7 @@ def _pilot(args: argparse.Namespace) -> int:
         )
         executor = make_executor(args.workers)
     except ConfigError as error:  # the engine's field is this command's option
-        raise CommandError(f"--{error.field.replace('_', '-')}{str(error)[len(error.field):]}") from None
+        raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
         raise CommandError(str(error)) from None
     if args.out:  # before the run, not after minutes of it
