@@ -6,7 +6,7 @@ import numpy as np
 from rich.color import Color
 
 from tui.widgets.face_view import braille
-from tui.widgets.plot_lines import row_to_strip
+from tui.widgets.plot_lines import PLOTEXT_HD_GROUP, hd_group, row_to_strip
 from tui.widgets.value_plot import _ticks, _yticks
 
 
@@ -49,3 +49,21 @@ def test_ticks_are_round_and_inside_the_range():
 def test_value_ticks_are_round():
     assert _yticks(-1.0, 0.5) == [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5]
     assert _yticks(-5.5, 1.5) == [-5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0]
+
+
+def test_the_faster_braille_grouping_is_plotexts_own_result():
+    import plotext._utility
+
+    assert plotext._utility.hd_group is hd_group  # installed for the pinned plotext
+    rng = np.random.default_rng(0)
+    for trial in range(200):
+        n = int(rng.integers(1, 900))
+        x = rng.uniform(0, 200, n)
+        if trial % 3 == 0:
+            x = np.round(x)  # many points in one cell
+        y = rng.uniform(0, 80, n)
+        x[rng.random(n) < 0.02] = np.nan  # gaps in a line
+        x, y = x.tolist(), y.tolist()
+        factors = (2, 4) if trial % 2 else (2, 3)
+        xf, yf = [factors[0]] * n, [factors[1]] * n
+        assert hd_group(x, y, xf, yf) == PLOTEXT_HD_GROUP(x, y, xf, yf), trial

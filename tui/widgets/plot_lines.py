@@ -11,9 +11,11 @@ changed is marked dirty.
 
 from __future__ import annotations
 
+import math
 import re
 import threading
 from functools import lru_cache
+from importlib.metadata import version
 
 from rich.color import Color
 from rich.segment import Segment
@@ -23,6 +25,38 @@ from textual.strip import Strip
 from textual.geometry import Region
 
 from tui.widgets.changed_lines import changed_span
+
+
+
+def hd_group(x, y, xf, yf):
+    """plotext 5.3.2's ``_utility.hd_group`` (braille and HD markers: which
+    dots of which cell each point lights), with the same result, in half the
+    time: it built a dot matrix for every point, not for every cell, and this
+    is a third of a value plot's rebuild. Its quirk is kept: every point's dot
+    is placed with the last point's marker factors."""
+    from plotext._utility import numerical, transpose
+
+    xfm, yfm = max(xf), max(yf)
+    xfi, yfi = xf[-1], yf[-1]
+    shape, keys = {}, []
+    for xi, yi, cols, rows in zip(x, y, xf, yf):
+        key = (xi // xfm if numerical(xi) else xi, yi // yfm if numerical(yi) else yi)
+        keys.append(key)
+        shape[key] = (rows, cols)  # a cell's matrix is its last point's size
+    cells = {key: [[0] * cols for _ in range(rows)] for key, (rows, cols) in shape.items()}
+    for xi, yi, key in zip(x, y, keys):
+        if numerical(key[0]) and numerical(key[1]):
+            cells[key][math.floor(yi % yfi)][math.floor(xi % xfi)] = 1
+    xs, ys = transpose(cells.keys(), 2)
+    return xs, ys, [tuple(v for row in reversed(rows) for v in row) for rows in cells.values()]
+
+
+import plotext._utility  # noqa: E402
+
+#: plotext's own, which ``hd_group`` replaces in the version it was checked against (tests/tui/test_widgets.py)
+PLOTEXT_HD_GROUP = plotext._utility.hd_group
+if version("plotext") == "5.3.2":
+    plotext._utility.hd_group = hd_group
 
 _RUN = re.compile(r"((?:\x1b\[[0-9;]*m)*)([^\x1b]*)")
 _SGR = re.compile(r"\x1b\[([0-9;]*)m")
