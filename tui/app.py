@@ -10,6 +10,7 @@ next step.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -189,6 +190,10 @@ class FaceValueApp(App[int]):
                         on_record_error=lambda message, seconds: self.notify(message, severity="error",
                                                                              timeout=seconds))
         self._show_idle()
+        # What exists now (the app, its widgets, the agent) lives as long as the
+        # session: out of the collector's sight, so that a full collection, which
+        # came every ~30 steps and took 25-40 ms, only walks what steps allocate.
+        gc.freeze()
 
     def _on_episode(self, episode: Episode) -> None:
         self.query_one(EpisodePlot).add(episode.steps)
