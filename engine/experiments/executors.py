@@ -43,7 +43,7 @@ class PoolExecutor:
         methods = multiprocessing.get_all_start_methods()
         if "forkserver" in methods:
             context = multiprocessing.get_context("forkserver")
-            context.set_forkserver_preload(["engine.experiments.jobs", "engine.run.builder", "engine.learning.agents",
+            context.set_forkserver_preload(["engine.experiments.pilot", "engine.run.builder", "engine.learning.agents",
                                             "engine.world.users"])
         else:
             context = multiprocessing.get_context("spawn")

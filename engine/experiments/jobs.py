@@ -14,11 +14,13 @@ import dataclasses
 import time
 import zlib
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from engine.experiments.catalog import Setting, experiment
+if TYPE_CHECKING:
+    from engine.experiments.catalog import Setting
+
 
 def _tag(text: str) -> int:
     return zlib.crc32(text.encode())
@@ -109,11 +111,6 @@ class JobResult:
             cpu_seconds=time.process_time() - start,
             record=None if record is None else str(record),
         )
-
-
-def run_job(job: Job) -> JobResult:
-    """Runs one job the way its experiment runs them."""
-    return experiment(job.setting.experiment).run_job(job)
 
 
 def session_job(job: Job) -> JobResult:

@@ -17,7 +17,7 @@ from engine import __version__
 from engine.errors import ConfigError
 from engine.experiments.catalog import EXPERIMENTS, experiment
 from engine.experiments.executors import Executor, SerialExecutor
-from engine.experiments.jobs import Job, JobResult, run_job
+from engine.experiments.jobs import Job, JobResult
 from engine.experiments.results import FORMAT, PilotResults, summarise_setting
 
 
@@ -66,6 +66,11 @@ class PilotConfig:
             if "=" not in change:
                 raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
         EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
+
+
+def run_job(job: Job) -> JobResult:
+    """Runs one job (in whichever process the executor chose) the way its experiment runs them."""
+    return experiment(job.setting.experiment).run_job(job)
 
 
 def plan(config: PilotConfig) -> list[Job]:
