@@ -61,7 +61,74 @@ def _default(rng: np.random.Generator) -> UserConfig:
     )
 
 
-POPULATIONS = {"default": _default, "clean": _clean}
+def _messy(rng: np.random.Generator, **traits) -> UserConfig:
+    """A user of one of the populations below: ``default``'s camera nuisances,
+    habituation and cue styles, with the population's own ``traits`` (what it
+    varies) on top."""
+    pleased, annoyed = STYLES[list(STYLES)[rng.integers(len(STYLES))]]
+    return UserConfig(**{
+        "pleased": pleased, "annoyed": annoyed,
+        "amplitude": float(rng.uniform(0.03, 0.08)),
+        "onset": float(rng.uniform(0.4, 0.8)),
+        "habituation_steps": float(rng.choice([0.0, 400.0, 800.0])),
+        "habituation_floor": float(rng.uniform(0.4, 0.7)),
+        "face_delay": int(rng.integers(1, 4)),
+        "press_delay": int(rng.integers(1, 4)),
+        "landmark_noise_px": float(rng.uniform(0.5, 1.5)),
+        "head_shift_px": float(rng.uniform(1.0, 4.0)),
+        "head_scale": float(rng.uniform(0.005, 0.02)),
+        "head_roll": float(rng.uniform(0.005, 0.02)),
+        "blink_rate": float(rng.uniform(0.03, 0.1)),
+        "idle_rate": float(rng.uniform(0.02, 0.06)),
+        "press_chance": float(rng.uniform(0.6, 0.95)),
+        "cancel_on_correction": float(rng.uniform(0.6, 0.95)),
+        "station_patience": int(rng.integers(5, 9)),
+        "vigilance_drift": float(rng.uniform(0.0, 0.4)),
+        **traits,
+    })
+
+
+#: Never presses for what it is patient with: longer than any episode.
+NEVER = 10**6
+
+
+def _quick(rng: np.random.Generator) -> UserConfig:
+    """Reacts at once, face and finger (no delay), and wants the agent gone
+    from the station: a wait for the face only costs with them."""
+    return _messy(rng, face_delay=0, press_delay=0, station_patience=int(rng.integers(2, 5)))
+
+
+def _slow(rng: np.random.Generator) -> UserConfig:
+    """Reacts late, by a time that varies from step to step (2-3 steps, up
+    to 2 more), and is patient at the station; a third never press for
+    dwelling there at all."""
+    return _messy(rng, face_delay=int(rng.integers(2, 4)), press_delay=int(rng.integers(2, 4)),
+                  delay_jitter=int(rng.integers(1, 3)),
+                  station_patience=NEVER if rng.random() < 1 / 3 else int(rng.integers(8, 13)))
+
+
+def _annoyed(rng: np.random.Generator) -> UserConfig:
+    """Presses from annoyance built up over the last steps, not once per
+    mistake, and is annoyed by an agent that dwells at the station
+    re-selecting grips; reactions of 1-3 steps that vary by a step."""
+    return _messy(rng, finger="annoyance", annoyance_threshold=float(rng.uniform(1.0, 2.2)),
+                  dwell_annoyance=float(rng.uniform(0.1, 0.4)), annoyance_memory=float(rng.uniform(0.7, 0.9)),
+                  delay_jitter=1, station_patience=NEVER)
+
+
+def _faint(rng: np.random.Generator) -> UserConfig:
+    """Faces that say little: weak cues, shown only on some steps; a third
+    of them carry almost nothing (a face valuing agent can at best be level)."""
+    blank = rng.random() < 1 / 3
+    return _messy(rng, amplitude=float(rng.uniform(0.002, 0.006) if blank else rng.uniform(0.01, 0.03)),
+                  cue_consistency=float(rng.uniform(0.4, 0.9)))
+
+
+#: Each population's users, from (population, index, seed). ``default`` is
+#: the one the ``tuned`` agents were chosen on; the others each vary what
+#: decides whether face valuing pays (README, "The simulated users").
+POPULATIONS = {"default": _default, "clean": _clean, "quick": _quick, "slow": _slow, "annoyed": _annoyed,
+               "faint": _faint}
 
 
 def make_user(population: str, index: int, seed: int, **overrides) -> SimulatedUser:

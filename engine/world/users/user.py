@@ -64,12 +64,18 @@ class UserConfig:
     habituation_floor: float = 0.5
     #: Proportions: how far this user's neutral face is from the template.
     face_variation: float = 0.04
+    #: Chance each step that the face shows the cue at all (1: always): a
+    #: user whose face says something only now and then.
+    cue_consistency: float = 1.0
 
     # --- timing -------------------------------------------------------------
     #: Steps between seeing something and the face showing it (0.3 s a step).
     face_delay: int = 1
     #: Steps between seeing a mistake and pressing.
     press_delay: int = 1
+    #: Each step both delays are longer by 0..jitter steps, drawn afresh: a
+    #: reaction time that varies within the user.
+    delay_jitter: int = 0
 
     # --- the camera's nuisances ---------------------------------------------
     face_px: float = 60.0  # inter-ocular distance in pixels (a 640×480 webcam)
@@ -97,6 +103,18 @@ class UserConfig:
     #: Steps away from the station a user tolerates the agent wasting (going
     #: back and forth rather than on), and with the wrong grip any steps at all.
     track_patience: int = 4
+    #: "mistake": a press for each mistake seen (as above); "annoyance": a
+    #: press when annoyance built up over the last steps passes
+    #: ``annoyance_threshold``. It grows with each mistake and each displeasing
+    #: sight, and with every step the agent dwells at the station.
+    finger: str = "mistake"
+    annoyance_threshold: float = 1.5
+    #: Annoyance added by each grip action at the station, times the steps
+    #: the agent has been there (a user annoyed by an agent that dwells,
+    #: even re-selecting the right grip).
+    dwell_annoyance: float = 0.15
+    #: How much of its annoyance the user still feels a step later.
+    annoyance_memory: float = 0.8
     #: How much less often the user presses once the agent does well: press
     #: chance × (1 − drift × share of the last 3 episodes done near-perfectly).
     vigilance_drift: float = 0.0
@@ -116,7 +134,9 @@ class SimulatedUser:
         self._pleased = sum(w * ACTION_UNITS[k] for k, w in c.pleased.items()) if c.pleased else 0 * BLINK
         self._annoyed = sum(w * ACTION_UNITS[k] for k, w in c.annoyed.items()) if c.annoyed else 0 * BLINK
         self.rng = np.random.default_rng(self._run_ss)
-        self._views: deque[View] = deque(maxlen=max(c.face_delay, c.press_delay) + 2)
+        if c.finger not in ("mistake", "annoyance"):
+            raise ValueError(f"finger must be 'mistake' or 'annoyance', got {c.finger!r}")
+        self._views: deque[View] = deque(maxlen=max(c.face_delay, c.press_delay) + c.delay_jitter + 2)
         self._expression = 0.0
         self._idle = np.zeros((68, 2))
         self._idle_left = 0
@@ -133,6 +153,7 @@ class SimulatedUser:
         self._observed = 0  # views seen this episode
         self._last_press_view = -1  # the view the last press was about
         self._pardoned = 0  # corrected mistakes let go since the last press
+        self._annoyance = 0.0
 
     # --- preferences ---------------------------------------------------------
 
@@ -161,6 +182,7 @@ class SimulatedUser:
         self._observed = 0
         self._last_press_view = -1
         self._pardoned = 0
+        self._annoyance = 0.0
 
     def observe(self, view: View) -> None:
         """The user sees the screen after a step."""
@@ -188,12 +210,19 @@ class SimulatedUser:
         at an agent already locked into going back, nor at a grasp."""
         return not (v.locked or v.grasped) and v.judge.mistake(v, self)
 
+    def _delay(self, base: int) -> int:
+        c = self.config
+        return base + int(self.rng.integers(c.delay_jitter + 1)) if c.delay_jitter else base
+
     def _press(self) -> bool:
         c = self.config
-        seen = self._delayed(c.press_delay)
+        delay = self._delay(c.press_delay)
+        if c.finger == "annoyance":
+            return self._press_when_annoyed(delay)
+        seen = self._delayed(delay)
         now = self._delayed(0)
         # one press per mistake: views from before the last press are spent
-        if seen is None or self._delayed_index(c.press_delay) <= self._last_press_view or not self._mistake(seen):
+        if seen is None or self._delayed_index(delay) <= self._last_press_view or not self._mistake(seen):
             return False
         if now is not None and self._pardoned < c.pardons and now.judge.corrected(seen, now, self) \
                 and self.rng.random() < c.cancel_on_correction:
@@ -202,17 +231,39 @@ class SimulatedUser:
         chance = c.press_chance * (1 - c.vigilance_drift * (np.mean(self._recent) if self._recent else 0.0))
         if self.rng.random() >= chance:
             return False
+        return self._pressed()
+
+    def _pressed(self) -> bool:
         self._last_press_view = self._observed - 1
         self._pardoned = 0
+        self._annoyance = 0.0
         self.station_steps = 0
         self.track_steps = 0
         return True
 
+    def _press_when_annoyed(self, delay: int) -> bool:
+        """The ``annoyance`` finger: what the user saw ``delay`` steps ago adds
+        to an annoyance that fades; past the threshold, a press (maybe)."""
+        c = self.config
+        seen = self._delayed(delay)
+        if seen is None or self._delayed_index(delay) <= self._last_press_view:
+            return False
+        self._annoyance *= c.annoyance_memory
+        if not (seen.locked or seen.grasped):
+            self._annoyance += float(self._mistake(seen)) + 0.3 * max(0.0, -seen.judge.satisfaction(seen, self))
+            if seen.position == 0 and seen.last_move == "grip":  # more, the longer it dwells
+                self._annoyance += c.dwell_annoyance * min(self.station_steps, 10)
+        if self._annoyance < c.annoyance_threshold or self.rng.random() >= c.press_chance:
+            return False
+        return self._pressed()
+
     def _face(self) -> np.ndarray:
         c, rng = self.config, self.rng
-        seen = self._delayed(c.face_delay)
+        seen = self._delayed(self._delay(c.face_delay))
         # until the first thing seen this episode is due, the face stays as it was
         target = seen.judge.satisfaction(seen, self) if seen is not None else self._expression
+        if c.cue_consistency < 1 and rng.random() >= c.cue_consistency:
+            target = 0.0  # this step the face shows nothing of it
         self._expression += c.onset * (target - self._expression)
         size = c.amplitude
         if c.habituation_steps > 0:

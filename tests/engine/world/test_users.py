@@ -141,3 +141,100 @@ def test_cues_fade_with_habituation():
     rest = user.neutral * config.face_px + np.asarray(config.centre)
     early, late = np.abs(faces[1] - rest).max(), np.abs(faces[-1] - rest).max()
     assert late < 0.5 * early
+
+
+# --- the populations that vary what decides whether face valuing pays -------------
+
+
+NEW_POPULATIONS = ("quick", "slow", "annoyed", "faint")
+
+
+@pytest.mark.parametrize("population", NEW_POPULATIONS)
+def test_every_population_is_reproducible_from_population_index_and_seed(population):
+    a, b = make_user(population, 5, 2), make_user(population, 5, 2)
+    assert a.config == b.config and a.name == f"{population}-5"
+    assert np.array_equal(cue_sequence(a, [0, 1, 2]), cue_sequence(b, [0, 1, 2]))
+    assert make_user(population, 6, 2).config != a.config
+    assert make_user(population, 5, 3).config != a.config
+
+
+def test_quick_users_react_at_once_and_are_impatient_at_the_station():
+    users = make_population("quick", 30, 0)
+    assert all(u.config.face_delay == u.config.press_delay == 0 for u in users)
+    assert max(u.config.station_patience for u in users) < 5
+    user = make_user("quick", 0, 0)
+    right = user.preferred_grip(0, 4)
+    user.observe(view(right))
+    pleased = user.react()[0]
+    user.observe(view((right + 1) % 4, previous=right))  # the right grip thrown away
+    assert np.abs(user.react()[0] - pleased).max() > 0.5  # the face shows it the same step
+
+
+def reaction_lags(user, trials=40):
+    """Steps between the grip going wrong and the face first moving, per trial."""
+    lags = []
+    right = user.preferred_grip(0, 4)
+    for _ in range(trials):
+        user.new_episode()
+        for _ in range(8):  # settle on the right grip
+            user.observe(view(right))
+            settled = user.react()[0]
+        for lag in range(12):
+            user.observe(view((right + 1) % 4, previous=right if lag == 0 else (right + 1) % 4))
+            face = user.react()[0]
+            if np.linalg.norm(face - settled, axis=1).max() > 1.0:
+                lags.append(lag)
+                break
+            settled = face
+    return lags
+
+
+def test_slow_users_react_late_by_a_time_that_varies_from_step_to_step():
+    users = make_population("slow", 30, 0)
+    assert min(u.config.face_delay for u in users) >= 2 and min(u.config.delay_jitter for u in users) >= 1
+    assert any(u.config.station_patience > 100 for u in users)  # some never press for dwelling
+    quiet = dict(landmark_noise_px=0.0, head_shift_px=0.0, head_scale=0.0, head_roll=0.0, blink_rate=0.0,
+                 idle_rate=0.0, onset=1.0, amplitude=0.08, habituation_steps=0.0)
+    slow = reaction_lags(make_user("slow", 1, 0, **quiet))
+    fixed = reaction_lags(make_user("slow", 1, 0, delay_jitter=0, **quiet))
+    assert min(slow) >= 2 and len(set(slow)) > 1  # late, and not always as late
+    assert len(set(fixed)) == 1
+
+
+def dwelling_presses(user, steps=60):
+    """Presses while the agent sits at the station re-selecting the right grip."""
+    right = user.preferred_grip(0, 4)
+    presses = 0
+    for _ in range(steps):
+        user.observe(view(right))
+        presses += user.react()[1]
+    return presses
+
+
+def test_annoyed_users_press_from_annoyance_and_for_an_agent_that_dwells():
+    users = make_population("annoyed", 30, 0)
+    assert all(u.config.finger == "annoyance" and u.config.station_patience > 100 for u in users)
+    sure = dict(press_chance=1.0)
+    assert dwelling_presses(make_user("annoyed", 0, 0, **sure)) >= 2
+    # the same user with a finger that presses per mistake never presses for dwelling
+    assert dwelling_presses(make_user("annoyed", 0, 0, finger="mistake", **sure)) == 0
+    assert dwelling_presses(make_user("annoyed", 0, 0, dwell_annoyance=0.0, **sure)) == 0
+    with pytest.raises(ValueError, match="finger must be"):
+        make_user("annoyed", 0, 0, finger="toe")
+
+
+def cue_size(user, trials=30):
+    """Mean landmark movement (pixels) between an annoyed and a pleased face."""
+    right = user.preferred_grip(0, 4)
+    pleased = cue_sequence(user, [right] * trials, steps=1).mean(axis=0)
+    annoyed = cue_sequence(user, [(right + 1) % 4] * trials, steps=1).mean(axis=0)
+    return float(np.linalg.norm(pleased - annoyed, axis=1).max())
+
+
+def test_faint_faces_carry_little_and_some_almost_nothing():
+    users = make_population("faint", 30, 0)
+    assert max(u.config.amplitude for u in users) <= 0.03 and min(u.config.amplitude for u in users) < 0.006
+    assert all(u.config.cue_consistency < 1 for u in users)
+    quiet = dict(landmark_noise_px=0.0, head_shift_px=0.0, head_scale=0.0, head_roll=0.0, blink_rate=0.0,
+                 idle_rate=0.0, habituation_steps=0.0)
+    assert cue_size(make_user("faint", 0, 0, **quiet)) < 0.5 * cue_size(make_user("default", 0, 0, **quiet))
