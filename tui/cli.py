@@ -253,7 +253,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
-    run.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
+    run.add_argument("--population", default="default",
+                     help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint")
     run.add_argument("--variant", default="tuned",
                      help="agent settings: tuned (the best measured, default) or thesis (as written)")
     run.set_defaults(handler=_run)
@@ -324,7 +325,10 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--users", type=int, default=20, help="simulated users, the same for every agent (default 20)")
     pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
     pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    pilot.add_argument("--population", default="default", help="simulated users: default (messy faces) or clean")
+    pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
+                       help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint (README, "
+                       "'The simulated users'); several separated by commas, or all (every one but clean): each "
+                       "is reported, and all of their users pooled"),
     pilot.add_argument("--variant", default="tuned", help="agent settings: tuned (measured options) or thesis (as written)")
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
@@ -395,7 +399,8 @@ def _pilot(args: argparse.Namespace) -> int:
         return 0
     out = _console()
     _print_pilot(out, results, plot=not args.no_plot)
-    out.print(f"{len(results['settings']) * len(results['pair'] + results['calibration']) * results['users']} "
+    sessions = sum(s["users"] * len(s["agents"]) for s in results["settings"] if s.get("population") != "pooled")
+    out.print(f"{sessions} "
               f"sessions in {results['elapsed_seconds']:.1f} s on {results['workers']} "
               f"worker{'s' if results['workers'] != 1 else ''} ({results['cpu_seconds']:.1f} s of CPU)")
     if written:

@@ -70,6 +70,13 @@ def setting_label(setting: dict) -> str:
     return f"{objects}{_count(setting['grips'], 'grip')}"
 
 
+def _users(results: dict) -> str:
+    populations = results.get("populations", [results["population"]])
+    if len(populations) == 1:
+        return _count(results["users"], populations[0] + " user")
+    return f"{_count(results['users'], 'user')} of each of {', '.join(populations)} (and pooled)"
+
+
 def pilot_table(results: dict, width: int = 120) -> Table:
     """``width``: the console's; narrower than the table with every std
     (80×24 and the like), the cells hold means only, so that every column
@@ -85,7 +92,7 @@ def pilot_table(results: dict, width: int = 120) -> Table:
     shown = ["total steps"] + [t for t, on in tests.items() if on]
     hidden = [t for t, on in tests.items() if not on]
     table = Table(
-        title=f"{results['experiment']}: {_count(results['users'], results['population'] + ' user')} × "
+        title=f"{results['experiment']}: {_users(results)} × "
         f"{_count(episodes, 'episode')}"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
         caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
@@ -110,13 +117,15 @@ def pilot_table(results: dict, width: int = 120) -> Table:
     for column, justify in columns:
         table.add_column(column, justify=justify, no_wrap=column != "setting",
                          min_width=(11 if std else 7) if column == "setting" else None)
+    several = len(results.get("populations", [])) > 1
     for k, setting in enumerate(results["settings"]):
+        label = (f"{setting['population']}: " if several else "") + setting_label(setting)
         for j, (agent, data) in enumerate(setting["agents"].items()):
             s = data["summary"]
             calibration = agent in results.get("calibration", [])
             truncated = s["truncated_episodes"]
             table.add_row(
-                setting_label(setting) if j == 0 else "",
+                label if j == 0 else "",
                 f"[dim]{agent}[/dim]" if calibration else agent,
                 _ms(s["total_steps"], std=std),
                 _ms(s["presses"], std=std),
@@ -171,7 +180,8 @@ def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> 
                      color=colors[i % len(colors)], marker=_marker(i, color))
         plt.plot(episodes, [e * setting["perfect_steps_per_episode"] for e in episodes],
                  label="perfect" if k == 0 else None, color="gray", marker="dot")
-        plt.title(setting_label(setting) + f"  p={_p(setting['t_test'])}")
+        population = f"{setting['population']}: " if len(results.get("populations", [])) > 1 else ""
+        plt.title(population + setting_label(setting) + f"  p={_p(setting['t_test'])}")
         plt.xticks(_episode_ticks(len(episodes)))
         plt.xlabel("episode")
         if k % cols == 0:

@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from engine.experiments.catalog import CLEVER_HANS, GRIP_TASK
+from engine.experiments.results import POOLED
 
-CSV_FIELDS = ("experiment", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",
+CSV_FIELDS = ("experiment", "population", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",
               "presses", "turned_back_before_press", "wrong_trips", "truncated")
 
 
@@ -24,7 +25,8 @@ def _episode_rows(setting: dict) -> Iterator[dict]:
             cumulative = np.cumsum(steps)
             for episode, n in enumerate(steps):
                 yield {
-                    "experiment": setting["experiment"], "setting": setting["name"],
+                    "experiment": setting["experiment"], "population": setting.get("population", ""),
+                    "setting": setting["name"],
                     "grips": "" if setting["grips"] is None else setting["grips"],
                     "objects": "" if setting["objects"] is None else setting["objects"], "agent": agent,
                     "user": user, "episode": episode, "steps": n, "cumulative_steps": int(cumulative[episode]),
@@ -35,16 +37,28 @@ def _episode_rows(setting: dict) -> Iterator[dict]:
                 }
 
 
-def setting_file(setting: dict, kind: str) -> str:
-    """``EXPERIMENT-SETTING.csv`` / ``.png``."""
-    return f"{setting['experiment']}-{setting['name']}.{kind}"
+def several_populations(results: dict) -> bool:
+    return len(results.get("populations", [])) > 1
+
+
+def setting_file(setting: dict, kind: str, several: bool = False) -> str:
+    """``EXPERIMENT-SETTING.csv`` / ``.png``; ``EXPERIMENT-POPULATION-SETTING``
+    when the run has ``several`` populations."""
+    population = f"{setting['population']}-" if several else ""
+    return f"{setting['experiment']}-{population}{setting['name']}.{kind}"
+
+
+def _csv_settings(results: dict) -> list[dict]:
+    """The settings with a CSV: not the pooled ones (their rows are the populations')."""
+    return [s for s in results["settings"] if s.get("population") != POOLED]
 
 
 def output_names(results: dict) -> set[str]:
     """The files ``write_outputs`` writes for ``results`` (with figures)."""
+    several = several_populations(results)
     names = {"results.json", f"{results['experiment']}.png"}
-    for setting in results["settings"]:
-        names |= {setting_file(setting, kind) for kind in ("csv", "png")}
+    names |= {setting_file(s, "csv", several) for s in _csv_settings(results)}
+    names |= {setting_file(s, "png", several) for s in results["settings"]}
     return names
 
 
@@ -64,8 +78,8 @@ def write_outputs(results: dict, out: Path | str, figures: bool = True) -> list[
         earlier = set()  # no earlier run, or not one of ours: leave everything
     path.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
     written.append(path)
-    for setting in results["settings"]:
-        path = out / setting_file(setting, "csv")
+    for setting in _csv_settings(results):
+        path = out / setting_file(setting, "csv", several_populations(results))
         with path.open("w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
             writer.writeheader()
@@ -105,7 +119,8 @@ def write_figures(results: dict, out: Path) -> list[Path]:
         ax.plot(episodes, episodes * setting["perfect_steps_per_episode"], color="black", linewidth=1,
                 linestyle="--", label="perfect")
         p = setting["t_test"]["p_value"]
-        ax.set_title(setting_title(setting) + ("" if p is None else f" (p = {p:.2g})"), fontsize=9)
+        population = f"{setting['population']}: " if several_populations(results) else ""
+        ax.set_title(population + setting_title(setting) + ("" if p is None else f" (p = {p:.2g})"), fontsize=9)
         ax.set_xlabel("episode")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel("cumulative steps (mean over users)")
@@ -117,7 +132,7 @@ def write_figures(results: dict, out: Path) -> list[Path]:
         fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
         draw(ax, setting)
         fig.tight_layout()
-        path = out / setting_file(setting, "png")
+        path = out / setting_file(setting, "png", several_populations(results))
         fig.savefig(path)
         plt.close(fig)
         written.append(path)

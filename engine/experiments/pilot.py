@@ -18,7 +18,10 @@ from engine.errors import ConfigError
 from engine.experiments.catalog import EXPERIMENTS, experiment
 from engine.experiments.executors import Executor, SerialExecutor
 from engine.experiments.jobs import Job, JobResult
-from engine.experiments.results import FORMAT, PilotResults, summarise_setting
+from engine.experiments.results import FORMAT, POOLED, PilotResults, summarise_setting
+
+#: ``--population all``: every population but ``clean`` (which has no nuisances).
+ALL = "all"
 
 
 @dataclass
@@ -27,6 +30,9 @@ class PilotConfig:
     users: int = 20
     episodes: int = 15
     seed: int = 0
+    #: A population (``engine.world.users.POPULATIONS``), several separated by
+    #: commas, or ``all`` (every one but ``clean``): each is reported, and with
+    #: more than one, the users of all of them pooled.
     population: str = "default"
     variant: str = "tuned"
     grips: tuple[int, ...] | None = None
@@ -46,8 +52,12 @@ class PilotConfig:
                 raise ConfigError(name, f"must be at least 1, got {getattr(self, name)}")
         if self.seed < 0:
             raise ConfigError("seed", f"must be 0 or more, got {self.seed}")
-        if self.population not in POPULATIONS:
-            raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
+        for name in self.populations:
+            if name not in POPULATIONS:
+                raise ValueError(f"unknown population {name!r}: expected one of {', '.join(POPULATIONS)}, "
+                                 "several separated by commas, or all")
+        if len(set(self.populations)) != len(self.populations):
+            raise ConfigError("population", f"{self.population}: names a population twice")
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
         for g in self.grips or ():
@@ -67,6 +77,14 @@ class PilotConfig:
                 raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
         EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
 
+    @property
+    def populations(self) -> tuple[str, ...]:
+        from engine.world.users import POPULATIONS
+
+        if self.population == ALL:
+            return tuple(name for name in POPULATIONS if name != "clean")
+        return tuple(name.strip() for name in self.population.split(","))
+
 
 def run_job(job: Job) -> JobResult:
     """Runs one job (in whichever process the executor chose) the way its experiment runs them."""
@@ -80,14 +98,16 @@ def plan(config: PilotConfig) -> list[Job]:
     configs = {agent: exp.agent_config(config.variant, agent, config.changes) for agent in exp.agents}
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
-        Job(setting, agent, user, config.episodes, config.seed, config.population, config.variant, configs[agent],
+        Job(setting, agent, user, config.episodes, config.seed, population, config.variant, configs[agent],
             config.max_steps, config.record_dir, run_id)
+        for population in config.populations
         for setting in exp.settings(config.grips, config.objects)
         for agent in exp.agents
         for user in range(config.users)
     ]
     weight = {a: i for i, a in enumerate(exp.agents)}
-    return sorted(jobs, key=lambda j: (-(j.setting.grips or 0), -(j.setting.objects or 99), weight[j.agent], j.user))
+    return sorted(jobs, key=lambda j: (-(j.setting.grips or 0), -(j.setting.objects or 99), weight[j.agent], j.user,
+                                       j.population))
 
 
 def run_pilot(config: PilotConfig, executor: Executor | None = None,
@@ -100,22 +120,29 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
     exp = experiment(config.experiment)
     jobs = plan(config)
     started = time.perf_counter()
-    results: dict[tuple[str, str, int], JobResult] = {}
+    results: dict[tuple[str, str, str, int], JobResult] = {}
     if progress:
         progress(0, len(jobs))
     for done, (i, result) in enumerate(executor.imap(run_job, jobs), start=1):
         job = jobs[i]
-        results[(job.setting.name, job.agent, job.user)] = result
+        results[(job.population, job.setting.name, job.agent, job.user)] = result
         if progress:
             progress(done, len(jobs))
     elapsed = time.perf_counter() - started
     workers = getattr(executor, "workers", None)
+    populations = config.populations
+    pooled = populations + ((POOLED,) if len(populations) > 1 else ())
+
+    def runs(population: str, setting, agent: str) -> list[JobResult]:
+        return [results[(p, setting.name, agent, u)] for p in (populations if population == POOLED else (population,))
+                for u in range(config.users)]
+
     settings = [
         summarise_setting(s, exp, s.task_config(config.max_steps), config.episodes,
-                          {agent: [results[(s.name, agent, u)] for u in range(config.users)] for agent in exp.agents})
+                          {agent: runs(population, s, agent) for agent in exp.agents}, population)
+        for population in pooled
         for s in exp.settings(config.grips, config.objects)
     ]
-    users = [make_user(config.population, i, config.seed) for i in range(config.users)]
     return PilotResults(
         format=FORMAT,
         version=__version__,
@@ -123,6 +150,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         description=exp.description,
         seed=config.seed,
         population=config.population,
+        populations=list(populations),
         variant=config.variant,
         agent_configs={agent: dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes))
                        for agent in exp.agents},
@@ -130,7 +158,8 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         pair=list(exp.pair),
         calibration=list(exp.calibration),
         users=config.users,
-        user_models=[{"index": i, "name": u.name, "config": dataclasses.asdict(u.config)} for i, u in enumerate(users)],
+        user_models=[{"population": p, "index": i, "name": u.name, "config": dataclasses.asdict(u.config)}
+                     for p in populations for i, u in ((i, make_user(p, i, config.seed)) for i in range(config.users))],
         episodes=config.episodes,
         max_steps=config.max_steps,
         workers=None if workers is None else min(workers, len(jobs)),  # the processes the run had

@@ -19,6 +19,8 @@ import numpy as np
 from engine.experiments.statistics import MeanStd, TTest, _num, mean_std, paired_t_test
 
 FORMAT = "facevalue-pilot/1"
+#: The population of a setting's result over the users of every population run.
+POOLED = "pooled"
 #: Episodes at the end of a session whose mean steps say how well it learned.
 LAST = 5
 #: Episodes at the start of a session: how fast it learned (transfer's measure).
@@ -78,6 +80,8 @@ class SettingResult:
     """One setting: every agent, and the pair's paired t-tests (a − b)."""
 
     experiment: str
+    #: Whose users: a population's name, or ``pooled`` (every population run).
+    population: str
     #: ``infinite-grips-4``, ``objects-2-grips-8``, ``clever-hans``.
     name: str
     #: ``grip-selection`` or ``clever-hans``.
@@ -105,7 +109,10 @@ class PilotResults:
     experiment: str
     description: str
     seed: int
+    #: As asked for: a population, several separated by commas, or ``all``.
     population: str
+    #: The populations run, in order (``settings`` has each one's, then the pooled).
+    populations: list[str]
     variant: str
     #: Every agent's settings (``AgentConfig`` as a dict), changes applied.
     agent_configs: dict[str, dict]
@@ -113,8 +120,9 @@ class PilotResults:
     changes: list[str]
     pair: list[str]
     calibration: list[str]
+    #: Users of each population.
     users: int
-    #: ``{"index", "name", "config"}`` of each simulated user.
+    #: ``{"population", "index", "name", "config"}`` of each simulated user.
     user_models: list[dict]
     episodes: int
     max_steps: int
@@ -176,8 +184,8 @@ def summarise_agent(runs, perfect_steps: float) -> AgentSummary:
     )
 
 
-def summarise_setting(setting, experiment, task, episodes: int, runs: dict) -> SettingResult:
-    """``runs[agent]``: that agent's ``JobResult`` per user, in user order."""
+def summarise_setting(setting, experiment, task, episodes: int, runs: dict, population: str) -> SettingResult:
+    """``runs[agent]``: that agent's ``JobResult`` per user, in user order (paired across agents)."""
     perfect = task.perfect_steps
     agents = {agent: summarise_agent(runs[agent], perfect) for agent in experiment.agents}
     a, b = experiment.pair
@@ -187,7 +195,7 @@ def summarise_setting(setting, experiment, task, episodes: int, runs: dict) -> S
         return paired_t_test(getattr(agents[a], measure), getattr(agents[b], measure), measure, (a, b))
 
     return SettingResult(
-        experiment=experiment.name, name=setting.name, task=setting.task, grips=setting.grips,
+        experiment=experiment.name, population=population, name=setting.name, task=setting.task, grips=setting.grips,
         objects=setting.objects, episodes=episodes, users=users, perfect_steps_per_episode=perfect,
         perfect_total_steps=perfect * episodes, answers=getattr(task, "answers", None), pair=[a, b], agents=agents,
         t_test=test("total_steps"), t_test_presses=test("presses"), t_test_first_five=test("first_five_steps"),

@@ -248,3 +248,43 @@ def test_records_from_worker_processes(tmp_path):
         assert [e["steps"] for e in record.episodes] == data[agent]["steps_per_episode"][0]
         assert len(record.steps) == data[agent]["total_steps"][0] and not record.problems
         assert sum(s["pressed"] for s in record.steps) == data[agent]["presses"][0]
+
+
+# --- several populations --------------------------------------------------------------
+
+
+def test_several_populations_each_reported_then_pooled():
+    r = run_pilot(PilotConfig(**{**TINY, "population": "quick,faint"}), SerialExecutor())
+    assert r["populations"] == ["quick", "faint"] and r["population"] == "quick,faint"
+    assert [s["population"] for s in r["settings"]] == ["quick", "faint", "pooled"]
+    quick, faint, pooled = r["settings"]
+    assert pooled["users"] == quick["users"] + faint["users"] == 4
+    for agent in pooled["agents"]:
+        assert pooled["agents"][agent]["total_steps"] == (quick["agents"][agent]["total_steps"]
+                                                          + faint["agents"][agent]["total_steps"])
+    # the pooled test pairs the same users: face-sarsa's user i against task-sarsa's user i
+    a, b = pooled["pair"]
+    expected = stats.ttest_rel(pooled["agents"][a]["total_steps"], pooled["agents"][b]["total_steps"]).pvalue
+    assert pooled["t_test"]["p_value"] == pytest.approx(expected)
+    # each population's users are its own, and the same as in a run of it alone
+    alone = run_pilot(PilotConfig(**{**TINY, "population": "faint"}), SerialExecutor())
+    assert alone["settings"][0]["agents"] == faint["agents"]
+    assert {m["name"] for m in r["user_models"]} == {"quick-0", "quick-1", "faint-0", "faint-1"}
+
+
+def test_all_populations_are_every_one_but_clean():
+    from engine.world.users import POPULATIONS
+
+    assert PilotConfig("infinite", population="all").populations == tuple(p for p in POPULATIONS if p != "clean")
+    with pytest.raises(ValueError, match="names a population twice"):
+        PilotConfig("infinite", population="quick,quick")
+    with pytest.raises(ValueError, match="unknown population 'nope'"):
+        PilotConfig("infinite", population="quick,nope")
+
+
+def test_outputs_of_several_populations_name_the_population(tmp_path):
+    r = run_pilot(PilotConfig(**{**TINY, "population": "quick,slow"}), SerialExecutor())
+    names = sorted(p.name for p in write_outputs(r, tmp_path, figures=False))
+    assert names == ["infinite-quick-infinite-grips-2.csv", "infinite-slow-infinite-grips-2.csv", "results.json"]
+    with open(tmp_path / "infinite-slow-infinite-grips-2.csv", newline="") as f:
+        assert {row["population"] for row in csv.DictReader(f)} == {"slow"}
