@@ -93,9 +93,10 @@ NEVER = 10**6
 
 
 def _quick(rng: np.random.Generator) -> UserConfig:
-    """Reacts at once, face and finger (no delay), and wants the agent gone
-    from the station: a wait for the face only costs with them."""
-    return _messy(rng, face_delay=0, press_delay=0, station_patience=int(rng.integers(2, 5)))
+    """Reacts at once, face and finger: no delay, and the whole expression
+    in a step or two; wants the agent gone from the station."""
+    return _messy(rng, face_delay=0, press_delay=0, onset=float(rng.uniform(0.85, 1.0)),
+                  station_patience=int(rng.integers(2, 5)))
 
 
 def _slow(rng: np.random.Generator) -> UserConfig:
