@@ -27,52 +27,25 @@ STYLES: dict[str, tuple[dict[str, float], dict[str, float]]] = {
 }
 
 
+def _style(rng: np.random.Generator) -> tuple[dict[str, float], dict[str, float]]:
+    return STYLES[list(STYLES)[rng.integers(len(STYLES))]]
+
+
 def _clean(rng: np.random.Generator) -> UserConfig:
-    pleased, annoyed = STYLES[list(STYLES)[rng.integers(len(STYLES))]]
+    pleased, annoyed = _style(rng)
     return UserConfig(pleased=pleased, annoyed=annoyed, amplitude=float(rng.uniform(0.04, 0.08)),
                       face_delay=0, press_delay=0, onset=1.0, press_chance=1.0, cancel_on_correction=1.0)
 
 
-def _default(rng: np.random.Generator) -> UserConfig:
-    """As messy as real faces: late reactions, head motion, idle expressions,
-    blinks, habituation, subtle users, missed and late presses, drift."""
-    pleased, annoyed = STYLES[list(STYLES)[rng.integers(len(STYLES))]]
-    subtle = rng.random() < 0.25
-    return UserConfig(
-        pleased=pleased,
-        annoyed=annoyed,
-        # the main point's movement, in inter-ocular distances (real: ~0.05)
-        amplitude=float(rng.uniform(0.025, 0.04) if subtle else rng.uniform(0.04, 0.08)),
-        onset=float(rng.uniform(0.4, 0.8)),
-        habituation_steps=float(rng.choice([0.0, 400.0, 800.0])),
-        habituation_floor=float(rng.uniform(0.4, 0.7)),
-        face_delay=int(rng.integers(1, 4)),  # 0.3–0.9 s
-        press_delay=int(rng.integers(1, 4)),
-        landmark_noise_px=float(rng.uniform(0.5, 1.5)),
-        head_shift_px=float(rng.uniform(1.0, 4.0)),
-        head_scale=float(rng.uniform(0.005, 0.02)),
-        head_roll=float(rng.uniform(0.005, 0.02)),
-        blink_rate=float(rng.uniform(0.03, 0.1)),
-        idle_rate=float(rng.uniform(0.02, 0.06)),
-        press_chance=float(rng.uniform(0.6, 0.95)),
-        cancel_on_correction=float(rng.uniform(0.6, 0.95)),
-        station_patience=int(rng.integers(5, 9)),
-        vigilance_drift=float(rng.uniform(0.0, 0.4)),
-    )
-
-
-def _messy(rng: np.random.Generator, **traits) -> UserConfig:
-    """A user of one of the populations below: ``default``'s camera nuisances,
-    habituation and cue styles, with the population's own ``traits`` (what it
-    varies) on top."""
-    pleased, annoyed = STYLES[list(STYLES)[rng.integers(len(STYLES))]]
-    return UserConfig(**{
-        "pleased": pleased, "annoyed": annoyed,
-        "amplitude": float(rng.uniform(0.03, 0.08)),
+def _nuisances(rng: np.random.Generator) -> dict:
+    """What a webcam and a person add to a face: gradual onset, habituation,
+    1-3 step delays, head motion, jitter, blinks, idle expressions, missed
+    and late presses, drift (drawn in this order)."""
+    return {
         "onset": float(rng.uniform(0.4, 0.8)),
         "habituation_steps": float(rng.choice([0.0, 400.0, 800.0])),
         "habituation_floor": float(rng.uniform(0.4, 0.7)),
-        "face_delay": int(rng.integers(1, 4)),
+        "face_delay": int(rng.integers(1, 4)),  # 0.3–0.9 s
         "press_delay": int(rng.integers(1, 4)),
         "landmark_noise_px": float(rng.uniform(0.5, 1.5)),
         "head_shift_px": float(rng.uniform(1.0, 4.0)),
@@ -84,8 +57,25 @@ def _messy(rng: np.random.Generator, **traits) -> UserConfig:
         "cancel_on_correction": float(rng.uniform(0.6, 0.95)),
         "station_patience": int(rng.integers(5, 9)),
         "vigilance_drift": float(rng.uniform(0.0, 0.4)),
-        **traits,
-    })
+    }
+
+
+def _default(rng: np.random.Generator) -> UserConfig:
+    """As messy as real faces: late reactions, head motion, idle expressions,
+    blinks, habituation, subtle users, missed and late presses, drift."""
+    pleased, annoyed = _style(rng)
+    subtle = rng.random() < 0.25
+    # the main point's movement, in inter-ocular distances (real: ~0.05)
+    amplitude = float(rng.uniform(0.025, 0.04) if subtle else rng.uniform(0.04, 0.08))
+    return UserConfig(pleased=pleased, annoyed=annoyed, amplitude=amplitude, **_nuisances(rng))
+
+
+def _messy(rng: np.random.Generator, **traits) -> UserConfig:
+    """A user of one of the populations below: ``default``'s nuisances and
+    cue styles, with the population's own ``traits`` (what it varies) on top."""
+    pleased, annoyed = _style(rng)
+    amplitude = float(rng.uniform(0.03, 0.08))
+    return UserConfig(**{"pleased": pleased, "annoyed": annoyed, "amplitude": amplitude, **_nuisances(rng), **traits})
 
 
 #: Never presses for what it is patient with: longer than any episode.
