@@ -36,10 +36,16 @@ class AgentConfig:
     #: from the reward shaped by it (how the tuned transfer hands a critic
     #: over). "none": no critic.
     sarsa_critic: str = "none"
+    #: Face agents with task features, Sarsa only: above 0, the face features
+    #: take this step size over their own active features, and the rest
+    #: (task, history) ``sarsa.alpha`` over theirs, instead of sharing one α
+    #: over all of them. The rest then learns as fast as in the task agent,
+    #: and a face that carries nothing no longer slows it down. 0: shared.
+    face_alpha: float = 0.0
 
     def __post_init__(self) -> None:
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
-        for name in ("wait_steps", "history"):
+        for name in ("wait_steps", "history", "face_alpha"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

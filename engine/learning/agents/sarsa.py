@@ -41,7 +41,8 @@ class SarsaAgent:
     kind = "sarsa"
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
-                 rng: np.random.Generator | None = None, dense: bool = False) -> None:
+                 rng: np.random.Generator | None = None, dense: bool = False,
+                 parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.config = c = config or SarsaConfig()
         self.n_features = n_features
         self.n_actions = n_actions
@@ -55,6 +56,18 @@ class SarsaAgent:
             self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init, c.traces == "replacing")
             self._check = check_features
         self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
+        #: Each feature's part (sparse features only) and each part's step
+        #: size: a feature's step is its part's over the active features of
+        #: that part, so each part learns as fast as it would alone (the
+        #: task's one-hots in a face agent as fast as in the task agent).
+        if parts is not None:
+            parts, rates = parts
+            if dense or np.shape(parts) != (n_features,):
+                raise ValueError(f"parts: expected one part index per sparse feature ({n_features}), "
+                                 f"got shape {np.shape(parts)}{' with dense features' if dense else ''}")
+            self._parts, self._rates = np.asarray(parts, dtype=np.int64), np.asarray(rates, dtype=float)
+        else:
+            self._parts = self._rates = None
         self.last = StepValues()
 
     def q_values(self, x: np.ndarray) -> np.ndarray:
@@ -78,6 +91,7 @@ class SarsaAgent:
         """``start`` for features already checked."""
         a, q = self._choose(x, mask)
         self._sa = self.w.positions(x, a)
+        self._alpha = self._step_size(x, self._sa)
         self.last = StepValues(value=q, td_error=0.0)
         return a
 
@@ -86,6 +100,7 @@ class SarsaAgent:
         a, q_next = self._choose(x, mask)
         self._learn(reward + self.config.gamma * q_next)
         self._sa = self.w.positions(x, a)
+        self._alpha = self._step_size(x, self._sa)
         # plotted: Q(S', A') as the agent chose A' (before this step's update)
         self.last.value = q_next
         return a
@@ -107,10 +122,17 @@ class SarsaAgent:
         self.w.clear_traces()
         self.last.value = 0.0
 
+    def _step_size(self, x: np.ndarray, sa) -> float | np.ndarray:
+        """α over the active features (with ``parts``: per feature, its part's over its part's)."""
+        if self._parts is None:
+            return self.config.alpha / self.w.norm(sa)
+        part = self._parts[x]
+        return self._rates[part] / np.bincount(part)[part]
+
     def _learn(self, target: float) -> None:
         if self._sa is None:
             raise RuntimeError("step() or end() called before start()")
-        self.last.td_error = self.w.td_update(self._sa, target, self.config.alpha / self.w.norm(self._sa))
+        self.last.td_error = self.w.td_update(self._sa, target, self._alpha)
 
 
 class SarsaWithCritic(SarsaAgent):
@@ -127,10 +149,11 @@ class SarsaWithCritic(SarsaAgent):
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = True,
-                 skip: tuple[int, int] | None = None) -> None:
+                 skip: tuple[int, int] | None = None,
+                 parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         from engine.learning.agents.actor_critic import ActorCriticConfig
 
-        super().__init__(n_features, n_actions, config, rng)
+        super().__init__(n_features, n_actions, config, rng, parts=parts)
         self.shaping = shaping
         self.critic_config = cc = critic_config or ActorCriticConfig()
         self._skip = skip

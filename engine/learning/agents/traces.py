@@ -108,9 +108,12 @@ class TracedWeights:
             flat[at + self.n_outputs] += inv
         self.s += step * self.c
 
-    def td_update(self, at: np.ndarray, target: float, alpha: float) -> float:
+    def td_update(self, at: np.ndarray, target: float, alpha: float | np.ndarray) -> float:
         """One TD step for the features at ``at``: δ = target − w·x, then
-        ``update(at, alpha·δ)``; returns δ. (Fused: each weight is read once.)"""
+        ``update(at, alpha·δ)``; returns δ. (Fused: each weight is read once.)
+        ``alpha`` may be one step size per feature (``_td_update_per_feature``)."""
+        if isinstance(alpha, np.ndarray):
+            return self._td_update_per_feature(at, target, alpha)
         flat, n = self._flat, self.n_outputs
         z_at = at + n
         u, z = flat[at], flat[z_at]
@@ -132,6 +135,33 @@ class TracedWeights:
             flat[at] = u - self.s * inv
             flat[z_at] = z + inv
         self.s += step * self.c
+        return float(delta)
+
+    def _td_update_per_feature(self, at: np.ndarray, target: float, alpha: np.ndarray) -> float:
+        """``td_update`` with a step size per feature: the trace carries it
+        (``e ← γλe + αᵢxᵢ``, replacing: ``eᵢ ← αᵢ``) and ``w ← w + δe``. A
+        learner must pass arrays on every update, and each feature's αᵢ must
+        stay the same from step to step (each part's own share)."""
+        flat, n = self._flat, self.n_outputs
+        z_at = at + n
+        u, z = flat[at], flat[z_at]
+        delta = target - (u.sum() + self.s * z.sum())
+        if self.decay == 0.0:
+            flat[at] = u + alpha * delta
+            return float(delta)
+        self.c *= self.decay
+        if self.c < _FOLD_BELOW:
+            self.fold()
+            u, z = flat[at], flat[z_at]
+        scaled = alpha / self.c
+        self._traced[at] = True
+        if self.replacing:
+            flat[at] = u - self.s * (scaled - z)
+            flat[z_at] = scaled
+        else:
+            flat[at] = u - self.s * scaled
+            flat[z_at] = z + scaled
+        self.s += delta * self.c
         return float(delta)
 
     def fold(self) -> None:

@@ -335,6 +335,28 @@ def test_fused_td_update_equals_value_then_update(seed, replacing):
     assert np.allclose(a.weights, b.weights) and np.allclose(a.trace, b.trace)
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), replacing=st.booleans(), decay=st.sampled_from([0.0, 0.5, 0.9]))
+def test_per_feature_step_sizes_equal_the_textbook_update(seed, replacing, decay):
+    # e ← γλe + αᵢxᵢ (replacing: eᵢ ← αᵢ); w ← w + δe, with δ from the weights before
+    rng = np.random.default_rng(seed)
+    n, k = 12, 2
+    rate = rng.uniform(0.01, 0.3, n)  # fixed per feature, as a part's share is
+    fast, w, e = TracedWeights(n, k, decay, replacing=replacing), np.zeros((n, k)), np.zeros((n, k))
+    for t in range(400):  # folds several times at 0.9
+        idx = rng.choice(n, size=3, replace=False)
+        out, target = int(rng.integers(k)), float(rng.normal())
+        delta = target - w[idx, out].sum()
+        assert fast.td_update(fast.positions(idx, out), target, rate[idx]) == pytest.approx(delta, abs=1e-8)
+        e *= decay
+        e[idx, out] = rate[idx] if replacing else e[idx, out] + rate[idx]
+        w += delta * e
+        if t % 90 == 89:
+            fast.clear_traces()
+            e[:] = 0
+    assert np.allclose(fast.weights, w, atol=1e-8)
+
+
 def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
     from engine.learning.agents.sarsa import SarsaWithCritic
 
