@@ -32,9 +32,15 @@ import numpy as np
 if TYPE_CHECKING:
     from engine.world.users.user import SimulatedUser, View
 
-#: Object ids in the infinite setting are episode counters; the space is
-#: bounded only because Gymnasium spaces must be.
-INFINITE_OBJECT_SPACE = 2**31 - 1
+#: Object ids in the infinite setting (and Clever Hans' questions) are
+#: episode counters, never repeated. The observation carries ``id % 1024``:
+#: a bound small enough for ``FlattenObservation`` to one-hot (2**31 − 1 made
+#: it raise ``MemoryError``), and the slot the agents' task features give an
+#: object anyway (``TaskFeatures``), so no session shorter than that reuses one.
+OBJECT_SLOTS = 1024
+
+#: The app's seconds between steps (the thesis' 0.3 s): what ``render_fps`` says.
+STEP_SECONDS = 0.3
 
 
 def _count(n: int, noun: str) -> str:
@@ -167,6 +173,14 @@ Preference = Callable[[int], int]
 class _TaskEnv(gym.Env):
     """The state both tasks share, under the names the step loop reads."""
 
+    metadata = {"render_modes": ["ansi"], "render_fps": 1 / STEP_SECONDS}
+
+    def _set_render_mode(self, render_mode: str | None) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}: expected one of "
+                             f"{', '.join(self.metadata['render_modes'])} or None")
+        self.render_mode = render_mode
+
     def _init_state(self) -> None:
         self.episode = -1
         self.object = 0
@@ -179,8 +193,6 @@ class _TaskEnv(gym.Env):
 
 class GripSelectionEnv(_TaskEnv):
     """The grip-selection task. ``info["action_mask"]`` says what is available."""
-
-    metadata = {"render_modes": ["ansi"]}
 
     def __init__(
         self,
@@ -196,9 +208,9 @@ class GripSelectionEnv(_TaskEnv):
         self.strict = strict
         self._preference = preference
         self._own_preferences: dict[int, int] = {}
-        self.render_mode = render_mode
+        self._set_render_mode(render_mode)
         c = self.config
-        n_objects = INFINITE_OBJECT_SPACE if c.infinite else c.objects
+        n_objects = OBJECT_SLOTS if c.infinite else c.objects
         self.observation_space = gym.spaces.MultiDiscrete([n_objects, c.grips, c.track_length + 1, 2])
         self.action_space = gym.spaces.Discrete(c.n_actions)
         self._init_state()
@@ -228,12 +240,14 @@ class GripSelectionEnv(_TaskEnv):
         return mask
 
     def _obs(self) -> np.ndarray:
-        return np.array([self.object, self.grip, self.position, int(self.locked)], dtype=np.int64)
+        obj = self.object % OBJECT_SLOTS if self.config.infinite else self.object
+        return np.array([obj, self.grip, self.position, int(self.locked)], dtype=np.int64)
 
     def _info(self, grasped: bool = False) -> dict:
         return {
             "action_mask": self.action_mask(),
-            "episode": self.episode,
+            # not "episode": RecordEpisodeStatistics and stable-baselines3 own that key
+            "episode_index": self.episode,
             "steps": self.steps,
             "presses": self.presses,
             "grasped": grasped,
@@ -407,24 +421,27 @@ class CleverHansEnv(_TaskEnv):
     the one step loop and the agents' history serve both tasks.
     """
 
-    metadata = {"render_modes": []}
-
     def __init__(self, config: CountingConfig | None = None, preference: Preference | None = None,
-                 strict: bool = False) -> None:
+                 strict: bool = False, render_mode: str | None = None) -> None:
         self.config = config or CountingConfig()
         self._preference = preference
+        self._own_numbers: dict[int, int] = {}
         self.strict = strict
+        self._set_render_mode(render_mode)
         c = self.config
-        self.observation_space = gym.spaces.MultiDiscrete([INFINITE_OBJECT_SPACE, c.max_count + 1, 1, 1])
+        self.observation_space = gym.spaces.MultiDiscrete([OBJECT_SLOTS, c.max_count + 1, 1, 1])
         self.action_space = gym.spaces.Discrete(3)
         self._init_state()
 
     def preferred_grip(self, obj: int | None = None) -> int:
-        """The user's number for question ``obj`` (1..answers)."""
+        """The user's number for question ``obj`` (1..answers); without a
+        user's preference, one drawn from the reset's seed."""
         obj = self.object if obj is None else obj
-        if self._preference is None:
-            return 1 + int(np.random.default_rng(obj).integers(self.config.answers))
-        return 1 + int(self._preference(obj))
+        if self._preference is not None:
+            return 1 + int(self._preference(obj))
+        if obj not in self._own_numbers:
+            self._own_numbers[obj] = int(self.np_random.integers(self.config.answers))
+        return 1 + self._own_numbers[obj]
 
     def action_mask(self) -> np.ndarray:
         mask = np.ones(3, dtype=np.int8)
@@ -433,18 +450,25 @@ class CleverHansEnv(_TaskEnv):
         return mask
 
     def _obs(self) -> np.ndarray:
-        return np.array([self.object, self.grip, 0, 0], dtype=np.int64)
+        return np.array([self.object % OBJECT_SLOTS, self.grip, 0, 0], dtype=np.int64)
+
+    def _info(self, grasped: bool = False, available: bool = True) -> dict:
+        return {"action_mask": self.action_mask(), "episode_index": self.episode, "steps": self.steps,
+                "presses": self.presses, "grasped": grasped, "unavailable_action": not available}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        if seed is not None:
+        if seed is not None:  # a seeded reset starts the session afresh
             self.episode = -1
+            self._own_numbers.clear()
         self.episode += 1
         self.object = self.episode
         self.grip = 0
         self.steps = 0
         self.presses = 0
-        return self._obs(), {"action_mask": self.action_mask(), "grasped": False}
+        if self._preference is None:
+            self.preferred_grip()  # this question's number, drawn now: the draws follow the seed in order
+        return self._obs(), self._info()
 
     def step(self, action):
         c = self.config
@@ -463,9 +487,12 @@ class CleverHansEnv(_TaskEnv):
             if not success:
                 self.grip = 0
         truncated = not success and self.steps >= c.max_steps
-        return self._obs(), 0.0, success, truncated, {"action_mask": self.action_mask(), "grasped": success}
+        return self._obs(), 0.0, success, truncated, self._info(success, available)
 
     def press(self) -> float:
         self.presses += 1
         self.grip = 0
         return -1.0
+
+    def render(self):
+        return f"count {self.grip} of at most {self.config.max_count} | question {self.object}"
