@@ -62,6 +62,20 @@ class Episode:
     truncated: bool
 
 
+@dataclass(frozen=True)
+class Sensed:
+    """The first half of a step: what the agent has before it acts."""
+
+    face: np.ndarray | None
+    pressed: bool
+    #: The press's reward (−1) for the last action, or 0.
+    reward: float
+    #: The actions open now (after the press: only ``down`` away from the station).
+    mask: np.ndarray
+    #: No action yet this episode: the reward judges nothing it did.
+    start_of_episode: bool
+
+
 @dataclass
 class _Trip:
     wrong: bool = False
@@ -75,15 +89,19 @@ class Session:
     face from the camera and the key presses). ``preference`` says which grip
     the user wants for an object; with a simulated user it is the user's own.
     ``on_step`` and ``on_episode`` see every result (the recorder, the UI).
+
+    ``tick`` is a whole step with ``agent``. An agent outside the loop (the
+    Gymnasium env, ``agent=None``) splits it: ``sense``, then ``act``.
+    ``episodes=None``: no end.
     """
 
     def __init__(
         self,
         task: TaskConfig | CountingConfig,
-        agent: Agent,
+        agent: Agent | None,
         user: SimulatedUser | None = None,
         *,
-        episodes: int = 15,
+        episodes: int | None = 15,
         seed: int = 0,
         preference: Callable[[int], int] | None = None,
         on_step: Callable[[Step], None] | None = None,
@@ -112,12 +130,13 @@ class Session:
         self._trip = _Trip()
         self._turned_back = 0
         self._wrong_trips = 0
+        self._sensed: Sensed | None = None
         self.history: list[Episode] = []
         self.last: Step | None = None
 
     @property
     def finished(self) -> bool:
-        return len(self.history) >= self.episodes
+        return self.episodes is not None and len(self.history) >= self.episodes
 
     def _new_episode(self) -> None:
         seed = self._seed if self.env.episode < 0 else None
@@ -141,11 +160,28 @@ class Session:
         """One step. ``face``: landmarks from the camera (``None``: the simulated
         user's, or no face); ``pressed``: the person's key since the last tick,
         on top of the simulated user's button."""
+        if self.agent is None:
+            raise RuntimeError("a session without an agent is driven by sense() and act()")
+        sensed = self.sense(face, pressed)
+        agent = self.agent
+        percept = agent.perceive(self._obs, sensed.face, sensed.reward, self._info)
+        x = percept.x
+        if self._start_of_episode:
+            # a press before the first action judges nothing this episode did
+            action = agent.start(x, sensed.mask)
+        else:
+            action = agent.step(sensed.reward, x, sensed.mask)
+        return self._act(action, sensed, agent.last.value, agent.last.td_error, percept.face_present)
+
+    def sense(self, face=None, pressed: bool = False) -> Sensed:
+        """The first half of a step, for an agent outside the loop (the
+        Gymnasium env): start an episode if the last one ended, read the face
+        and the button, and give the press to the task. ``act`` is the rest."""
         if self.finished:
             raise RuntimeError(f"the session has finished its {self.episodes} episodes")
         if self._episode_done:
             self._new_episode()
-        env, agent = self.env, self.agent
+        env = self.env
         if self.user is not None:
             user_face, user_pressed = self.user.react()
             face = user_face if face is None else face
@@ -155,32 +191,45 @@ class Session:
             reward = env.press()
             if self._trip.wrong:
                 self._trip.pressed = True
-        mask = env.action_mask()
-        percept = agent.perceive(self._obs, face, reward, self._info)
-        x = percept.x
-        if self._start_of_episode:
-            # a press before the first action judges nothing this episode did
-            action = agent.start(x, mask)
-            self._start_of_episode = False
-        else:
-            action = agent.step(reward, x, mask)
-        value, td_error = agent.last.value, agent.last.td_error
+        self._sensed = Sensed(face=face, pressed=bool(pressed), reward=reward, mask=env.action_mask(),
+                              start_of_episode=self._start_of_episode)
+        return self._sensed
+
+    def act(self, action: int) -> Step:
+        """The second half of a step begun by ``sense``: the action of an
+        agent outside the loop (its value and TD error are unknown: NaN)."""
+        if self._sensed is None:
+            raise RuntimeError("act() needs sense() first: the face and the press come before the action")
+        sensed = self._sensed
+        return self._act(action, sensed, float("nan"), float("nan"), sensed.face is not None)
+
+    def drop_episode(self) -> None:
+        """Leave the episode unfinished (not in ``history``): the next step
+        starts a new one (a Gymnasium reset in mid-episode)."""
+        self._episode_done = True
+        self._sensed = None
+
+    def _act(self, action: int, sensed: Sensed, value: float, td_error: float, face_present: bool) -> Step:
+        env, agent, face, mask = self.env, self.agent, sensed.face, sensed.mask
+        self._sensed = None
+        self._start_of_episode = False
         previous_grip, was_at_station = env.grip, env.position == 0
         self._obs, task_reward, terminated, truncated, self._info = env.step(action)
         self._follow_trip(action, was_at_station)
-        if terminated:
-            agent.end(task_reward)
-        elif truncated:  # not an end of the task: the agent learns from where it stopped
-            agent.truncate(task_reward, agent.perceive(self._obs, face, 0.0, self._info).x, env.action_mask())
+        if agent is not None:
+            if terminated:
+                agent.end(task_reward)
+            elif truncated:  # not an end of the task: the agent learns from where it stopped
+                agent.truncate(task_reward, agent.perceive(self._obs, face, 0.0, self._info).x, env.action_mask())
         if self.user is not None:
             self.user.observe(self._view(self.task.move_name(action), previous_grip, terminated))
         step = Step(
             time=self.clock(), episode=env.episode, step=env.steps, object=env.object, grip=env.grip,
             position=env.position, action=action, action_name=self.task.action_name(action),
-            available=np.flatnonzero(mask).tolist(), reward=reward, pressed=bool(pressed),
+            available=np.flatnonzero(mask).tolist(), reward=sensed.reward, pressed=sensed.pressed,
             value=float(value), td_error=float(td_error),
             landmarks=None if face is None else np.asarray(face, dtype=float),
-            face_present=bool(percept.face_present), terminated=terminated, truncated=truncated,
+            face_present=bool(face_present), terminated=terminated, truncated=truncated,
         )
         self.last = step
         if self.on_step:
@@ -194,6 +243,11 @@ class Session:
             if self.on_episode:
                 self.on_episode(done)
         return step
+
+    @property
+    def trips(self) -> tuple[int, int]:
+        """This episode's wrong-grip trips so far: (turned back before a press, all)."""
+        return self._turned_back, self._wrong_trips
 
     def _follow_trip(self, action: int, was_at_station: bool) -> None:
         env = self.env
