@@ -107,6 +107,7 @@ class Session:
         on_step: Callable[[Step], None] | None = None,
         on_episode: Callable[[Episode], None] | None = None,
         clock: Callable[[], float] = time.time,
+        strict: bool = True,
     ) -> None:
         if preference is None:
             if user is None:
@@ -119,7 +120,8 @@ class Session:
         self.agent = agent
         self.user = user
         self.episodes = episodes
-        self.env = task.make_env(preference)
+        #: strict: an action the mask excludes raises (a bug in the agent)
+        self.env = task.make_env(preference, strict=strict)
         self.on_step = on_step
         self.on_episode = on_episode
         self.clock = clock

@@ -181,6 +181,10 @@ class _TaskEnv(gym.Env):
                              f"{', '.join(self.metadata['render_modes'])} or None")
         self.render_mode = render_mode
 
+    def observation(self) -> np.ndarray:
+        """The observation now (after a press too: it locks the agent)."""
+        return self._obs()
+
     def _init_state(self) -> None:
         self.episode = -1
         self.object = 0

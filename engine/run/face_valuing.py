@@ -1,0 +1,186 @@
+"""Face valuing as a standard Gymnasium environment: the grip-selection task
+with a simulated user inside (``facevalue/FaceValuing-v0``).
+
+Any agent (the project's own are one client among several) sees what the
+project's agents see: the task's observation and the user's face, the 68
+landmarks in image pixels; its only reward is the user's button, −1 a press.
+The env drives the one step loop (``Session.sense``/``act``): the user, the
+press's lock and the episode counts are the pilot's, not a copy of them.
+
+A step is ``act`` (the action, the task, what the user sees) then ``sense``
+(the user's face and button after it): the press that ``step`` returns is
+the feedback for that action, as a press between two ticks is in the app.
+The user's reaction to a grasp or to the step limit is never seen, as in the
+pilot, and a press before the first action of an episode judges nothing: it
+counts in ``info["presses"]`` but is no reward.
+
+A seeded reset (or one whose ``options`` name another user) starts a new
+session: a fresh user and task. An unseeded one is the next episode with the
+same user, who remembers (habituation, vigilance), as over a pilot's 15.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from engine.landmarks import N_LANDMARKS
+from engine.run.session import Session
+from engine.world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
+from engine.world.users import POPULATIONS, make_user
+
+#: How the agent gets the face. ``landmarks``: the simulated user's points as
+#: the webcam tracker would return them.
+SENSORS = ("landmarks",)
+
+#: The webcam frame (pixels) the simulated users' faces sit in
+#: (``UserConfig.centre`` is its middle): the landmarks' bounds.
+FRAME_SIZE = (640.0, 480.0)
+
+#: What ``reset(options=...)`` may choose (the spaces' sizes are fixed at construction).
+RESET_OPTIONS = ("population", "user", "user_seed")
+
+_SEEDS = 2**31 - 1
+
+
+def _check_user(population: str, user: int, user_seed: int | None) -> None:
+    if population not in POPULATIONS:
+        raise ValueError(f"unknown population {population!r}: expected one of {', '.join(POPULATIONS)}")
+    if isinstance(user, bool) or not isinstance(user, (int, np.integer)) or user < 0:
+        raise ValueError(f"user {user!r}: expected a user index, an integer 0 or more")
+    if user_seed is not None and (isinstance(user_seed, bool) or not isinstance(user_seed, (int, np.integer))
+                                  or user_seed < 0):
+        raise ValueError(f"user_seed {user_seed!r}: expected an integer 0 or more, or None (drawn from the reset seed)")
+
+
+class FaceValuingEnv(gym.Env):
+    """The grip task watched by simulated user ``user`` of ``population``.
+
+    Observation (a ``Dict``): ``task``, the grip task's ``[object, grip,
+    position, locked]``; ``landmarks``, the face, 68 × (x, y) pixels in the
+    frame (zeros when none is seen); ``no_face``, 1 when none is seen.
+    Reward: −1 when the user pressed after the action, else 0. ``info``:
+    ``action_mask`` (also ``action_masks()``, for sb3-contrib's
+    MaskablePPO), ``pressed``, and the episode so far: ``steps``,
+    ``presses``, ``wrong_trips``, ``turned_back_before_press``.
+
+    ``user_seed`` is the pilot's ``--seed``: user ``user`` of ``population``
+    at ``user_seed`` is the pilot's (its face, preferences and noise); with
+    ``None`` each new session draws one from the reset's seed.
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 1 / STEP_SECONDS}
+
+    def __init__(self, population: str = "default", user: int = 0, user_seed: int | None = None,
+                 grips: int = 4, objects: int | None = None, sensor: str = "landmarks", max_steps: int = 500,
+                 render_mode: str | None = None) -> None:
+        _check_user(population, user, user_seed)
+        if sensor not in SENSORS:
+            raise ValueError(f"unknown sensor {sensor!r}: expected one of {', '.join(SENSORS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}: expected one of "
+                             f"{', '.join(self.metadata['render_modes'])} or None")
+        self.task = TaskConfig(grips=grips, objects=objects, max_steps=max_steps)
+        self.population, self.user_index, self.user_seed = population, int(user), user_seed
+        self.sensor = sensor
+        self.render_mode = render_mode
+        c = self.task
+        self.observation_space = gym.spaces.Dict({
+            "task": gym.spaces.MultiDiscrete([OBJECT_SLOTS if c.infinite else c.objects, c.grips,
+                                              c.track_length + 1, 2]),
+            "landmarks": gym.spaces.Box(low=0.0, high=np.tile(np.array(FRAME_SIZE, dtype=np.float64), (N_LANDMARKS, 1)),
+                                        shape=(N_LANDMARKS, 2), dtype=np.float64),
+            "no_face": gym.spaces.Discrete(2),
+        })
+        self.action_space = gym.spaces.Discrete(c.n_actions)
+        self.session: Session | None = None
+        self._task_obs = np.zeros(4, dtype=np.int64)
+        self._face: np.ndarray | None = None
+        self._pressed = False
+        self._unavailable = False
+
+    # --- what the agent sees ------------------------------------------------
+
+    def _obs(self) -> dict:
+        face = self._face
+        if face is None:
+            points = np.zeros((N_LANDMARKS, 2), dtype=np.float64)
+        else:  # a face at the frame's edge stays on it: the space is the frame
+            points = np.clip(np.asarray(face, dtype=np.float64), 0.0, np.array(FRAME_SIZE, dtype=np.float64))
+        return {"task": self._task_obs.copy(), "landmarks": points, "no_face": int(face is None)}
+
+    def action_masks(self) -> np.ndarray:
+        """The actions open now, as booleans (sb3-contrib's MaskablePPO asks for this)."""
+        if self.session is None:
+            raise RuntimeError("action_masks() before reset(): call reset() first")
+        return self.session.env.action_mask().astype(bool)
+
+    def _info(self) -> dict:
+        env = self.session.env
+        turned_back, wrong_trips = self.session.trips
+        return {"action_mask": env.action_mask(), "pressed": self._pressed, "episode_index": env.episode,
+                "unavailable_action": self._unavailable,
+                "steps": env.steps, "presses": env.presses, "wrong_trips": wrong_trips,
+                "turned_back_before_press": turned_back}
+
+    # --- Gymnasium API ------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option {', '.join(map(repr, unknown))}: expected "
+                             f"{', '.join(RESET_OPTIONS)} (grips, objects and sensor are chosen at gymnasium.make)")
+        if options:
+            _check_user(options.get("population", self.population), options.get("user", self.user_index),
+                        options.get("user_seed", self.user_seed))
+            self.population = options.get("population", self.population)
+            self.user_index = int(options.get("user", self.user_index))
+            self.user_seed = options.get("user_seed", self.user_seed)
+        if seed is not None or options or self.session is None:
+            self._new_session(seed)
+        else:
+            self.session.drop_episode()  # a no-op after an episode's end; else it is left unfinished
+        sensed = self.session.sense()
+        self._face, self._pressed, self._unavailable = sensed.face, sensed.pressed, False
+        self._task_obs = self.session.env.observation()
+        return self._obs(), self._info()
+
+    def _new_session(self, seed: int | None) -> None:
+        """A fresh user and task: the task from ``seed`` itself (so a pilot's
+        task seed gives the pilot's objects and first grips), the user from
+        ``user_seed`` or else drawn after it."""
+        task_seed = seed if seed is not None else int(self.np_random.integers(_SEEDS))
+        user_seed = self.user_seed if self.user_seed is not None else int(self.np_random.integers(_SEEDS))
+        user = make_user(self.population, self.user_index, user_seed)
+        # not strict: an action the mask excludes is a step in which nothing
+        # moves, flagged in info (what Gymnasium's checker expects of any action)
+        self.session = Session(self.task, None, user, episodes=None, seed=task_seed, strict=False)
+
+    def step(self, action):
+        if self.session is None:
+            raise RuntimeError("step() before reset(): call reset() first")
+        try:
+            action = int(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"unknown action {action!r}: expected an integer 0..{self.task.n_actions - 1}") from None
+        if not 0 <= action < self.task.n_actions:
+            raise ValueError(f"unknown action {action}: expected 0..{self.task.n_actions - 1}")
+        self._unavailable = not self.session.env.action_mask()[action]
+        done = self.session.act(action)
+        self._task_obs = self.session.env.observation()
+        reward = 0.0
+        self._pressed = False
+        if not (done.terminated or done.truncated):
+            # the user's face and button after this action: its feedback
+            sensed = self.session.sense()
+            self._face, self._pressed, reward = sensed.face, sensed.pressed, sensed.reward
+            self._task_obs = self.session.env.observation()  # a press locks the agent out of all but down
+        return self._obs(), reward, done.terminated, done.truncated, self._info()
+
+    def render(self):
+        if self.session is None:
+            return None
+        return self.session.env.render() + ("  pressed" if self._pressed else "") + \
+            ("" if self._face is not None else "  no face")

@@ -1,0 +1,111 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from engine.learning.agents import make_agent
+from engine.learning.variants import variant
+from engine.run.face_valuing import FaceValuingEnv
+from engine.run.session import Session
+from engine.world.task import TaskConfig
+from engine.world.users import make_user
+
+
+def episodes_through_the_env(agent, env, n: int, seed: int) -> list[tuple]:
+    """The project's own agent as a Gymnasium client: the loop a user of the env writes."""
+    results = []
+    obs, info = env.reset(seed=seed)
+    start, reward = True, 0.0
+    while len(results) < n:
+        x = agent.perceive(obs["task"], obs["landmarks"], reward, info).x
+        action = agent.start(x, info["action_mask"]) if start else agent.step(reward, x, info["action_mask"])
+        start = False
+        obs, reward, terminated, truncated, info = env.step(action)
+        if terminated:
+            agent.end(reward)
+        elif truncated:
+            agent.truncate(reward, agent.perceive(obs["task"], obs["landmarks"], 0.0, info).x, info["action_mask"])
+        if terminated or truncated:
+            results.append((info["steps"], info["presses"], info["wrong_trips"], info["turned_back_before_press"]))
+            (obs, info), start, reward = env.reset(), True, 0.0
+    return results
+
+
+@pytest.mark.parametrize("name", ["task-sarsa", "face-sarsa"])
+def test_an_agent_through_the_env_has_the_pilots_episodes_exactly(name):
+    # the same user, task seed and agent seed: the env is the step loop, not a copy of it
+    task = TaskConfig(grips=4, objects=None)
+
+    def agent():
+        return make_agent(name, task, np.random.default_rng(1), variant("tuned", name))
+
+    session = Session(task, agent(), make_user("default", 2, 0), episodes=3, seed=5)
+    expected = [(e.steps, e.presses, e.wrong_trips, e.turned_back_before_press) for e in session.run()]
+    env = FaceValuingEnv(population="default", user=2, user_seed=0, grips=4, objects=None)
+    assert episodes_through_the_env(agent(), env, 3, seed=5) == expected
+
+
+def test_the_reward_is_the_press_and_it_locks_the_agent_until_the_station():
+    env = FaceValuingEnv(user=0, user_seed=0, grips=4)
+    obs, info = env.reset(seed=0)
+    wrong = (env.session.env.preferred_grip() + 1) % 4
+    obs, reward, *_, info = env.step(wrong)
+    rewards = [reward]
+    while rewards[-1] == 0.0:  # up the track with the wrong grip, until the user presses
+        obs, reward, terminated, truncated, info = env.step(env.task.up)
+        rewards.append(reward)
+        assert not (terminated or truncated)
+    assert rewards[-1] == -1.0 and info["pressed"] and info["presses"] >= 1
+    assert obs["task"][3] == 1 and info["action_mask"].tolist() == [0, 0, 0, 0, 0, 1]
+    assert env.action_masks().tolist() == [False] * 5 + [True]
+    assert obs["no_face"] == 0 and obs["landmarks"].shape == (68, 2) and env.observation_space.contains(obs)
+
+
+def test_a_seeded_reset_starts_a_new_session_and_an_unseeded_one_the_next_episode():
+    env = FaceValuingEnv(user=0, user_seed=0, max_steps=5)
+    env.reset(seed=3)
+    first = env.session
+    for _ in range(5):
+        env.step(env.task.up)
+    env.reset()
+    assert env.session is first and env.unwrapped.session.env.episode == 1
+    env.reset(seed=3)
+    assert env.session is not first and env.session.env.episode == 0
+    env.reset(options={"user": 4})
+    assert env.session.user.name == "default-4"
+
+
+def test_without_a_user_seed_the_user_follows_the_reset_seed():
+    def face(seed):
+        return FaceValuingEnv(user=0).reset(seed=seed)[0]["landmarks"]
+
+    assert np.array_equal(face(1), face(1)) and not np.array_equal(face(1), face(2))
+
+
+def test_made_by_id_with_its_options():
+    env = gym.make("facevalue/FaceValuing-v0", population="slow", user=3, grips=8, objects=2)
+    obs, info = env.reset(seed=0)
+    assert env.action_space.n == 10 and env.observation_space["task"].nvec.tolist() == [2, 8, 11, 2]
+    assert env.unwrapped.session.user.name == "slow-3"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"sensor": "tracker"}, "unknown sensor 'tracker': expected one of landmarks"),
+    ({"population": "grumpy"}, "unknown population 'grumpy': expected one of default, clean"),
+    ({"user": -1}, "user -1: expected a user index"),
+    ({"user_seed": "x"}, "user_seed 'x': expected an integer"),
+    ({"grips": 0}, "grips must be at least 1, got 0"),
+])
+def test_bad_options_are_refused_naming_the_value(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        FaceValuingEnv(**kwargs)
+
+
+def test_bad_reset_options_and_actions_are_refused_naming_them():
+    env = FaceValuingEnv()
+    with pytest.raises(ValueError, match="unknown reset option 'grips': expected population, user, user_seed"):
+        env.reset(options={"grips": 2})
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="unknown action 9: expected 0..5"):
+        env.step(9)
