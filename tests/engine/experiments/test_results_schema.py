@@ -1,0 +1,51 @@
+"""facevalue-pilot/1 as published: a real run's results validate against
+docs/schemas/facevalue-pilot-1.schema.json, and the schema names every
+field of the dataclasses that make them."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import typing
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from engine.experiments import results
+from engine.experiments.pilot import PilotConfig, run_pilot
+from engine.experiments.statistics import MeanStd, TTest
+
+ROOT = Path(__file__).resolve().parents[3]
+SCHEMA = json.loads((ROOT / "docs/schemas/facevalue-pilot-1.schema.json").read_text(encoding="utf-8"))
+VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
+
+
+@pytest.fixture(scope="module")
+def transfer_results() -> dict:
+    # transfer has every kind of setting: grip tasks and Clever Hans (its "answers")
+    return run_pilot(PilotConfig("transfer", users=2, episodes=2, max_steps=60))
+
+
+def test_a_runs_results_are_valid(transfer_results):
+    errors = [f"{'/'.join(map(str, e.absolute_path))}: {e.message}" for e in VALIDATOR.iter_errors(transfer_results)]
+    assert not errors
+    assert any("answers" in s for s in transfer_results["settings"])
+
+
+def test_a_result_missing_a_field_or_of_another_format_is_invalid(transfer_results):
+    broken = json.loads(json.dumps(transfer_results))
+    del broken["settings"][0]["agents"]["fresh"]["steps_per_episode"]
+    assert not VALIDATOR.is_valid(broken)
+    assert not VALIDATOR.is_valid({**transfer_results, "format": "facevalue-pilot/2"})
+
+
+@pytest.mark.parametrize("shape", [results.PilotResults, results.SettingResult, results.AgentSummary,
+                                   results.AgentTotals, results.CumulativeSteps, MeanStd, TTest])
+def test_the_schema_names_every_field(shape):
+    fields = [f.name for f in dataclasses.fields(shape)] if dataclasses.is_dataclass(shape) else \
+        list(typing.get_type_hints(shape))
+    definition = SCHEMA["$defs"][shape.__name__]
+    assert sorted(definition["properties"]) == sorted(fields)
+    optional = {"answers", "note"}  # left out when they do not apply
+    assert sorted(definition["required"]) == sorted(set(fields) - optional)
