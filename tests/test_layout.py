@@ -64,6 +64,11 @@ def test_help_and_version():
     assert result.returncode == 0 and result.stdout.strip() == f"facevalue {__version__}"
 
 
+def test_python_dash_m_facevalue_is_the_command():
+    result = subprocess.run([sys.executable, "-m", "facevalue", "--version"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.strip() == f"facevalue {__version__}", result.stderr
+
+
 def test_unknown_option_names_it():
     result = run_cli("bench", "learner", "--stepz", "3")
     assert result.returncode == 2 and "--stepz" in result.stderr
