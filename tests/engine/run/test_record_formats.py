@@ -100,10 +100,15 @@ def test_the_schema_says_what_the_reader_checks():
 
 
 def readme_code(call: str) -> str:
-    """The sessions/README.md block that makes the call: the test runs what readers are told."""
-    text = (ROOT / "sessions/README.md").read_text(encoding="utf-8")
-    [block] = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if call in b]
-    return block
+    """The block that makes the call, the same in README.md and sessions/README.md:
+    the test runs what readers are told."""
+    blocks = []
+    for readme in ("README.md", "sessions/README.md"):
+        text = (ROOT / readme).read_text(encoding="utf-8")
+        [block] = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if call in b]
+        blocks.append(block)
+    assert blocks[0] == blocks[1], "README.md and sessions/README.md document different calls"
+    return blocks[0]
 
 
 #: What each of FIELD_TYPES' types reads as.
