@@ -129,6 +129,7 @@ def _landmarks(args: argparse.Namespace) -> int:
     from engine.sensor.models import ModelError
     from engine.sensor.tracker import TrackerConfig, draw_points, landmarks_in_file
 
+    draw = None if args.draw is None else _draw_target(args.draw, args.source)  # before the tracker's work
     frames, times, last = [], [], None
     try:
         for result in landmarks_in_file(args.source, TrackerConfig(model_path=args.model), progress=True):
@@ -150,12 +151,44 @@ def _landmarks(args: argparse.Namespace) -> int:
     else:
         present = sum(f["present"] for f in frames)
         print(f"{present}/{len(frames)} frames with a face; detection {summary['median']} ms median, {summary['p95']} ms p95")
-    if args.draw:
-        import cv2
-
-        if not cv2.imwrite(args.draw, draw_points(*last)):
-            raise CommandError(f"cannot write {args.draw!r}: expected a writable .png or .jpg path")
+    if draw is not None:
+        _write_private_image(draw, draw_points(*last), option="--draw")
+        print(f"drew the points on {draw} (readable by you only: a face is biometric data)", file=sys.stderr)
     return 0
+
+
+#: What OpenCV writes without optional codecs, by suffix.
+IMAGE_WRITE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def _draw_target(draw: str, source: str) -> Path:
+    """``--draw``'s path, refused up front when it cannot be an image of its
+    own: a folder, a suffix OpenCV does not write, or the input itself."""
+    path = Path(draw)
+    if path.is_dir():
+        raise CommandError(f"--draw {draw}: is a folder; expected an image file to write, e.g. out.png")
+    if path.suffix.lower() not in IMAGE_WRITE_SUFFIXES:
+        raise CommandError(f"--draw {draw}: {path.suffix or 'no suffix'} is not an image format; expected "
+                           f"one of {', '.join(IMAGE_WRITE_SUFFIXES)}")
+    if path.exists() and Path(source).exists() and os.path.samefile(path, source):
+        raise CommandError(f"--draw {draw}: is the input; expected another file, so the photo is not overwritten")
+    return path
+
+
+def _write_private_image(path: Path, image, option: str) -> None:
+    """An image of a face, created owner-only (0600) like the session records."""
+    import cv2
+
+    ok, encoded = cv2.imencode(path.suffix.lower(), image)
+    if not ok:
+        raise CommandError(f"{option} {path}: OpenCV could not encode a {path.suffix} image")
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o600)  # a file that was there keeps no wider mode
+            f.write(encoded.tobytes())
+    except OSError as error:
+        raise CommandError(f"{option} {path}: cannot write it ({error.strerror or error})") from None
 
 
 def _models_install(args: argparse.Namespace) -> int:
@@ -347,6 +380,20 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.set_defaults(handler=_pilot)
 
 
+def _writable_folder(folder: str, option: str, mode: int = 0o777) -> Path:
+    """``folder``, made if need be; refused unless it is a folder this process may write in."""
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise CommandError(f"{option} {folder}: is a file; expected a folder")
+    try:
+        path.mkdir(mode=mode, parents=True, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"{option} {folder}: cannot make this folder ({error.strerror or error})") from None
+    if not os.access(path, os.W_OK):
+        raise CommandError(f"{option} {folder}: this folder is not writable")
+    return path
+
+
 def _pilot(args: argparse.Namespace) -> int:
     import json
 
@@ -370,16 +417,11 @@ def _pilot(args: argparse.Namespace) -> int:
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
         raise CommandError(str(error)) from None
-    if args.out:  # before the run, not after minutes of it
-        out_dir = Path(args.out)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise CommandError(f"--out {args.out}: is a file; expected a folder")
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise CommandError(f"--out {args.out}: cannot make this folder ({error.strerror or error})") from None
-        if not os.access(out_dir, os.W_OK):
-            raise CommandError(f"--out {args.out}: this folder is not writable")
+    # before the run, not after minutes of it
+    if args.out:
+        _writable_folder(args.out, "--out")
+    if args.record:
+        _writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
     err = Console(stderr=True)
     try:
         with progress_bar(err, args.experiment, enabled=True) as progress:
@@ -451,18 +493,19 @@ def _report(args: argparse.Namespace) -> int:
     from tui.pilot_view import episode_table, report_plot, report_table, session_summary
 
     err = Console(stderr=True, highlight=False)
-    pilots, found = [], {}  # a path named twice (or a file and its folder) is read once
+    pilots, pilot_paths, found = [], [], {}  # a path named twice (or a file and its folder) is read once
     try:
         for given in args.paths:
             if Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl")):
                 pilots.append(read_results(given))  # a pilot's --out folder
+                pilot_paths.append(Path(given, "results.json"))
                 continue
             for path in find_sessions(given):
                 found.setdefault(path.resolve(), path)
     except ValueError as error:
         raise CommandError(str(error)) from None
     if pilots and not (args.json and found):  # with sessions too, the JSON holds both
-        _report_pilots(pilots, json_out=args.json, plot=not args.no_plot)
+        _report_pilots(pilots, pilot_paths, json_out=args.json, plot=not args.no_plot)
         if not found:
             return 0
     paths = list(found.values())
@@ -506,15 +549,19 @@ def _print_pilot(out, results: dict, plot: bool) -> None:
         print(pilot_plots(results, width=out.width, color=out.is_terminal))
 
 
-def _report_pilots(pilots: list[dict], json_out: bool, plot: bool) -> None:
+def _report_pilots(pilots: list[dict], paths: list[Path], json_out: bool, plot: bool) -> None:
     import json
 
     if json_out:
         print(json.dumps(pilots[0] if len(pilots) == 1 else pilots))
         return
     out = _console()
-    for results in pilots:
-        _print_pilot(out, results, plot)
+    for results, path in zip(pilots, paths):
+        try:
+            _print_pilot(out, results, plot)
+        except (KeyError, IndexError, TypeError, ValueError) as error:  # cut short or edited by hand
+            raise CommandError(f"{path}: not a whole pilot's results ({type(error).__name__}: {error}); "
+                               "expected what facevalue pilot --out writes") from None
 
 
 # --- the parser ------------------------------------------------------------
@@ -553,6 +600,15 @@ def parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespac
     return args
 
 
+def _os_error(error: OSError) -> str:
+    """``error`` as one line, its file named (a long name shortened)."""
+    name = "" if error.filename is None else str(error.filename)
+    if len(name) > 80:
+        name = f"{name[:40]}…{name[-20:]} ({len(name)} characters)"
+    what = error.strerror or str(error)
+    return f"{name}: {what}" if name else what
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parse(parser, sys.argv[1:] if argv is None else list(argv))
@@ -560,6 +616,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.handler(args) or 0
     except CommandError as error:
         print(f"facevalue: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a path the system refused (too long, unreadable): one line, not a traceback
+        print(f"facevalue: {_os_error(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("facevalue: interrupted", file=sys.stderr)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import os
+import stat
 import subprocess
 import sys
 import threading
@@ -247,8 +248,11 @@ def test_landmarks_command_on_photos_and_video(bundle, face_video, tmp_path):
     cv2.imwrite(str(face), astronaut_bgr())
     cv2.imwrite(str(cat), chelsea_bgr())
     drawn = tmp_path / "drawn.png"
+    drawn.write_bytes(b"")
+    drawn.chmod(0o644)  # even over a file others could read: a face is biometric data
     result = run_cli("landmarks", str(face), "--json", "--model", bundle.path, "--draw", str(drawn))
     assert result.returncode == 0, result.stderr
+    assert stat.S_IMODE(drawn.stat().st_mode) == 0o600 and f"drew the points on {drawn}" in result.stderr
     out = json.loads(result.stdout)
     assert out["frames"][0]["present"] and len(out["frames"][0]["points"]) == 68
     check_face_geometry(np.array(out["frames"][0]["points"]))

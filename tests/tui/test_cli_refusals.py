@@ -1,0 +1,85 @@
+"""What the command line refuses up front, in one line, rather than after
+work or with a traceback: real subprocesses on real files."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tui import cli
+
+LONG = "x" * 300  # past any file system's 255-byte name
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def one_line(result) -> str:
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("facevalue: "), result.stderr
+    return lines[0]
+
+
+@pytest.fixture
+def photo(tmp_path) -> Path:
+    import cv2
+
+    path = tmp_path / "copy.png"
+    cv2.imwrite(str(path), np.full((40, 40, 3), 128, np.uint8))
+    return path
+
+
+def test_draw_never_writes_over_the_input(photo):
+    before = photo.read_bytes()
+    for same in (str(photo), str(photo.parent / "." / photo.name)):
+        assert "is the input; expected another file" in one_line(run_cli("landmarks", str(photo), "--draw", same))
+    assert photo.read_bytes() == before
+
+
+@pytest.mark.parametrize("draw, said", [("out.xyz", "--draw out.xyz: .xyz is not an image format; expected one of .png"),
+                                        ("out", "--draw out: no suffix is not an image format"),
+                                        (".", "--draw .: is a folder; expected an image file to write")])
+def test_draw_where_no_image_can_go_is_refused_before_the_tracker_runs(photo, draw, said):
+    assert said in one_line(run_cli("landmarks", str(photo), "--draw", draw, cwd=photo.parent))
+
+
+@pytest.mark.parametrize("args", [("report", f"{LONG}.jsonl"), ("landmarks", f"{LONG}.png"),
+                                  ("landmarks", "PHOTO", "--draw", f"{LONG}.png")])
+def test_a_file_name_too_long_is_one_line_naming_it(photo, args):
+    args = [str(photo) if a == "PHOTO" else a for a in args]
+    line = one_line(run_cli(*args))
+    assert line.endswith("characters): File name too long") and "…" in line  # named, shortened
+
+
+def test_report_on_a_folder_it_may_not_read_is_one_line(tmp_path, monkeypatch, capsys):
+    folder = tmp_path / "locked"
+    folder.mkdir()
+
+    def refused(self, pattern):  # what an unreadable folder gives (root reads any, so it is simulated)
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "glob", refused)
+    assert cli.main(["report", str(folder)]) == 2
+    assert capsys.readouterr().err.strip() == f"facevalue: {folder}: Permission denied"
+
+
+def test_report_on_a_results_json_missing_keys_names_it(tmp_path):
+    (tmp_path / "results.json").write_text(json.dumps({"format": "facevalue-pilot/1", "experiment": "infinite"}))
+    line = one_line(run_cli("report", str(tmp_path), "--no-plot"))
+    assert f"{tmp_path / 'results.json'}: not a whole pilot's results (KeyError:" in line
+
+
+def test_pilot_refuses_a_sessions_dir_it_cannot_make_before_the_run(tmp_path):
+    (tmp_path / "file").write_text("")
+    result = run_cli("pilot", "infinite", "--users", "1", "--episodes", "1", "--grips", "2", "--record",
+                     "--sessions-dir", str(tmp_path / "file" / "records"))
+    assert "--sessions-dir" in one_line(result) and "cannot make this folder" in result.stderr
+    assert "sessions" not in result.stdout and "━" not in result.stderr  # no progress bar: nothing ran
