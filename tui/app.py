@@ -11,6 +11,7 @@ next step.
 from __future__ import annotations
 
 import gc
+import os
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -494,6 +495,29 @@ class FaceValueApp(App[int]):
     def on_unmount(self) -> None:
         self.live.close()
         self._stop_camera()
+
+    def deliver_screenshot(self, filename: str | None = None, path: str | None = None,
+                           time_format: str | None = None) -> str | None:
+        """The palette's screenshot shows the face: like a record, it is
+        written owner-only (0600) in the sessions folder (or ``path``), never
+        in ~/Downloads unasked, and the path or the reason is said."""
+        from textual._files import generate_datetime_filename
+
+        folder = Path(path if path is not None else self.config.sessions_dir)
+        target = folder / (filename or generate_datetime_filename(self.title, ".svg", time_format))
+        try:
+            folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+            fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                os.fchmod(f.fileno(), 0o600)  # a file that was there keeps no wider mode
+                f.write(self.export_screenshot())
+        except OSError as error:
+            self.notify(f"could not save the screenshot as {target}: {error.strerror or error}", title="Screenshot",
+                        severity="error", timeout=10)
+            return None
+        self.notify(f"saved the screenshot to {target} (readable by you only: it shows your face)",
+                    title="Screenshot", timeout=6)
+        return str(target)
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield SystemCommand("Feedback", "Tell the agent 'no, not that' (space)", self.action_feedback)

@@ -408,3 +408,21 @@ def test_the_sensor_is_named_for_what_it_reads(tmp_path):
     assert TrackerSource(0).describe == "camera 0"
     assert TrackerSource(str(tmp_path)).describe == f"images in {tmp_path}"
     assert TrackerSource(str(tmp_path / "me.mp4")).describe == f"video {tmp_path / 'me.mp4'}"
+
+
+async def test_a_screenshot_of_the_face_is_owner_only_in_the_sessions_folder(tmp_path):
+    """Textual's own wrote 0644 into ~/Downloads, and failed unsaid when it was missing."""
+    folder = tmp_path / "sessions"
+    app = make_app(sessions_dir=str(folder))
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        [command] = [c for c in app.get_system_commands(app.screen) if "screenshot" in c.title.lower()]
+        command.callback()  # as the palette runs it
+        await until(pilot, lambda: any(folder.glob("*.svg")))
+        [saved] = folder.glob("*.svg")
+        assert stat.S_IMODE(saved.stat().st_mode) == 0o600 and "<svg" in saved.read_text()
+        await until(pilot, lambda: any(str(saved) in str(n.message) for n in app._notifications))
+        (tmp_path / "file").write_text("")
+        assert app.deliver_screenshot(path=str(tmp_path / "file")) is None
+        await until(pilot, lambda: any(f"could not save the screenshot as {tmp_path / 'file'}" in str(n.message)
+                                       for n in app._notifications))
