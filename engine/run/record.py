@@ -45,6 +45,12 @@ FIELD_TYPES = {
                 "wrong_trips": "an integer", "turned_back_before_press": "an integer",
                 "truncated": "true or false"},
 }
+#: What a step or episode line cannot do without: what every reader counts
+#: by (older records lack the fields added since, and are read all the same).
+REQUIRED = {"step": ("episode", "step"), "episode": ("episode", "steps", "presses")}
+#: Integers that count, and so are never negative.
+COUNTS = {"step": ("episode", "step", "object", "grip", "position", "action"),
+          "episode": ("episode", "object", "steps", "presses", "wrong_trips", "turned_back_before_press")}
 # json.loads gives exact types: bool is not taken for an integer, nor NaN refused as a number
 _IS = {
     "a string": lambda v: type(v) is str,
@@ -125,8 +131,13 @@ class SessionRecord:
 
 
 def _wrong_type(entry: dict) -> str | None:
-    """The first field of ``entry`` of the wrong type, described; ``None`` if none is."""
-    fields = FIELD_TYPES.get(entry["type"], {}) if isinstance(entry["type"], str) else {}
+    """The first field of ``entry`` that is missing, of the wrong type or a
+    negative count, described; ``None`` if none is."""
+    kind = entry["type"] if isinstance(entry["type"], str) else None
+    for name in REQUIRED.get(kind, ()):
+        if name not in entry:
+            return f"{name!r} is missing, expected {FIELD_TYPES[kind][name]}"
+    fields = FIELD_TYPES.get(kind, {})
     for name, expected in fields.items():
         value = entry
         for key in name.split("."):
@@ -136,6 +147,9 @@ def _wrong_type(entry: dict) -> str | None:
         else:
             if not _IS[expected](value):
                 return f"{name!r} is {json.dumps(value)[:40]}, expected {expected}"
+    for name in COUNTS.get(kind, ()):
+        if type(entry.get(name)) is int and entry[name] < 0:
+            return f"{name!r} is {entry[name]}, expected 0 or more"
     return None
 
 

@@ -222,3 +222,21 @@ def test_a_header_with_a_field_of_the_wrong_type_is_refused(tmp_path):
         read_session(_write(tmp_path / "bad.jsonl", json.dumps(bad), STEP))
     with pytest.raises(ValueError, match=r"'task' is \[4\], expected an object"):
         read_session(_write(tmp_path / "list.jsonl", json.dumps({**header, "task": [4]})))
+
+
+def test_a_line_missing_what_readers_count_by_or_with_a_negative_count_is_skipped_and_named(tmp_path):
+    episode = {"type": "episode", "episode": 0, "object": 0, "steps": 2, "presses": 1, "truncated": False}
+    path = _write(tmp_path / "s.jsonl", HEADER, STEP,
+                  json.dumps({"type": "step", "step": 2}),
+                  json.dumps({"type": "step", "episode": 0, "step": -1}),
+                  json.dumps({k: v for k, v in episode.items() if k != "steps"}),
+                  json.dumps({**episode, "presses": -4}), STEP, json.dumps(episode))
+    with pytest.warns(UserWarning) as caught:
+        record = read_session(path)
+    assert len(record.steps) == 2 and record.episodes == [episode]
+    assert [str(w.message) for w in caught] == record.problems == [
+        f"{path}:3: skipped a line: the step's 'episode' is missing, expected an integer",
+        f"{path}:4: skipped a line: the step's 'step' is -1, expected 0 or more",
+        f"{path}:5: skipped a line: the episode's 'steps' is missing, expected an integer",
+        f"{path}:6: skipped a line: the episode's 'presses' is -4, expected 0 or more",
+    ]
