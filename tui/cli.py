@@ -328,6 +328,15 @@ def _run(args: argparse.Namespace) -> int:
 # --- pilot and report ----------------------------------------------------------
 
 
+def _grip_list(text: str) -> tuple[int, ...]:
+    """``--grips 2,4,8``: 1 to 9 each, the grips ``facevalue run`` can show (one digit each)."""
+    values = _int_list(text)
+    if max(values) > 9:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 1 to 9 grips each, as facevalue run has "
+                                         "(one digit per grip on screen)")
+    return values
+
+
 def _int_list(text: str) -> tuple[int, ...]:
     """``2,4,8`` (argparse names the option in its message)."""
     try:
@@ -371,7 +380,7 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
     pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
     pilot.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
-    pilot.add_argument("--grips", type=_int_list, metavar="N,N", help="grips per setting (default 2,4,8)")
+    pilot.add_argument("--grips", type=_grip_list, metavar="N,N", help="grips per setting, 1 to 9 (default 2,4,8)")
     pilot.add_argument("--objects", type=_int_list, metavar="N,N",
                        help="objects per setting, grid only (default 2,4,8)")
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",

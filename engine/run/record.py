@@ -160,7 +160,8 @@ def read_session(path: Path | str) -> SessionRecord:
     header is refused (``ValueError``)."""
     path = Path(path)
     try:
-        lines = path.read_text(encoding="utf-8", errors="replace").split("\n")
+        # utf-8-sig: a byte-order mark (an editor's) is not part of the header
+        lines = path.read_text(encoding="utf-8-sig", errors="replace").split("\n")
     except FileNotFoundError:
         raise ValueError(f"{path}: no such session file") from None
     except IsADirectoryError:
@@ -176,8 +177,9 @@ def read_session(path: Path | str) -> SessionRecord:
         except ValueError as error:
             if record is None:
                 # nothing before the header can be skipped: this is not a record
+                got = "bytes that are not text" if "\ufffd" in line or "\x00" in line else repr(line[:60])
                 raise ValueError(f"{path}:{number}: not a session record: expected a {FORMAT} header, "
-                                 f"got {line[:60]!r}") from None
+                                 f"got {got}") from None
             torn = number == last and not line.endswith("}")
             what = "torn last line (the session was cut off while writing it)" if torn else f"malformed line ({error})"
             problems.append(f"{path}:{number}: skipped a {what}")

@@ -145,7 +145,7 @@ def test_report_on_garbage(tmp_path):
     assert result.stderr.count("\n") == 1
 
 
-@pytest.mark.parametrize("grips", ["2,four", "4,,8", "4,8,"])
+@pytest.mark.parametrize("grips", ["2,four", "4,,8", "4,8,", "4,100"])  # 1 to 9, as run has
 def test_bad_lists_name_the_option(grips, tmp_path):
     result = run_cli("pilot", "grid", "--grips", grips, cwd=tmp_path)
     assert result.returncode == 2 and "--grips" in result.stderr and f"'{grips}'" in result.stderr

@@ -240,3 +240,15 @@ def test_a_line_missing_what_readers_count_by_or_with_a_negative_count_is_skippe
         f"{path}:5: skipped a line: the episode's 'steps' is missing, expected an integer",
         f"{path}:6: skipped a line: the episode's 'presses' is -4, expected 0 or more",
     ]
+
+
+def test_a_byte_order_mark_is_read_past_and_a_binary_file_is_named_without_its_bytes(tmp_path):
+    path = tmp_path / "bom.jsonl"
+    path.write_bytes(b"\xef\xbb\xbf" + f"{HEADER}\n{STEP}\n".encode())
+    assert len(read_session(path).steps) == 1
+    binary = tmp_path / "photo.jsonl"
+    binary.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(ValueError) as refused:
+        read_session(binary)
+    assert str(refused.value) == (f"{binary}:1: not a session record: expected a {FORMAT} header, "
+                                  "got bytes that are not text")
