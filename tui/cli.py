@@ -270,8 +270,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         "(./sessions) unless --no-record; keys: space feedback, p pause, n step, s save, ? help, q quit.",
     )
     run.add_argument("--user", default="webcam", help="webcam (you; a simulated user when there is no camera) or simulated")
-    run.add_argument("--agent", default="face-sarsa",
-                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, shown at the end)")
+    run.add_argument("--agent", default=None,
+                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, shown at the end); "
+                     "default: the kind that saved --load-agent or --load-critic, else face-sarsa")
     run.add_argument("--grips", type=int, default=4, help="grips at the station (default 4)")
     objects = run.add_mutually_exclusive_group()
     objects.add_argument("--objects", type=int, default=4, help="objects the agent meets (default 4)")
@@ -279,9 +280,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--episodes", type=int, default=15, help="episodes in the session (default 15)")
     run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     run.add_argument("--load-agent", metavar="PATH", help="start from an agent saved with 's'")
-    run.add_argument("--load-critic", metavar="PATH", help="start a fresh agent of the kind that saved this critic "
-                     "with 's' (face-sarsa learns from the presses shaped by it, also with other grips or "
-                     "objects; an actor-critic's actor learns from it, with the same grips and objects)")
+    run.add_argument("--load-critic", metavar="PATH", help="start a fresh agent (without --agent, of the kind that "
+                     "saved this critic with 's'): face-sarsa learns from the presses shaped by it, also with other "
+                     "grips or objects; an actor-critic's actor learns from it, with the same grips and objects")
     run.add_argument("--camera", default="0", metavar="INDEX|PATH", help="camera index, video file or image folder (default 0)")
     run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
@@ -294,11 +295,12 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from tui.options import RunConfig, build_agent, parse_camera
+    from tui.options import RunConfig, agent_for, build_agent, parse_camera
 
     try:
         config = RunConfig(
-            user=args.user, agent=args.agent, grips=args.grips, objects=None if args.infinite else args.objects,
+            user=args.user, agent=agent_for(args.agent, args.load_agent, args.load_critic), grips=args.grips,
+            objects=None if args.infinite else args.objects,
             episodes=args.episodes, seed=args.seed, load_agent=args.load_agent, load_critic=args.load_critic,
             camera=parse_camera(args.camera), step_seconds=args.step_seconds, record=not args.no_record,
             sessions_dir=args.sessions_dir, population=args.population, variant=args.variant,

@@ -67,6 +67,8 @@ class RunConfig:
         if self.seed < 0:
             raise ValueError(f"--seed {self.seed}: expected 0 or more")
         for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
+            if path is not None and Path(path).is_dir():
+                raise ValueError(f"{flag} {path}: is a folder; expected a .npz saved with 's' in an earlier session")
             if path is not None and not Path(path).is_file():
                 raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
         if self.load_critic is not None and self.agent == BLIND:
@@ -84,6 +86,26 @@ class RunConfig:
     @property
     def task(self) -> TaskConfig:
         return TaskConfig(grips=self.grips, objects=self.objects)
+
+
+#: The agent when neither ``--agent`` nor a saved file says which.
+DEFAULT_AGENT = "face-sarsa"
+
+
+def agent_for(agent: str | None, load_agent: str | None = None, load_critic: str | None = None) -> str:
+    """``--agent`` if given, else the kind that saved ``--load-agent`` (or
+    ``--load-critic``), else face-sarsa: a file saved by another kind then
+    loads as it is, instead of failing against the default."""
+    if agent is not None:
+        return agent
+    for path in (load_agent, load_critic):
+        if path is not None and Path(path).is_file():
+            from engine.learning.agents.io import read_metadata
+
+            saved = read_metadata(path)[0].get("agent")
+            if saved in AGENT_NAMES:
+                return saved
+    return DEFAULT_AGENT
 
 
 def parse_camera(text: str) -> int | str:

@@ -167,3 +167,40 @@ def test_quitting_after_an_earlier_save_says_what_was_not_saved(terminal, tmp_pa
     said = re.search(r"agent saved in \S+-agent\.npz at step (\d+) \(the (\d+) steps after it were not saved\)",
                      t.seen.replace("\r\n", " "))
     assert said and int(said[2]) >= 5, t.seen[-400:]
+
+
+def _saved_like_the_app(path, name: str, grips: int):
+    """A file as 's' saves it: the agent's kind and the session's options beside the weights."""
+    import numpy as np
+
+    from engine.learning.agents import make_agent
+    from engine.learning.agents.io import save_agent, save_critic
+    from engine.learning.variants import variant
+    from engine.world.task import TaskConfig
+
+    agent = make_agent(name, TaskConfig(grips=grips), np.random.default_rng(0), variant("tuned", name))
+    extra = {"agent": name, "grips": grips, "objects": 4, "variant": "tuned"}
+    save_critic(path.with_name(path.stem + "-critic.npz"), agent.learner, extra, agent.face)
+    return save_agent(path, agent.learner, extra, agent.face)
+
+
+def test_without_agent_the_kind_that_saved_the_file_is_the_kind_loaded(tmp_path):
+    path = _saved_like_the_app(tmp_path / "ac.npz", "face-ac", grips=4)
+    for flag, given in (("--load-agent", path), ("--load-critic", path.with_name("ac-critic.npz"))):
+        result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--user", "simulated", flag, str(given)],
+                                capture_output=True, text=True, cwd=tmp_path)
+        # loaded: what stops it is only that the test's stdin is no terminal
+        assert result.returncode == 2 and "needs a terminal" in result.stderr, (flag, result.stderr)
+
+
+def test_the_advice_for_a_file_of_another_session_names_every_option_to_start_with(tmp_path):
+    path = _saved_like_the_app(tmp_path / "ac8.npz", "face-ac", grips=8)
+    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--agent", "face-ac", "--load-agent", str(path)],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2
+    assert "start with those" in result.stderr and "--agent face-ac --grips 8 --objects 4" in result.stderr
+    folder = tmp_path / "saved"
+    folder.mkdir()
+    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--load-agent", str(folder)],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 2 and f"--load-agent {folder}: is a folder; expected a .npz" in result.stderr

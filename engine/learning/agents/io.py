@@ -75,7 +75,8 @@ def _saved_with(meta: dict) -> str:
     if "grips" not in meta:
         return ""
     objects = "--infinite" if meta.get("objects") is None else f"--objects {meta['objects']}"
-    return (f"; it was saved by {meta.get('agent', 'an agent')} with --grips {meta['grips']} {objects} "
+    agent = f"--agent {meta['agent']} " if "agent" in meta else ""  # the kind too, or the advice fails again
+    return (f"; it was saved by {meta.get('agent', 'an agent')} with {agent}--grips {meta['grips']} {objects} "
             f"--variant {meta.get('variant', 'tuned')}: start with those")
 
 
