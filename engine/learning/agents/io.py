@@ -92,6 +92,21 @@ def _check(path, meta: dict, learner, part: str) -> None:
                          f"{_saved_with(meta)}")
 
 
+def _weights(path, arrays: dict, name: str, like: np.ndarray) -> np.ndarray:
+    """``arrays[name]``, refused naming the file when it is missing, of
+    another shape than ``like``, or not finite (NaN weights would load and
+    then break the agent's first step)."""
+    if name not in arrays:
+        raise ValueError(f"{path}: holds no {name!r} weights; expected the arrays facevalue saves an agent with")
+    weights = arrays[name]
+    if weights.shape != like.shape:
+        raise ValueError(f"{path}: its {name!r} weights are {weights.shape}, this agent's are {like.shape}")
+    if not np.issubdtype(weights.dtype, np.number) or not np.isfinite(weights).all():
+        raise ValueError(f"{path}: its {name!r} weights are not all finite numbers (NaN, infinite or "
+                         "not numbers): a damaged file")
+    return weights
+
+
 _BASIS = "basis_"  # prefix of the face features' per-user state in a file
 
 
@@ -107,6 +122,9 @@ def _load_face_state(path, arrays: dict, face) -> None:
     if not state:
         raise ValueError(f"{path}: holds no expression basis, and this agent's face features need one "
                          "(it was saved by an older facevalue or without its face features)")
+    for key, value in state.items():
+        if np.issubdtype(value.dtype, np.number) and not np.isfinite(value).all():
+            raise ValueError(f"{path}: its expression basis ({key!r}) holds NaN or infinite values: a damaged file")
     face.set_state(state)
 
 
@@ -128,14 +146,12 @@ def load_agent(path, learner, face=None) -> dict:
     if meta["kind"] != learner.kind:
         raise ValueError(f"{path}: holds {_a(meta['kind'])} agent, this one is {_a(learner.kind)}{_saved_with(meta)}")
     if isinstance(learner, SarsaAgent):
-        learner.w.set_weights(arrays["w"])
+        learner.w.set_weights(_weights(path, arrays, "w", learner.w.weights))
         if hasattr(learner, "critic") and "critic" in arrays:
-            learner.critic.set_weights(arrays["critic"])
+            learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
     else:
-        learner.critic.set_weights(arrays["critic"])
-        if arrays["theta"].shape != learner.theta.shape:
-            raise ValueError(f"{path}: actor is {arrays['theta'].shape}, this one is {learner.theta.shape}")
-        learner.theta[:] = arrays["theta"]
+        learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
+        learner.theta[:] = _weights(path, arrays, "theta", learner.theta)
         learner.theta_trace[:] = 0.0
     _load_face_state(path, arrays, face)
     return meta
@@ -151,6 +167,6 @@ def save_critic(path, learner, extra: dict | None = None, face=None) -> Path:
 def load_critic(path, learner, face=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "critic")
-    learner.critic.set_weights(arrays["critic"])
+    learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
     _load_face_state(path, arrays, face)
     return meta
