@@ -191,6 +191,7 @@ class FaceValueApp(App[int]):
                         on_record_error=lambda message, seconds: self.notify(message, severity="error",
                                                                              timeout=seconds))
         self._show_idle()
+        self.refresh_bindings()  # the session's keys, hidden until now, are in the footer
         # What exists now (the app, its widgets, the agent) lives as long as the
         # session: out of the collector's sight, so that a full collection, which
         # came every ~30 steps and took 25-40 ms, only walks what steps allocate.
@@ -518,6 +519,14 @@ class FaceValueApp(App[int]):
         self.notify(f"saved the screenshot to {target} (readable by you only: it shows your face)",
                     title="Screenshot", timeout=6)
         return str(target)
+
+    #: Keys that act on a running session: the start screen neither offers nor takes them.
+    SESSION_ACTIONS = frozenset({"feedback", "pause", "single_step", "save"})
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action in self.SESSION_ACTIONS and self.session is None:
+            return False  # out of the footer until the session begins
+        return True
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield SystemCommand("Feedback", "Tell the agent 'no, not that' (space)", self.action_feedback)

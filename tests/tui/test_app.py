@@ -426,3 +426,18 @@ async def test_a_screenshot_of_the_face_is_owner_only_in_the_sessions_folder(tmp
         assert app.deliver_screenshot(path=str(tmp_path / "file")) is None
         await until(pilot, lambda: any(f"could not save the screenshot as {tmp_path / 'file'}" in str(n.message)
                                        for n in app._notifications))
+
+
+async def test_the_start_screen_offers_only_the_keys_it_takes():
+    """Its footer offered p and s, and the keys did nothing there."""
+    app = make_app()
+    async with app.run_test() as pilot:
+        await pilot.pause()
+
+        def offered():  # the footer's: it is the main screen's, under the start screen
+            return {b.binding.action for b in app.screen_stack[0].active_bindings.values() if b.binding.show}
+
+        assert offered() & {"pause", "save", "feedback", "single_step"} == set()
+        await pilot.press("enter")
+        await until(pilot, lambda: app.session is not None)
+        await until(pilot, lambda: {"pause", "save", "feedback", "single_step"} <= offered())
