@@ -112,9 +112,15 @@ def load_cv2():
     try:
         import cv2
     except ImportError as error:
+        from importlib import metadata
+
+        try:  # the version installed: another one's files would mix with the GUI build's in cv2/
+            pin = f"=={metadata.version('opencv-python-headless')}"
+        except metadata.PackageNotFoundError:
+            pin = ""
         raise ImportError(
             f"OpenCV does not import ({error}): mediapipe's opencv-contrib-python (a GUI build) probably "
-            "replaced the headless one; run: pip install --force-reinstall --no-deps opencv-python-headless"
+            f"replaced the headless one; run: pip install --force-reinstall --no-deps opencv-python-headless{pin}"
         ) from None
     return cv2
 

@@ -241,4 +241,7 @@ def test_a_broken_cv2_import_says_how_to_fix_it(tmp_path):
     code = "from engine.sensor.camera import load_cv2\ntry:\n    load_cv2()\nexcept ImportError as e:\n    print(e)\n"
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
-    assert "libGL.so.1" in result.stdout and "pip install --force-reinstall --no-deps opencv-python-headless" in result.stdout
+    from importlib import metadata
+
+    pinned = f"opencv-python-headless=={metadata.version('opencv-python-headless')}"  # the Makefile's repair
+    assert "libGL.so.1" in result.stdout and f"pip install --force-reinstall --no-deps {pinned}" in result.stdout
