@@ -210,7 +210,19 @@ def check_source(source: int | str | Path, probe: bool = False) -> int | Path:
         raise CameraError(f"image folder {str(path)!r} has no images ({', '.join(IMAGE_SUFFIXES)})")
     if probe and path.is_file():
         probe_file(path)
+    if probe and path.is_dir():
+        _probe_folder(path)
     return path
+
+
+def _probe_folder(path: Path) -> None:
+    """An image folder of which OpenCV decodes nothing would show "no face"
+    for ever: refuse it now. Stops at the first image that decodes."""
+    cv2 = load_cv2()
+    images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not any(cv2.imread(str(p), cv2.IMREAD_COLOR) is not None for p in images):
+        raise CameraError(f"image folder {str(path)!r}: OpenCV decodes none of its {len(images)} image"
+                          f"{'s' if len(images) != 1 else ''}; expected image files it can read")
 
 
 def probe_file(path, opener=open_capture, config: CameraConfig | None = None,

@@ -245,3 +245,16 @@ def test_a_broken_cv2_import_says_how_to_fix_it(tmp_path):
 
     pinned = f"opencv-python-headless=={metadata.version('opencv-python-headless')}"  # the Makefile's repair
     assert "libGL.so.1" in result.stdout and f"pip install --force-reinstall --no-deps {pinned}" in result.stdout
+
+
+def test_an_image_folder_of_which_nothing_decodes_is_refused_when_probed(tmp_path):
+    import cv2
+
+    from engine.sensor.camera import check_source
+
+    for name in ("a.png", "b.jpg"):
+        (tmp_path / name).write_bytes(b"not an image")
+    with pytest.raises(CameraError, match=r"OpenCV decodes none of its 2 images"):
+        check_source(tmp_path, probe=True)
+    cv2.imwrite(str(tmp_path / "c.png"), np.zeros((4, 4, 3), np.uint8))
+    assert check_source(tmp_path, probe=True) == tmp_path  # one that decodes is enough
