@@ -199,7 +199,7 @@ async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_sess
     with pytest.raises(ValueError, match="cannot be blind"):
         RunConfig(user="simulated", agent="blind", load_critic="sessions/test-critic.npz")
     # into an agent it does not fit: the message says how the file was made
-    with pytest.raises(ValueError, match="saved by face-sarsa with --grips 4 --objects 4 --variant tuned"):
+    with pytest.raises(ValueError, match="saved by face-sarsa with --agent face-sarsa --grips 4 --objects 4 --variant tuned"):
         build_agent(RunConfig(agent="face-ac", user="simulated", load_critic="sessions/test-critic.npz"))
     again = make_app(load_critic="sessions/test-critic.npz")
     async with again.run_test():
