@@ -88,7 +88,7 @@ class FaceValuingEnv(gym.Env):
         self.observation_space = gym.spaces.Dict({
             "task": gym.spaces.MultiDiscrete([OBJECT_SLOTS if c.infinite else c.objects, c.grips,
                                               c.track_length + 1, 2]),
-            "landmarks": gym.spaces.Box(low=0.0, high=np.tile(np.array(FRAME_SIZE, dtype=np.float64), (N_LANDMARKS, 1)),
+            "landmarks": gym.spaces.Box(low=0.0, high=np.tile(np.array(FRAME_SIZE), (N_LANDMARKS, 1)),
                                         shape=(N_LANDMARKS, 2), dtype=np.float64),
             "no_face": gym.spaces.Discrete(2),
         })
@@ -98,6 +98,7 @@ class FaceValuingEnv(gym.Env):
         self._face: np.ndarray | None = None
         self._pressed = False
         self._unavailable = False
+        self._ended = False
 
     # --- what the agent sees ------------------------------------------------
 
@@ -143,7 +144,7 @@ class FaceValuingEnv(gym.Env):
         else:
             self.session.drop_episode()  # a no-op after an episode's end; else it is left unfinished
         sensed = self.session.sense()
-        self._face, self._pressed, self._unavailable = sensed.face, sensed.pressed, False
+        self._face, self._pressed, self._unavailable, self._ended = sensed.face, sensed.pressed, False, False
         self._task_obs = self.session.env.observation()
         return self._obs(), self._info()
 
@@ -161,6 +162,8 @@ class FaceValuingEnv(gym.Env):
     def step(self, action):
         if self.session is None:
             raise RuntimeError("step() before reset(): call reset() first")
+        if self._ended:
+            raise RuntimeError("step() after the episode ended: call reset() for the next one")
         try:
             action = int(action)
         except (TypeError, ValueError):
@@ -169,10 +172,11 @@ class FaceValuingEnv(gym.Env):
             raise ValueError(f"unknown action {action}: expected 0..{self.task.n_actions - 1}")
         self._unavailable = not self.session.env.action_mask()[action]
         done = self.session.act(action)
+        self._ended = done.terminated or done.truncated
         self._task_obs = self.session.env.observation()
         reward = 0.0
         self._pressed = False
-        if not (done.terminated or done.truncated):
+        if not self._ended:
             # the user's face and button after this action: its feedback
             sensed = self.session.sense()
             self._face, self._pressed, reward = sensed.face, sensed.pressed, sensed.reward

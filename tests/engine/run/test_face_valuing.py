@@ -109,3 +109,8 @@ def test_bad_reset_options_and_actions_are_refused_naming_them():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="unknown action 9: expected 0..5"):
         env.step(9)
+    short = FaceValuingEnv(max_steps=1)
+    short.reset(seed=0)
+    assert short.step(short.task.up)[3]  # truncated at once
+    with pytest.raises(RuntimeError, match="after the episode ended: call reset"):
+        short.step(short.task.up)
