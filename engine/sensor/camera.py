@@ -112,9 +112,15 @@ def load_cv2():
     try:
         import cv2
     except ImportError as error:
+        from importlib import metadata
+
+        try:  # the version installed: another one's files would mix with the GUI build's in cv2/
+            pin = f"=={metadata.version('opencv-python-headless')}"
+        except metadata.PackageNotFoundError:
+            pin = ""
         raise ImportError(
             f"OpenCV does not import ({error}): mediapipe's opencv-contrib-python (a GUI build) probably "
-            "replaced the headless one; run: pip install --force-reinstall --no-deps opencv-python-headless"
+            f"replaced the headless one; run: pip install --force-reinstall --no-deps opencv-python-headless{pin}"
         ) from None
     return cv2
 
@@ -204,7 +210,19 @@ def check_source(source: int | str | Path, probe: bool = False) -> int | Path:
         raise CameraError(f"image folder {str(path)!r} has no images ({', '.join(IMAGE_SUFFIXES)})")
     if probe and path.is_file():
         probe_file(path)
+    if probe and path.is_dir():
+        _probe_folder(path)
     return path
+
+
+def _probe_folder(path: Path) -> None:
+    """An image folder of which OpenCV decodes nothing would show "no face"
+    for ever: refuse it now. Stops at the first image that decodes."""
+    cv2 = load_cv2()
+    images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not any(cv2.imread(str(p), cv2.IMREAD_COLOR) is not None for p in images):
+        raise CameraError(f"image folder {str(path)!r}: OpenCV decodes none of its {len(images)} image"
+                          f"{'s' if len(images) != 1 else ''}; expected image files it can read")
 
 
 def probe_file(path, opener=open_capture, config: CameraConfig | None = None,

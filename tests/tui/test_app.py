@@ -199,7 +199,7 @@ async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_sess
     with pytest.raises(ValueError, match="cannot be blind"):
         RunConfig(user="simulated", agent="blind", load_critic="sessions/test-critic.npz")
     # into an agent it does not fit: the message says how the file was made
-    with pytest.raises(ValueError, match="saved by face-sarsa with --grips 4 --objects 4 --variant tuned"):
+    with pytest.raises(ValueError, match="saved by face-sarsa with --agent face-sarsa --grips 4 --objects 4 --variant tuned"):
         build_agent(RunConfig(agent="face-ac", user="simulated", load_critic="sessions/test-critic.npz"))
     again = make_app(load_critic="sessions/test-critic.npz")
     async with again.run_test():
@@ -408,3 +408,36 @@ def test_the_sensor_is_named_for_what_it_reads(tmp_path):
     assert TrackerSource(0).describe == "camera 0"
     assert TrackerSource(str(tmp_path)).describe == f"images in {tmp_path}"
     assert TrackerSource(str(tmp_path / "me.mp4")).describe == f"video {tmp_path / 'me.mp4'}"
+
+
+async def test_a_screenshot_of_the_face_is_owner_only_in_the_sessions_folder(tmp_path):
+    """Textual's own wrote 0644 into ~/Downloads, and failed unsaid when it was missing."""
+    folder = tmp_path / "sessions"
+    app = make_app(sessions_dir=str(folder))
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        [command] = [c for c in app.get_system_commands(app.screen) if "screenshot" in c.title.lower()]
+        command.callback()  # as the palette runs it
+        await until(pilot, lambda: any(folder.glob("*.svg")))
+        [saved] = folder.glob("*.svg")
+        assert stat.S_IMODE(saved.stat().st_mode) == 0o600 and "<svg" in saved.read_text()
+        await until(pilot, lambda: any(str(saved) in str(n.message) for n in app._notifications))
+        (tmp_path / "file").write_text("")
+        assert app.deliver_screenshot(path=str(tmp_path / "file")) is None
+        await until(pilot, lambda: any(f"could not save the screenshot as {tmp_path / 'file'}" in str(n.message)
+                                       for n in app._notifications))
+
+
+async def test_the_start_screen_offers_only_the_keys_it_takes():
+    """Its footer offered p and s, and the keys did nothing there."""
+    app = make_app()
+    async with app.run_test() as pilot:
+        await pilot.pause()
+
+        def offered():  # the footer's: it is the main screen's, under the start screen
+            return {b.binding.action for b in app.screen_stack[0].active_bindings.values() if b.binding.show}
+
+        assert offered() & {"pause", "save", "feedback", "single_step"} == set()
+        await pilot.press("enter")
+        await until(pilot, lambda: app.session is not None)
+        await until(pilot, lambda: {"pause", "save", "feedback", "single_step"} <= offered())
