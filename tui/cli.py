@@ -290,7 +290,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--population", default="default",
                      help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint")
     run.add_argument("--variant", default="tuned",
-                     help="agent settings: tuned (the best measured, default) or thesis (as written)")
+                     help="agent settings: tuned (chosen by the worst of five user populations, default), "
+                          "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
     run.set_defaults(handler=_run)
 
 
@@ -373,7 +374,9 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                        help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint (README, "
                        "'The simulated users'); several separated by commas, or all (every one but clean): each "
                        "is reported, and all of their users pooled"),
-    pilot.add_argument("--variant", default="tuned", help="agent settings: tuned (measured options) or thesis (as written)")
+    pilot.add_argument("--variant", default="tuned",
+                       help="agent settings: tuned (chosen by the worst of five user populations), "
+                            "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")

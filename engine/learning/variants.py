@@ -1,6 +1,8 @@
-"""Named agent settings: ``thesis``, the thesis' agents as written, and
-``tuned``, each kind's best measured settings; and ``set_option``, one
-setting changed from text (``--set KEY=VALUE``)."""
+"""Named agent settings: ``thesis``, the thesis' agents as written;
+``tuned``, each kind's settings chosen by the worst of several user
+populations; ``tuned-on-default``, as chosen on the default population
+alone before; and ``set_option``, one setting changed from text
+(``--set KEY=VALUE``)."""
 
 from __future__ import annotations
 
@@ -16,9 +18,8 @@ from engine.names import sees_face
 
 #: Named settings, compared side by side in the pilot runs, per kind of
 #: agent: ``thesis`` is the thesis' agent as written (the same for both
-#: kinds); ``tuned`` is each kind's best measured settings on the default
-#: population (infinite objects, 4 grips), so neither side of a comparison is
-#: handicapped: both get relative grips and their own history; the face
+#: kinds); ``tuned`` is each kind's best measured settings (infinite
+#: objects, 4 grips), so neither side of a comparison is handicapped: both get relative grips and their own history; the face
 #: agents get face features that survive landmark noise (the user's own
 #: expression basis, lightly smoothed) and the waiting rule (which only slows
 #: an agent that cannot see a face).
@@ -26,19 +27,28 @@ _TUNED_SARSA = SarsaConfig(epsilon=0.01, traces="replacing")
 #: The textbook actor, linear in the state: its softmax over the value alone
 #: (the thesis') could not tell a frown from being far from the station.
 _TUNED_AC = ActorCriticConfig(traces="replacing", actor_input="state", alpha_pi=0.3)
+#: Chosen on the ``default`` population alone (infinite objects, 4 grips),
+#: before issue 13: kept so that what the robust choice changed can be
+#: measured against it (``--variant tuned-on-default``).
+_TUNED_ON_DEFAULT = {
+    "face": AgentConfig(
+        sarsa=replace(_TUNED_SARSA, epsilon=0.02),
+        face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6),
+        actor_critic=_TUNED_AC, relative_grips=True, history=6, wait_steps=4, task_features=True,
+        # a critic learned beside Sarsa, which 's' saves and --load-critic carries to
+        # another session (it does not change what Sarsa learns)
+        sarsa_critic="beside",
+    ),
+    "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),
+}
 VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "thesis": {"face": AgentConfig(), "task": AgentConfig()},
-    "tuned": {
-        "face": AgentConfig(
-            sarsa=replace(_TUNED_SARSA, epsilon=0.02),
-            face=FaceFeatureConfig(align_eyes=True, tiling="pca", tiles=3, tilings=8, smoothing=0.6),
-            actor_critic=_TUNED_AC, relative_grips=True, history=6, wait_steps=4, task_features=True,
-            # a critic learned beside Sarsa, which 's' saves and --load-critic carries to
-            # another session (it does not change what Sarsa learns)
-            sarsa_critic="beside",
-        ),
-        "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),
-    },
+    # chosen by the worst of five populations, five development seeds pooled
+    # (README, "Face valuing on users it was not tuned on"): the face's tiles
+    # learn at their own step size, so the task's features learn as fast as
+    # in the task agent and a face that says little costs less
+    "tuned": {"face": replace(_TUNED_ON_DEFAULT["face"], face_alpha=0.05), "task": _TUNED_ON_DEFAULT["task"]},
+    "tuned-on-default": _TUNED_ON_DEFAULT,
 }
 
 

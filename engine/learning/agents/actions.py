@@ -5,21 +5,31 @@ from __future__ import annotations
 
 import numpy as np
 
+from engine.learning.agents.face_evidence import FaceEvidence
 from engine.learning.agents.perception import GripMemory
 
 
 class WaitForFace:
     """At the station, after every grip change (and at the start of an
     episode), only re-selecting the held grip for ``steps`` steps, so the
-    user's face has time to react (§5.2.3)."""
+    user's face has time to react (§5.2.3). With ``evidence``
+    (``FaceEvidence``), ``steps`` holds only until it knows this user: then
+    the wait is as long as this user's face takes to tell the grip, or none
+    for a face that tells nothing."""
 
-    def __init__(self, steps: int, memory: GripMemory) -> None:
+    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None) -> None:
         self.steps = steps
         self.memory = memory
+        self.evidence = evidence
+
+    @property
+    def wait(self) -> int:
+        """Steps to wait now."""
+        return self.steps if self.evidence is None else self.evidence.wait
 
     def mask(self, mask: np.ndarray) -> np.ndarray:
         grip = self.memory.grip
-        if self.memory.since_change < self.steps and mask[grip]:
+        if self.memory.since_change < self.wait and mask[grip]:
             waiting = np.zeros_like(mask)
             waiting[grip] = 1
             return waiting

@@ -14,6 +14,7 @@ from engine.learning.agents.actions import RelativeGrips, WaitForFace
 from engine.learning.agents.actor_critic import ActorCriticAgent
 from engine.learning.agents.base import StepValues
 from engine.learning.agents.config import AgentConfig
+from engine.learning.agents.face_evidence import FaceEvidence
 from engine.learning.agents.perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
 from engine.learning.agents.sarsa import SarsaAgent, SarsaWithCritic
@@ -22,13 +23,16 @@ from engine.names import AGENT_NAMES, AGENTS, ORACLE
 
 
 class Agent:
-    def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=()) -> None:
+    def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=(),
+                 evidence: FaceEvidence | None = None) -> None:
         self.name = name
         self.learner = learner
         self.perception = perception
         self.memory = memory
         #: Action wrappers (``engine.learning.agents.actions``), outermost first.
         self.actions = tuple(actions)
+        #: What this user's face tells, learned from the episodes (``adapt_to_face``).
+        self.evidence = evidence
 
     @property
     def face(self) -> FaceEncoder | None:
@@ -64,11 +68,15 @@ class Agent:
 
     def end(self, reward: float) -> None:
         self.learner.end(reward)
+        if self.evidence is not None:  # won: the grip held is the one the user wanted
+            self.evidence.end_episode(self.memory.grip)
         self.memory.end_episode()
 
     def truncate(self, reward: float, x, mask) -> None:
         """The step limit ended the episode in the state ``x``, not the task."""
         self.learner.truncate(reward, x, self._to_learner(mask))
+        if self.evidence is not None:
+            self.evidence.end_episode(None)
         self.memory.end_episode()
 
     @property
@@ -88,8 +96,14 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
     kind = AGENTS[name]
     parts = []
+    evidence = None
     if kind.sees == "face":
-        parts.append(FacePart(FaceFeatures(config.face)))
+        if config.adapt_to_face != "none":
+            if config.face.tiling != "pca":
+                raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
+                                 f"it needs face.tiling=pca, not {config.face.tiling}")
+            evidence = FaceEvidence(config.face.components, config.wait_steps, config.adapt_to_face == "trust")
+        parts.append(FacePart(FaceFeatures(config.face), evidence))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))
     if config.history:
@@ -118,8 +132,24 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     else:
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
-    if config.wait_steps:
-        actions.append(WaitForFace(config.wait_steps, memory))
+    if config.wait_steps and config.wait_prior:
+        _prefer_waiting(learner, perception, config)
+    elif config.wait_steps:
+        actions.append(WaitForFace(config.wait_steps, memory, evidence))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
-    return Agent(name, learner, perception, memory, actions)
+    return Agent(name, learner, perception, memory, actions, evidence)
+
+
+def _prefer_waiting(learner, perception: Perception, config: AgentConfig) -> None:
+    """``wait_prior``: Q(keep the grip) starts ``wait_prior`` higher at the
+    station for ``wait_steps`` steps after a grip change, in the history
+    part's weights (at the station, not pressed since)."""
+    history = next((p for p in perception.parts if isinstance(p, HistoryPart)), None)
+    if not (config.relative_grips and history is not None and history.cap >= config.wait_steps
+            and hasattr(learner, "w") and not perception.dense):
+        raise ValueError("wait_prior needs Sarsa on sparse features, relative_grips and history >= wait_steps")
+    offset = perception._blocks.offsets[perception.parts.index(history)]
+    w = learner.w.weights
+    w[offset + history.cap + 1 + np.arange(config.wait_steps), 0] += config.wait_prior  # relative grip 0: keep
+    learner.w.set_weights(w)

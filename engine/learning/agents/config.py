@@ -28,6 +28,12 @@ class AgentConfig:
     #: this many steps, so the user's face has time to react (§5.2.3: the
     #: agent may repeat an action so the user can respond). 0: no rule.
     wait_steps: int = 0
+    #: Above 0 (Sarsa, with relative grips and history): instead of the rule,
+    #: waiting is an action like any other whose value starts this much above
+    #: the rest for the first ``wait_steps`` steps after a grip change, and is
+    #: then learned from this user's presses: kept by a user whose face says
+    #: something while the agent waits, unlearned by one annoyed by waiting.
+    wait_prior: float = 0.0
     #: Face agents only: also see what the task agent sees (object and grip
     #: one-hots). The thesis' face agent sees the face alone.
     task_features: bool = False
@@ -42,10 +48,19 @@ class AgentConfig:
     #: over all of them. The rest then learns as fast as in the task agent,
     #: and a face that carries nothing no longer slows it down. 0: shared.
     face_alpha: float = 0.0
+    #: Face agents with face.tiling=pca: learn for each user whether and how
+    #: late the face tells the right grip (``FaceEvidence``, from the agent's
+    #: own episodes); once it knows, the face features are used, and the
+    #: agent waits for the face, only as that says. Until then it waits
+    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "none":
+    #: the face is always used, the wait always ``wait_steps``.
+    adapt_to_face: str = "none"
 
     def __post_init__(self) -> None:
+        if self.adapt_to_face not in ("none", "trust", "earn"):
+            raise ValueError(f"adapt_to_face must be 'none', 'trust' or 'earn', got {self.adapt_to_face!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
-        for name in ("wait_steps", "history", "face_alpha"):
+        for name in ("wait_steps", "history", "face_alpha", "wait_prior"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.learning.agents.face_evidence import FaceEvidence
 from engine.learning.features import ConcatFeatures, FaceEncoder, TaskFeatures
 
 
@@ -50,15 +51,23 @@ class GripMemory:
 
 
 class FacePart:
-    """The face features (the thesis' face valuing)."""
+    """The face features (the thesis' face valuing). With ``evidence``
+    (``FaceEvidence``), each face is also shown to it, and while it finds
+    that this user's face does not tell the grip, the part is its bias alone."""
 
-    def __init__(self, features: FaceEncoder) -> None:
+    def __init__(self, features: FaceEncoder, evidence: FaceEvidence | None = None) -> None:
         self.features = features
         self.size = features.size
         self.dense = features.dense
+        self.evidence = evidence
+        self._bias_only = np.array([features.bias], dtype=np.int64)
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
-        return self.features(landmarks)
+        x = self.features(landmarks)
+        if self.evidence is None:
+            return x
+        self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change)
+        return x if self.evidence.face_helps else self._bias_only
 
 
 class TaskPart:

@@ -27,11 +27,14 @@ class ExpressionTiles(TiledFace):
         super().__init__(c, TileCoder([c.tiles], c.tilings, low, high), c.components)
         self.basis = ExpressionBasis(2 * N_LANDMARKS, c.components, c.pca_rate, c.pca_warmup, c.pca_every)
         self._smoothed: np.ndarray | None = None  # the running average of the projections
+        #: The last frame's coordinates as tiled (None: no face, or no basis yet).
+        self.last_projection: np.ndarray | None = None
 
     def __call__(self, landmarks) -> np.ndarray:
         c = self.config
         points = normalise(landmarks)
         self.last_face_present = points is not None
+        self.last_projection = None
         if points is None:
             return self._bias_only
         if c.align_eyes:
@@ -44,6 +47,7 @@ class ExpressionTiles(TiledFace):
                 self._smoothed = z.copy()
             self._smoothed += c.smoothing * (z - self._smoothed)
             z = self._smoothed
+        self.last_projection = z
         return self._tile(z.reshape(-1, 1))
 
     def state(self) -> dict[str, np.ndarray]:

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from engine.learning.agents import AGENT_NAMES, AgentConfig, make_agent
+from engine.learning.variants import variant
 from engine.learning.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
 from engine.learning.agents.io import load_agent, load_critic, save_agent, save_critic
 from engine.learning.agents.sarsa import SarsaAgent, SarsaConfig
@@ -414,3 +415,22 @@ def test_a_sarsa_critic_is_an_agent_option():
     with pytest.raises(ValueError, match="needs sparse face features"):
         make_agent("face-sarsa", task, np.random.default_rng(0),
                    AgentConfig(sarsa_critic="shaping", face=FaceFeatureConfig(tiling="linear")))
+
+
+def test_face_alpha_gives_each_part_its_own_step_size():
+    # parts: features 0-2 the face, 3-5 the rest; one update from zero weights
+    agent = SarsaAgent(6, 2, SarsaConfig(alpha=0.3, lam=0.0, epsilon=0.0), np.random.default_rng(0),
+                       parts=(np.array([0, 0, 0, 1, 1, 1]), (0.2, 0.3)))
+    mask = np.ones(2, dtype=np.int8)
+    a = agent.start(np.array([0, 1, 4]), mask)
+    agent.end(-1.0)  # δ = -1: two face features share 0.2, the one other feature takes 0.3
+    expected = np.zeros((6, 2))
+    expected[[0, 1], a] = -0.1
+    expected[4, a] = -0.3
+    assert np.allclose(agent.w.weights, expected)
+    # and a face agent built with face_alpha splits its perception that way
+    config = replace(variant("tuned", "face-sarsa"), face_alpha=0.05)
+    face_agent = make_agent("face-sarsa", TaskConfig(grips=4, objects=None), np.random.default_rng(0), config)
+    face_size = face_agent.perception.parts[0].size
+    assert face_agent.learner._rates.tolist() == [0.05, config.sarsa.alpha]
+    assert (face_agent.learner._parts[:face_size] == 0).all() and (face_agent.learner._parts[face_size:] == 1).all()

@@ -1,0 +1,122 @@
+"""Whether, and how soon, this user's face tells the right grip from a wrong one.
+
+Learned per user from the agent's own episodes, with no press needed: an
+episode is won with the right grip held, so afterwards every grip the agent
+tried at the station is labelled (was it the right one?). For each k, a
+logistic regression reads that label from the face k steps after the grip
+was taken, and a second one, with no face, from nothing (the base rate).
+Each episode first scores both on its trials, with what they learned
+before it, then they learn from it. The face tells the grip k steps after
+a change when its average log-loss there beats the base rate's by a
+margin; the smallest such k is how long the agent waits for the face.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class FaceEvidence:
+    #: Steps after a grip change tried: 0 (the face on the first step that shows the grip) to this.
+    MAX_WAIT = 5
+    #: Episodes scored before the evidence is used (until then: ``prior_wait``,
+    #: and the face is used if ``trusting``).
+    MIN_EPISODES = 2
+    #: Trials scored, at each k up to the prior wait, before it is used.
+    MIN_TRIALS = 40
+    #: Steps the agent waits beyond the first at which the face tells the
+    #: grip: the face is still moving into its expression there, and a
+    #: fuller one is read better (a 4-step wait beat waiting only as long as
+    #: the face first tells, on every population but quick).
+    SETTLE = 2
+    #: Log-loss (nats a trial) by which the face must beat the base rate.
+    MARGIN = 0.03
+    #: Step size of the logistic regressions, passes over each episode, and
+    #: the pull of the face's weights towards 0 (against fitting noise).
+    RATE = 0.1
+    PASSES = 5
+    SHRINK = 0.05
+
+    def __init__(self, dims: int, prior_wait: int, trusting: bool = True) -> None:
+        self.prior_wait = prior_wait
+        #: Whether the face counts as telling the grip until there is evidence.
+        self.trusting = trusting
+        n = self.MAX_WAIT + 1
+        self.weights = np.zeros((n, dims + 1))  # face coordinates, then a bias
+        self.base = np.zeros(n)  # the bias alone
+        #: Summed log-loss of the face's and the base rate's predictions, and the trials scored, per k.
+        self.loss = np.zeros(n)
+        self.base_loss = np.zeros(n)
+        self.trials = np.zeros(n, dtype=int)
+        self.episodes = 0
+        self._told = False
+        self._seen: list[tuple[int, np.ndarray, int]] = []  # (k, face, grip) this episode
+
+    def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int) -> None:
+        """One step: the face's coordinates (None: no face yet), and the agent's grip."""
+        if at_station and since_change <= self.MAX_WAIT and face is not None:
+            self._seen.append((since_change, np.append(np.clip(face, -4.0, 4.0), 1.0), grip))
+
+    def end_episode(self, right_grip: int | None) -> None:
+        """``right_grip``: the grip the episode was won with (None: cut off, no labels)."""
+        seen, self._seen = self._seen, []
+        if right_grip is None:
+            return
+        for k in range(self.MAX_WAIT + 1):
+            rows = [(face, grip == right_grip) for j, face, grip in seen if j == k]
+            if not rows:
+                continue
+            x = np.array([f for f, _ in rows])
+            y = np.array([label for _, label in rows], dtype=float)
+            w = self.weights[k]
+            self.loss[k] += _log_loss(x @ w, y)
+            self.base_loss[k] += _log_loss(np.full(y.size, self.base[k]), y)
+            self.trials[k] += y.size
+            for _ in range(self.PASSES):
+                w += self.RATE * ((y - _sigmoid(x @ w)) @ x / y.size - self.SHRINK * np.append(w[:-1], 0.0))
+                self.base[k] += self.RATE * np.mean(y - _sigmoid(self.base[k]))
+        self.episodes += 1
+
+    @property
+    def ready(self) -> bool:
+        """Enough trials at every k up to the prior wait (later, with a shorter
+        wait, the longer ks would get no more: the evidence must be in first)."""
+        enough = self.trials[: min(self.prior_wait, self.MAX_WAIT) + 1].min() >= self.MIN_TRIALS
+        return self.episodes >= self.MIN_EPISODES and bool(enough)
+
+    def _tells(self) -> np.ndarray:
+        """Per k: does the face tell the grip k steps after a change?"""
+        trials = np.maximum(self.trials, 1)
+        return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - self.MARGIN)
+
+    @property
+    def face_helps(self) -> bool:
+        """Does this user's face tell the grip? Until there is evidence:
+        ``trusting``; once it has told it, for good (features that come and
+        go between episodes would unsettle what was learned on them)."""
+        if not self.ready:
+            return self.trusting
+        self._told = self._told or bool(self._tells().any())
+        return self._told
+
+    @property
+    def wait(self) -> int:
+        """Steps to wait after a grip change: the prior until there is evidence,
+        then ``SETTLE`` more than the first k at which the face tells the grip
+        (0 if it never does)."""
+        if not self.ready:
+            return self.prior_wait
+        tells = np.flatnonzero(self._tells())
+        if not tells.size:
+            return self.prior_wait if self.face_helps else 0
+        return min(int(tells[0]) + self.SETTLE, self.MAX_WAIT)
+
+
+def _sigmoid(z):
+    return 1.0 / (1.0 + np.exp(-np.clip(z, -30, 30)))
+
+
+def _log_loss(z: np.ndarray, y: np.ndarray) -> float:
+    """Summed log-loss of predictions with log-odds ``z`` for labels ``y``."""
+    p = np.clip(_sigmoid(z), 1e-6, 1 - 1e-6)
+    return float(-np.sum(y * np.log(p) + (1 - y) * np.log(1 - p)))

@@ -1,0 +1,53 @@
+"""The per-user evidence of what the face tells (``adapt_to_face``), on real sessions."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from engine.learning.agents import make_agent
+from engine.learning.agents.face_evidence import FaceEvidence
+from engine.learning.variants import variant
+from engine.run.session import Session
+from engine.world.task import TaskConfig
+from engine.world.users.face import head_pose
+from engine.world.users.user import SimulatedUser, UserConfig
+
+TASK = TaskConfig(grips=4, objects=None)
+
+
+def _session(user: UserConfig, seed: int, episodes: int = 10):
+    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="trust", face_alpha=0.1)
+    agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), config)
+    episodes = Session(TASK, agent, SimulatedUser(user, seed), episodes=episodes, seed=seed).run()
+    return agent, episodes
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_wait_follows_the_users_reaction_time(seed):
+    quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed)
+    slow, _ = _session(UserConfig(face_delay=3, press_delay=3), seed)
+    assert quick.evidence.ready and slow.evidence.ready
+    assert quick.evidence.face_helps and slow.evidence.face_helps
+    assert quick.evidence.wait <= 1 + FaceEvidence.SETTLE < 3 + FaceEvidence.SETTLE <= slow.evidence.wait
+    # and the waiting rule waits that long
+    assert quick.actions[0].wait == quick.evidence.wait and slow.actions[0].wait == slow.evidence.wait
+
+
+def test_a_face_that_shows_nothing_is_not_used_nor_waited_for():
+    agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0)
+    assert agent.evidence.ready and not agent.evidence.face_helps and agent.evidence.wait == 0
+    # the face part is then its bias alone
+    face = agent.perception.parts[0]
+    landmarks = head_pose(SimulatedUser(UserConfig(), 0).neutral, np.array([320.0, 240.0]), 60.0, 0.0)
+    assert list(face(np.array([0, 0, 0, 0]), landmarks, None, agent.memory)) == [face.features.bias]
+    assert face.features.last_face_present
+
+
+def test_evidence_is_deterministic_and_prior_until_it_knows():
+    runs = [_session(UserConfig(face_delay=1), 3, episodes=4) for _ in range(2)]
+    (a, ea), (b, eb) = runs
+    assert [e.steps for e in ea] == [e.steps for e in eb]
+    assert np.array_equal(a.evidence.loss, b.evidence.loss)
+    fresh = FaceEvidence(4, prior_wait=4)
+    assert not fresh.ready and fresh.face_helps and fresh.wait == 4
