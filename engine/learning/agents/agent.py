@@ -132,24 +132,9 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     else:
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
-    if config.wait_steps and config.wait_prior:
-        _prefer_waiting(learner, perception, config)
-    elif config.wait_steps:
+    if config.wait_steps:
         actions.append(WaitForFace(config.wait_steps, memory, evidence))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
     return Agent(name, learner, perception, memory, actions, evidence)
 
-
-def _prefer_waiting(learner, perception: Perception, config: AgentConfig) -> None:
-    """``wait_prior``: Q(keep the grip) starts ``wait_prior`` higher at the
-    station for ``wait_steps`` steps after a grip change, in the history
-    part's weights (at the station, not pressed since)."""
-    history = next((p for p in perception.parts if isinstance(p, HistoryPart)), None)
-    if not (config.relative_grips and history is not None and history.cap >= config.wait_steps
-            and hasattr(learner, "w") and not perception.dense):
-        raise ValueError("wait_prior needs Sarsa on sparse features, relative_grips and history >= wait_steps")
-    offset = perception._blocks.offsets[perception.parts.index(history)]
-    w = learner.w.weights
-    w[offset + history.cap + 1 + np.arange(config.wait_steps), 0] += config.wait_prior  # relative grip 0: keep
-    learner.w.set_weights(w)

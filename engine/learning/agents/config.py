@@ -28,12 +28,6 @@ class AgentConfig:
     #: this many steps, so the user's face has time to react (§5.2.3: the
     #: agent may repeat an action so the user can respond). 0: no rule.
     wait_steps: int = 0
-    #: Above 0 (Sarsa, with relative grips and history): instead of the rule,
-    #: waiting is an action like any other whose value starts this much above
-    #: the rest for the first ``wait_steps`` steps after a grip change, and is
-    #: then learned from this user's presses: kept by a user whose face says
-    #: something while the agent waits, unlearned by one annoyed by waiting.
-    wait_prior: float = 0.0
     #: Face agents only: also see what the task agent sees (object and grip
     #: one-hots). The thesis' face agent sees the face alone.
     task_features: bool = False
@@ -61,6 +55,6 @@ class AgentConfig:
             raise ValueError(f"adapt_to_face must be 'none', 'trust' or 'earn', got {self.adapt_to_face!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
-        for name in ("wait_steps", "history", "face_alpha", "wait_prior"):
+        for name in ("wait_steps", "history", "face_alpha"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")
