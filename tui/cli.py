@@ -271,7 +271,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     )
     run.add_argument("--user", default="webcam", help="webcam (you; a simulated user when there is no camera) or simulated")
     run.add_argument("--agent", default=None,
-                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, shown at the end); "
+                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, not from --seed; "
+                     "named only when the session ends, however it ends, and in the record's last line); "
                      "default: the kind that saved --load-agent or --load-critic, else face-sarsa")
     run.add_argument("--grips", type=int, default=4, help="grips at the station (default 4)")
     objects = run.add_mutually_exclusive_group()

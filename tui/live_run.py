@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from engine.names import BLIND
 from engine.run.builder import BuiltSession, UserSpec, build_session
 from engine.run.session import Episode, Session, Step
 from engine.sensor import face_source as fs
@@ -31,9 +32,11 @@ class RunOutcome:
     saved_at_step: int
     #: Steps taken after the last save (0: the saved agent is the last one).
     unsaved_steps: int
+    #: A blind session's agent, named once the session is over, however it ended.
+    blind_agent: str | None = None
 
     def lines(self) -> list[str]:
-        lines = []
+        lines = [] if self.blind_agent is None else [f"the blind session's agent was {self.blind_agent}"]
         if self.record_path is not None:
             lines.append(f"session recorded in {self.record_path}")
         if self.saved_path is not None:
@@ -177,7 +180,8 @@ class LiveRun:
         else:
             Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
             base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
-        extra = {"agent": self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
+        # a blind session's file does not name its agent either (the record's end line does)
+        extra = {"agent": BLIND if self.parts.blind else self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
                  "grips": self.config.grips, "objects": self.task.objects, "variant": self.config.variant,
                  "record": None if self.record_path is None else str(self.record_path)}
         face = self.parts.agent.face
@@ -199,7 +203,8 @@ class LiveRun:
 
     def outcome(self) -> RunOutcome:
         return RunOutcome(self.record_path, self.saved_path, self.saved_critic, self.saved_at_step,
-                          self.total_steps - self.saved_at_step if self.unsaved else 0)
+                          self.total_steps - self.saved_at_step if self.unsaved else 0,
+                          self.parts.agent_name if self.parts.blind else None)
 
     # --- what the screen says -----------------------------------------------------
 

@@ -7,6 +7,7 @@ app takes over the terminal, and raised as a one-line ``ValueError``.
 from __future__ import annotations
 
 import dataclasses
+import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -140,24 +141,23 @@ class Parts:
 
 
 def build_agent(config: RunConfig) -> Parts:
-    """The agent, with any saved weights loaded. Blind picks one at random
-    from the seed (the person never sees which until the end)."""
+    """The agent, with any saved weights loaded. Blind picks one at random,
+    from fresh entropy rather than ``--seed`` (which defaults to 0, and would
+    pick the same agent every time); the person never sees which until the
+    end, and the record's end line names it."""
     from engine.learning.agents.io import load_agent, load_critic
 
     seeds = np.random.SeedSequence(config.seed).spawn(3)
-    pick, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
+    _, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
     name = config.agent
     if name == BLIND and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
         from engine.learning.agents.io import read_metadata
 
-        saved = read_metadata(config.load_agent)[0].get("agent")
-        if saved not in AGENT_NAMES:
-            raise ValueError(f"--load-agent {config.load_agent}: does not say which agent it holds; "
-                             "use --agent NAME instead of blind")
-        name = saved
+        meta = read_metadata(config.load_agent)[0]
+        name = meta.get("agent") if meta.get("agent") in AGENT_NAMES else _saved_agent(meta, config)
     elif name == BLIND:
-        name = AGENT_NAMES[int(pick.integers(len(AGENT_NAMES)))]
+        name = AGENT_NAMES[secrets.randbelow(len(AGENT_NAMES))]
     settings = variant(config.variant, name)
     if config.load_critic and KINDS[name].learns == "sarsa":
         # a Sarsa given a critic learns from the presses shaped by it (engine.experiments.transfer)
@@ -170,3 +170,16 @@ def build_agent(config: RunConfig) -> Parts:
         loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
     return Parts(agent=agent, agent_name=name, blind=config.agent == BLIND, rng=app_ss, loaded=loaded,
                  sees_face=sees_face(name))
+
+
+def _saved_agent(meta: dict, config: RunConfig) -> str:
+    """Which agent a file saved by a blind session holds (it does not say): the
+    one of its kind whose features have the size the file's weights do."""
+    fits = [name for name in AGENT_NAMES if KINDS[name].learns == meta.get("kind")
+            and make_agent(name, config.task, np.random.default_rng(0), variant(config.variant, name)).learner.n_features
+            == meta.get("n_features")]
+    if len(fits) != 1:
+        raise ValueError(f"--load-agent {config.load_agent}: cannot tell which agent it holds "
+                         f"({meta.get('kind')}, {meta.get('n_features')} features, with --grips {config.grips}); "
+                         "use --agent NAME instead of blind")
+    return fits[0]

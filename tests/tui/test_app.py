@@ -441,3 +441,28 @@ async def test_the_start_screen_offers_only_the_keys_it_takes():
         await pilot.press("enter")
         await until(pilot, lambda: app.session is not None)
         await until(pilot, lambda: {"pause", "save", "feedback", "single_step"} <= offered())
+
+
+def test_blind_is_not_picked_from_the_seed():
+    from tui.options import RunConfig, build_agent
+
+    names = {build_agent(RunConfig(agent="blind", user="simulated", seed=0)).agent_name for _ in range(30)}
+    assert len(names) > 1  # four agents, 30 draws: all the same by chance has p = 4 · 4**-30
+
+
+async def test_a_blind_session_quit_early_names_its_agent_and_its_saved_file_does_not():
+    from engine.learning.agents.io import read_metadata
+    from tui.options import RunConfig, build_agent
+
+    app = make_app(agent="blind", episodes=3)
+    async with app.run_test() as pilot:
+        await start_paused(pilot)
+        await pilot.press("n", "n", "s", "q", "y")
+    name = app.parts.agent_name
+    assert f"the blind session's agent was {name}" in app.live.outcome().lines()
+    saved = app.live.outcome().saved_path
+    meta = read_metadata(saved)[0]
+    assert meta["agent"] == "blind" and name not in str(meta)
+    # loaded blind again, the file's weights tell which agent it holds
+    again = build_agent(RunConfig(agent="blind", user="simulated", load_agent=str(saved)))
+    assert again.agent_name == name and again.blind
