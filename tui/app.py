@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import gc
 import os
+import select
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -157,6 +158,8 @@ class FaceValueApp(App[int]):
             self._watch_camera()
         if self.use_timer:
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
+        if not self.is_headless and os.isatty(0):
+            self.set_interval(1.0, self._check_terminal)
         self._show_idle()
         if self.show_start:
             sees_face = None if self.parts.blind else self.parts.sees_face
@@ -485,6 +488,15 @@ class FaceValueApp(App[int]):
 
             self.push_screen(QuitScreen(shown_path(self.live.record_path)), chosen)
         else:
+            self.shutdown()
+
+    def _check_terminal(self) -> None:
+        """A terminal that hangs up without a SIGHUP reaching the app (run
+        under make, or a dropped SSH link) leaves Textual's input thread
+        spinning on it for ever: end the session as quitting does, record kept."""
+        poll = select.poll()
+        poll.register(0, select.POLLIN)
+        if any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0)):
             self.shutdown()
 
     def shutdown(self) -> None:

@@ -109,6 +109,24 @@ def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
     assert session.header["agent"] == "face-sarsa" and len(session.steps) >= 5
 
 
+def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_path):
+    # under make, or an SSH link that drops, the app is not the terminal's
+    # controlling process: no SIGHUP comes, and Textual's input thread would
+    # spin on the dead terminal for ever
+    t = terminal("run", "--user", "simulated", "--step-seconds", "0.3")
+    t.read_until("an agent learns what you want")
+    t.send("\r")
+    t.read_until("Episode 1/15")
+    [record] = (tmp_path / "sessions").glob("*.jsonl")
+    while len(read_session(record).steps) < 8:
+        t.read_until("step")
+    os.close(t.master)  # the terminal goes, and nothing is signalled
+    t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
+    t.process.wait(timeout=20)  # it ends (printing where the record is fails: there is no terminal)
+    session = read_session(record)
+    assert session.end is not None and len(session.steps) >= 8
+
+
 def test_bad_options_are_one_line_errors(tmp_path):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "tui.cli", "run", *args], capture_output=True, text=True,
