@@ -95,14 +95,20 @@ def test_a_new_user_starts_watches_and_quits(terminal, tmp_path):
     assert len(read_session(record).steps) > 0
 
 
-def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
-    t = terminal("run", "--user", "simulated", "--step-seconds", "0.02")
+def _running(terminal, tmp_path, step_seconds: str, steps: int) -> tuple[Terminal, Path]:
+    """A simulated user's session started from the first screen, ``steps`` steps in, and its record."""
+    t = terminal("run", "--user", "simulated", "--step-seconds", step_seconds)
     t.read_until("an agent learns what you want")
     t.send("\r")
     t.read_until("Episode 1/15")
     [record] = (tmp_path / "sessions").glob("*.jsonl")
-    while len(read_session(record).steps) < 5:
+    while len(read_session(record).steps) < steps:
         t.read_until("step")
+    return t, record
+
+
+def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
+    t, record = _running(terminal, tmp_path, "0.02", 5)
     os.killpg(t.process.pid, signal.SIGHUP)  # what closing an SSH session sends
     t.wait()
     session = read_session(record)
@@ -113,13 +119,7 @@ def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_pa
     # under make, or an SSH link that drops, the app is not the terminal's
     # controlling process: no SIGHUP comes, and Textual's input thread would
     # spin on the dead terminal for ever
-    t = terminal("run", "--user", "simulated", "--step-seconds", "0.3")
-    t.read_until("an agent learns what you want")
-    t.send("\r")
-    t.read_until("Episode 1/15")
-    [record] = (tmp_path / "sessions").glob("*.jsonl")
-    while len(read_session(record).steps) < 8:
-        t.read_until("step")
+    t, record = _running(terminal, tmp_path, "0.3", 8)
     os.close(t.master)  # the terminal goes, and nothing is signalled
     t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
     t.process.wait(timeout=20)  # it ends (printing where the record is fails: there is no terminal)
