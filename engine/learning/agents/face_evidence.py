@@ -8,7 +8,10 @@ was taken, and a second one, with no face, from nothing (the base rate).
 Each episode first scores both on its trials, with what they learned
 before it, then they learn from it. The face tells the grip k steps after
 a change when its average log-loss there beats the base rate's by a
-margin; the smallest such k is how long the agent waits for the face.
+margin; once it has told it at some k, the face is used for good, and the
+agent waits ``SETTLE`` steps more than the smallest such k. (Measured as
+an agent, this lost to a fixed 4-step wait: README, "Face valuing on users
+it was not tuned on".)
 """
 
 from __future__ import annotations
