@@ -79,6 +79,7 @@ class FaceEvidence:
                 w += self.RATE * ((y - _sigmoid(x @ w)) @ x / y.size - self.SHRINK * np.append(w[:-1], 0.0))
                 self.base[k] += self.RATE * np.mean(y - _sigmoid(self.base[k]))
         self.episodes += 1
+        self._told = self._told or (self.ready and bool(self._tells().any()))
 
     @property
     def ready(self) -> bool:
@@ -97,10 +98,7 @@ class FaceEvidence:
         """Does this user's face tell the grip? Until there is evidence:
         ``trusting``; once it has told it, for good (features that come and
         go between episodes would unsettle what was learned on them)."""
-        if not self.ready:
-            return self.trusting
-        self._told = self._told or bool(self._tells().any())
-        return self._told
+        return self._told if self.ready else self.trusting
 
     @property
     def wait(self) -> int:

@@ -194,17 +194,24 @@ def test_find_sessions(tmp_path):
     assert find_sessions(tmp_path) == [a, b] and find_sessions(a) == [a]
 
 
-def test_a_line_with_a_field_of_the_wrong_type_is_skipped_and_named(tmp_path):
+def _with_bad_lines(tmp_path, bad_lines):
+    """A record with ``bad_lines(episode)`` between good lines, read: its path,
+    the record and the warnings; the good lines all survive."""
     episode = {"type": "episode", "episode": 0, "object": 0, "steps": 2, "presses": 1, "truncated": False}
-    path = _write(tmp_path / "s.jsonl", HEADER, STEP,
-                  json.dumps({"type": "step", "episode": "x", "step": 2}),
-                  json.dumps({"type": "step", "episode": 0, "step": 2, "reward": None}),
-                  json.dumps({"type": "step", "episode": 0, "step": True}),  # JSON's true is not an integer
-                  json.dumps({**episode, "presses": "7"}), STEP, json.dumps(episode))
+    path = _write(tmp_path / "s.jsonl", HEADER, STEP, *map(json.dumps, bad_lines(episode)), STEP, json.dumps(episode))
     with pytest.warns(UserWarning) as caught:
         record = read_session(path)
     assert len(record.steps) == 2 and record.episodes == [episode]
-    assert [str(w.message) for w in caught] == record.problems == [
+    return path, record, [str(w.message) for w in caught]
+
+
+def test_a_line_with_a_field_of_the_wrong_type_is_skipped_and_named(tmp_path):
+    path, record, warned = _with_bad_lines(tmp_path, lambda episode: [
+        {"type": "step", "episode": "x", "step": 2},
+        {"type": "step", "episode": 0, "step": 2, "reward": None},
+        {"type": "step", "episode": 0, "step": True},  # JSON's true is not an integer
+        {**episode, "presses": "7"}])
+    assert warned == record.problems == [
         f"{path}:3: skipped a line: the step's 'episode' is \"x\", expected an integer",
         f"{path}:4: skipped a line: the step's 'reward' is null, expected a number",
         f"{path}:5: skipped a line: the step's 'step' is true, expected an integer",
@@ -225,16 +232,12 @@ def test_a_header_with_a_field_of_the_wrong_type_is_refused(tmp_path):
 
 
 def test_a_line_missing_what_readers_count_by_or_with_a_negative_count_is_skipped_and_named(tmp_path):
-    episode = {"type": "episode", "episode": 0, "object": 0, "steps": 2, "presses": 1, "truncated": False}
-    path = _write(tmp_path / "s.jsonl", HEADER, STEP,
-                  json.dumps({"type": "step", "step": 2}),
-                  json.dumps({"type": "step", "episode": 0, "step": -1}),
-                  json.dumps({k: v for k, v in episode.items() if k != "steps"}),
-                  json.dumps({**episode, "presses": -4}), STEP, json.dumps(episode))
-    with pytest.warns(UserWarning) as caught:
-        record = read_session(path)
-    assert len(record.steps) == 2 and record.episodes == [episode]
-    assert [str(w.message) for w in caught] == record.problems == [
+    path, record, warned = _with_bad_lines(tmp_path, lambda episode: [
+        {"type": "step", "step": 2},
+        {"type": "step", "episode": 0, "step": -1},
+        {k: v for k, v in episode.items() if k != "steps"},
+        {**episode, "presses": -4}])
+    assert warned == record.problems == [
         f"{path}:3: skipped a line: the step's 'episode' is missing, expected an integer",
         f"{path}:4: skipped a line: the step's 'step' is -1, expected 0 or more",
         f"{path}:5: skipped a line: the episode's 'steps' is missing, expected an integer",
