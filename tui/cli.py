@@ -289,7 +289,8 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
     run.add_argument("--population", default="default",
-                     help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint")
+                     help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
+                     "lagging or restless")
     run.add_argument("--variant", default="tuned",
                      help="agent settings: tuned (chosen by the worst of five user populations, default), "
                           "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
@@ -372,9 +373,9 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
     pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
-                       help="simulated users: default (messy faces), clean, quick, slow, annoyed or faint (README, "
-                       "'The simulated users'); several separated by commas, or all (every one but clean): each "
-                       "is reported, and all of their users pooled"),
+                       help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
+                       "lagging or restless (README, 'The simulated users'); several separated by commas, or all "
+                       "(every one but clean): each is reported, and all of their users pooled"),
     pilot.add_argument("--variant", default="tuned",
                        help="agent settings: tuned (chosen by the worst of five user populations), "
                             "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")

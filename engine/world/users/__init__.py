@@ -115,11 +115,32 @@ def _faint(rng: np.random.Generator) -> UserConfig:
                   cue_consistency=float(rng.uniform(0.4, 0.9)))
 
 
+def _leading(rng: np.random.Generator) -> UserConfig:
+    """The face answers within a step and the finger 2-4 steps later: the
+    face leads the press by 1-4 steps."""
+    return _messy(rng, face_delay=int(rng.integers(0, 2)), press_delay=int(rng.integers(2, 5)))
+
+
+def _lagging(rng: np.random.Generator) -> UserConfig:
+    """The finger answers first (0-1 steps) and the face 1-2 steps after
+    it: the face tells nothing the press has not told already."""
+    press_delay = int(rng.integers(0, 2))
+    return _messy(rng, press_delay=press_delay, face_delay=press_delay + int(rng.integers(1, 3)))
+
+
+def _restless(rng: np.random.Generator) -> UserConfig:
+    """No delay, presses from built-up annoyance, and annoyed by an agent
+    that dwells at the station: an impatient user whose face leads nothing."""
+    return _messy(rng, face_delay=0, press_delay=0, onset=float(rng.uniform(0.85, 1.0)), finger="annoyance",
+                  annoyance_threshold=float(rng.uniform(1.0, 2.2)), dwell_annoyance=float(rng.uniform(0.2, 0.5)),
+                  annoyance_memory=float(rng.uniform(0.7, 0.9)), station_patience=NEVER)
+
+
 #: Each population's users, from (population, index, seed). ``default`` is
 #: the one the ``tuned`` agents were chosen on; the others each vary what
 #: decides whether face valuing pays (README, "The simulated users").
 POPULATIONS = {"default": _default, "clean": _clean, "quick": _quick, "slow": _slow, "annoyed": _annoyed,
-               "faint": _faint}
+               "faint": _faint, "leading": _leading, "lagging": _lagging, "restless": _restless}
 
 
 def make_user(population: str, index: int, seed: int, **overrides) -> SimulatedUser:

@@ -146,7 +146,7 @@ def test_cues_fade_with_habituation():
 # --- the populations that vary what decides whether face valuing pays -------------
 
 
-NEW_POPULATIONS = ("quick", "slow", "annoyed", "faint")
+NEW_POPULATIONS = ("quick", "slow", "annoyed", "faint", "leading", "lagging", "restless")
 
 
 @pytest.mark.parametrize("population", NEW_POPULATIONS)
@@ -238,3 +238,42 @@ def test_faint_faces_carry_little_and_some_almost_nothing():
     quiet = dict(landmark_noise_px=0.0, head_shift_px=0.0, head_scale=0.0, head_roll=0.0, blink_rate=0.0,
                  idle_rate=0.0, habituation_steps=0.0)
     assert cue_size(make_user("faint", 0, 0, **quiet)) < 0.5 * cue_size(make_user("default", 0, 0, **quiet))
+
+
+def press_lag(user):
+    """Steps between the grip going wrong on the way to the object and the press."""
+    wrong = (user.preferred_grip(0, 4) + 1) % 4
+    for lag, position in enumerate(range(1, 10)):
+        user.observe(view(wrong, position=position, move="up"))
+        if user.react()[1]:
+            return lag
+    return None
+
+
+def face_lag(user):
+    """Steps between the grip going wrong at the station and the face first moving."""
+    (lag,) = reaction_lags(user, trials=1)
+    return lag
+
+
+QUIET = dict(landmark_noise_px=0.0, head_shift_px=0.0, head_scale=0.0, head_roll=0.0, blink_rate=0.0,
+             idle_rate=0.0, onset=1.0, amplitude=0.08, habituation_steps=0.0, press_chance=1.0,
+             vigilance_drift=0.0)
+
+
+@pytest.mark.parametrize("population, leads", [("leading", True), ("lagging", False)])
+def test_the_face_leads_or_lags_the_finger(population, leads):
+    for index in range(6):
+        config = make_user(population, index, 0).config
+        face, press = face_lag(make_user(population, index, 0, **QUIET)), press_lag(make_user(population, index, 0, **QUIET))
+        assert (face, press) == (config.face_delay, config.press_delay)  # as drawn, measured
+        assert face < press if leads else face > press
+
+
+def test_restless_users_react_at_once_press_from_annoyance_and_for_an_agent_that_dwells():
+    users = make_population("restless", 30, 0)
+    assert all(u.config.face_delay == u.config.press_delay == 0 and u.config.finger == "annoyance" for u in users)
+    assert all(u.config.dwell_annoyance >= 0.2 for u in users)
+    sure = dict(press_chance=1.0)
+    assert dwelling_presses(make_user("restless", 0, 0, **sure)) >= 2
+    assert dwelling_presses(make_user("restless", 0, 0, dwell_annoyance=0.0, **sure)) == 0
