@@ -33,6 +33,7 @@ from engine.sensor import face_source as fs
 from engine.sensor.status import FaceStatus
 from tui.live_run import LiveRun, shown_path
 from tui.options import Parts, RunConfig, build_agent
+from tui.screens.consent import ConsentScreen
 from tui.screens.help import HelpScreen
 from tui.screens.quit import QuitScreen
 from tui.screens.start import StartScreen
@@ -64,7 +65,10 @@ MIN_WIDTH, MIN_HEIGHT = 80, 24
 class FaceValueApp(App[int]):
     """The app. ``face_source`` replaces the camera (tests, the bench);
     ``timer=False`` leaves stepping to the caller (``advance``, or ``n``);
-    ``show_start=False`` starts the session at once."""
+    ``show_start=False`` starts the session at once. A study's session
+    passes ``study`` (its record header's fields) and ``consent`` (the
+    screen's title, session line, instructions and consent notice): the
+    first screen is then the consent, and nothing is recorded before it."""
 
     CSS_PATH = "app.tcss"
     TITLE = "facevalue"
@@ -95,13 +99,20 @@ class FaceValueApp(App[int]):
         show_timing: bool = True,
         driver_class=None,
         threaded_plots: bool = True,
+        study: dict | None = None,
+        consent: tuple[str, str, str, str] | None = None,
+        on_consent: Callable[[], None] | None = None,
     ) -> None:
         super().__init__(driver_class=driver_class)
         #: Build the plots' rows in a worker thread (False: on the event loop).
         self.threaded_plots = threaded_plots
         self.config = config
         self.task_config = config.task
-        self.live = LiveRun(config, parts or build_agent(config), face_source, record_name, clock)
+        self.live = LiveRun(config, parts or build_agent(config), face_source, record_name, clock, study)
+        self.consent = consent
+        #: Whether the participant agreed to a study's session (a run needs no consent).
+        self.consented = consent is None
+        self._on_consent = on_consent
         self.use_timer = timer
         self.show_start = show_start
         self.show_timing = show_timing
@@ -161,7 +172,9 @@ class FaceValueApp(App[int]):
         if not self.is_headless and os.isatty(0):
             self.set_interval(1.0, self._check_terminal)
         self._show_idle()
-        if self.show_start:
+        if self.show_start and self.consent is not None:
+            self.push_screen(ConsentScreen(*self.consent), self._consented)
+        elif self.show_start:
             sees_face = None if self.parts.blind else self.parts.sees_face
             self.push_screen(StartScreen(self.live.agent_label + self._started_from(), self.task_config.label,
                                          self.live.user_label(), self.config.episodes, self.task_config.max_steps,
@@ -176,6 +189,12 @@ class FaceValueApp(App[int]):
             self.notify(f"the terminal is {event.size.width}×{event.size.height}: facevalue needs "
                         f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything", severity="warning", timeout=8)
         self._said_too_small = small  # said once each time it becomes too small
+
+    def _consented(self, agreed: bool | None) -> None:
+        self.consented = bool(agreed)
+        if agreed and self._on_consent is not None:
+            self._on_consent()
+        self._started(agreed)
 
     def _started(self, start: bool | None) -> None:
         if not start:
@@ -260,7 +279,11 @@ class FaceValueApp(App[int]):
         self.push_screen(self._summary)
 
     def _summary_text(self) -> str:
-        return summary_text(self.parts.agent_name, self.parts.blind, self.session.history,
+        if self.parts.condition is not None:  # a study's: the code, never the agent
+            agent, blind = f"condition {self.parts.condition} (hidden until the study is unblinded)", False
+        else:
+            agent, blind = self.parts.agent_name, self.parts.blind
+        return summary_text(agent, blind, self.session.history,
                             self.task_config.perfect_steps, shown_path(self.live.record_path),
                             shown_path(self.live.saved_path))
 

@@ -579,6 +579,28 @@ def _report_pilots(pilots: list[dict], paths: list[Path], json_out: bool, plot: 
                                "expected what facevalue pilot --out writes") from None
 
 
+# --- study and sessions (tui/study.py) -------------------------------------------
+
+
+def _add_study(sub: argparse._SubParsersAction) -> None:
+    from tui.study import add_sessions, add_study
+
+    add_study(sub)
+    add_sessions(sub)
+
+
+def _study_errors(handler):
+    """A study command's ``StudyError`` is this command line's one-line error."""
+    def run(args: argparse.Namespace) -> int:
+        from engine.study import StudyError
+
+        try:
+            return handler(args)
+        except StudyError as error:
+            raise CommandError(str(error)) from None
+    return run
+
+
 # --- the parser ------------------------------------------------------------
 
 
@@ -595,6 +617,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_pilot(sub)
     _add_report(sub)
+    _add_study(sub)
     _add_face(sub)
     _add_bench(sub)
     return parser
@@ -628,7 +651,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parse(parser, sys.argv[1:] if argv is None else list(argv))
     try:
-        return args.handler(args) or 0
+        return _study_errors(args.handler)(args) or 0
     except CommandError as error:
         print(f"facevalue: {error}", file=sys.stderr)
         return 2

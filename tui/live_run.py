@@ -34,9 +34,14 @@ class RunOutcome:
     unsaved_steps: int
     #: A blind session's agent, named once the session is over, however it ended.
     blind_agent: str | None = None
+    #: A study's code for the agent: the agent stays hidden, until the study is unblinded.
+    condition: str | None = None
 
     def lines(self) -> list[str]:
         lines = [] if self.blind_agent is None else [f"the blind session's agent was {self.blind_agent}"]
+        if self.condition is not None:
+            lines.append(f"condition {self.condition}: its agent stays hidden until the study is unblinded "
+                         "(facevalue study report DIR --unblind)")
         if self.record_path is not None:
             lines.append(f"session recorded in {self.record_path}")
         if self.saved_path is not None:
@@ -49,11 +54,14 @@ class RunOutcome:
 
 
 class LiveRun:
-    """``face_source`` replaces the camera (tests, the bench)."""
+    """``face_source`` replaces the camera (tests, the bench); ``study``: a
+    study session's header fields (participant, session, condition, …)."""
 
     def __init__(self, config: RunConfig, parts: Parts, face_source: fs.FaceSource | None = None,
-                 record_name: str | None = None, clock: Callable[[], float] = time.time) -> None:
+                 record_name: str | None = None, clock: Callable[[], float] = time.time,
+                 study: dict | None = None) -> None:
         self.config = config
+        self.study = study
         self.parts = parts
         self.task = config.task
         self.record_name = record_name
@@ -143,12 +151,16 @@ class LiveRun:
 
     def _header(self) -> dict:
         c, parts = self.config, self.parts
+        config = asdict(c)
+        if parts.condition is not None:  # the variant could tell one condition from another too
+            config.update(agent=parts.condition, variant=parts.condition)
         return {
-            # blind: the agent is named only on the record's last line, at the end
-            "agent": "blind" if parts.blind else parts.agent_name,
+            # blind: the agent is named only on the record's last line, at the end (in a study, never)
+            "agent": parts.condition or ("blind" if parts.blind else parts.agent_name),
             "blind": parts.blind,
-            "app": "facevalue run",
-            "config": asdict(c),
+            "app": "facevalue run" if self.study is None else "facevalue study run",
+            **({} if self.study is None else {"study": self.study}),
+            "config": config,
             "seed": c.seed,
             "episodes": c.episodes,
             "step_seconds": c.step_seconds,
@@ -181,13 +193,16 @@ class LiveRun:
             Path(self.config.sessions_dir).mkdir(parents=True, exist_ok=True)
             base = Path(self.config.sessions_dir) / time.strftime("%Y%m%d-%H%M%S")
         # a blind session's file does not name its agent either (the record's end line does)
-        extra = {"agent": BLIND if self.parts.blind else self.parts.agent_name, "steps": self.total_steps, "seed": self.config.seed,
-                 "grips": self.config.grips, "objects": self.task.objects, "variant": self.config.variant,
+        condition = self.parts.condition
+        extra = {"agent": condition or (BLIND if self.parts.blind else self.parts.agent_name), "steps": self.total_steps,
+                 "seed": self.config.seed, "grips": self.config.grips, "objects": self.task.objects,
+                 "variant": condition or self.config.variant,
                  "record": None if self.record_path is None else str(self.record_path)}
         face = self.parts.agent.face
         path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
         message = f"agent saved to {shown_path(path)}"
-        if hasattr(learner, "critic"):  # an actor-critic, or a Sarsa with a critic beside it
+        # in a study, a critic's file beside the agent's would tell which conditions have one
+        if hasattr(learner, "critic") and condition is None:  # an actor-critic, or a Sarsa with a critic beside it
             self.saved_critic = save_critic(f"{base}-critic.npz", learner, extra, face)
             message += f"\ncritic (for --load-critic) to {shown_path(self.saved_critic)}"
         self.saved_path = path
@@ -198,18 +213,38 @@ class LiveRun:
     def close(self) -> None:
         """The record's end line (naming a blind session's agent), then close."""
         if self.built is not None:
-            self.built.close(agent=self.parts.agent_name, steps=self.total_steps,
-                             episodes=len(self.session.history))
+            self.built.close(agent=self.end_name, steps=self.total_steps,
+                             episodes=len(self.session.history), complete=self.session.finished)
+
+    def run_headless(self) -> None:
+        """A simulated user's whole session, as fast as it goes, through the
+        same step loop as the app's timer (``--headless``)."""
+        if self.person:
+            raise ValueError("--headless needs --user simulated: a person needs the screen")
+        self.begin()
+        try:
+            while not self.session.finished:
+                self.tick(None)
+        finally:
+            self.close()
 
     def outcome(self) -> RunOutcome:
         return RunOutcome(self.record_path, self.saved_path, self.saved_critic, self.saved_at_step,
                           self.total_steps - self.saved_at_step if self.unsaved else 0,
-                          self.parts.agent_name if self.parts.blind else None)
+                          self.parts.agent_name if self.parts.blind and self.parts.condition is None else None,
+                          self.parts.condition)
+
+    @property
+    def end_name(self) -> str:
+        """What the session's end names: its agent, or in a study its code (never the agent)."""
+        return self.parts.condition or self.parts.agent_name
 
     # --- what the screen says -----------------------------------------------------
 
     @property
     def agent_label(self) -> str:
+        if self.parts.condition is not None:
+            return f"condition {self.parts.condition} (blind)"
         return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
 
     def user_label(self, short: bool = False) -> str:

@@ -138,6 +138,9 @@ class Parts:
     loaded: dict = field(default_factory=dict)
     #: Whether the agent reads the face (the start screen says so unless blind).
     sees_face: bool = True
+    #: A study's code for the agent (A, B, …): it stands for the agent's name
+    #: in the record, saved files, the screen and the exit message.
+    condition: str | None = None
 
 
 def build_agent(config: RunConfig) -> Parts:
@@ -145,10 +148,6 @@ def build_agent(config: RunConfig) -> Parts:
     from fresh entropy rather than ``--seed`` (which defaults to 0, and would
     pick the same agent every time); the person never sees which until the
     end, and the record's end line names it."""
-    from engine.learning.agents.io import load_agent, load_critic
-
-    seeds = np.random.SeedSequence(config.seed).spawn(3)
-    _, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
     name = config.agent
     if name == BLIND and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
@@ -158,7 +157,22 @@ def build_agent(config: RunConfig) -> Parts:
         name = meta.get("agent") if meta.get("agent") in AGENT_NAMES else _saved_agent(meta, config)
     elif name == BLIND:
         name = AGENT_NAMES[secrets.randbelow(len(AGENT_NAMES))]
-    settings = variant(config.variant, name)
+    return _parts(config, name, config.variant, blind=config.agent == BLIND)
+
+
+def build_condition(config: RunConfig, agent: str, variant_name: str, code: str) -> Parts:
+    """A study's condition ``code``: ``agent`` with ``variant_name``'s
+    settings, blind, named by its code (``config``'s own agent and variant
+    are not used)."""
+    return _parts(config, agent, variant_name, blind=True, condition=code)
+
+
+def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, condition: str | None = None) -> Parts:
+    from engine.learning.agents.io import load_agent, load_critic
+
+    seeds = np.random.SeedSequence(config.seed).spawn(3)
+    _, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
+    settings = variant(variant_name, name)
     if config.load_critic and KINDS[name].learns == "sarsa":
         # a Sarsa given a critic learns from the presses shaped by it (engine.experiments.transfer)
         settings = dataclasses.replace(settings, sarsa_critic="shaping")
@@ -168,8 +182,8 @@ def build_agent(config: RunConfig) -> Parts:
         loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face)
     if config.load_critic:
         loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
-    return Parts(agent=agent, agent_name=name, blind=config.agent == BLIND, rng=app_ss, loaded=loaded,
-                 sees_face=sees_face(name))
+    return Parts(agent=agent, agent_name=name, blind=blind, rng=app_ss, loaded=loaded,
+                 sees_face=sees_face(name), condition=condition)
 
 
 def _saved_agent(meta: dict, config: RunConfig) -> str:

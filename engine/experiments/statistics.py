@@ -67,3 +67,50 @@ def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_
             result = stats.ttest_rel(a, b)
         out["statistic"], out["p_value"] = _num(result.statistic), _num(result.pvalue)
     return out
+
+
+class PairedComparison(TypedDict, total=False):
+    """``paired_t_test``'s fields, and a Wilcoxon signed-rank test, a 95%
+    confidence interval of the mean difference and an effect size."""
+
+    measure: str
+    a: str
+    b: str
+    n: int
+    mean_difference: float | None
+    statistic: float | None
+    p_value: float | None
+    note: str
+    #: t-based 95% interval of the mean of a − b.
+    ci95: list[float | None]
+    #: Cohen's d for paired data (d_z): the mean difference over the differences' standard deviation.
+    effect_size: float | None
+    wilcoxon_statistic: float | None
+    wilcoxon_p_value: float | None
+    wilcoxon_note: str
+
+
+def paired_comparison(a: Sequence[float], b: Sequence[float], measure: str,
+                      names: tuple[str, str] = ("a", "b")) -> PairedComparison:
+    """The paired t-test of a − b (``paired_t_test``), scipy's two-sided
+    Wilcoxon signed-rank test, the 95% confidence interval of the mean
+    difference and d_z. What cannot be computed (too few pairs, every
+    difference the same or zero) is null, with a note."""
+    from scipy import stats
+
+    out: PairedComparison = {**paired_t_test(a, b, measure, names), "ci95": [None, None], "effect_size": None,
+                             "wilcoxon_statistic": None, "wilcoxon_p_value": None}
+    diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    if diff.size >= 2:
+        sd = diff.std(ddof=1)
+        half = stats.t.ppf(0.975, diff.size - 1) * sd / math.sqrt(diff.size)
+        out["ci95"] = [_num(diff.mean() - half), _num(diff.mean() + half)]
+        out["effect_size"] = _num(diff.mean() / sd) if sd > 0 else None
+    if not np.any(diff):
+        out["wilcoxon_note"] = "no pair differs: the signed-rank test is undefined"
+    elif diff.size >= 1:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # scipy's note on ties and small samples
+            result = stats.wilcoxon(a, b)
+        out["wilcoxon_statistic"], out["wilcoxon_p_value"] = _num(result.statistic), _num(result.pvalue)
+    return out

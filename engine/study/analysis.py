@@ -1,0 +1,130 @@
+"""A study's results: each session's measures, the paired comparison of the
+conditions across participants, the order effect, and tidy tables.
+
+Blind unless ``unblind``: the conditions are their codes; with it, each
+code's agent is added beside it (read from the allocation)."""
+
+from __future__ import annotations
+
+import warnings
+from itertools import combinations
+
+from engine.experiments.statistics import mean_std, paired_comparison
+from engine.study.config import CODES
+from engine.study.folder import Study
+
+REPORT_FORMAT = "facevalue-study-report/1"
+#: What is compared, with the words that say it.
+MEASURES = {
+    "total_steps": "steps over the whole session",
+    "presses": "presses over the whole session",
+    "first_five_steps": "steps in the first five episodes",
+    "last_five_steps": "steps in the last five episodes",
+}
+EPISODE_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report", "episode",
+                  "object", "steps", "presses", "wrong_trips", "turned_back_before_press", "truncated")
+SESSION_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report", "episodes",
+                  *MEASURES)
+
+
+def session_measures(episodes: list[dict]) -> dict:
+    steps = [e["steps"] for e in episodes]
+    return {"total_steps": sum(steps), "presses": sum(e["presses"] for e in episodes),
+            "first_five_steps": sum(steps[:5]), "last_five_steps": sum(steps[-5:])}
+
+
+def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str]) -> dict:
+    """``paired_comparison`` of ``measure`` over ``pairs``, with each side's mean."""
+    a, b = [p[0][measure] for p in pairs], [p[1][measure] for p in pairs]
+    return {**paired_comparison(a, b, measure, names), "mean_a": mean_std(a)["mean"], "mean_b": mean_std(b)["mean"]}
+
+
+def _read(path):
+    from engine.run.record import read_session
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an incomplete attempt may end in a torn line
+        try:
+            return read_session(path)
+        except ValueError:
+            return None
+
+
+def study_report(study: Study, unblind: bool = False) -> dict:
+    """The report's JSON form, and its tidy rows under ``_rows`` (left out of the JSON)."""
+    config = study.config
+    agents = {}
+    if unblind:
+        allocation = study.allocation()
+        agents = {code: allocation.condition(config, code).label for code in sorted(allocation.codes)}
+    people, episode_rows, session_rows = [], [], []
+    values: dict[str, dict[str, dict[str, int]]] = {}  # participant → code → measures
+    by_position: dict[str, list[dict]] = {}
+    for state in study.participants():
+        sessions = []
+        for s in state.sessions:
+            used = s.record
+            sessions.append({"session": s.number, "condition": s.code, "status": s.status,
+                             "attempts": len(s.attempts),
+                             **({"agent": agents[s.code]} if unblind else {})})
+            for attempt in s.attempts:
+                record = _read(attempt.path)
+                episodes = record.episodes if record is not None else []
+                base = {"participant": state.participant, "session": s.number, "condition": s.code,
+                        "agent": agents.get(s.code, ""), "attempt": attempt.number, "complete": attempt.complete,
+                        "in_report": attempt is used}
+                for e in episodes:
+                    episode_rows.append({**base, **{k: e.get(k) for k in EPISODE_FIELDS if k in e}})
+                measures = session_measures(episodes)
+                session_rows.append({**base, "episodes": len(episodes), **measures})
+                if attempt is used:
+                    sessions[-1].update(measures)
+                    values.setdefault(state.participant, {})[s.code] = measures
+            by_position.setdefault(state.participant, []).append(
+                values.get(state.participant, {}).get(s.code) if used else None)
+        people.append({"participant": state.participant, "order": state.order, "sessions": sessions})
+    codes = list(CODES[: len(config.conditions)])
+    comparisons = []
+    for a, b in combinations(codes, 2):
+        pairs = [(v[a], v[b]) for v in values.values() if a in v and b in v]
+        comparisons.append({"a": a, "b": b, "n": len(pairs), "measures": {
+            m: _compare(pairs, m, (a, b)) for m in MEASURES}})
+    ordered = [(v[0], v[1]) for v in by_position.values() if len(v) >= 2 and v[0] is not None and v[1] is not None]
+    orders: dict[str, int] = {}
+    for person in people:
+        key = "".join(person["order"])
+        orders[key] = orders.get(key, 0) + 1
+    report = {
+        "format": REPORT_FORMAT, "title": config.title, "unblinded": unblind, "conditions": codes,
+        **({"agents": agents} if unblind else {}),
+        "episodes": config.episodes, "measures": MEASURES,
+        "participants": people,
+        "complete_participants": sum(len(v) == len(codes) for v in values.values()),
+        "comparisons": comparisons,
+        # first session minus second, whatever the condition: what practice (or tiring) does
+        "order_effect": {"n": len(ordered), "orders": orders, "measures": {
+            m: _compare(ordered, m, ("first session", "second session")) for m in MEASURES}},
+        "_rows": {"episodes": episode_rows, "sessions": session_rows},
+    }
+    return report
+
+
+def write_tables(report: dict, folder) -> list:
+    """``episodes.csv`` (a row per recorded episode) and ``sessions.csv`` (a
+    row per attempt), tidy, for pandas and R; the ``agent`` column is empty
+    unless unblinded."""
+    import csv
+    from pathlib import Path
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fields in (("episodes", EPISODE_FIELDS), ("sessions", SESSION_FIELDS)):
+        path = folder / f"{name}.csv"
+        with path.open("w", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+            writer.writeheader()
+            for row in report["_rows"][name]:
+                writer.writerow({k: int(v) if isinstance(v, bool) else v for k, v in row.items()})
+        written.append(path)
+    return written

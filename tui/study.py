@@ -1,0 +1,416 @@
+"""``facevalue study``: new, run, status, report, forget; and ``facevalue
+sessions forget``. The study's logic is ``engine.study``; this is the
+command line's part and the app's start for a study session. A bad input
+raises ``StudyError``, which ``tui.cli`` prints as one line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from engine.errors import ConfigError
+from engine.study import StudyError
+
+
+def _console():
+    from tui.cli import _console
+
+    return _console()
+
+INCOMPLETE_CHOICES = ("repeat", "continue")
+
+
+def _open(folder: str):
+    from engine.study.folder import Study
+
+    try:
+        return Study(folder)
+    except ConfigError as error:
+        raise StudyError(str(error)) from None
+    except FileNotFoundError as error:
+        raise StudyError(f"{folder}: not a whole study folder ({Path(error.filename).name} is missing)") from None
+
+
+# --- new -------------------------------------------------------------------------
+
+
+def study_new(args: argparse.Namespace) -> int:
+    from engine.study.config import DEFAULT_CONFIG
+    from engine.study.folder import Study
+
+    if args.config is None:
+        text, source = DEFAULT_CONFIG, "the default study"
+    else:
+        try:
+            text, source = Path(args.config).read_text(encoding="utf-8"), args.config
+        except (OSError, UnicodeDecodeError) as error:
+            raise StudyError(f"--config {args.config}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
+    try:
+        study = Study.create(args.folder, text)
+    except ConfigError as error:
+        raise StudyError(f"{source}: {error}") from None
+    c = study.config
+    objects = "a new object every episode" if c.objects is None else f"{c.objects} objects"
+    print(f"made the study {study.folder} ({source}): {len(c.conditions)} conditions, coded "
+          f"{', '.join('ABCDEFGH'[: len(c.conditions)])} in an order of their own; {c.grips} grips, {objects}, "
+          f"{c.episodes} episodes a session, {c.step_seconds:g} s a step")
+    print(f"which code is which agent is in {study.folder}/allocation.json until 'facevalue study report "
+          f"{study.folder} --unblind'")
+    print(f"next: facevalue study run {study.folder} --participant P01")
+    return 0
+
+
+# --- run ---------------------------------------------------------------------------
+
+
+def _ask_incomplete(state, session) -> str:
+    last = session.attempts[-1]
+    question = (f"{state.participant}'s session {session.number} (condition {session.code}) was left incomplete "
+                f"at {last.episodes} of its episodes.\n  r  repeat it from the start\n  c  continue with the next "
+                f"session (it stays incomplete)\n  q  stop here\nchoice [r/c/q]: ")
+    while True:
+        try:
+            answer = input(question).strip().lower()
+        except EOFError:
+            answer = "q"
+        if answer in ("r", "repeat"):
+            return "repeat"
+        if answer in ("c", "continue"):
+            return "continue"
+        if answer in ("q", "quit"):
+            raise StudyError("stopped: nothing was run")
+
+
+def study_run(args: argparse.Namespace) -> int:
+    from tui.live_run import LiveRun
+    from tui.options import RunConfig, build_condition, parse_camera
+
+    study = _open(args.folder)
+    if args.headless and args.user != "simulated":
+        raise StudyError("--headless needs --user simulated: a person needs the screen")
+    state = study.peek(args.participant)
+    if state.forgotten:
+        raise StudyError(f"--participant {args.participant}: their data were deleted (study forget); "
+                           "a participant who comes back takes a new pseudonym")
+    session = state.next
+    while session is not None and session.status == "incomplete":
+        choice = args.incomplete
+        if choice is None:
+            if not sys.stdin.isatty():
+                raise StudyError(f"{args.participant}'s session {session.number} is incomplete: "
+                                   "--incomplete repeat or --incomplete continue says what to do")
+            choice = _ask_incomplete(state, session)
+        if choice == "repeat":
+            break
+        study.log("skipped", participant=args.participant, session=session.number)
+        state = study.peek(args.participant)
+        session = state.next
+    if session is None:
+        raise StudyError(f"{args.participant} has had every session ({len(state.sessions)}); "
+                           f"'facevalue study status {args.folder}' shows them")
+    c = study.config
+    allocation = study.allocation()
+    condition = allocation.condition(c, session.code)
+    folder = study.participant_folder(args.participant)
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    try:
+        config = RunConfig(user=args.user, agent="blind", grips=c.grips, objects=c.objects, episodes=c.episodes,
+                           seed=allocation.session_seed(state.slot), camera=parse_camera(str(c.camera)),
+                           step_seconds=c.step_seconds, sessions_dir=str(folder), population=c.population)
+        parts = build_condition(config, condition.agent, condition.variant, session.code)
+    except ValueError as error:
+        raise StudyError(f"{study.folder}/study.toml: {error}") from None
+    name, attempt = study.record_name(session), study.next_attempt(session)
+    header = {"title": c.title, "participant": args.participant, "session": session.number,
+              "sessions": len(state.sessions), "attempt": attempt,
+              "condition": session.code, "config_sha256": study.config_hash}
+    where = {"participant": args.participant, "session": session.number, "condition": session.code}
+
+    def consented() -> None:
+        study.enroll(args.participant)
+        study.log("consented", record=name, user=args.user, **where)
+
+    if args.headless:
+        live = LiveRun(config, parts, record_name=name, study=header)
+        consented()  # a simulated participant agrees: the same log as a person's
+        try:
+            live.run_headless()
+        except OSError as error:
+            raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
+        outcome, agreed = live.outcome(), True
+    else:
+        if not sys.stdout.isatty():
+            raise StudyError("'facevalue study run' needs a terminal: stdout is not one "
+                               "(try it in a terminal or over ssh -t, or --user simulated --headless)")
+        from tui.app import FaceValueApp
+
+        app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
+                           consent=(c.title, f"participant {args.participant}, session {session.number} of "
+                                    f"{len(state.sessions)}", c.instructions, c.consent))
+        app.run()
+        outcome, agreed = app.live.outcome(), app.consented
+    if not agreed:
+        print(f"{args.participant} did not agree: nothing was recorded")
+        return 0
+    after = study.state(args.participant).sessions[session.number - 1]
+    done = after.attempts[-1] if after.attempts else None
+    study.log("ended", record=name, episodes=done.episodes if done else 0,
+              complete=bool(done and done.complete), **where)
+    for line in outcome.lines():
+        print(line)
+    following = study.state(args.participant).next
+    status = "complete" if done and done.complete else "incomplete (the next run asks whether to repeat it)"
+    print(f"{args.participant}: session {session.number} of {len(state.sessions)} {status}"
+          + (f"; next: facevalue study run {args.folder} --participant {args.participant}" if following else
+             "; every session done"))
+    return 0
+
+
+# --- status ------------------------------------------------------------------------
+
+
+def _cell(session) -> str:
+    status = session.status
+    if status == "complete":
+        tries = f", {len(session.attempts)} attempts" if len(session.attempts) > 1 else ""
+        return f"{session.code} done{tries}"
+    if status in ("incomplete", "skipped"):
+        return f"{session.code} {status} ({session.attempts[-1].episodes} episodes)"
+    return f"{session.code} to do"
+
+
+def study_status(args: argparse.Namespace) -> int:
+    from rich.table import Table
+
+    study = _open(args.folder)
+    people = study.participants()
+    k = len(study.config.conditions)
+    if args.json:
+        print(json.dumps({"title": study.config.title, "conditions": k, "participants": [
+            {"participant": p.participant, "order": p.order, "forgotten": p.forgotten,
+             "next": None if p.next is None or p.forgotten else p.next.number,
+             "sessions": [{"session": s.number, "condition": s.code, "status": s.status,
+                           "attempts": [{"record": a.path.name, "episodes": a.episodes, "complete": a.complete}
+                                        for a in s.attempts]} for s in p.sessions]} for p in people]}))
+        return 0
+    out = _console()
+    table = Table(title=f"{study.config.title}: {len(people)} participants, {k} conditions (blind)")
+    for column in ("participant", "order", *(f"session {n}" for n in range(1, k + 1)), "next"):
+        table.add_column(column)
+    for p in people:
+        cells = ["deleted"] * k if p.forgotten else [_cell(s) for s in p.sessions]
+        nxt = "—" if p.forgotten or p.next is None else f"session {p.next.number}"
+        table.add_row(p.participant, "".join(p.order), *cells, nxt)
+    out.print(table)
+    done = sum(all(s.status == "complete" for s in p.sessions) for p in people if not p.forgotten)
+    incomplete = [f"{p.participant} session {s.number}" for p in people if not p.forgotten
+                  for s in p.sessions if s.status in ("incomplete", "skipped")]
+    out.print(f"{done} of {len(people)} participants have done every session"
+              + (f"; incomplete: {', '.join(incomplete)}" if incomplete else ""))
+    return 0
+
+
+# --- report ------------------------------------------------------------------------
+
+
+def _num(x, digits: int = 1) -> str:
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
+def _p(x) -> str:
+    return "—" if x is None else f"{x:.2g}"
+
+
+def _comparison_table(title: str, names: tuple[str, str], measures: dict, words: dict):
+    from rich.table import Table
+
+    table = Table(title=title)
+    for column in ("measure", names[0], names[1], "mean difference [95% CI]", "t-test p", "Wilcoxon p", "d_z", "n"):
+        table.add_column(column)
+    for m, r in measures.items():
+        low, high = r["ci95"]
+        table.add_row(words[m], _num(r["mean_a"]), _num(r["mean_b"]),
+                      f"{_num(r['mean_difference'])} [{_num(low)}, {_num(high)}]", _p(r["p_value"]),
+                      _p(r["wilcoxon_p_value"]), _num(r["effect_size"], 2), str(r["n"]))
+    return table
+
+
+def study_report(args: argparse.Namespace) -> int:
+    from engine.study.analysis import study_report as report_of, write_tables
+
+    study = _open(args.folder)
+    report = report_of(study, unblind=args.unblind)
+    if args.unblind:
+        study.log("unblinded")
+    rows = report.pop("_rows")
+    if args.csv:
+        try:
+            write_tables({"_rows": rows}, args.csv)
+        except OSError as error:
+            raise StudyError(f"--csv {args.csv}: cannot write the tables ({error.strerror or error})") from None
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    out = _console()
+    agents = report.get("agents", {})
+
+    def name(code: str) -> str:
+        return f"{code} = {agents[code]}" if code in agents else code
+
+    out.print(f"[b]{report['title']}[/b]: {report['complete_participants']} of {len(report['participants'])} "
+              f"participants with every session complete" + ("" if args.unblind else
+              " (blind: --unblind names the conditions' agents)"))
+    for c in report["comparisons"]:
+        out.print(_comparison_table(f"{name(c['a'])} against {name(c['b'])}, paired over {c['n']} participants "
+                                    f"(difference: {c['a']} − {c['b']})", (c["a"], c["b"]),
+                                    c["measures"], report["measures"]))
+    order = report["order_effect"]
+    orders = ", ".join(f"{k}: {v}" for k, v in order["orders"].items())
+    out.print(_comparison_table(f"order effect: first session against second, over {order['n']} participants "
+                                f"(orders {orders})", ("first", "second"), order["measures"], report["measures"]))
+    if not args.no_plot:
+        _participant_plots(out, report, rows["sessions"], study, name)
+    if args.csv:
+        out.print(f"wrote {args.csv}/episodes.csv and {args.csv}/sessions.csv")
+    return 0
+
+
+def _participant_plots(out, report: dict, session_rows: list[dict], study, name) -> None:
+    """Each participant's sessions' cumulative steps, as ``facevalue report`` draws them."""
+    from tui.pilot_view import report_plot
+
+    used = {(r["participant"], r["session"]): r for r in session_rows if r["in_report"]}
+    for person in report["participants"]:
+        summaries = []
+        for s in person["sessions"]:
+            row = used.get((person["participant"], s["session"]))
+            if row is None:
+                continue
+            from engine.run.record import read_session
+            import warnings
+
+            path = study.participant_folder(person["participant"]) / \
+                f"session{s['session']}-{s['condition']}-attempt{row['attempt']}.jsonl"
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                record = read_session(path)
+            summaries.append({"file": str(path), "agent": name(s["condition"]), "user": f"session {s['session']}",
+                              "task": "", "steps": [e["steps"] for e in record.episodes]})
+        if summaries:
+            out.print(f"[b]{person['participant']}[/b] (order {''.join(person['order'])})")
+            print(report_plot(summaries, width=out.width, color=out.is_terminal))
+
+
+# --- forget ------------------------------------------------------------------------
+
+
+def study_forget(args: argparse.Namespace) -> int:
+
+    study = _open(args.folder)
+    deleted = study.forget(args.participant)
+    print(f"deleted {args.participant}'s {deleted} files (records and saved agents); "
+          f"{study.log_path} says when, and keeps their pseudonym and order only")
+    return 0
+
+
+def sessions_forget(args: argparse.Namespace) -> int:
+    """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``)."""
+    import warnings
+
+    from engine.run.record import read_session
+    from engine.study.folder import study_of
+
+    paths = []
+    for given in args.records:
+        path = Path(given)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                read_session(path)  # never delete a file that is not a record
+            except ValueError as error:
+                raise StudyError(f"{error}; nothing was deleted") from None
+        paths.append(path)
+    for path in paths:
+        base = path.with_suffix("")
+        gone = [p for p in (path, Path(f"{base}-agent.npz"), Path(f"{base}-critic.npz")) if p.exists()]
+        study = study_of(path)
+        for p in gone:
+            p.unlink()
+        if study is not None:
+            study.log("record forgotten", record=path.name, participant=path.parent.name, files=len(gone))
+        print(f"deleted {', '.join(str(p) for p in gone)}" + (f" (logged in {study.log_path})" if study else ""))
+    return 0
+
+
+# --- the parsers -------------------------------------------------------------------
+
+
+def add_study(sub: argparse._SubParsersAction) -> None:
+    study = sub.add_parser(
+        "study", help="a blind, counterbalanced study with people",
+        description="A study: each participant works with every condition (an agent and its settings), one "
+        "session each, in a counterbalanced order drawn from a secret seed, blind to which is which. Records, "
+        "saved agents, the screen and the messages name a condition by its code (A, B, ...) only, until the "
+        "report is --unblind'ed. README: 'Running a study'.")
+    which = study.add_subparsers(dest="study", metavar="ACTION", required=True)
+    new = which.add_parser("new", help="make a study folder", description="Makes DIR (0700) with the config, its "
+                           "SHA-256, and the allocation (a secret seed and the codes' meaning). Without --config, "
+                           "the default study: face-sarsa against task-sarsa (tuned), 4 grips, a new object every "
+                           "episode, 15 episodes, 0.3 s steps.")
+    new.add_argument("folder", metavar="DIR")
+    new.add_argument("--config", metavar="STUDY.toml", help="the study's config (default: the default study)")
+    new.set_defaults(handler=study_new)
+
+    run = which.add_parser("run", help="a participant's next session", description="Runs the participant's next "
+                           "session in their order: a consent screen first (nothing is recorded before they "
+                           "agree), then the session as facevalue run has it, blind. A crashed or quit session "
+                           "is kept as incomplete; the next run asks whether to repeat it or continue.")
+    run.add_argument("folder", metavar="DIR")
+    run.add_argument("--participant", required=True, metavar="ID", help="a pseudonym such as P07, never a name")
+    run.add_argument("--user", default="webcam", choices=("webcam", "simulated"),
+                     help="webcam (a person; a simulated user when there is no camera) or simulated")
+    run.add_argument("--headless", action="store_true",
+                     help="no screen: a simulated participant's session as fast as it goes (scripted pilots)")
+    run.add_argument("--incomplete", choices=INCOMPLETE_CHOICES,
+                     help="when the participant's session is incomplete: repeat it, or continue with the next "
+                     "(default: ask)")
+    run.set_defaults(handler=study_run)
+
+    status = which.add_parser("status", help="who has done what", description="Each participant's order and "
+                              "sessions (done, incomplete, to do), by code only.")
+    status.add_argument("folder", metavar="DIR")
+    status.add_argument("--json", action="store_true")
+    status.set_defaults(handler=study_status)
+
+    report = which.add_parser("report", help="the paired comparison across participants",
+                              description="For each pair of conditions, paired over the participants who "
+                              "completed both: total steps, presses, and steps in the first and last five "
+                              "episodes, by a paired t-test and a Wilcoxon signed-rank test (scipy), the mean "
+                              "difference with its 95%% confidence interval and d_z; the order effect (first "
+                              "session against second); each participant's plot.")
+    report.add_argument("folder", metavar="DIR")
+    report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log)")
+    report.add_argument("--json", action="store_true", help="the report as JSON on stdout")
+    report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv and OUT/sessions.csv (tidy)")
+    report.add_argument("--no-plot", action="store_true", help="no per-participant plots")
+    report.set_defaults(handler=study_report)
+
+    forget = which.add_parser("forget", help="delete a participant's data",
+                              description="Deletes the participant's records and saved agents (biometric data) "
+                              "and logs that it was done.")
+    forget.add_argument("folder", metavar="DIR")
+    forget.add_argument("--participant", required=True, metavar="ID")
+    forget.set_defaults(handler=study_forget)
+
+
+def add_sessions(sub: argparse._SubParsersAction) -> None:
+    sessions = sub.add_parser("sessions", help="manage session records",
+                              description="Session records (facevalue run, pilot --record, study run).")
+    which = sessions.add_subparsers(dest="sessions", metavar="ACTION", required=True)
+    forget = which.add_parser("forget", help="delete records and their saved agents",
+                              description="Deletes each session record and the agent and critic saved beside it "
+                              "(RECORD-agent.npz, RECORD-critic.npz); in a study folder, logs it.")
+    forget.add_argument("records", metavar="RECORD", nargs="+", help="session record files (.jsonl)")
+    forget.set_defaults(handler=sessions_forget)
