@@ -113,8 +113,7 @@ def study_run(args: argparse.Namespace) -> int:
     c = study.config
     allocation = study.allocation()
     condition = allocation.condition(c, session.code)
-    folder = study.participant_folder(args.participant)
-    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    folder = study.participant_folder(args.participant)  # made once they agree: nothing before
     try:
         config = RunConfig(user=args.user, agent="blind", grips=c.grips, objects=c.objects, episodes=c.episodes,
                            seed=allocation.session_seed(state.slot), camera=parse_camera(str(c.camera)),
@@ -130,6 +129,7 @@ def study_run(args: argparse.Namespace) -> int:
 
     def consented() -> None:
         study.enroll(args.participant)
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         study.log("consented", record=name, user=args.user, **where)
 
     if args.headless:

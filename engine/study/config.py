@@ -63,7 +63,6 @@ The camera watches your face while you work. Only the positions of 68
 points on your face are kept, never an image, on this computer only,
 under a pseudonym. You may stop at any time with q, and ask for your
 data to be deleted (facevalue study forget).
-Press enter if you agree to take part, or q if you do not.
 """
 '''
 

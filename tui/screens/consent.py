@@ -11,6 +11,12 @@ from textual.screen import ModalScreen
 from textual.widgets import Static
 
 
+def paragraphs(text: str) -> str:
+    """``text`` with the line breaks inside its paragraphs removed (a TOML
+    string's), so the dialog wraps it at its own width."""
+    return "\n\n".join(" ".join(p.split()) for p in text.strip().split("\n\n"))
+
+
 class ConsentScreen(ModalScreen[bool]):
     """Dismisses with True when the participant agrees, False when they do not."""
 
@@ -28,7 +34,7 @@ class ConsentScreen(ModalScreen[bool]):
         with VerticalScroll(id="consent-box", classes="dialog"):
             yield Static(
                 f"[b]{escape(self.title_text)}[/b]\n{escape(self.session)}\n\n"
-                f"{escape(self.instructions)}\n\n[b]Consent[/b]\n{escape(self.consent)}\n\n"
+                f"{escape(paragraphs(self.instructions))}\n\n[b]Consent[/b]\n{escape(paragraphs(self.consent))}\n\n"
                 "[b]enter[/b] I agree, start   [b]q[/b] I do not agree (nothing is recorded)",
                 id="consent-text")
 

@@ -1,0 +1,38 @@
+"""``paired_comparison``: scipy's paired t and Wilcoxon tests, a 95%
+interval of the mean difference and d_z, and what is undefined said so."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from engine.experiments.statistics import paired_comparison
+
+
+def test_against_scipy_and_the_textbook_interval():
+    rng = np.random.default_rng(3)
+    a = rng.normal(100, 20, 12)
+    b = a + rng.normal(8, 10, 12)
+    r = paired_comparison(a, b, "total_steps", ("A", "B"))
+    d = a - b
+    t = stats.ttest_rel(a, b)
+    w = stats.wilcoxon(a, b)
+    assert (r["a"], r["b"], r["n"]) == ("A", "B", 12)
+    assert np.isclose(r["statistic"], t.statistic) and np.isclose(r["p_value"], t.pvalue)
+    assert np.isclose(r["wilcoxon_statistic"], w.statistic) and np.isclose(r["wilcoxon_p_value"], w.pvalue)
+    interval = stats.t.interval(0.95, 11, loc=d.mean(), scale=stats.sem(d))
+    assert np.allclose(r["ci95"], interval)
+    assert np.isclose(r["effect_size"], d.mean() / d.std(ddof=1))
+    assert r["ci95"][0] < r["mean_difference"] < r["ci95"][1] < 0  # b is clearly more
+
+
+def test_no_difference_at_all_is_null_with_notes():
+    r = paired_comparison([5, 6, 7], [5, 6, 7], "presses")
+    assert r["p_value"] is None and r["wilcoxon_p_value"] is None and r["effect_size"] is None
+    assert "undefined" in r["note"] and "undefined" in r["wilcoxon_note"]
+    assert r["ci95"] == [0.0, 0.0]
+
+
+def test_one_pair_has_no_interval():
+    r = paired_comparison([5], [3], "presses")
+    assert r["n"] == 1 and r["mean_difference"] == 2 and r["ci95"] == [None, None] and r["p_value"] is None

@@ -1,0 +1,313 @@
+"""``facevalue study`` driven through the command line as a researcher
+would: a whole study of four simulated participants (every session a real
+subprocess, one killed mid-session and one quit, both repeated), blind until
+unblinded, the report's numbers checked against scipy on the same records,
+and forgetting a participant or a record."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from engine.learning.agents.io import read_metadata
+from engine.names import AGENT_NAMES
+from engine.run.record import SessionWriter, read_session
+from tests.tui.test_terminal import Terminal
+from tui.cli import main
+
+CONFIG = """
+[study]
+title = "a test study"
+episodes = 6
+step_seconds = 0.05
+
+[task]
+grips = 4
+objects = "infinite"
+
+[[conditions]]
+agent = "face-sarsa"
+variant = "tuned"
+
+[[conditions]]
+agent = "task-sarsa"
+variant = "tuned"
+
+[text]
+instructions = "Press space when the agent goes wrong."
+consent = "Only landmarks are kept, under a pseudonym."
+"""
+MEASURES = ("total_steps", "presses", "first_five_steps", "last_five_steps")
+
+
+def cli(capsys, *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def run(folder: Path, participant: str, *more: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tui.cli", "study", "run", str(folder), "--participant", participant,
+                           "--user", "simulated", "--headless", *more],
+                          capture_output=True, text=True, stdin=subprocess.DEVNULL, cwd=folder.parent, timeout=120)
+
+
+def until(condition, limit: float = 60.0) -> None:
+    """Polls ``condition``; the limit only bounds a broken run."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(0.05)
+    raise AssertionError("condition never became true")
+
+
+def has_step(path: Path) -> bool:
+    return path.is_file() and '"type":"step"' in path.read_text(encoding="utf-8")
+
+
+def names_an_agent(text: str) -> list[str]:
+    return [name for name in AGENT_NAMES if name in text]
+
+
+def measures_of(path: Path) -> dict:
+    """A session's measures, read from its record here, not by the code under test."""
+    episodes = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()
+                if json.loads(line)["type"] == "episode"]
+    steps = [e["steps"] for e in episodes]
+    return {"total_steps": sum(steps), "presses": sum(e["presses"] for e in episodes),
+            "first_five_steps": sum(steps[:5]), "last_five_steps": sum(steps[-5:])}
+
+
+@pytest.fixture
+def study(tmp_path, capsys):
+    config = tmp_path / "study.toml"
+    config.write_text(CONFIG, encoding="utf-8")
+    folder = tmp_path / "study"
+    code, out, _ = cli(capsys, "study", "new", str(folder), "--config", str(config))
+    assert code == 0 and f"facevalue study run {folder} --participant P01" in out
+    return folder
+
+
+def tui_session(folder: Path, participant: str) -> tuple[Terminal, Path]:
+    """A participant's session in the app, in a real terminal, started past the consent."""
+    t = Terminal(["study", "run", str(folder), "--participant", participant, "--user", "simulated"],
+                 folder.parent, size=(100, 30))
+    t.read_until("I agree")
+    assert not (folder / "participants" / participant).exists()  # nothing before consent
+    t.send("\r")
+    return t, folder / "participants" / participant
+
+
+def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
+    folder = study
+    outputs = []
+    assert oct(folder.stat().st_mode & 0o777) == "0o700"
+
+    # P01's first session: saved once, then killed mid-session
+    t, p01 = tui_session(folder, "P01")
+    until(lambda: any(p01.glob("*.jsonl")))
+    (record,) = p01.glob("*.jsonl")
+    until(lambda: has_step(record))
+    t.send("s")
+    until(lambda: Path(f"{record.with_suffix('')}-agent.npz").is_file())
+    os.killpg(t.process.pid, signal.SIGKILL)
+    t.wait()
+    killed = read_session(record)
+    assert killed.steps and killed.end is None and len(killed.episodes) < 6
+
+    code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
+    (p,) = json.loads(out)["participants"]
+    assert p["sessions"][0]["status"] == "incomplete" and p["next"] == 1
+    outputs.append(out)
+
+    asked = run(folder, "P01")  # no terminal to ask in: told what to say
+    assert asked.returncode == 2 and "--incomplete repeat or --incomplete continue" in asked.stderr
+    for result in (run(folder, "P01", "--incomplete", "repeat"), run(folder, "P01")):
+        assert result.returncode == 0, result.stderr
+        outputs.append(result.stdout)
+
+    # P02's first session: quit with q (the agent unsaved: asked, and quit without saving)
+    t, p02 = tui_session(folder, "P02")
+    until(lambda: any(has_step(r) for r in p02.glob("*.jsonl")))
+    t.send("q")
+    t.read_until("Quit?")
+    t.send("y")
+    screen = t.read_until("next: facevalue study run")
+    assert t.wait() == 0
+    assert "condition " in screen and "incomplete" in screen and not names_an_agent(screen)
+    for args in (("--incomplete", "repeat"), (), ):
+        result = run(folder, "P02", *args)
+        assert result.returncode == 0, result.stderr
+        outputs.append(result.stdout)
+    for participant in ("P03", "P04"):
+        for _ in range(2):
+            result = run(folder, participant)
+            assert result.returncode == 0, result.stderr
+            outputs.append(result.stdout)
+
+    code, out, _ = cli(capsys, "study", "status", str(folder))
+    outputs.append(out)
+    assert "4 of 4 participants have done every session" in out
+    code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
+    people = json.loads(out)["participants"]
+    assert [p["participant"] for p in people] == ["P01", "P02", "P03", "P04"]
+    assert [len(p["sessions"][0]["attempts"]) for p in people] == [2, 2, 1, 1]
+    # counterbalanced: two in each order (AB, BA)
+    assert sorted("".join(p["order"]) for p in people) == ["AB", "AB", "BA", "BA"]
+
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    report = json.loads(out)
+    outputs.append(out)
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
+    outputs.append(out)
+    assert "A against B, paired over 4 participants" in out
+
+    # blind: no file but the config names an agent, and no output did
+    allocation = json.loads((folder / "allocation.json").read_text())
+    for path in folder.rglob("*"):
+        if path.is_file() and path.name != "study.toml":
+            assert not names_an_agent(path.read_bytes().decode("latin-1")), path
+        if path.suffix == ".npz":
+            meta = read_metadata(path)[0]
+            code = path.name.split("-")[1]  # sessionN-CODE-attemptM-agent.npz
+            assert meta["agent"] == code == meta["variant"] and "participants/P01" in meta["record"]
+    assert not names_an_agent("".join(outputs))
+    assert "A" not in tomllib.loads((folder / "study.toml").read_text())  # the config gives no codes
+
+    # the numbers: from the records, by scipy
+    assert report["conditions"] == ["A", "B"] and not report["unblinded"] and "agents" not in report
+    assert report["complete_participants"] == 4
+    values = {}
+    for person in report["participants"]:
+        for s in person["sessions"]:
+            last = sorted((folder / "participants" / person["participant"]).glob(
+                f"session{s['session']}-{s['condition']}-attempt*.jsonl"))[-1]
+            values[(person["participant"], s["condition"])] = measures_of(last)
+            values[(person["participant"], s["session"])] = measures_of(last)
+    (comparison,) = report["comparisons"]
+    assert comparison["n"] == 4
+    people_ids = ["P01", "P02", "P03", "P04"]
+    for m in MEASURES:
+        a = [values[(p, "A")][m] for p in people_ids]
+        b = [values[(p, "B")][m] for p in people_ids]
+        r = comparison["measures"][m]
+        t_test, wilcoxon = stats.ttest_rel(a, b), stats.wilcoxon(a, b)
+        assert np.isclose(r["p_value"], t_test.pvalue) and np.isclose(r["statistic"], t_test.statistic)
+        assert np.isclose(r["wilcoxon_p_value"], wilcoxon.pvalue)
+        assert np.isclose(r["mean_difference"], np.mean(np.subtract(a, b)))
+        assert np.isclose(r["mean_a"], np.mean(a)) and r["ci95"][0] < r["mean_difference"] < r["ci95"][1]
+        first = [values[(p, 1)][m] for p in people_ids]
+        second = [values[(p, 2)][m] for p in people_ids]
+        order = report["order_effect"]["measures"][m]
+        assert np.isclose(order["p_value"], stats.ttest_rel(first, second).pvalue)
+    assert report["order_effect"]["orders"] == {"AB": 2, "BA": 2}
+
+    # unblinded: each code's agent, as the allocation says, and the log says when
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--unblind", "--json", "--csv", str(folder.parent / "csv"))
+    unblinded = json.loads(out)
+    conditions = tomllib.loads((folder / "study.toml").read_text())["conditions"]
+    assert unblinded["agents"] == {code: f"{conditions[i]['agent']} (tuned)" for code, i in allocation["codes"].items()}
+    assert unblinded["comparisons"] == report["comparisons"]
+    events = [json.loads(line)["event"] for line in (folder / "log.jsonl").read_text().splitlines()]
+    assert events.count("unblinded") == 1 and events.count("skipped") == 0
+    with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
+        sessions = list(csv.DictReader(f))
+    assert len(sessions) == 10 and sum(r["in_report"] == "1" for r in sessions) == 8  # 2 incomplete attempts
+    assert {r["agent"] for r in sessions} == set(unblinded["agents"].values())
+    with open(folder.parent / "csv" / "episodes.csv", newline="") as f:
+        episodes = list(csv.DictReader(f))
+    assert sum(r["in_report"] == "1" for r in episodes) == 8 * 6
+    used = [r for r in sessions if r["in_report"] == "1" and r["participant"] == "P03"]
+    assert sum(int(r["steps"]) for r in episodes if r["participant"] == "P03" and r["in_report"] == "1") == \
+        sum(int(r["total_steps"]) for r in used)
+
+    # forgotten: P02's records and saved agents gone, the log says so, no run for them again
+    code, out, _ = cli(capsys, "study", "forget", str(folder), "--participant", "P02")
+    assert code == 0 and "deleted P02's 3 files" in out and not p02.exists()
+    assert json.loads((folder / "log.jsonl").read_text().splitlines()[-1])["event"] == "forgotten"
+    code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
+    assert json.loads(out)["participants"][1]["forgotten"]
+    again = run(folder, "P02")
+    assert again.returncode == 2 and "their data were deleted" in again.stderr
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    assert json.loads(out)["comparisons"][0]["n"] == 3
+
+
+def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, capsys):
+    folder = study
+    t, p01 = tui_session(folder, "P01")
+    until(lambda: any(has_step(r) for r in p01.glob("*.jsonl")))
+    os.killpg(t.process.pid, signal.SIGKILL)
+    t.wait()
+    result = run(folder, "P01", "--incomplete", "continue")
+    assert result.returncode == 0 and "session 2 of 2 complete" in result.stdout
+    code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
+    (p,) = json.loads(out)["participants"]
+    assert [s["status"] for s in p["sessions"]] == ["skipped", "complete"] and p["next"] is None
+    done = run(folder, "P01")
+    assert done.returncode == 2 and "has had every session" in done.stderr
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    report = json.loads(out)
+    assert report["comparisons"][0]["n"] == 0 and report["comparisons"][0]["measures"]["presses"]["p_value"] is None
+
+
+def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(CONFIG.replace("grips = 4", "grips = 12"), encoding="utf-8")
+    code, _, err = cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(bad))
+    assert code == 2 and err.strip() == f"facevalue: {bad}: task.grips is 12: expected a whole number from 1 to 9"
+    assert not (tmp_path / "other").exists()
+    code, _, err = cli(capsys, "study", "new", str(study))
+    assert code == 2 and "already exists and is not empty" in err
+    code, _, err = cli(capsys, "study", "run", str(study), "--participant", "Jane Doe", "--headless",
+                       "--user", "simulated")
+    assert code == 2 and "expected a pseudonym such as P07" in err
+    code, _, err = cli(capsys, "study", "run", str(study), "--participant", "P01", "--headless")
+    assert code == 2 and "--headless needs --user simulated" in err
+    code, _, err = cli(capsys, "study", "status", str(tmp_path))
+    assert code == 2 and "not a study folder" in err
+    (study / "study.toml").write_text(CONFIG.replace("episodes = 6", "episodes = 7"), encoding="utf-8")
+    code, _, err = cli(capsys, "study", "status", str(study))
+    assert code == 2 and "changed since 'study new'" in err
+    assert err.count("\n") == 1
+
+
+def test_the_default_study_and_forgetting_one_record(tmp_path, capsys):
+    folder = tmp_path / "default"
+    code, out, _ = cli(capsys, "study", "new", str(folder))
+    assert code == 0 and "(the default study): 2 conditions" in out and "15 episodes a session, 0.3 s a step" in out
+    sessions = tmp_path / "sessions"
+    with SessionWriter(sessions, {"agent": "face-sarsa", "episodes": 1, "task": {"grips": 4}}, name="one.jsonl") as w:
+        pass
+    agent, critic, other = sessions / "one-agent.npz", sessions / "one-critic.npz", sessions / "notes.jsonl"
+    for path in (agent, critic):
+        path.write_bytes(b"weights")
+    other.write_text("my own notes\n")
+    code, _, err = cli(capsys, "sessions", "forget", str(w.path), str(other))
+    assert code == 2 and "not a session record" in err and "nothing was deleted" in err
+    assert w.path.exists() and agent.exists()
+    code, out, _ = cli(capsys, "sessions", "forget", str(w.path))
+    assert code == 0 and not w.path.exists() and not agent.exists() and not critic.exists() and other.exists()
+
+
+def test_forgetting_a_record_in_a_study_is_logged(study, capsys):
+    assert run(study, "P01").returncode == 0
+    (record,) = (study / "participants" / "P01").glob("*.jsonl")
+    code, out, _ = cli(capsys, "sessions", "forget", str(record))
+    assert code == 0 and "logged in" in out and not record.exists()
+    last = json.loads((study / "log.jsonl").read_text().splitlines()[-1])
+    assert last["event"] == "record forgotten" and last["participant"] == "P01" and last["record"] == record.name
+    code, out, _ = cli(capsys, "study", "status", str(study), "--json")
+    assert json.loads(out)["participants"][0]["sessions"][0]["status"] == "to do"
