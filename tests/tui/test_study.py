@@ -311,3 +311,61 @@ def test_forgetting_a_record_in_a_study_is_logged(study, capsys):
     assert last["event"] == "record forgotten" and last["participant"] == "P01" and last["record"] == record.name
     code, out, _ = cli(capsys, "study", "status", str(study), "--json")
     assert json.loads(out)["participants"][0]["sessions"][0]["status"] == "to do"
+
+
+def study_app(tmp_path, **consent_options):
+    from tui.app import FaceValueApp
+    from tui.options import RunConfig, build_condition
+
+    config = RunConfig(user="simulated", agent="blind", grips=1, objects=1, episodes=1, seed=0,
+                       sessions_dir=str(tmp_path / "P01"))
+    parts = build_condition(config, "task-sarsa", "tuned", "B")
+    agreed = []
+    app = FaceValueApp(config, parts=parts, timer=False, record_name="session1-B-attempt1.jsonl",
+                       study={"participant": "P01", "session": 1, "condition": "B"}, on_consent=lambda: agreed.append(1),
+                       consent=("a test study", "participant P01, session 1 of 2", "Press space.",
+                                "Only landmarks are kept [b]here[/b]."))
+    return app, agreed, tmp_path / "P01" / "session1-B-attempt1.jsonl"
+
+
+async def test_nothing_is_recorded_until_the_participant_agrees(tmp_path):
+    from tui.screens.consent import ConsentScreen
+
+    app, agreed, record = study_app(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        assert isinstance(app.screen, ConsentScreen)
+        text = str(app.screen.query_one("#consent-text").render())
+        assert "Only landmarks are kept [b]here[/b]." in text  # the config's words as written
+        await pilot.press("space", "n")  # not keys of this screen: nothing starts
+        assert app.session is None and not record.parent.exists()
+        await pilot.press("q")
+    assert not app.consented and agreed == [] and not record.parent.exists()
+
+
+async def test_a_study_session_names_its_condition_only(tmp_path):
+    from tui.screens.summary import SummaryScreen
+
+    app, agreed, record = study_app(tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("enter")
+        assert app.consented and agreed == [1] and record.is_file()
+        await pilot.press("p")
+        for _ in range(600):
+            if isinstance(app.screen, SummaryScreen):
+                break
+            await pilot.press("n")
+        assert isinstance(app.screen, SummaryScreen)
+        shown = app.screen.text + app.query_one("#status").render().plain
+        assert "condition B" in shown and "task-sarsa" not in shown
+        await pilot.press("q")
+    header, end = read_session(record).header, read_session(record).end
+    assert header["agent"] == "B" == header["config"]["agent"] == header["config"]["variant"]
+    assert header["app"] == "facevalue study run" and header["study"]["participant"] == "P01"
+    assert end["agent"] == "B" and end["complete"] is True
+    assert app.live.outcome().lines()[0].startswith("condition B: its agent stays hidden")
+    import jsonschema
+
+    schema = json.loads((Path(__file__).parents[2] / "docs/schemas/facevalue-session-1.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    for line in record.read_text().splitlines():
+        assert not [e.message for e in validator.iter_errors(json.loads(line))]
