@@ -102,7 +102,7 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         "complete_participants": sum(len(v) == len(codes) for v in values.values()),
         "comparisons": comparisons,
         # first session minus second, whatever the condition: what practice (or tiring) does
-        "order_effect": {"n": len(ordered), "orders": orders, "measures": {
+        "order_effect": {"n": len(ordered), "orders": dict(sorted(orders.items())), "measures": {
             m: _compare(ordered, m, ("first session", "second session")) for m in MEASURES}},
         "_rows": {"episodes": episode_rows, "sessions": session_rows},
     }
