@@ -90,7 +90,8 @@ def study_run(args: argparse.Namespace) -> int:
     study = _open(args.folder)
     if args.headless and args.user != "simulated":
         raise StudyError("--headless needs --user simulated: a person needs the screen")
-    state = study.peek(args.participant)
+    # enrolled now, not at consent: two terminals starting at once must not take the same order
+    state = study.enroll(args.participant)
     if state.forgotten:
         raise StudyError(f"--participant {args.participant}: their data were deleted (study forget); "
                            "a participant who comes back takes a new pseudonym")
@@ -105,7 +106,7 @@ def study_run(args: argparse.Namespace) -> int:
         if choice == "repeat":
             break
         study.log("skipped", participant=args.participant, session=session.number)
-        state = study.peek(args.participant)
+        state = study.state(args.participant)
         session = state.next
     if session is None:
         raise StudyError(f"{args.participant} has had every session ({len(state.sessions)}); "
@@ -128,7 +129,6 @@ def study_run(args: argparse.Namespace) -> int:
     where = {"participant": args.participant, "session": session.number, "condition": session.code}
 
     def consented() -> None:
-        study.enroll(args.participant)
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         study.log("consented", record=name, user=args.user, **where)
 
@@ -152,6 +152,7 @@ def study_run(args: argparse.Namespace) -> int:
         app.run()
         outcome, agreed = app.live.outcome(), app.consented
     if not agreed:
+        study.log("declined", **where)
         print(f"{args.participant} did not agree: nothing was recorded")
         return 0
     after = study.state(args.participant).sessions[session.number - 1]
@@ -189,7 +190,7 @@ def study_status(args: argparse.Namespace) -> int:
     k = len(study.config.conditions)
     if args.json:
         print(json.dumps({"title": study.config.title, "conditions": k, "participants": [
-            {"participant": p.participant, "order": p.order, "forgotten": p.forgotten,
+            {"participant": p.participant, "slot": p.slot, "order": p.order, "forgotten": p.forgotten,
              "next": None if p.next is None or p.forgotten else p.next.number,
              "sessions": [{"session": s.number, "condition": s.code, "status": s.status,
                            "attempts": [{"record": a.path.name, "episodes": a.episodes, "complete": a.complete}

@@ -16,6 +16,7 @@ to build the agent and says nothing of it, the report reads it with
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import re
@@ -206,23 +207,21 @@ class Study:
         return ParticipantState(participant, enrolled["slot"], enrolled["order"], sessions,
                                 forgotten=any(e["event"] == "forgotten" for e in events))
 
-    def peek(self, participant: str) -> ParticipantState:
-        """``participant``'s state; a new one's as it will be once enrolled
-        (``enroll``), with the allocation's next order, nothing logged yet."""
-        check_pseudonym(participant)
-        state = self.state(participant)
-        if state is None:
-            slot = sum(e["event"] == "enrolled" for e in self.events())
-            order = self.allocation().order(self.config, slot)
-            state = ParticipantState(participant, slot, order, [SessionState(n, c) for n, c in enumerate(order, 1)])
-        return state
-
     def enroll(self, participant: str) -> ParticipantState:
-        """``participant`` enrolled (when they first consent), with the order ``peek`` gave."""
-        state = self.peek(participant)
-        if self.state(participant) is None:
-            self.log("enrolled", participant=participant, slot=state.slot, order=state.order)
-        return state
+        """``participant``'s state, enrolled at their first run with the
+        allocation's next order. Two runs starting at once (two terminals)
+        take turns, so that they never take the same place in it."""
+        check_pseudonym(participant)
+        fd = os.open(self.log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            if self.state(participant) is None:
+                slot = sum(e["event"] == "enrolled" for e in self.events())
+                self.log("enrolled", participant=participant, slot=slot,
+                         order=self.allocation().order(self.config, slot))
+            return self.state(participant)
+        finally:
+            os.close(fd)  # and with it the lock
 
     @staticmethod
     def next_attempt(session: SessionState) -> int:

@@ -57,10 +57,21 @@ def cli(capsys, *args: str) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
+def start(folder: Path, participant: str, *more: str) -> subprocess.Popen:
+    """A participant's next session, headless, in a process of its own."""
+    return subprocess.Popen([sys.executable, "-m", "tui.cli", "study", "run", str(folder), "--participant", participant,
+                             "--user", "simulated", "--headless", *more],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
+                            cwd=folder.parent)
+
+
+def finish(process: subprocess.Popen) -> subprocess.CompletedProcess:
+    out, err = process.communicate(timeout=120)
+    return subprocess.CompletedProcess(process.args, process.returncode, out, err)
+
+
 def run(folder: Path, participant: str, *more: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tui.cli", "study", "run", str(folder), "--participant", participant,
-                           "--user", "simulated", "--headless", *more],
-                          capture_output=True, text=True, stdin=subprocess.DEVNULL, cwd=folder.parent, timeout=120)
+    return finish(start(folder, participant, *more))
 
 
 def until(condition, limit: float = 60.0) -> None:
@@ -132,8 +143,9 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert p["sessions"][0]["status"] == "incomplete" and p["next"] == 1
     outputs.append(out)
 
-    asked = run(folder, "P01")  # no terminal to ask in: told what to say
-    assert asked.returncode == 2 and "--incomplete repeat or --incomplete continue" in asked.stderr
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", "--user", "simulated",
+                       "--headless")  # no terminal to ask in: told what to say
+    assert code == 2 and "--incomplete repeat or --incomplete continue" in err
     for result in (run(folder, "P01", "--incomplete", "repeat"), run(folder, "P01")):
         assert result.returncode == 0, result.stderr
         outputs.append(result.stdout)
@@ -151,9 +163,8 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
         result = run(folder, "P02", *args)
         assert result.returncode == 0, result.stderr
         outputs.append(result.stdout)
-    for participant in ("P03", "P04"):
-        for _ in range(2):
-            result = run(folder, participant)
+    for _ in range(2):  # P03 and P04 at the same time, as from two terminals
+        for result in [finish(p) for p in (start(folder, "P03"), start(folder, "P04"))]:
             assert result.returncode == 0, result.stderr
             outputs.append(result.stdout)
 
@@ -162,7 +173,8 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert "4 of 4 participants have done every session" in out
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
     people = json.loads(out)["participants"]
-    assert [p["participant"] for p in people] == ["P01", "P02", "P03", "P04"]
+    assert [p["participant"] for p in people][:2] == ["P01", "P02"] and len(people) == 4
+    assert sorted(p["slot"] for p in people) == [0, 1, 2, 3]  # never the same place twice
     assert [len(p["sessions"][0]["attempts"]) for p in people] == [2, 2, 1, 1]
     # counterbalanced: two in each order (AB, BA)
     assert sorted("".join(p["order"]) for p in people) == ["AB", "AB", "BA", "BA"]
@@ -239,14 +251,20 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert json.loads((folder / "log.jsonl").read_text().splitlines()[-1])["event"] == "forgotten"
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
     assert json.loads(out)["participants"][1]["forgotten"]
-    again = run(folder, "P02")
-    assert again.returncode == 2 and "their data were deleted" in again.stderr
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P02", "--user", "simulated", "--headless")
+    assert code == 2 and "their data were deleted" in err
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
     assert json.loads(out)["comparisons"][0]["n"] == 3
 
 
 def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, capsys):
     folder = study
+    declined = Terminal(["study", "run", str(folder), "--participant", "P01", "--user", "simulated"], folder.parent)
+    declined.read_until("I agree")
+    declined.send("q")
+    assert "P01 did not agree: nothing was recorded" in declined.read_until("nothing was recorded\r\n")
+    assert declined.wait() == 0 and not (folder / "participants").exists()
+    assert json.loads((folder / "log.jsonl").read_text().splitlines()[-1])["event"] == "declined"
     t, p01 = tui_session(folder, "P01")
     until(lambda: any(has_step(r) for r in p01.glob("*.jsonl")))
     os.killpg(t.process.pid, signal.SIGKILL)
@@ -256,8 +274,8 @@ def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, c
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
     (p,) = json.loads(out)["participants"]
     assert [s["status"] for s in p["sessions"]] == ["skipped", "complete"] and p["next"] is None
-    done = run(folder, "P01")
-    assert done.returncode == 2 and "has had every session" in done.stderr
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", "--user", "simulated", "--headless")
+    assert code == 2 and "has had every session" in err
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
     report = json.loads(out)
     assert report["comparisons"][0]["n"] == 0 and report["comparisons"][0]["measures"]["presses"]["p_value"] is None
