@@ -221,7 +221,10 @@ class LiveRun:
         same step loop as the app's timer (``--headless``)."""
         if self.person:
             raise ValueError("--headless needs --user simulated: a person needs the screen")
-        self.begin()
+
+        def refuse(message: str, seconds: float) -> None:  # no screen to say it on: the run stops
+            raise OSError(message)
+        self.begin(on_record_error=refuse)
         try:
             while not self.session.finished:
                 self.tick(None)

@@ -37,7 +37,7 @@ def _open(folder: str):
 
 
 def study_new(args: argparse.Namespace) -> int:
-    from engine.study.config import DEFAULT_CONFIG
+    from engine.study.config import CODES, DEFAULT_CONFIG
     from engine.study.folder import Study
 
     if args.config is None:
@@ -54,7 +54,7 @@ def study_new(args: argparse.Namespace) -> int:
     c = study.config
     objects = "a new object every episode" if c.objects is None else f"{c.objects} objects"
     print(f"made the study {study.folder} ({source}): {len(c.conditions)} conditions, coded "
-          f"{', '.join('ABCDEFGH'[: len(c.conditions)])} in an order of their own; {c.grips} grips, {objects}, "
+          f"{', '.join(CODES[: len(c.conditions)])} in an order of their own; {c.grips} grips, {objects}, "
           f"{c.episodes} episodes a session, {c.step_seconds:g} s a step")
     print(f"which code is which agent is in {study.folder}/allocation.json until 'facevalue study report "
           f"{study.folder} --unblind'")
@@ -272,33 +272,20 @@ def study_report(args: argparse.Namespace) -> int:
     out.print(_comparison_table(f"order effect: first session against second, over {order['n']} participants "
                                 f"(orders {orders})", ("first", "second"), order["measures"], report["measures"]))
     if not args.no_plot:
-        _participant_plots(out, report, rows["sessions"], study, name)
+        _participant_plots(out, report, name)
     if args.csv:
         out.print(f"wrote {args.csv}/episodes.csv and {args.csv}/sessions.csv")
     return 0
 
 
-def _participant_plots(out, report: dict, session_rows: list[dict], study, name) -> None:
+def _participant_plots(out, report: dict, name) -> None:
     """Each participant's sessions' cumulative steps, as ``facevalue report`` draws them."""
     from tui.pilot_view import report_plot
 
-    used = {(r["participant"], r["session"]): r for r in session_rows if r["in_report"]}
     for person in report["participants"]:
-        summaries = []
-        for s in person["sessions"]:
-            row = used.get((person["participant"], s["session"]))
-            if row is None:
-                continue
-            from engine.run.record import read_session
-            import warnings
-
-            path = study.participant_folder(person["participant"]) / \
-                f"session{s['session']}-{s['condition']}-attempt{row['attempt']}.jsonl"
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                record = read_session(path)
-            summaries.append({"file": str(path), "agent": name(s["condition"]), "user": f"session {s['session']}",
-                              "task": "", "steps": [e["steps"] for e in record.episodes]})
+        summaries = [{"file": f"session {s['session']}", "agent": name(s["condition"]),
+                      "user": f"session {s['session']}", "task": "", "steps": s["steps_per_episode"]}
+                     for s in person["sessions"] if "steps_per_episode" in s]
         if summaries:
             out.print(f"[b]{person['participant']}[/b] (order {''.join(person['order'])})")
             print(report_plot(summaries, width=out.width, color=out.is_terminal))

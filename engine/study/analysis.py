@@ -78,7 +78,7 @@ def study_report(study: Study, unblind: bool = False) -> dict:
                 measures = session_measures(episodes)
                 session_rows.append({**base, "episodes": len(episodes), **measures})
                 if attempt is used:
-                    sessions[-1].update(measures)
+                    sessions[-1].update(measures, steps_per_episode=[e["steps"] for e in episodes])
                     values.setdefault(state.participant, {})[s.code] = measures
             by_position.setdefault(state.participant, []).append(
                 values.get(state.participant, {}).get(s.code) if used else None)

@@ -22,7 +22,6 @@ import os
 import re
 import shutil
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -178,8 +177,6 @@ class Study:
 
     def state(self, participant: str) -> ParticipantState | None:
         """What ``participant`` has done (``None``: not enrolled)."""
-        from engine.run.record import read_session
-
         events = [e for e in self.events() if e.get("participant") == participant]
         enrolled = next((e for e in events if e["event"] == "enrolled"), None)
         if enrolled is None:
@@ -191,14 +188,7 @@ class Study:
             match = _RECORD.fullmatch(path.name)
             if not match or not 1 <= int(match[1]) <= len(sessions):
                 continue
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # a torn last line is what a crash leaves
-                try:
-                    record = read_session(path)
-                except ValueError:
-                    episodes = 0  # killed before its header was whole
-                else:
-                    episodes = len(record.episodes)
+            episodes = _episodes_in(path)
             sessions[int(match[1]) - 1].attempts.append(
                 Attempt(path, int(match[3]), episodes, episodes >= self.config.episodes))
         for s in sessions:
@@ -242,6 +232,14 @@ class Study:
             shutil.rmtree(folder)
         self.log("forgotten", participant=participant, files=len(files))
         return len(files)
+
+
+def _episodes_in(path: Path) -> int:
+    """The finished episodes a record holds, counted without reading its
+    steps (``status`` reads every record): the writer puts ``type`` first,
+    and a line torn by a crash has no closing brace."""
+    with path.open(encoding="utf-8", errors="replace") as f:
+        return sum(line.startswith('{"type":"episode"') and line.endswith("}\n") for line in f)
 
 
 def study_of(record: Path) -> Study | None:
