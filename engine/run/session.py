@@ -173,7 +173,10 @@ class Session:
             action = agent.start(x, sensed.mask)
         else:
             action = agent.step(sensed.reward, x, sensed.mask)
-        return self._act(action, sensed, agent.last.value, agent.last.td_error, percept.face_present)
+        # no face is no face whatever the agent reads (a task agent's percept says nothing of it):
+        # a blind session's record must not tell the agents apart by it
+        face_present = percept.face_present and sensed.face is not None
+        return self._act(action, sensed, agent.last.value, agent.last.td_error, face_present)
 
     def sense(self, face=None, pressed: bool = False) -> Sensed:
         """The first half of a step, for an agent outside the loop (the

@@ -146,3 +146,15 @@ def test_the_step_limit_reaches_the_agent_as_a_truncation_in_its_last_state():
     assert step.truncated and session.history[0].truncated
     # S' is two steps up the track with grip 0: only up and down are open there
     assert calls == [("truncate", 0.0, [0], [task.up, task.down])]
+
+
+@pytest.mark.parametrize("agent_name", ["face-sarsa", "task-sarsa"])
+def test_no_face_is_no_face_whichever_agent_reads_it(agent_name):
+    """A person's camera that sees no face: every agent's step says so alike
+    (a blind study's records must not tell a task agent by its face flags)."""
+    task = TaskConfig(grips=2, objects=1)
+    agent = make_agent(agent_name, task, np.random.default_rng(0), variant("tuned", agent_name))
+    session = Session(task, agent, None, episodes=1, preference=lambda obj: 0)
+    face = make_user("clean", 0, 0).neutral
+    steps = [session.tick(face=None), session.tick(face=face), session.tick(face=None)]
+    assert [s.face_present for s in steps] == [False, True, False]
