@@ -73,3 +73,16 @@ def test_no_conditions_and_bad_toml_are_said_so():
     with pytest.raises(ConfigError, match=r"study.toml: not TOML \(") as caught:
         parse_config("[task\n", "study.toml")
     assert "\n" not in str(caught.value)
+
+
+def test_the_readmes_example_is_the_default_study():
+    import dataclasses
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[3] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Running a study"):]
+    example = parse_config(re.search(r"```toml\n(.*?)```", section, re.S)[1])
+    default = parse_config(DEFAULT_CONFIG)
+    assert dataclasses.replace(example, instructions="", consent="") == \
+        dataclasses.replace(default, instructions="", consent="")
