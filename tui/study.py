@@ -90,18 +90,21 @@ def study_run(args: argparse.Namespace) -> int:
     study = _open(args.folder)
     if args.headless and args.user != "simulated":
         raise StudyError("--headless needs --user simulated: a person needs the screen")
+    if not args.headless and not sys.stdout.isatty():
+        raise StudyError("'facevalue study run' needs a terminal: stdout is not one "
+                         "(try it in a terminal or over ssh -t, or --user simulated --headless)")
     # enrolled now, not at consent: two terminals starting at once must not take the same order
     state = study.enroll(args.participant)
     if state.forgotten:
         raise StudyError(f"--participant {args.participant}: their data were deleted (study forget); "
-                           "a participant who comes back takes a new pseudonym")
+                         "a participant who comes back takes a new pseudonym")
     session = state.next
     while session is not None and session.status == "incomplete":
         choice = args.incomplete
         if choice is None:
             if not sys.stdin.isatty():
                 raise StudyError(f"{args.participant}'s session {session.number} is incomplete: "
-                                   "--incomplete repeat or --incomplete continue says what to do")
+                                 "--incomplete repeat or --incomplete continue says what to do")
             choice = _ask_incomplete(state, session)
         if choice == "repeat":
             break
@@ -110,7 +113,7 @@ def study_run(args: argparse.Namespace) -> int:
         session = state.next
     if session is None:
         raise StudyError(f"{args.participant} has had every session ({len(state.sessions)}); "
-                           f"'facevalue study status {args.folder}' shows them")
+                         f"'facevalue study status {args.folder}' shows them")
     c = study.config
     allocation = study.allocation()
     condition = allocation.condition(c, session.code)
@@ -141,9 +144,6 @@ def study_run(args: argparse.Namespace) -> int:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
         outcome, agreed = live.outcome(), True
     else:
-        if not sys.stdout.isatty():
-            raise StudyError("'facevalue study run' needs a terminal: stdout is not one "
-                               "(try it in a terminal or over ssh -t, or --user simulated --headless)")
         from tui.app import FaceValueApp
 
         app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
