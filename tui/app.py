@@ -62,6 +62,53 @@ class FaceUpdate(Message):
 MIN_WIDTH, MIN_HEIGHT = 80, 24
 
 
+def compose_panels(episodes: int, perfect_steps: int) -> ComposeResult:
+    """The screen: the task and the face above the two plots, the status line
+    and the footer (the live app's, and the replay's: ``tui.replay_app``)."""
+    # The borders belong to the boxes, so a widget's update repaints its
+    # content only (what goes over the wire at every step).
+    with Horizontal(id="top"):
+        with Vertical(id="task-box", classes="box"):
+            yield TaskView(id="task")
+        with Vertical(id="face-box", classes="box"):
+            yield FaceView(id="face")
+    with Horizontal(id="plots"):
+        with Vertical(id="values-box", classes="box"):
+            yield ValuePlot(id="values")
+        with Vertical(id="episodes-box", classes="box"):
+            yield EpisodePlot(episodes, perfect_steps, id="episodes")
+    yield StatusBar(id="status")
+    yield Footer()
+
+
+def title_panels(app: App, task_label: str, perfect_steps: int) -> None:
+    """The boxes' titles, once ``compose_panels``' widgets are mounted."""
+    app.query_one("#task-box").border_title = f"task · {task_label}"
+    app.query_one("#face-box").border_title = "face"
+    app.query_one("#values-box").border_title = ValuePlot.TITLE
+    app.query_one("#episodes-box").border_title = f"steps per episode [green]─ {perfect_steps}[/]"
+
+
+async def settle_plots(app: App) -> None:
+    """Waits until the plots have drawn every step so far (their rows are
+    built in threads)."""
+    import asyncio
+
+    plots = [app.query_one(ValuePlot), app.query_one(EpisodePlot)]
+    for _ in range(2000):
+        if not any(plot.building for plot in plots):
+            break
+        await asyncio.sleep(0.005)
+
+
+def terminal_hung_up() -> bool:
+    """Whether the terminal on stdin hung up (a dropped SSH link) without a
+    SIGHUP reaching the app."""
+    poll = select.poll()
+    poll.register(0, select.POLLIN)
+    return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
+
+
 class FaceValueApp(App[int]):
     """The app. ``face_source`` replaces the camera (tests, the bench);
     ``timer=False`` leaves stepping to the caller (``advance``, or ``n``);
@@ -138,20 +185,7 @@ class FaceValueApp(App[int]):
     # --- layout --------------------------------------------------------------
 
     def compose(self) -> ComposeResult:
-        # The borders belong to the boxes, so a widget's update repaints its
-        # content only (what goes over the wire at every step).
-        with Horizontal(id="top"):
-            with Vertical(id="task-box", classes="box"):
-                yield TaskView(id="task")
-            with Vertical(id="face-box", classes="box"):
-                yield FaceView(id="face")
-        with Horizontal(id="plots"):
-            with Vertical(id="values-box", classes="box"):
-                yield ValuePlot(id="values")
-            with Vertical(id="episodes-box", classes="box"):
-                yield EpisodePlot(self.config.episodes, self.task_config.perfect_steps, id="episodes")
-        yield StatusBar(id="status")
-        yield Footer()
+        yield from compose_panels(self.config.episodes, self.task_config.perfect_steps)
 
     def _started_from(self) -> str:
         """What the agent was loaded with, for the start screen."""
@@ -160,11 +194,8 @@ class FaceValueApp(App[int]):
         return f"\n       {', '.join(started)}" if started and not self.parts.blind else ""
 
     def on_mount(self) -> None:
-        self.query_one("#task-box").border_title = f"task · {self.task_config.label}"
-        self.query_one("#face-box").border_title = "face"
-        self.query_one("#values-box").border_title = ValuePlot.TITLE
+        title_panels(self, self.task_config.label, self.task_config.perfect_steps)
         self.query_one(ValuePlot).on_rows = self._release_display
-        self.query_one("#episodes-box").border_title = f"steps per episode [green]─ {self.task_config.perfect_steps}[/]"
         if self.face_source is not None:
             self._watch_camera()
         if self.use_timer:
@@ -379,15 +410,8 @@ class FaceValueApp(App[int]):
         self.query_one(FaceView).show(None if r is None else r.points, self._face_status())
 
     async def settle(self) -> None:
-        """Waits until the plots have drawn every step so far (their rows are
-        built in threads): for tests and screenshots."""
-        import asyncio
-
-        plots = [self.query_one(ValuePlot), self.query_one(EpisodePlot)]
-        for _ in range(2000):
-            if not any(plot.building for plot in plots):
-                break
-            await asyncio.sleep(0.005)
+        """Waits until the plots have drawn every step so far: for tests and screenshots."""
+        await settle_plots(self)
 
     # --- the camera ----------------------------------------------------------
 
@@ -517,9 +541,7 @@ class FaceValueApp(App[int]):
         """A terminal that hangs up without a SIGHUP reaching the app (run
         under make, or a dropped SSH link) leaves Textual's input thread
         spinning on it for ever: end the session as quitting does, record kept."""
-        poll = select.poll()
-        poll.register(0, select.POLLIN)
-        if any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0)):
+        if terminal_hung_up():
             self.shutdown()
 
     def shutdown(self) -> None:

@@ -34,17 +34,48 @@ feedback, and from your face, which it watches all along.
   steps  steps per finished episode; a perfect agent takes 11\
 """
 
+REPLAY_HELP = """\
+[b]facevalue replay: a recorded session, shown again[/b]
+[dim]↑↓ scroll · any other key: back[/dim]
+
+The session as it was recorded, at its pace or faster: the task,
+the agent's value and TD error, the steps per episode, and the
+face the agent got (its 68 points, from the record). No camera
+watches and no agent runs; a blind record keeps its agent hidden.
+
+[b]Keys[/b]
+  [b]p[/b], [b]space[/b]      pause / resume (at the end: again from the start)
+  [b]n[/b]             one step while paused
+  [b]←[/b] [b]→[/b]           the previous / next episode, at its first step
+  [b]+[/b] [b]-[/b]           faster / slower (×0.25 to ×128)
+  [b]?[/b]             this help
+  [b]q[/b]             quit
+
+[b]On screen[/b]
+  task   the agent ▶ with its grip number; red ◀ after feedback;
+         the grip the user wanted, where a grasp shows it
+  face   the points the agent got at that step, or no face
+  value  its value estimate, TD error, ✖ where the user pressed
+  status the speed, the time into the session and its length\
+"""
+
 
 SCROLL_KEYS = {"up": "scroll_up", "down": "scroll_down", "pageup": "scroll_page_up",
                "pagedown": "scroll_page_down", "home": "scroll_home", "end": "scroll_end"}
 
 
 class HelpScreen(ModalScreen[None]):
+    """``text``: the live app's help, or another app's (the replay's)."""
+
     BINDINGS = [Binding("escape,question_mark,q,enter,space", "dismiss_help", "Back", show=False)]
+
+    def __init__(self, text: str = HELP) -> None:
+        super().__init__()
+        self.text = text
 
     def compose(self) -> ComposeResult:
         with VerticalScroll(id="help-box", classes="dialog"):
-            yield Static(HELP, id="help-text")
+            yield Static(self.text, id="help-text")
 
     def action_dismiss_help(self) -> None:
         self.dismiss(None)

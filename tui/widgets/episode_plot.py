@@ -21,6 +21,11 @@ class EpisodePlot(PlotLines, PlotextPlot):
         super().on_mount()
         self._replot()
 
+    def clear(self) -> None:
+        """Back to no episodes (a replay that seeks back adds them again)."""
+        self.steps = []
+        self._replot()
+
     def add(self, steps: int) -> None:
         self.steps.append(steps)
         self._replot()

@@ -40,6 +40,13 @@ class ValuePlot(PlotLines, PlotextPlot):
         super().on_mount()
         self._replot()
 
+    def clear(self) -> None:
+        """Back to no steps (a replay that seeks back adds them again)."""
+        self.steps, self.values, self.td_errors, self.presses = [], [], [], []
+        self.page = (1, self.WINDOW)
+        self.y_range = (-1.0, 0.5)
+        self._replot()
+
     def add(self, step: int, value: float, td_error: float, pressed: bool) -> None:
         if step > self.page[1]:  # turn the page
             start = step - self.KEEP
