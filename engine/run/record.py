@@ -173,7 +173,7 @@ def read_session(path: Path | str) -> SessionRecord:
         try:
             entry = json.loads(line)
             if not isinstance(entry, dict) or "type" not in entry:
-                raise ValueError("no 'type'")
+                raise ValueError("expected a JSON object with a 'type'")
         except ValueError as error:
             if record is None:
                 # nothing before the header can be skipped: this is not a record
@@ -181,7 +181,8 @@ def read_session(path: Path | str) -> SessionRecord:
                 raise ValueError(f"{path}:{number}: not a session record: expected a {FORMAT} header, "
                                  f"got {got}") from None
             torn = number == last and not line.endswith("}")
-            what = "torn last line (the session was cut off while writing it)" if torn else f"malformed line ({error})"
+            what = ("torn last line (the session was cut off while writing it; expected a whole JSON object)"
+                    if torn else f"malformed line ({error})")
             problems.append(f"{path}:{number}: skipped a {what}")
             continue
         wrong = _wrong_type(entry)

@@ -78,11 +78,14 @@ class HelpScreen(ModalScreen[None]):
             yield Static(self.text, id="help-text")
 
     def action_dismiss_help(self) -> None:
-        self.dismiss(None)
+        # keys that came in together all reach this screen: the second would
+        # pop the screen under it (Textual's ScreenStackError), once it is gone
+        if self.is_active:
+            self.dismiss(None)
 
     def on_key(self, event) -> None:
         event.stop()
         if event.key in SCROLL_KEYS:  # on a short terminal the text is longer than the box
             getattr(self.query_one("#help-box", VerticalScroll), SCROLL_KEYS[event.key])()
             return
-        self.dismiss(None)
+        self.action_dismiss_help()
