@@ -588,8 +588,9 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
         "replay",
         help="a recorded session, shown again in the terminal",
         description="Replays a session record (.jsonl) in the app's screen: the task, the plots and the face "
-        "panel (the recorded landmarks), at the session's pace (its step time) or --speed times it, with no "
-        "camera and no agent: how to review a participant's session on any machine. Keys: p or space pause, "
+        "panel (the recorded landmarks), at the session's pace (its step time; a pilot's at 0.3 s) or --speed "
+        "times it, with no camera and no agent: how to review a participant's session on any machine. "
+        "Keys: p or space pause, "
         "n step, left/right the previous/next episode, +/- faster/slower, ? help, q quit. A blind record "
         "replays blind: the agent is named as the session's screen named it (hidden, or a study's condition "
         "code). Torn or malformed lines are skipped, each named in one warning; the record is only read.",

@@ -176,13 +176,13 @@ class Replay:
     def end_text(self) -> str:
         """What the replay says at the record's end (never the agent of a blind one)."""
         done, steps = len(self.record.episodes), len(self.steps)
-        end = self.record.end
-        if end is None:
-            how = "it has no end line: the session was cut off (killed, or its terminal lost)"
-        elif end.get("complete"):
+        end = self.record.end  # a pilot's record has none: it ends with its last episode
+        if done >= self.episodes or (end is not None and end.get("complete")):
             how = "the session was complete"
-        else:
+        elif end is not None:
             how = "the session was quit before its last episode"
+        else:
+            how = "it has no end line: the session was cut off (killed, or its terminal lost)"
         return f"the end of the record: {done} of {self.episodes} episodes, {steps} steps; {how}"
 
 

@@ -200,6 +200,24 @@ async def test_a_study_record_replays_with_its_code_only():
         assert "scripted" not in text and not [name for name in AGENT_NAMES if name in text]
 
 
+async def test_a_pilots_records_replay_at_the_apps_pace():
+    from engine.experiments.executors import make_executor
+    from engine.experiments.pilot import PilotConfig, run_pilot
+
+    config = PilotConfig(experiment="infinite", users=1, episodes=2, grips=(2,), record_dir="records")
+    records = run_pilot(config, make_executor(1))["records"]
+    assert len(records) == 3  # face-sarsa, task-sarsa and the oracle
+    for path in records:
+        record = read_session(path)
+        app = ReplayApp(Replay(record), playing=False, timer=False, start=len(record.steps))
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause()
+            assert app.replay.step_seconds == 0.3  # it ran as fast as it could: shown at the app's pace
+            assert record.header["agent"] in app.query_one(StatusBar).render().plain
+            assert said(app) == [f"the end of the record: 2 of 2 episodes, {len(record.steps)} steps; "
+                                 "the session was complete"]
+
+
 @pytest.mark.parametrize("size", SIZES)
 def test_replay_after_a_seek(snap_compare, size):
     path = recorded()
