@@ -18,13 +18,6 @@ class CommandError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
-def _not_built(name: str, issue: int):
-    def handler(args: argparse.Namespace) -> int:
-        raise CommandError(f"'facevalue {name}' is not built yet (issue {issue}).")
-
-    return handler
-
-
 # --- bench ---------------------------------------------------------------
 
 
