@@ -44,6 +44,8 @@ class Job:
     record_dir: str | None = None
     #: Prefix of the record's file name: one per pilot run.
     run_id: str = ""
+    #: How the agent gets the face (``engine.sensor.simulated.SENSORS``).
+    sensor: str = "landmarks"
 
     def agent_seed(self) -> np.random.SeedSequence:
         return np.random.SeedSequence([self.seed, _tag(self.setting.name), _tag(self.agent), self.user])
@@ -84,6 +86,7 @@ class Job:
             "episodes": self.episodes,
             "variant": self.variant,
             "agent_config": dataclasses.asdict(self.config),
+            "sensor": self.sensor,
         }
 
 
@@ -98,9 +101,13 @@ class JobResult:
     truncated: list[bool]
     cpu_seconds: float = 0.0
     record: str | None = None
+    #: ``--sensor tracker``, an agent that sees the face: frames the
+    #: landmarker read, and those it found no face in (else ``None``).
+    frames: int | None = None
+    no_face_frames: int | None = None
 
     @classmethod
-    def of(cls, episodes, start: float, record=None) -> JobResult:
+    def of(cls, episodes, start: float, record=None, camera=None) -> JobResult:
         """From a session's episodes; ``start``: ``time.process_time()`` when the job began."""
         return cls(
             steps=[e.steps for e in episodes],
@@ -110,6 +117,8 @@ class JobResult:
             truncated=[bool(e.truncated) for e in episodes],
             cpu_seconds=time.process_time() - start,
             record=None if record is None else str(record),
+            frames=None if camera is None else camera.frames,
+            no_face_frames=None if camera is None else camera.no_face_frames,
         )
 
 
@@ -123,9 +132,25 @@ def session_job(job: Job) -> JobResult:
     agent = make_agent(job.agent, task, np.random.default_rng(job.agent_seed()), job.config)
     built = build_session(task, agent, job.user_spec(), episodes=job.episodes, seed=job.env_seed(),
                           header=job.header(), record_dir=job.record_dir, record_name=job.record_name)
+    built.session.camera = camera = webcam(job, built.user)
     try:
         episodes = built.session.run()
     finally:
         built.close()
-    return JobResult.of(episodes, start, built.record_path)
+    return JobResult.of(episodes, start, built.record_path, camera)
+
+
+def webcam(job: Job, user):
+    """The job's ``--sensor tracker`` webcam (this worker's landmarker), or
+    ``None``: the landmarks as they are. Only for an agent that sees the
+    face: the others never read it, so their sessions are the same either way."""
+    from engine.names import sees_face
+
+    if job.sensor == "landmarks" or not sees_face(job.agent):
+        return None
+    from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for, worker_landmarker
+    from engine.world.task import STEP_SECONDS
+
+    renderer = renderer_for(user, camera_seed(job.population, job.user, job.seed), job.user)
+    return SimulatedWebcam(renderer, worker_landmarker(), STEP_SECONDS)
 

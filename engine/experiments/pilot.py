@@ -41,6 +41,8 @@ class PilotConfig:
     record_dir: str | None = None
     #: Changes to the face agents' settings, ``KEY=VALUE`` (``--set``).
     changes: tuple[str, ...] = ()
+    #: How the face agents get the face (``engine.sensor.simulated.SENSORS``).
+    sensor: str = "landmarks"
 
     def __post_init__(self) -> None:
         from engine.learning.variants import VARIANTS
@@ -76,6 +78,11 @@ class PilotConfig:
             if "=" not in change:
                 raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
         EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
+        from engine.sensor.simulated import check_sensor
+
+        check_sensor(self.sensor)
+        if self.sensor != "landmarks" and self.experiment == "transfer":
+            raise ConfigError("sensor", f"{self.sensor}: transfer runs with the landmarks only")
 
     @property
     def populations(self) -> tuple[str, ...]:
@@ -99,7 +106,7 @@ def plan(config: PilotConfig) -> list[Job]:
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
         Job(setting, agent, user, config.episodes, config.seed, population, config.variant, configs[agent],
-            config.max_steps, config.record_dir, run_id)
+            config.max_steps, config.record_dir, run_id, config.sensor)
         for population in config.populations
         for setting in exp.settings(config.grips, config.objects)
         for agent in exp.agents
@@ -152,6 +159,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         population=config.population,
         populations=list(populations),
         variant=config.variant,
+        sensor=config.sensor,
         agent_configs={agent: dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes))
                        for agent in exp.agents},
         changes=list(config.changes),

@@ -73,6 +73,10 @@ class AgentSummary:
     last_five_steps_per_episode: list[float]
     summary: AgentTotals
     cumulative_steps: CumulativeSteps
+    #: ``--sensor tracker``, per user: frames the landmarker read, and those
+    #: it found no face in (null: the agent got the landmarks, or no face).
+    frames_tracked: list[int] | None = None
+    no_face_frames: list[int] | None = None
 
 
 @dataclass
@@ -114,6 +118,8 @@ class PilotResults:
     #: The populations run, in order (``settings`` has each one's, then the pooled).
     populations: list[str]
     variant: str
+    #: How the face agents got the face: ``landmarks`` or ``tracker``.
+    sensor: str
     #: Every agent's settings (``AgentConfig`` as a dict), changes applied.
     agent_configs: dict[str, dict]
     #: ``--set`` changes to the face agents, ``KEY=VALUE``.
@@ -181,6 +187,8 @@ def summarise_agent(runs, perfect_steps: float) -> AgentSummary:
             mean=[float(x) for x in cumulative.mean(axis=0)],
             std=[_num(x) for x in cumulative.std(axis=0, ddof=1)] if len(runs) > 1 else None,
         ),
+        frames_tracked=None if any(r.frames is None for r in runs) else [int(r.frames) for r in runs],
+        no_face_frames=None if any(r.no_face_frames is None for r in runs) else [int(r.no_face_frames) for r in runs],
     )
 
 

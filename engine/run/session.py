@@ -90,6 +90,9 @@ class Session:
     the user wants for an object; with a simulated user it is the user's own.
     ``on_step`` and ``on_episode`` see every result (the recorder, the UI).
 
+    ``camera`` sees the simulated user's face in place of its landmarks
+    (``engine.sensor.simulated.SimulatedWebcam``).
+
     ``tick`` is a whole step with ``agent``. An agent outside the loop (the
     Gymnasium env, ``agent=None``) splits it: ``sense``, then ``act``.
     ``episodes=None``: no end.
@@ -108,6 +111,7 @@ class Session:
         on_episode: Callable[[Episode], None] | None = None,
         clock: Callable[[], float] = time.time,
         strict: bool = True,
+        camera: Callable[[SimulatedUser], np.ndarray | None] | None = None,
     ) -> None:
         if preference is None:
             if user is None:
@@ -125,6 +129,10 @@ class Session:
         self.on_step = on_step
         self.on_episode = on_episode
         self.clock = clock
+        #: How the simulated user's face is seen: ``None``, its landmarks as
+        #: they are; else ``camera(user)`` after each reaction (a rendered
+        #: image read by the tracker: ``engine.sensor.simulated``).
+        self.camera = camera
         self._seed = seed
         self._obs, self._info = None, None
         self._start_of_episode = True
@@ -186,6 +194,8 @@ class Session:
         env = self.env
         if self.user is not None:
             user_face, user_pressed = self.user.react()
+            if self.camera is not None and face is None:
+                user_face = self.camera(self.user)
             face = user_face if face is None else face
             pressed = pressed or user_pressed
         reward = 0.0

@@ -118,11 +118,14 @@ class Landmarker:
             raise ModelError(f"MediaPipe cannot load {self.model_path!r}: {reason}") from None
         self._t0: float | None = None
         self._last_ms = -1
+        #: The last frame's ``captured_at`` (``None`` before the first).
+        self.last_time: float | None = None
 
     def timestamp_ms(self, captured_at: float) -> int:
         """Milliseconds since the first frame, forced strictly increasing."""
         if self._t0 is None:
             self._t0 = captured_at
+        self.last_time = captured_at
         ms = max(int(round((captured_at - self._t0) * 1000.0)), self._last_ms + 1)
         self._last_ms = ms
         return ms

@@ -47,6 +47,19 @@ class View:
 
 
 @dataclass(frozen=True)
+class FacePose:
+    """The face a user shows now, before any camera sees it: the 68 points
+    in IOD units (expression, blinks, idle movements; no landmark noise) and
+    where the head is: ``centre`` (pixels), ``scale`` (× ``face_px``) and
+    ``roll`` (radians), as ``head_pose`` places it. A renderer draws this."""
+
+    face: np.ndarray
+    centre: np.ndarray
+    scale: float
+    roll: float
+
+
+@dataclass(frozen=True)
 class UserConfig:
     """Every knob of a simulated user. Defaults are a clear, cooperative user."""
 
@@ -144,6 +157,8 @@ class SimulatedUser:
         self._scale = 1.0
         self._roll = 0.0
         self._steps = 0
+        #: The face of the last ``react`` before the camera (``None`` before one).
+        self.pose: FacePose | None = None
         #: Steps in a row at the station and away from it since the last
         #: press: how long the user has waited, for the judge.
         self.station_steps = 0
@@ -287,7 +302,9 @@ class SimulatedUser:
             self._scale = 1 + 0.9 * (self._scale - 1) + rng.normal(0, c.head_scale)
         if c.head_roll:
             self._roll = 0.9 * self._roll + rng.normal(0, c.head_roll)
-        pixels = head_pose(face, np.asarray(c.centre) + self._shift, c.face_px * self._scale, self._roll)
+        centre = np.asarray(c.centre) + self._shift
+        self.pose = FacePose(face, centre, self._scale, self._roll)
+        pixels = head_pose(face, centre, c.face_px * self._scale, self._roll)
         if c.landmark_noise_px:
             pixels = pixels + rng.normal(0, c.landmark_noise_px, pixels.shape)
         return pixels

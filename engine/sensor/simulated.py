@@ -1,0 +1,145 @@
+"""A simulated user in front of a webcam: each face it makes is rendered as
+an image (``render.FaceRenderer``) and read by the real ``Landmarker``, as
+a person's webcam frame is (``--sensor tracker``).
+
+``SimulatedWebcam`` is the session's ``camera`` in the pilot (one frame a
+step, on a media clock advancing 0.3 s a step); ``RenderedCapture`` is the
+same renderer behind the interface of an OpenCV capture, so the app's
+``Camera`` -> ``FaceTracker`` path reads it as it reads a webcam.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import zlib
+
+import numpy as np
+
+from engine.sensor.render import PHOTOS, FaceRenderer, draw_look
+
+#: How the agent gets the face: ``landmarks``, the simulated user's points as
+#: a tracker would return them; ``tracker``, its face rendered as an image
+#: and read by MediaPipe.
+SENSORS = ("landmarks", "tracker")
+
+#: Media seconds between two sessions on one landmarker: MediaPipe treats
+#: the first frame of the next session as a new scene, not a jump.
+_SESSION_GAP_S = 10.0
+
+_worker_landmarker = None
+_worker_lock = threading.Lock()
+
+
+def check_sensor(sensor: str) -> str:
+    if sensor not in SENSORS:
+        raise ValueError(f"unknown sensor {sensor!r}: expected one of {', '.join(SENSORS)}")
+    return sensor
+
+
+def worker_landmarker():
+    """This process' ``Landmarker`` (one a worker process: loading the model
+    costs more than a short session), closed when the process exits."""
+    global _worker_landmarker
+    with _worker_lock:
+        if _worker_landmarker is None:
+            from multiprocessing import util
+
+            from engine.sensor.tracker import Landmarker
+
+            _worker_landmarker = Landmarker()
+            # run at exit by multiprocessing in a pool's worker and in the main process alike
+            util.Finalize(_worker_landmarker, close_worker_landmarker, exitpriority=10)
+        return _worker_landmarker
+
+
+def close_worker_landmarker() -> None:
+    global _worker_landmarker
+    with _worker_lock:
+        landmarker, _worker_landmarker = _worker_landmarker, None
+    if landmarker is not None:
+        landmarker.close()
+
+
+def camera_seed(population: str, index: int, seed: int) -> np.random.SeedSequence:
+    """The webcam's draws for user ``index`` of ``population`` at ``seed``:
+    apart from the user's own, so seeing it never changes what it does."""
+    return np.random.SeedSequence([seed, index, zlib.crc32(population.encode()), zlib.crc32(b"webcam")])
+
+
+def renderer_for(user, seed: np.random.SeedSequence, index: int = 0) -> FaceRenderer:
+    """A renderer of ``user``'s face: photo ``index % 2``, a webcam look drawn from ``seed``."""
+    look_ss, noise_ss = seed.spawn(2)
+    c = user.config
+    return FaceRenderer(user.neutral, c.face_px, c.centre, PHOTOS[index % len(PHOTOS)],
+                        draw_look(np.random.default_rng(look_ss)), noise_ss)
+
+
+class SimulatedWebcam:
+    """A session's ``camera``: the user's face now, rendered and tracked.
+
+    Frames are ``step_seconds`` apart on a media clock that starts after the
+    landmarker's last frame, in VIDEO mode. A session's first frame follows a
+    blank one, so MediaPipe detects the face afresh rather than tracking it
+    from another session's last frame: a session's frames do not depend on
+    which sessions the worker ran before."""
+
+    def __init__(self, renderer: FaceRenderer, landmarker, step_seconds: float = 0.3) -> None:
+        self.renderer = renderer
+        self.landmarker = landmarker
+        self.step_seconds = step_seconds
+        self.frames = 0
+        self.no_face_frames = 0
+        last = landmarker.last_time
+        self._time = 0.0 if last is None else last + _SESSION_GAP_S
+        landmarker.detect(np.zeros_like(renderer.base), self._time)
+        self._time += _SESSION_GAP_S
+
+    def __call__(self, user) -> np.ndarray | None:
+        pose = user.pose
+        image = self.renderer.render(pose.face, pose.centre, pose.scale, pose.roll)
+        points = self.landmarker.detect(image, self._time)
+        self._time += self.step_seconds
+        self.frames += 1
+        self.no_face_frames += points is None
+        return points
+
+
+class RenderedCapture:
+    """The part of ``cv2.VideoCapture`` that ``Camera`` reads, over a
+    simulated user's rendered face: ``grab`` waits for the next frame at
+    ``fps`` (as a webcam's driver does) and ``retrieve`` draws the face the
+    user shows then (``user.pose``, read without a lock: one reference).
+    Before the user's first reaction it shows the neutral face."""
+
+    def __init__(self, user, renderer: FaceRenderer, fps: float = 30.0) -> None:
+        self.user, self.renderer, self.fps = user, renderer, fps
+        self._open = True
+        self._next = time.monotonic()
+
+    def isOpened(self) -> bool:  # noqa: N802 - cv2's names
+        return self._open
+
+    def grab(self) -> bool:
+        if not self._open:
+            return False
+        wait = self._next - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        self._next = max(self._next + 1.0 / self.fps, time.monotonic())
+        return True
+
+    def retrieve(self):
+        pose = self.user.pose
+        if pose is None:
+            return True, self.renderer.render(self.user.neutral)
+        return True, self.renderer.render(pose.face, pose.centre, pose.scale, pose.roll)
+
+    def get(self, prop: int) -> float:
+        return 0.0
+
+    def set(self, prop: int, value: float) -> bool:
+        return False
+
+    def release(self) -> None:
+        self._open = False
