@@ -293,6 +293,10 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--variant", default="tuned",
                      help="agent settings: tuned (chosen by the worst of five user populations, default), "
                           "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
+    run.add_argument("--sensor", choices=("landmarks", "tracker"), default="landmarks",
+                     help="with --user simulated: how its face is seen, landmarks (its points as they are; the "
+                          "default) or tracker (rendered as a webcam image of a real face and read by the camera "
+                          "thread and MediaPipe, as yours would be; the face panel shows what MediaPipe found)")
     run.set_defaults(handler=_run)
 
 
@@ -306,6 +310,7 @@ def _run(args: argparse.Namespace) -> int:
             episodes=args.episodes, seed=args.seed, load_agent=args.load_agent, load_critic=args.load_critic,
             camera=parse_camera(args.camera), step_seconds=args.step_seconds, record=not args.no_record,
             sessions_dir=args.sessions_dir, population=args.population, variant=args.variant,
+            sensor=args.sensor,
         )
         parts = build_agent(config)
     except ValueError as error:
@@ -392,6 +397,10 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
+    pilot.add_argument("--sensor", choices=("landmarks", "tracker"), default="landmarks",
+                       help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
+                            "default) or tracker (its face rendered as a webcam image of a real face and read by "
+                            "MediaPipe, as a person's would be; not for transfer)")
     pilot.set_defaults(handler=_pilot)
 
 
@@ -425,7 +434,7 @@ def _pilot(args: argparse.Namespace) -> int:
             experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
             population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
             changes=tuple(args.changes),
-            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
+            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
         )
         executor = make_executor(args.workers)
     except ConfigError as error:  # the engine's field is this command's option

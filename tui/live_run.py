@@ -69,6 +69,9 @@ class LiveRun:
                 self.face_source = source
         elif face_source is not None:  # a simulated user, its face from a stand-in camera
             self.face_source = face_source
+        elif config.sensor == "tracker":  # a simulated user's face as an image, through the tracker
+            self.face_source = fs.rendered_face_source(config.population, 0, config.seed,
+                                                       lambda: None if self.user is None else self.user.pose)
         self.built: BuiltSession | None = None
         self.total_steps = 0
         #: The person's key since the last step: the feedback for the next one.
@@ -140,6 +143,9 @@ class LiveRun:
             if on_record_error:
                 on_record_error(f"not recording: {error}", 15)
             self.built = build(False)
+        if c.sensor == "tracker":
+            # what the tracker found comes with each tick; a tick without it had no face in view
+            self.built.session.camera = _no_face
 
     def _header(self) -> dict:
         c, parts = self.config, self.parts
@@ -227,6 +233,10 @@ class LiveRun:
             camera = self.config.camera
             return f"you, on {camera if isinstance(camera, str) else 'camera ' + str(camera)}"
         return f"you, on {self.face_source.describe}"
+
+
+def _no_face(user) -> None:
+    return None
 
 
 def shown_path(path: Path | None) -> str | None:

@@ -21,6 +21,8 @@ from engine.world.users import POPULATIONS
 from engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
+#: ``engine.sensor.simulated.SENSORS``, named here without loading OpenCV.
+SENSORS = ("landmarks", "tracker")
 AGENTS = AGENT_NAMES + (BLIND,)
 
 
@@ -47,6 +49,9 @@ class RunConfig:
     #: The agents' settings (``engine.learning.agents.VARIANTS``): ``tuned``, the
     #: best measured, or ``thesis``, the thesis' agents as written.
     variant: str = "tuned"
+    #: A simulated user's face: its landmarks as they are, or ``tracker``
+    #: (rendered as a webcam image and read by the real camera and tracker).
+    sensor: str = "landmarks"
 
     def __post_init__(self) -> None:
         if self.user not in USERS:
@@ -57,6 +62,11 @@ class RunConfig:
             raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
         if self.population not in POPULATIONS:
             raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
+        if self.sensor not in SENSORS:
+            raise ValueError(f"unknown sensor {self.sensor!r}: expected one of {', '.join(SENSORS)}")
+        if self.sensor != "landmarks" and self.user != "simulated":
+            raise ValueError(f"--sensor {self.sensor} is how a simulated user's face is seen: it needs --user "
+                             "simulated (your own face is always read by the tracker)")
         if not 1 <= self.grips <= 9:
             raise ValueError(f"--grips {self.grips}: expected 1 to 9 (one digit per grip on screen)")
         if self.objects is not None and self.objects < 1:

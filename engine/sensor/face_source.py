@@ -88,11 +88,15 @@ class _Rate:
 
 class TrackerSource(FaceSource):
     """The real sensor: ``engine.sensor.tracker.FaceTracker`` on a device index, a
-    video file or an image folder."""
+    video file or an image folder; or, with ``opener``, on the captures it
+    makes (``Camera``'s), such as a simulated user's rendered face."""
 
-    def __init__(self, camera: int | str | Path) -> None:
+    def __init__(self, camera: int | str | Path, opener=None, describe: str | None = None) -> None:
         self.camera = camera
-        if isinstance(camera, int):
+        self._opener = opener
+        if describe is not None:
+            self.describe = describe
+        elif isinstance(camera, int):
             self.describe = f"camera {camera}"
         else:
             self.describe = f"{'images in' if Path(camera).is_dir() else 'video'} {camera}"
@@ -107,7 +111,7 @@ class TrackerSource(FaceSource):
             tracker = FaceTracker()
             # installs the model on first use: that can take a while, which is
             # why this runs in the worker thread
-            tracker.open(self.camera)
+            tracker.open(self.camera, opener=self._opener)
         except Exception as error:  # ModelError, CameraError, a broken install
             self._error = f"{self.describe}: {error}".splitlines()[0]
             return
@@ -169,6 +173,22 @@ class StandInCamera(FaceSource):
 
     def close(self) -> None:
         self._closed.set()
+
+
+def rendered_face_source(population: str, index: int, seed: int, pose: Callable) -> FaceSource:
+    """``--user simulated --sensor tracker``: simulated user ``index`` of
+    ``population`` at ``seed`` rendered as a webcam image (``pose()`` is the
+    face it shows now, ``None`` before the session), read by the real
+    camera thread and tracker as a webcam is."""
+    from engine.sensor.simulated import RenderedCapture, camera_seed, renderer_for
+    from engine.world.users import make_user
+
+    preview = make_user(population, index, seed)  # the session's user has the same face
+    renderer = renderer_for(preview, camera_seed(population, index, seed), index)
+
+    def opener(source, config):
+        return RenderedCapture(renderer, pose, preview.neutral, config.fps)
+    return TrackerSource(0, opener=opener, describe="a simulated user's face, rendered (--sensor tracker)")
 
 
 def camera_present(camera: int | str | Path) -> bool:

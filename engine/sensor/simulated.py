@@ -109,11 +109,11 @@ class RenderedCapture:
     """The part of ``cv2.VideoCapture`` that ``Camera`` reads, over a
     simulated user's rendered face: ``grab`` waits for the next frame at
     ``fps`` (as a webcam's driver does) and ``retrieve`` draws the face the
-    user shows then (``user.pose``, read without a lock: one reference).
-    Before the user's first reaction it shows the neutral face."""
+    user shows then (``pose()``: a ``FacePose``, or ``None`` before the
+    session, when the face is ``neutral``)."""
 
-    def __init__(self, user, renderer: FaceRenderer, fps: float = 30.0) -> None:
-        self.user, self.renderer, self.fps = user, renderer, fps
+    def __init__(self, renderer: FaceRenderer, pose, neutral: np.ndarray, fps: float = 30.0) -> None:
+        self.renderer, self.pose, self.neutral, self.fps = renderer, pose, neutral, fps
         self._open = True
         self._next = time.monotonic()
 
@@ -130,9 +130,9 @@ class RenderedCapture:
         return True
 
     def retrieve(self):
-        pose = self.user.pose
+        pose = self.pose()
         if pose is None:
-            return True, self.renderer.render(self.user.neutral)
+            return True, self.renderer.render(self.neutral)
         return True, self.renderer.render(pose.face, pose.centre, pose.scale, pose.roll)
 
     def get(self, prop: int) -> float:
