@@ -67,6 +67,23 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
     tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     tracker.set_defaults(handler=_bench_tracker)
+    sensor = which.add_parser(
+        "sensor",
+        help="the simulated webcam: ms per rendered frame, and the share of each cue MediaPipe recovers",
+        description="Median and p95 ms per 640x480 frame of the face renderer (--sensor tracker's webcam, "
+        "camera nuisances included) and of render + FaceLandmarker; then, per action unit, the share of a "
+        "simulated cue's displacement that MediaPipe reports from the rendered image (negative: the wrong "
+        "way) and the residual. A table, or JSON with --json.",
+    )
+    sensor.add_argument("--frames", type=int, default=500, help="frames rendered and timed per photo (default 500)")
+    sensor.add_argument("--users", type=int, default=8, help="default-population users whose cues are measured (default 8)")
+    sensor.add_argument("--amplitude", type=float, default=0.06,
+                        help="size of each cue: its main point's movement in inter-ocular distances (default 0.06)")
+    sensor.add_argument("--repeats", type=int, default=8, help="times each cue is shown to each user's webcam (default 8)")
+    sensor.add_argument("--seed", type=int, default=0, help="seed of the users (default 0)")
+    sensor.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    sensor.add_argument("--json", action="store_true", help="print JSON (with the tracker's field per unit) instead of the table")
+    sensor.set_defaults(handler=_bench_sensor)
     tui = which.add_parser(
         "tui",
         help="ms per step of the app and bytes/s to the terminal",
@@ -114,6 +131,20 @@ def _bench_tracker(args: argparse.Namespace) -> int:
     except (ValueError, ModelError, ImportError) as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_sensor(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.bench.sensor import bench_sensor, cue_table
+    from engine.sensor.models import ModelError
+
+    try:
+        result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
+    except (ValueError, ModelError, ImportError) as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2) if args.json else "\n".join(cue_table(result)))
     return 0
 
 

@@ -1,0 +1,195 @@
+"""``facevalue bench sensor``: the simulated webcam's speed, and how much of
+each simulated cue survives it (the renderer, then MediaPipe).
+
+1. ``render``: ms per 640×480 frame of ``FaceRenderer.render`` (camera
+   nuisances included), over the faces a default-population user makes
+   in a session (expressions, blinks, head motion), and of the whole
+   ``--sensor tracker`` step: render, ``Landmarker.detect``, 68 points.
+2. ``cue_transfer``: per action unit, over users of the default
+   population (their faces, their webcams' nuisances, the head still),
+   blocks of ``hold`` frames of the neutral face and of the unit at
+   ``amplitude`` alternate at the step rate (0.3 s) in VIDEO mode. The
+   displacement MediaPipe reports (the block's last frame minus the last
+   neutral frame's), projected on the true one, is the *recovered share*
+   (1: all of the cue; negative: the wrong way); what is left over, over
+   the true displacement's size, is the *residual*; ``jitter_iod`` is the
+   tracker's frame-to-frame spread on a still face.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+import numpy as np
+
+from engine.landmarks import interocular
+
+
+def _stats(ms: list[float]) -> dict:
+    a = np.asarray(ms)
+    return {"median_ms": round(float(np.median(a)), 3), "p95_ms": round(float(np.percentile(a, 95)), 3), "frames": len(a)}
+
+
+def _session_poses(user, n: int, seed: int) -> list:
+    """The faces ``user`` makes over ``n`` steps of a session with an agent
+    that wanders (what the renderer is given in a pilot)."""
+    from engine.world.task import TaskConfig
+    from engine.world.users import View
+
+    rng = np.random.default_rng(seed)
+    task = TaskConfig(grips=4)
+    poses = []
+    position, grip = 0, 0
+    for i in range(n):
+        move = ("grip", "up", "down")[int(rng.integers(3))]
+        previous = grip
+        if move == "grip":
+            grip = int(rng.integers(4))
+        elif move == "up":
+            position = min(position + 1, task.track_length)
+        else:
+            position = max(position - 1, 0)
+        user.observe(View(object=i // 40, grip=grip, position=position, last_move=move, previous_grip=previous,
+                          locked=False, grasped=False, grips=4, track_length=task.track_length, judge=task.judge))
+        user.react()
+        poses.append(user.pose)
+    return poses
+
+
+def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
+    from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from engine.world.users import make_user
+
+    result = {}
+    for index in (0, 1):  # one user per photo
+        user = make_user("default", index, seed)
+        renderer = renderer_for(user, camera_seed("default", index, seed), index)
+        poses = _session_poses(user, frames + 20, seed)
+        ms = []
+        for i, pose in enumerate(poses):
+            start = time.perf_counter()
+            renderer.render(pose.face, pose.centre, pose.scale, pose.roll)
+            if i >= 20:  # the first frames fill caches (the noise bank)
+                ms.append((time.perf_counter() - start) * 1000)
+        result[renderer.photo_name] = _stats(ms)
+        if landmarker is not None:
+            webcam = SimulatedWebcam(renderer, landmarker)
+            replay = make_user("default", index, seed)
+            ms = []
+            for i, pose in enumerate(poses[: min(len(poses), 300)]):
+                replay.pose = pose
+                start = time.perf_counter()
+                webcam(replay)
+                ms.append((time.perf_counter() - start) * 1000)
+            result[renderer.photo_name]["render_and_track"] = {**_stats(ms[20:]),
+                                                               "no_face_frames": webcam.no_face_frames}
+    medians = [v["median_ms"] for v in result.values()]
+    result["median_ms"] = round(float(np.median(medians)), 3)
+    return result
+
+
+def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: int = 8, hold: int = 3,
+                 seed: int = 0) -> dict:
+    """The recovered share and residual of each action unit (see the module's docstring)."""
+    from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from engine.world.users import make_user
+    from engine.world.users.face import ACTION_UNITS
+    from engine.world.users.user import FacePose
+
+    rows: dict[str, dict[str, list]] = {name: {"dot": [], "norm2": [], "residual2": [], "share": []}
+                                        for name in ACTION_UNITS}
+    jitter, no_face, frames = [], 0, 0
+    fields = {name: [] for name in ACTION_UNITS}
+    for index in range(users):
+        user = make_user("default", index, seed)
+        renderer = renderer_for(user, camera_seed("default", index, seed), index)
+        webcam = SimulatedWebcam(renderer, landmarker)
+        centre = np.asarray(user.config.centre, dtype=float)
+        iod = user.config.face_px
+        for name, unit in ACTION_UNITS.items():
+            true = unit * amplitude * iod  # pixels
+            for _ in range(repeats):
+                seen = []
+                for face in [user.neutral] * hold + [user.neutral + amplitude * unit] * hold:
+                    user.pose = FacePose(face, centre, 1.0, 0.0)
+                    seen.append(webcam(user))
+                if seen[hold - 1] is None or seen[-1] is None:
+                    continue
+                neutral_block = [p for p in seen[:hold] if p is not None]
+                if len(neutral_block) > 1:
+                    jitter.append(np.linalg.norm(np.diff(neutral_block, axis=0), axis=2).mean() / iod)
+                got = seen[-1] - seen[hold - 1]
+                r = rows[name]
+                dot, norm2 = float((got * true).sum()), float((true * true).sum())
+                share = dot / norm2
+                r["dot"].append(dot)
+                r["norm2"].append(norm2)
+                r["share"].append(share)
+                r["residual2"].append(float(((got - share * true) ** 2).sum()) / norm2)
+                fields[name].append(got / iod / amplitude)
+        no_face += webcam.no_face_frames
+        frames += webcam.frames
+    table = {}
+    for name, r in rows.items():
+        if not r["share"]:
+            table[name] = {"recovered_share": None, "residual": None, "measurements": 0}
+            continue
+        user_shares = np.asarray(r["share"]).reshape(-1, repeats).mean(axis=1) if len(r["share"]) % repeats == 0 else None
+        table[name] = {
+            "recovered_share": round(sum(r["dot"]) / sum(r["norm2"]), 3),
+            "residual": round(float(np.sqrt(np.mean(r["residual2"]))), 3),
+            "share_spread_over_users": None if user_shares is None else round(float(user_shares.std(ddof=1)), 3),
+            "measurements": len(r["share"]),
+        }
+    return {
+        "users": users, "amplitude_iod": amplitude, "repeats": repeats, "hold_frames": hold,
+        "units": table,
+        "jitter_iod": round(float(np.median(jitter)), 4) if jitter else None,
+        "frames": frames, "no_face_frames": no_face,
+        #: What the tracker reports per unit of each action unit (IOD per
+        #: IOD of the unit's main point), mean over users: the sensor model.
+        "fields": {name: np.round(np.mean(v, axis=0), 4).tolist() for name, v in fields.items() if v},
+    }
+
+
+def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, repeats: int = 8,
+                 seed: int = 0, model_path: str | None = None) -> dict:
+    from engine.sensor.tracker import Landmarker, TrackerConfig
+
+    if frames < 50:
+        raise ValueError(f"frames={frames}: expected at least 50")
+    if users < 2:
+        raise ValueError(f"users={users}: expected at least 2 (one a photo)")
+    if repeats < 2:
+        raise ValueError(f"repeats={repeats}: expected at least 2")
+    if not 0 < amplitude <= 0.5:
+        raise ValueError(f"amplitude={amplitude}: expected more than 0 and at most 0.5 IOD")
+    result: dict = {
+        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+                    "python": platform.python_version(), "load_average": [round(x, 2) for x in os.getloadavg()]},
+        "frame": "640x480",
+    }
+    with Landmarker(TrackerConfig(model_path=model_path), progress=True) as landmarker:
+        result["render"] = bench_render(frames, seed, landmarker)
+        result["cue_transfer"] = cue_transfer(landmarker, users, amplitude, repeats, seed=seed)
+    result["machine"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    result["targets"] = {"render_median_ms<=5": result["render"]["median_ms"] <= 5.0}
+    return result
+
+
+def cue_table(result: dict) -> list[str]:
+    """The cue-transfer table as Markdown lines (``bench sensor`` without ``--json``)."""
+    t = result["cue_transfer"]
+    lines = [f"cue transfer: {t['users']} default users, amplitude {t['amplitude_iod']} IOD, "
+             f"{t['repeats']} repeats; tracker jitter {t['jitter_iod']} IOD a frame; "
+             f"no face in {t['no_face_frames']} of {t['frames']} frames",
+             "", "| action unit | recovered share | residual | spread over users |", "|---|---|---|---|"]
+    for name, row in t["units"].items():
+        lines.append(f"| {name} | {row['recovered_share']} | {row['residual']} | {row.get('share_spread_over_users')} |")
+    r = result["render"]
+    lines += ["", f"render: median {r['median_ms']} ms a 640x480 frame (" + ", ".join(
+        f"{k} {v['median_ms']} ms, p95 {v['p95_ms']}; with the tracker {v['render_and_track']['median_ms']} ms"
+        for k, v in r.items() if isinstance(v, dict)) + ")"]
+    return lines

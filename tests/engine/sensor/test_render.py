@@ -1,0 +1,111 @@
+"""The simulated webcam: real photos warped by the renderer, read by the real
+MediaPipe model (the installed bundle: in CI the offline build)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine.landmarks import MOUTH_OUTER, interocular
+from engine.sensor.render import PHOTOS, FaceRenderer, photo
+from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+from engine.sensor.tracker import Landmarker
+from engine.world.users import make_user
+from engine.world.users.face import ACTION_UNITS
+from engine.world.users.user import FacePose
+from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
+
+
+@pytest.fixture(scope="module")
+def landmarker(bundle):  # noqa: F811
+    with Landmarker() as landmarker:
+        yield landmarker
+
+
+def mean_error_iod(found: np.ndarray, truth: np.ndarray) -> float:
+    return float(np.linalg.norm(found - truth, axis=1).mean() / interocular(truth))
+
+
+@pytest.mark.parametrize("name", PHOTOS)
+def test_each_photos_points_are_what_the_landmarker_finds_in_it(bundle, name):  # noqa: F811
+    image, points = photo(name)
+    with Landmarker() as fresh:
+        found = fresh.detect(np.ascontiguousarray(image), 0.0)
+    assert found is not None
+    assert mean_error_iod(found, points) < 0.01
+
+
+def test_the_renderer_is_deterministic():
+    user = make_user("default", 0, 0)
+    face = user.neutral + 0.06 * ACTION_UNITS["smile"]
+    frames = [renderer_for(user, camera_seed("default", 0, 0), 0) for _ in range(2)]
+    a = [frames[0].render(face, (323.0, 238.0), 1.02, 0.01) for _ in range(3)]
+    b = [frames[1].render(face, (323.0, 238.0), 1.02, 0.01) for _ in range(3)]
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert a[0].shape == (480, 640, 3) and a[0].dtype == np.uint8
+    assert not np.array_equal(a[0], a[1])  # the webcam's noise and drift differ frame to frame
+    other = renderer_for(user, camera_seed("default", 0, 1), 0).render(face, (323.0, 238.0), 1.02, 0.01)
+    assert not np.array_equal(a[0], other)
+
+
+def test_an_expression_changes_only_the_face_and_head_motion_moves_it_all():
+    user = make_user("default", 1, 0)
+    renderer = FaceRenderer(user.neutral, photo_name="astronaut", nuisances=False)
+    neutral = renderer.render(user.neutral)
+    smile = renderer.render(user.neutral + 0.08 * ACTION_UNITS["smile"])
+    changed = np.argwhere(np.abs(neutral.astype(int) - smile.astype(int)).max(axis=2) > 8)
+    mouth = renderer.face_points(user.neutral)[list(MOUTH_OUTER)]
+    iod = interocular(renderer.neutral_points)
+    assert len(changed) > 50
+    # every pixel that changed lies near the mouth (the smile's points and their triangles)
+    distance = np.linalg.norm(changed[:, ::-1][:, None, :] - mouth[None], axis=2).min(axis=1)
+    assert distance.max() < 1.5 * iod
+    moved = renderer.render(user.neutral, (330.0, 240.0))
+    assert np.array_equal(moved[:, 10:-10], np.roll(neutral, 10, axis=1)[:, 10:-10])
+
+
+def test_a_rendered_neutral_face_is_found_where_it_was_rendered(landmarker):
+    """Within 0.05 IOD over users (two per photo), the head moved; no user
+    beyond 0.06. What is missed is mostly the user's own proportions, which
+    MediaPipe, like a cue, follows only in part (0.025 IOD on the photos'
+    own shapes; README, "Through the tracker")."""
+    errors = []
+    for index in range(4):
+        user = make_user("default", index, 0)
+        webcam = SimulatedWebcam(renderer_for(user, camera_seed("default", index, 0), index), landmarker)
+        centre = np.array(user.config.centre) + (4.0, -3.0)
+        user.pose = FacePose(user.neutral, centre, 1.03, 0.02)
+        truth = webcam.renderer.points(user.neutral, centre, 1.03, 0.02)
+        errors.append(np.mean([mean_error_iod(webcam(user), truth) for _ in range(3)]))
+        assert webcam.frames == 3 and webcam.no_face_frames == 0
+    assert np.mean(errors) < 0.05 and max(errors) < 0.06, errors
+
+
+def test_a_smile_through_the_tracker_lifts_the_mouth_corners(landmarker):
+    user = make_user("default", 0, 0)
+    webcam = SimulatedWebcam(renderer_for(user, camera_seed("default", 0, 0), 0), landmarker)
+    centre = np.array(user.config.centre)
+    seen = {}
+    for name, face in (("neutral", user.neutral), ("smile", user.neutral + 0.08 * ACTION_UNITS["smile"])):
+        user.pose = FacePose(face, centre, 1.0, 0.0)
+        seen[name] = [webcam(user) for _ in range(3)][-1]
+    lift = seen["neutral"][[48, 54], 1] - seen["smile"][[48, 54], 1]  # y is down
+    assert (lift > 0.5).all(), lift
+
+
+def test_a_sessions_frames_do_not_depend_on_the_sessions_before_it(bundle):  # noqa: F811
+    def frames(landmarker, index, n=12):
+        user = make_user("default", index, 0)
+        webcam = SimulatedWebcam(renderer_for(user, camera_seed("default", index, 0), index), landmarker)
+        out = []
+        for _ in range(n):
+            user.react()
+            out.append(webcam(user))
+        return out
+
+    with Landmarker() as fresh:
+        alone = frames(fresh, 1)
+    with Landmarker() as used:
+        frames(used, 0)
+        after = frames(used, 1)
+    assert all(a is not None and np.array_equal(a, b) for a, b in zip(alone, after))
