@@ -83,6 +83,9 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     sensor.add_argument("--seed", type=int, default=0, help="seed of the users (default 0)")
     sensor.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     sensor.add_argument("--json", action="store_true", help="print JSON (with the tracker's field per unit) instead of the table")
+    sensor.add_argument("--write-model", metavar="FILE",
+                        help="also write the measured tracker model as a Python module (what --sensor tracker-model "
+                             "runs on: engine/sensor/tracker_fields.py)")
     sensor.set_defaults(handler=_bench_sensor)
     tui = which.add_parser(
         "tui",
@@ -137,12 +140,14 @@ def _bench_tracker(args: argparse.Namespace) -> int:
 def _bench_sensor(args: argparse.Namespace) -> int:
     import json
 
-    from engine.bench.sensor import bench_sensor, cue_table
+    from engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
     from engine.sensor.models import ModelError
 
     try:
         result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
-    except (ValueError, ModelError, ImportError) as error:
+        if args.write_model:
+            write_tracker_fields(result, args.write_model)
+    except (ValueError, ModelError, ImportError, OSError) as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2) if args.json else "\n".join(cue_table(result)))
     return 0
@@ -428,10 +433,11 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
-    pilot.add_argument("--sensor", choices=("landmarks", "tracker"), default="landmarks",
+    pilot.add_argument("--sensor", choices=("landmarks", "tracker", "tracker-model"), default="landmarks",
                        help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
-                            "default) or tracker (its face rendered as a webcam image of a real face and read by "
-                            "MediaPipe, as a person's would be; not for transfer)")
+                            "default), tracker (its face rendered as a webcam image of a real face and read by "
+                            "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "
+                            "as the tracker would report them, measured by 'bench sensor'; fast); not for transfer")
     pilot.set_defaults(handler=_pilot)
 
 

@@ -94,7 +94,8 @@ def pilot_table(results: dict, width: int = 120) -> Table:
     table = Table(
         title=f"{results['experiment']}: {_users(results)} × "
         f"{_count(episodes, 'episode')}"
-        f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}",
+        f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}"
+        f"{'; faces read by MediaPipe from rendered images' if results.get('sensor') == 'tracker' else ''}",
         caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
         f"perfect agent: 11 steps an episode, {11 * episodes} in all"
         f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. "

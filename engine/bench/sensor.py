@@ -95,20 +95,22 @@ def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: i
     """The recovered share and residual of each action unit (see the module's docstring)."""
     from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
     from engine.world.users import make_user
-    from engine.world.users.face import ACTION_UNITS
     from engine.world.users.user import FacePose
 
+    from engine.sensor.tracker_model import movements
+
+    units = movements()
     rows: dict[str, dict[str, list]] = {name: {"dot": [], "norm2": [], "residual2": [], "share": []}
-                                        for name in ACTION_UNITS}
+                                        for name in units}
     jitter, no_face, frames = [], 0, 0
-    fields = {name: [] for name in ACTION_UNITS}
+    fields = {name: [] for name in units}
     for index in range(users):
         user = make_user("default", index, seed)
         renderer = renderer_for(user, camera_seed("default", index, seed), index)
         webcam = SimulatedWebcam(renderer, landmarker)
         centre = np.asarray(user.config.centre, dtype=float)
         iod = user.config.face_px
-        for name, unit in ACTION_UNITS.items():
+        for name, unit in units.items():
             true = unit * amplitude * iod  # pixels
             for _ in range(repeats):
                 seen = []
@@ -144,7 +146,7 @@ def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: i
             "measurements": len(r["share"]),
         }
     return {
-        "users": users, "amplitude_iod": amplitude, "repeats": repeats, "hold_frames": hold,
+        "users": users, "seed": seed, "amplitude_iod": amplitude, "repeats": repeats, "hold_frames": hold,
         "units": table,
         "jitter_iod": round(float(np.median(jitter)), 4) if jitter else None,
         "frames": frames, "no_face_frames": no_face,
@@ -152,6 +154,95 @@ def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: i
         #: IOD of the unit's main point), mean over users: the sensor model.
         "fields": {name: np.round(np.mean(v, axis=0), 4).tolist() for name, v in fields.items() if v},
     }
+
+
+def tracker_error(landmarker, fields: dict, users: int = 8, steps: int = 250, seed: int = 0,
+                  components: int = 16) -> dict:
+    """The tracker's error about ``fields`` in sessions (``_session_poses``:
+    head motion, blinks, idle faces, the webcam's drift), in the face's own
+    frame and IOD, each user's mean (its photo's own shape) taken out: the
+    lag that explains most of it, then the main components of what is left."""
+    from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from engine.sensor.tracker_model import TrackerModel
+    from engine.world.users import make_user
+
+    sessions = []
+    for index in range(users):
+        user = make_user("default", index, seed)
+        webcam = SimulatedWebcam(renderer_for(user, camera_seed("default", index, seed), index), landmarker)
+        found, poses = [], []
+        for pose in _session_poses(user, steps, seed + 1):
+            user.pose = pose
+            found.append(webcam(user))
+            poses.append(pose)
+        sessions.append((user, poses, found))
+
+    def residuals(lag: float) -> np.ndarray:
+        model = TrackerModel(fields, lag)
+        out = []
+        for user, poses, found in sessions:
+            states = [model.state(p, user.neutral) for p in poses]
+            errors = []
+            for t, (pose, got) in enumerate(zip(poses, found)):
+                if got is None:
+                    continue
+                predicted = model.points(states[t], states[t - 1] if t else None, user.neutral, user.config.face_px)
+                c, s = np.cos(-pose.roll), np.sin(-pose.roll)
+                errors.append(((got - predicted) @ np.array([[c, -s], [s, c]]).T / (user.config.face_px * pose.scale)).ravel())
+            errors = np.asarray(errors)
+            out.append(errors - errors.mean(axis=0))
+        return np.asarray(out)  # users × steps × 136
+
+    lags = np.round(np.arange(0.0, 0.61, 0.05), 2)
+    spread = [float(residuals(lag).std()) for lag in lags]
+    lag = float(lags[int(np.argmin(spread))])
+    errors = residuals(lag)
+    flat = errors.reshape(-1, errors.shape[-1])
+    _, singular, vt = np.linalg.svd(flat, full_matrices=False)
+    sd = singular[:components] / np.sqrt(len(flat))
+    scores = (errors @ vt[:components].T) / sd  # users × steps × components
+    lag1 = float(np.mean([np.corrcoef(scores[u, 1:, j], scores[u, :-1, j])[0, 1]
+                          for u in range(len(scores)) for j in range(components)]))
+    rest = flat - (flat @ vt[:components].T) @ vt[:components]
+    return {
+        "users": users, "steps": steps, "seed": seed,
+        "error_sd_iod": {"without_lag": round(spread[0], 5), "with_lag": round(min(spread), 5)},
+        "lag": lag,
+        "noise_sd": [round(float(x), 5) for x in sd],
+        "noise_share": round(float((singular[:components] ** 2).sum() / (singular ** 2).sum()), 3),
+        "noise_lag1": round(lag1, 3),
+        "noise_rest_sd": round(float(rest.std()), 5),
+        "noise_components": np.round(vt[:components], 4).tolist(),
+    }
+
+
+def write_tracker_fields(result: dict, path=None) -> str:
+    """Writes ``engine/sensor/tracker_fields.py`` (or ``path``) from a
+    ``bench_sensor`` result: what ``--sensor tracker-model`` runs on."""
+    from pathlib import Path
+
+    t, m = result["cue_transfer"], result["tracker_model"]
+    path = Path(path) if path else Path(__file__).resolve().parents[1] / "sensor" / "tracker_fields.py"
+    lines = [
+        '"""The tracker model\'s numbers (``engine.sensor.tracker_model``), measured by',
+        f"``facevalue bench sensor --seed {t['seed']} --write-model FILE``: {t['users']} default users at seed {t['seed']}, "
+        f"cues of {t['amplitude_iod']} IOD,",
+        f"{m['users']} sessions of {m['steps']} steps, model bundle {result.get('model', 'installed')}; "
+        'regenerate them the same way."""', "",
+        "#: Per movement, the 68 points' displacement the tracker reports, in IOD per",
+        "#: IOD of the movement's main point (x right, y down).",
+        "FIELDS: dict[str, tuple[tuple[float, float], ...]] = {"]
+    for name, field in t["fields"].items():
+        lines.append(f'    "{name}": (' + ", ".join(f"({x:.4f}, {y:.4f})" for x, y in field) + "),")
+    lines += ["}", "", "#: How far back to the step before the tracker's report is (0: not at all).", f"LAG = {m['lag']}", "",
+              "#: The tracker's error about the lagged model: main components (unit vectors over",
+              "#: x0 y0 x1 y1 ...), their standard deviations (IOD), the step-to-step correlation",
+              "#: of each, and the independent rest's standard deviation.", "NOISE_COMPONENTS = ("]
+    lines += ["    (" + ", ".join(f"{x:.4f}" for x in v) + ")," for v in m["noise_components"]]
+    lines += [")", "NOISE_SD = (" + ", ".join(f"{x:.5f}" for x in m["noise_sd"]) + ")",
+              f"NOISE_LAG1 = {m['noise_lag1']}", f"NOISE_REST_SD = {m['noise_rest_sd']}", ""]
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return str(path)
 
 
 def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, repeats: int = 8,
@@ -172,8 +263,13 @@ def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, rep
         "frame": "640x480",
     }
     with Landmarker(TrackerConfig(model_path=model_path), progress=True) as landmarker:
+        from engine.sensor import models
+
+        info = models.installed()
+        result["model"] = landmarker.model_path if info is None or info.path != landmarker.model_path else info.source
         result["render"] = bench_render(frames, seed, landmarker)
-        result["cue_transfer"] = cue_transfer(landmarker, users, amplitude, repeats, seed=seed)
+        result["cue_transfer"] = transfer = cue_transfer(landmarker, users, amplitude, repeats, seed=seed)
+        result["tracker_model"] = tracker_error(landmarker, transfer["fields"], users, seed=seed)
     result["machine"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
     result["targets"] = {"render_median_ms<=5": result["render"]["median_ms"] <= 5.0}
     return result
@@ -189,6 +285,10 @@ def cue_table(result: dict) -> list[str]:
     for name, row in t["units"].items():
         lines.append(f"| {name} | {row['recovered_share']} | {row['residual']} | {row.get('share_spread_over_users')} |")
     r = result["render"]
+    m = result["tracker_model"]
+    lines += ["", f"in sessions: the tracker's error about the fields {m['error_sd_iod']['without_lag']} IOD a "
+              f"coordinate, {m['error_sd_iod']['with_lag']} with a lag of {m['lag']} of a step; "
+              f"{len(m['noise_sd'])} patterns carry {m['noise_share']:.0%} of what is left"]
     lines += ["", f"render: median {r['median_ms']} ms a 640x480 frame (" + ", ".join(
         f"{k} {v['median_ms']} ms, p95 {v['p95_ms']}; with the tracker {v['render_and_track']['median_ms']} ms"
         for k, v in r.items() if isinstance(v, dict)) + ")"]

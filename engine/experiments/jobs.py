@@ -141,16 +141,14 @@ def session_job(job: Job) -> JobResult:
 
 
 def webcam(job: Job, user):
-    """The job's ``--sensor tracker`` webcam (this worker's landmarker), or
-    ``None``: the landmarks as they are. Only for an agent that sees the
-    face: the others never read it, so their sessions are the same either way."""
+    """The job's ``--sensor`` webcam (``tracker``: on this worker's
+    landmarker), or ``None``: the landmarks as they are. Only for an agent
+    that sees the face: the others never read it, so their sessions are the
+    same whichever the sensor."""
     from engine.names import sees_face
-
-    if job.sensor == "landmarks" or not sees_face(job.agent):
-        return None
-    from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for, worker_landmarker
+    from engine.sensor.simulated import session_camera
     from engine.world.task import STEP_SECONDS
 
-    renderer = renderer_for(user, camera_seed(job.population, job.user, job.seed), job.user)
-    return SimulatedWebcam(renderer, worker_landmarker(), STEP_SECONDS)
-
+    if not sees_face(job.agent):
+        return None
+    return session_camera(job.sensor, user, job.population, job.user, job.seed, step_seconds=STEP_SECONDS)

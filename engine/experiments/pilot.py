@@ -81,7 +81,7 @@ class PilotConfig:
         from engine.sensor.simulated import check_sensor
 
         check_sensor(self.sensor)
-        if self.sensor != "landmarks" and self.experiment == "transfer":
+        if self.sensor != "landmarks" and self.experiment == "transfer":  # its critic is trained in a session of its own
             raise ConfigError("sensor", f"{self.sensor}: transfer runs with the landmarks only")
 
     @property

@@ -73,8 +73,9 @@ class AgentSummary:
     last_five_steps_per_episode: list[float]
     summary: AgentTotals
     cumulative_steps: CumulativeSteps
-    #: ``--sensor tracker``, per user: frames the landmarker read, and those
-    #: it found no face in (null: the agent got the landmarks, or no face).
+    #: ``--sensor tracker`` (or ``tracker-model``), per user: frames the
+    #: landmarker read (or its model stood in for), and those it found no
+    #: face in (null: the agent got the landmarks, or does not see the face).
     frames_tracked: list[int] | None = None
     no_face_frames: list[int] | None = None
 

@@ -26,12 +26,14 @@ import numpy as np
 
 from engine.landmarks import N_LANDMARKS
 from engine.run.session import Session
+from engine.sensor.simulated import SENSORS
 from engine.world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
 from engine.world.users import POPULATIONS, make_user
 
-#: How the agent gets the face. ``landmarks``: the simulated user's points as
-#: the webcam tracker would return them.
-SENSORS = ("landmarks",)
+# SENSORS: how the agent gets the face. ``landmarks``, the simulated user's
+# points; ``tracker``, its face rendered as a webcam image and read by
+# MediaPipe (the env's own ``Landmarker``, closed by ``close()``);
+# ``tracker-model``, its points as the tracker would report them.
 
 #: The webcam frame (pixels) the simulated users' faces sit in
 #: (``UserConfig.centre`` is its middle): the landmarks' bounds.
@@ -99,6 +101,7 @@ class FaceValuingEnv(gym.Env):
         self._pressed = False
         self._unavailable = False
         self._ended = False
+        self._landmarker = None
 
     # --- what the agent sees ------------------------------------------------
 
@@ -158,6 +161,14 @@ class FaceValuingEnv(gym.Env):
         # not strict: an action the mask excludes is a step in which nothing
         # moves, flagged in info (what Gymnasium's checker expects of any action)
         self.session = Session(self.task, None, user, episodes=None, seed=task_seed, strict=False)
+        if self.sensor == "tracker" and self._landmarker is None:
+            from engine.sensor.tracker import Landmarker
+
+            self._landmarker = Landmarker()
+        from engine.sensor.simulated import session_camera
+
+        self.session.camera = session_camera(self.sensor, user, self.population, self.user_index, user_seed,
+                                             self._landmarker, STEP_SECONDS)
 
     def step(self, action):
         if self.session is None:
@@ -182,6 +193,12 @@ class FaceValuingEnv(gym.Env):
             self._face, self._pressed, reward = sensed.face, sensed.pressed, sensed.reward
             self._task_obs = self.session.env.observation()  # a press locks the agent out of all but down
         return self._obs(), reward, done.terminated, done.truncated, self._info()
+
+    def close(self):
+        landmarker, self._landmarker = self._landmarker, None
+        if landmarker is not None:
+            landmarker.close()
+        super().close()
 
     def render(self):
         if self.session is None:

@@ -19,9 +19,10 @@ import numpy as np
 from engine.sensor.render import PHOTOS, FaceRenderer, draw_look
 
 #: How the agent gets the face: ``landmarks``, the simulated user's points as
-#: a tracker would return them; ``tracker``, its face rendered as an image
-#: and read by MediaPipe.
-SENSORS = ("landmarks", "tracker")
+#: they are; ``tracker``, its face rendered as an image and read by
+#: MediaPipe; ``tracker-model``, its points as the tracker would report them
+#: (``engine.sensor.tracker_model``: measured, no image).
+SENSORS = ("landmarks", "tracker", "tracker-model")
 
 #: Media seconds between two sessions on one landmarker: MediaPipe treats
 #: the first frame of the next session as a new scene, not a jump.
@@ -73,6 +74,22 @@ def renderer_for(user, seed: np.random.SeedSequence, index: int = 0) -> FaceRend
     c = user.config
     return FaceRenderer(user.neutral, c.face_px, c.centre, PHOTOS[index % len(PHOTOS)],
                         draw_look(np.random.default_rng(look_ss)), noise_ss)
+
+
+def session_camera(sensor: str, user, population: str, index: int, seed: int, landmarker=None,
+                   step_seconds: float = 0.3):
+    """A session's ``camera`` for ``sensor`` and simulated user ``index`` of
+    ``population`` at ``seed`` (``None`` for ``landmarks``): ``tracker`` reads
+    the rendered face with ``landmarker`` (this worker's if ``None``)."""
+    check_sensor(sensor)
+    if sensor == "landmarks":
+        return None
+    camera = camera_seed(population, index, seed)
+    if sensor == "tracker-model":
+        from engine.sensor.tracker_model import ModelledWebcam
+
+        return ModelledWebcam(camera)
+    return SimulatedWebcam(renderer_for(user, camera, index), landmarker or worker_landmarker(), step_seconds)
 
 
 class SimulatedWebcam:

@@ -200,3 +200,22 @@ def test_report_takes_several_paths(pilot_run):
     result = run_cli("report", *oracles, "--json", cwd=where)
     assert result.returncode == 0, result.stderr
     assert [s["file"] for s in json.loads(result.stdout)["sessions"]] == oracles
+
+
+def test_a_tracker_pilot_on_a_pool_closes_its_landmarkers_quietly(tmp_path):
+    """Each worker loads one Landmarker and closes it as it exits: MediaPipe
+    prints an exception at exit when one is left for its finaliser."""
+    result = run_cli("pilot", "infinite", *TINY, "--workers", "2", "--json", "--sensor", "tracker", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["sensor"] == "tracker" and data["workers"] == 2
+    face = data["settings"][0]["agents"]["face-sarsa"]
+    assert face["frames_tracked"] == face["total_steps"]
+    assert "Exception" not in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_run_refuses_the_tracker_sensor_for_a_person(tmp_path):
+    result = run_cli("run", "--user", "webcam", "--sensor", "tracker", cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip() == ("facevalue: --sensor tracker is how a simulated user's face is seen: it needs "
+                                     "--user simulated (your own face is always read by the tracker)")

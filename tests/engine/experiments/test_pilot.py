@@ -23,6 +23,7 @@ from engine.experiments.pilot import PilotConfig, plan, run_pilot
 from engine.experiments.results import summarise_agent
 from engine.experiments.statistics import mean_std, paired_t_test
 from engine.run.record import read_session
+from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 # --- statistics ---------------------------------------------------------------
 
@@ -288,3 +289,24 @@ def test_outputs_of_several_populations_name_the_population(tmp_path):
     assert names == ["infinite-quick-infinite-grips-2.csv", "infinite-slow-infinite-grips-2.csv", "results.json"]
     with open(tmp_path / "infinite-slow-infinite-grips-2.csv", newline="") as f:
         assert {row["population"] for row in csv.DictReader(f)} == {"slow"}
+
+
+def test_a_short_tracker_pilot_reads_each_face_agents_user_through_mediapipe(tiny_serial, bundle):  # noqa: F811
+    r = run_pilot(PilotConfig(**TINY, sensor="tracker"), SerialExecutor())
+    assert r["sensor"] == "tracker" and tiny_serial["sensor"] == "landmarks"
+    (s,), (direct,) = r["settings"], tiny_serial["settings"]
+    face = s["agents"]["face-sarsa"]
+    assert face["frames_tracked"] == face["total_steps"]  # one frame a step
+    assert all(0 <= n <= f for n, f in zip(face["no_face_frames"], face["frames_tracked"]))
+    assert direct["agents"]["face-sarsa"]["frames_tracked"] is None
+    # the agents that never read the face never render it: their sessions are the same either way
+    for agent in ("task-sarsa", "oracle"):
+        assert s["agents"][agent]["frames_tracked"] is None
+        assert s["agents"][agent] == direct["agents"][agent]
+
+
+def test_the_tracker_sensor_is_refused_by_name_and_for_transfer():
+    with pytest.raises(ValueError, match="unknown sensor 'webcam': expected one of landmarks, tracker"):
+        PilotConfig("infinite", sensor="webcam")
+    with pytest.raises(ValueError, match="sensor tracker: transfer runs with the landmarks only"):
+        PilotConfig("transfer", sensor="tracker")

@@ -8,6 +8,7 @@ from engine.run.face_valuing import FaceValuingEnv
 from engine.run.session import Session
 from engine.world.task import TaskConfig
 from engine.world.users import make_user
+from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 
 def episodes_through_the_env(agent, env, n: int, seed: int) -> list[tuple]:
@@ -89,7 +90,7 @@ def test_made_by_id_with_its_options():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"sensor": "tracker"}, "unknown sensor 'tracker': expected one of landmarks"),
+    ({"sensor": "webcam"}, "unknown sensor 'webcam': expected one of landmarks, tracker, tracker-model"),
     ({"population": "grumpy"}, "unknown population 'grumpy': expected one of default, clean"),
     ({"user": -1}, "user -1: expected a user index"),
     ({"user_seed": "x"}, "user_seed 'x': expected an integer"),
@@ -114,3 +115,26 @@ def test_bad_reset_options_and_actions_are_refused_naming_them():
     assert short.step(short.task.up)[3]  # truncated at once
     with pytest.raises(RuntimeError, match="after the episode ended: call reset"):
         short.step(short.task.up)
+
+
+@pytest.mark.parametrize("sensor", ["tracker", "tracker-model"])
+def test_the_env_sees_the_users_face_through_its_sensor(sensor, bundle):  # noqa: F811
+    from engine.landmarks import interocular
+    from engine.world.users.face import head_pose
+
+    env = FaceValuingEnv(user=1, user_seed=0, sensor=sensor)
+    env.reset(seed=2)
+    for _ in range(4):
+        obs = env.step(env.task.up)[0]
+        assert obs["no_face"] == 0 and env.observation_space.contains(obs)
+        user, camera = env.session.user, env.session.camera
+        p = user.pose
+        if sensor == "tracker":  # where the rendered face's points are
+            truth = camera.renderer.points(p.face, p.centre, p.scale, p.roll)
+        else:  # the user's face without its landmark noise
+            truth = head_pose(p.face, p.centre, user.config.face_px * p.scale, p.roll)
+        # the same face, read another way: near, never the same points
+        error = np.linalg.norm(obs["landmarks"] - truth, axis=1).mean() / interocular(truth)
+        assert 0 < error < 0.08
+    env.close()
+    assert env._landmarker is None
