@@ -143,6 +143,11 @@ def _bench_sensor(args: argparse.Namespace) -> int:
     from engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
     from engine.sensor.models import ModelError
 
+    for option, value, least in (("--frames", args.frames, 50), ("--users", args.users, 2), ("--repeats", args.repeats, 2)):
+        if value < least:
+            raise CommandError(f"{option} {value}: expected at least {least}")
+    if not 0 < args.amplitude <= 0.5:
+        raise CommandError(f"--amplitude {args.amplitude}: expected more than 0 and at most 0.5 (inter-ocular distances)")
     try:
         result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
         if args.write_model:
@@ -329,7 +334,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--variant", default="tuned",
                      help="agent settings: tuned (chosen by the worst of five user populations, default), "
                           "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
-    run.add_argument("--sensor", choices=("landmarks", "tracker"), default="landmarks",
+    run.add_argument("--sensor", default="landmarks",
                      help="with --user simulated: how its face is seen, landmarks (its points as they are; the "
                           "default) or tracker (rendered as a webcam image of a real face and read by the camera "
                           "thread and MediaPipe, as yours would be; the face panel shows what MediaPipe found)")
@@ -433,7 +438,7 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
-    pilot.add_argument("--sensor", choices=("landmarks", "tracker", "tracker-model"), default="landmarks",
+    pilot.add_argument("--sensor", default="landmarks",
                        help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
                             "default), tracker (its face rendered as a webcam image of a real face and read by "
                             "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "

@@ -21,7 +21,8 @@ from engine.world.users import POPULATIONS
 from engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
-#: ``engine.sensor.simulated.SENSORS``, named here without loading OpenCV.
+#: The app's sensors for a simulated user (``engine.sensor.simulated.SENSORS`` but
+#: the tracker model, which is for pilots), named here without loading OpenCV.
 SENSORS = ("landmarks", "tracker")
 AGENTS = AGENT_NAMES + (BLIND,)
 

@@ -67,13 +67,15 @@ def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
         user = make_user("default", index, seed)
         renderer = renderer_for(user, camera_seed("default", index, seed), index)
         poses = _session_poses(user, frames + 20, seed)
-        ms = []
+        ms, cpu_ms = [], []
         for i, pose in enumerate(poses):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             renderer.render(pose.face, pose.centre, pose.scale, pose.roll)
             if i >= 20:  # the first frames fill caches (the noise bank)
                 ms.append((time.perf_counter() - start) * 1000)
-        result[renderer.photo_name] = _stats(ms)
+                cpu_ms.append((time.process_time() - cpu) * 1000)
+        # the CPU time (all of OpenCV's threads) says what a frame costs on a shared machine
+        result[renderer.photo_name] = {**_stats(ms), "cpu_median_ms": round(float(np.median(cpu_ms)), 3)}
         if landmarker is not None:
             webcam = SimulatedWebcam(renderer, landmarker)
             replay = make_user("default", index, seed)
@@ -85,8 +87,9 @@ def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
                 ms.append((time.perf_counter() - start) * 1000)
             result[renderer.photo_name]["render_and_track"] = {**_stats(ms[20:]),
                                                                "no_face_frames": webcam.no_face_frames}
-    medians = [v["median_ms"] for v in result.values()]
-    result["median_ms"] = round(float(np.median(medians)), 3)
+    result["median_ms"] = round(float(np.median([v["median_ms"] for v in result.values()])), 3)
+    result["cpu_median_ms"] = round(float(np.median([v["cpu_median_ms"] for v in result.values()
+                                                     if isinstance(v, dict)])), 3)
     return result
 
 
@@ -271,7 +274,8 @@ def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, rep
         result["cue_transfer"] = transfer = cue_transfer(landmarker, users, amplitude, repeats, seed=seed)
         result["tracker_model"] = tracker_error(landmarker, transfer["fields"], users, seed=seed)
     result["machine"]["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
-    result["targets"] = {"render_median_ms<=5": result["render"]["median_ms"] <= 5.0}
+    result["targets"] = {"render_median_ms<=5": result["render"]["median_ms"] <= 5.0,
+                         "render_cpu_median_ms<=5": result["render"]["cpu_median_ms"] <= 5.0}
     return result
 
 
@@ -289,7 +293,7 @@ def cue_table(result: dict) -> list[str]:
     lines += ["", f"in sessions: the tracker's error about the fields {m['error_sd_iod']['without_lag']} IOD a "
               f"coordinate, {m['error_sd_iod']['with_lag']} with a lag of {m['lag']} of a step; "
               f"{len(m['noise_sd'])} patterns carry {m['noise_share']:.0%} of what is left"]
-    lines += ["", f"render: median {r['median_ms']} ms a 640x480 frame (" + ", ".join(
+    lines += ["", f"render: median {r['median_ms']} ms a 640x480 frame, {r['cpu_median_ms']} ms of CPU (" + ", ".join(
         f"{k} {v['median_ms']} ms, p95 {v['p95_ms']}; with the tracker {v['render_and_track']['median_ms']} ms"
         for k, v in r.items() if isinstance(v, dict)) + ")"]
     return lines

@@ -121,6 +121,11 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "infinite", "--set", "face.pca_every=0"), "--set face.pca_every=0: pca_every must be at least 1"),
     (("pilot", "infinite", "--set", "face.smoothing=-1"), "--set face.smoothing=-1: smoothing must be in (0, 1]"),
     (("bench", "learner", "--grips", "0"), "--grips 0: expected at least 1"),
+    (("bench", "sensor", "--users", "1"), "--users 1: expected at least 2"),
+    (("bench", "sensor", "--amplitude", "0"), "--amplitude 0.0: expected more than 0 and at most 0.5"),
+    (("pilot", "infinite", "--sensor", "webcam"), "unknown sensor 'webcam': expected one of landmarks, tracker, tracker-model"),
+    (("run", "--user", "simulated", "--sensor", "tracker-model"), "unknown sensor 'tracker-model': expected one of landmarks, tracker"),
+    (("pilot", "transfer", "--sensor", "tracker"), "--sensor tracker: transfer runs with the landmarks only"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
     result = run_cli(*args, cwd=tmp_path)

@@ -109,3 +109,15 @@ def test_a_sessions_frames_do_not_depend_on_the_sessions_before_it(bundle):  # n
         frames(used, 0)
         after = frames(used, 1)
     assert all(a is not None and np.array_equal(a, b) for a, b in zip(alone, after))
+
+
+def test_the_cue_transfer_measure_sees_a_smile_more_than_a_brow_lowering(landmarker):
+    from engine.bench.sensor import cue_transfer
+
+    t = cue_transfer(landmarker, users=2, repeats=2)
+    assert t["frames"] == 2 * 8 * 2 * 6 and t["no_face_frames"] == 0
+    units = t["units"]
+    assert set(units) == {*ACTION_UNITS, "blink"} and all(u["measurements"] == 4 for u in units.values())
+    # what bench sensor measures with 8 users: smile 0.62, brow_lower 0.16 (README, "The simulated webcam")
+    assert units["smile"]["recovered_share"] > 0.4 > units["brow_lower"]["recovered_share"]
+    assert np.asarray(t["fields"]["smile"]).shape == (68, 2)
