@@ -73,7 +73,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
         description="Median and p95 ms per 640x480 frame of the face renderer (--sensor tracker's webcam, "
         "camera nuisances included) and of render + FaceLandmarker; then, per action unit, the share of a "
         "simulated cue's displacement that MediaPipe reports from the rendered image (negative: the wrong "
-        "way) and the residual. A table, or JSON with --json.",
+        "way) and the residual; then the tracker's error about that in sessions with head motion, its lag "
+        "and main patterns (the model --sensor tracker-model runs on). A table, or JSON with --json.",
     )
     sensor.add_argument("--frames", type=int, default=500, help="frames rendered and timed per photo (default 500)")
     sensor.add_argument("--users", type=int, default=8, help="default-population users whose cues are measured (default 8)")
