@@ -207,9 +207,10 @@ def test_report_takes_several_paths(pilot_run):
     assert [s["file"] for s in json.loads(result.stdout)["sessions"]] == oracles
 
 
-def test_a_tracker_pilot_on_a_pool_closes_its_landmarkers_quietly(tmp_path):
-    """Each worker loads one Landmarker and closes it as it exits: MediaPipe
-    prints an exception at exit when one is left for its finaliser."""
+def test_a_short_tracker_pilot_runs_on_a_pool(tmp_path):
+    """Two users, two episodes, each worker with its own Landmarker (closed
+    at its exit: tests/engine/sensor/test_render.py), nothing on stderr but
+    the progress bar."""
     result = run_cli("pilot", "infinite", *TINY, "--workers", "2", "--json", "--sensor", "tracker", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)

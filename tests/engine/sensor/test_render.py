@@ -121,3 +121,22 @@ def test_the_cue_transfer_measure_sees_a_smile_more_than_a_brow_lowering(landmar
     # what bench sensor measures with 8 users: smile 0.62, brow_lower 0.16 (README, "The simulated webcam")
     assert units["smile"]["recovered_share"] > 0.4 > units["brow_lower"]["recovered_share"]
     assert np.asarray(t["fields"]["smile"]).shape == (68, 2)
+
+
+def test_the_worker_landmarker_is_closed_when_its_process_exits(bundle):  # noqa: F811
+    """One a process, closed at exit by multiprocessing's finalisers (which a
+    pool's worker runs too, before it ends): checked after them, at exit."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import atexit\n"
+            "made = {}\n"
+            "atexit.register(lambda: print('closed' if made['one']._landmarker is None else 'open'))\n"
+            "from engine.sensor import simulated\n"
+            "made['one'] = simulated.worker_landmarker()\n"
+            "assert simulated.worker_landmarker() is made['one']\n")
+    root = Path(__file__).resolve().parents[3]
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "closed"
