@@ -70,6 +70,11 @@ def setting_label(setting: dict) -> str:
     return f"{objects}{_count(setting['grips'], 'grip')}"
 
 
+#: What the title says of a sensor other than the landmarks.
+_SENSOR_NOTES = {"tracker": "; faces read by MediaPipe from rendered images",
+                 "tracker-model": "; faces as the tracker model reports them"}
+
+
 def _users(results: dict) -> str:
     populations = results.get("populations", [results["population"]])
     if len(populations) == 1:
@@ -95,7 +100,7 @@ def pilot_table(results: dict, width: int = 120) -> Table:
         title=f"{results['experiment']}: {_users(results)} × "
         f"{_count(episodes, 'episode')}"
         f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}"
-        f"{'; faces read by MediaPipe from rendered images' if results.get('sensor') == 'tracker' else ''}",
+        f"{_SENSOR_NOTES.get(results.get('sensor'), '')}",
         caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
         f"perfect agent: 11 steps an episode, {11 * episodes} in all"
         f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. "

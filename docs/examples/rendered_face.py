@@ -25,7 +25,7 @@ def panel(image: np.ndarray, truth: np.ndarray, found: np.ndarray | None, label:
     for points, colour in ((truth, (0, 200, 0)), (found, (0, 0, 255))):
         if points is not None:
             for x, y in (points - (x0, y0)) * 1.6:
-                cv2.circle(crop, (int(round(x)), int(round(y))), 2, colour, -1, cv2.LINE_AA)
+                cv2.circle(crop, (round(x), round(y)), 2, colour, -1, cv2.LINE_AA)
     cv2.putText(crop, label, (6, 232), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
     return crop
 

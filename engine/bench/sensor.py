@@ -14,6 +14,10 @@ each simulated cue survives it (the renderer, then MediaPipe).
    (1: all of the cue; negative: the wrong way); what is left over, over
    the true displacement's size, is the *residual*; ``jitter_iod`` is the
    tracker's frame-to-frame spread on a still face.
+3. ``tracker_model``: the tracker's error about those fields in sessions
+   (head motion, blinks, idle faces, the webcam's drift): the lag that
+   explains most of it and the main patterns of the rest, what
+   ``--sensor tracker-model`` runs on (``--write-model``).
 """
 
 from __future__ import annotations
@@ -23,8 +27,6 @@ import platform
 import time
 
 import numpy as np
-
-from engine.landmarks import interocular
 
 
 def _stats(ms: list[float]) -> dict:
@@ -97,10 +99,9 @@ def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: i
                  seed: int = 0) -> dict:
     """The recovered share and residual of each action unit (see the module's docstring)."""
     from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from engine.sensor.tracker_model import movements
     from engine.world.users import make_user
     from engine.world.users.user import FacePose
-
-    from engine.sensor.tracker_model import movements
 
     units = movements()
     rows: dict[str, dict[str, list]] = {name: {"dot": [], "norm2": [], "residual2": [], "share": []}
@@ -228,10 +229,10 @@ def write_tracker_fields(result: dict, path=None) -> str:
     path = Path(path) if path else Path(__file__).resolve().parents[1] / "sensor" / "tracker_fields.py"
     lines = [
         '"""The tracker model\'s numbers (``engine.sensor.tracker_model``), measured by',
-        f"``facevalue bench sensor --seed {t['seed']} --write-model FILE``: {t['users']} default users at seed {t['seed']}, "
-        f"cues of {t['amplitude_iod']} IOD,",
-        f"{m['users']} sessions of {m['steps']} steps, model bundle {result.get('model', 'installed')}; "
-        'regenerate them the same way."""', "",
+        (f"``facevalue bench sensor --seed {t['seed']} --write-model FILE``: {t['users']} default users at seed "
+         f"{t['seed']}, cues of {t['amplitude_iod']} IOD,"),
+        (f"{m['users']} sessions of {m['steps']} steps, model bundle {result.get('model', 'installed')}; "
+         'regenerate them the same way."""'), "",
         "#: Per movement, the 68 points' displacement the tracker reports, in IOD per",
         "#: IOD of the movement's main point (x right, y down).",
         "FIELDS: dict[str, tuple[tuple[float, float], ...]] = {"]
@@ -282,17 +283,17 @@ def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, rep
 def cue_table(result: dict) -> list[str]:
     """The cue-transfer table as Markdown lines (``bench sensor`` without ``--json``)."""
     t = result["cue_transfer"]
-    lines = [f"cue transfer: {t['users']} default users, amplitude {t['amplitude_iod']} IOD, "
-             f"{t['repeats']} repeats; tracker jitter {t['jitter_iod']} IOD a frame; "
-             f"no face in {t['no_face_frames']} of {t['frames']} frames",
+    lines = [(f"cue transfer: {t['users']} default users, amplitude {t['amplitude_iod']} IOD, "
+              f"{t['repeats']} repeats; tracker jitter {t['jitter_iod']} IOD a frame; "
+              f"no face in {t['no_face_frames']} of {t['frames']} frames"),
              "", "| action unit | recovered share | residual | spread over users |", "|---|---|---|---|"]
     for name, row in t["units"].items():
         lines.append(f"| {name} | {row['recovered_share']} | {row['residual']} | {row.get('share_spread_over_users')} |")
     r = result["render"]
     m = result["tracker_model"]
-    lines += ["", f"in sessions: the tracker's error about the fields {m['error_sd_iod']['without_lag']} IOD a "
-              f"coordinate, {m['error_sd_iod']['with_lag']} with a lag of {m['lag']} of a step; "
-              f"{len(m['noise_sd'])} patterns carry {m['noise_share']:.0%} of what is left"]
+    lines += ["", (f"in sessions: the tracker's error about the fields {m['error_sd_iod']['without_lag']} IOD a "
+                   f"coordinate, {m['error_sd_iod']['with_lag']} with a lag of {m['lag']} of a step; "
+                   f"{len(m['noise_sd'])} patterns carry {m['noise_share']:.0%} of what is left")]
     lines += ["", f"render: median {r['median_ms']} ms a 640x480 frame, {r['cpu_median_ms']} ms of CPU (" + ", ".join(
         f"{k} {v['median_ms']} ms, p95 {v['p95_ms']}; with the tracker {v['render_and_track']['median_ms']} ms"
         for k, v in r.items() if isinstance(v, dict)) + ")"]

@@ -278,5 +278,5 @@ class FaceRenderer:
         if look.noise > 0:
             brighter, darker = _noise_bank(look.noise)[int(rng.integers(_NOISE_FRAMES))]
             image = cv2.subtract(cv2.add(image, brighter), darker)
-        ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, look.jpeg_quality])
+        _, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, look.jpeg_quality])
         return cv2.imdecode(jpeg, cv2.IMREAD_COLOR)
