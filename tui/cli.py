@@ -60,6 +60,27 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
     tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     tracker.set_defaults(handler=_bench_tracker)
+    sensor = which.add_parser(
+        "sensor",
+        help="the simulated webcam: ms per rendered frame, and the share of each cue MediaPipe recovers",
+        description="Median and p95 ms per 640x480 frame of the face renderer (--sensor tracker's webcam, "
+        "camera nuisances included) and of render + FaceLandmarker; then, per action unit, the share of a "
+        "simulated cue's displacement that MediaPipe reports from the rendered image (negative: the wrong "
+        "way) and the residual; then the tracker's error about that in sessions with head motion, its lag "
+        "and main patterns (the model --sensor tracker-model runs on). A table, or JSON with --json.",
+    )
+    sensor.add_argument("--frames", type=int, default=500, help="frames rendered and timed per photo (default 500)")
+    sensor.add_argument("--users", type=int, default=8, help="default-population users whose cues are measured (default 8)")
+    sensor.add_argument("--amplitude", type=float, default=0.06,
+                        help="size of each cue: its main point's movement in inter-ocular distances (default 0.06)")
+    sensor.add_argument("--repeats", type=int, default=8, help="times each cue is shown to each user's webcam (default 8)")
+    sensor.add_argument("--seed", type=int, default=0, help="seed of the users (default 0)")
+    sensor.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    sensor.add_argument("--json", action="store_true", help="print JSON (with the tracker's field per unit) instead of the table")
+    sensor.add_argument("--write-model", metavar="FILE",
+                        help="also write the measured tracker model as a Python module (what --sensor tracker-model "
+                             "runs on: engine/sensor/tracker_fields.py)")
+    sensor.set_defaults(handler=_bench_sensor)
     tui = which.add_parser(
         "tui",
         help="ms per step of the app and bytes/s to the terminal",
@@ -107,6 +128,27 @@ def _bench_tracker(args: argparse.Namespace) -> int:
     except (ValueError, ModelError, ImportError) as error:
         raise CommandError(str(error)) from None
     print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_sensor(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
+    from engine.sensor.models import ModelError
+
+    for option, value, least in (("--frames", args.frames, 50), ("--users", args.users, 2), ("--repeats", args.repeats, 2)):
+        if value < least:
+            raise CommandError(f"{option} {value}: expected at least {least}")
+    if not 0 < args.amplitude <= 0.5:
+        raise CommandError(f"--amplitude {args.amplitude}: expected more than 0 and at most 0.5 (inter-ocular distances)")
+    try:
+        result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
+        if args.write_model:
+            write_tracker_fields(result, args.write_model)
+    except (ValueError, ModelError, ImportError, OSError) as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2) if args.json else "\n".join(cue_table(result)))
     return 0
 
 
@@ -287,6 +329,10 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--variant", default="tuned",
                      help="agent settings: tuned (chosen by the worst of five user populations, default), "
                           "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
+    run.add_argument("--sensor", default="landmarks",
+                     help="with --user simulated: how its face is seen, landmarks (its points as they are; the "
+                          "default) or tracker (rendered as a webcam image of a real face and read by the camera "
+                          "thread and MediaPipe, as yours would be; the face panel shows what MediaPipe found)")
     run.set_defaults(handler=_run)
 
 
@@ -300,6 +346,7 @@ def _run(args: argparse.Namespace) -> int:
             episodes=args.episodes, seed=args.seed, load_agent=args.load_agent, load_critic=args.load_critic,
             camera=parse_camera(args.camera), step_seconds=args.step_seconds, record=not args.no_record,
             sessions_dir=args.sessions_dir, population=args.population, variant=args.variant,
+            sensor=args.sensor,
         )
         parts = build_agent(config)
     except ValueError as error:
@@ -386,6 +433,11 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
+    pilot.add_argument("--sensor", default="landmarks",
+                       help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
+                            "default), tracker (its face rendered as a webcam image of a real face and read by "
+                            "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "
+                            "as the tracker would report them, measured by 'bench sensor'; fast); not for transfer")
     pilot.set_defaults(handler=_pilot)
 
 
@@ -419,7 +471,7 @@ def _pilot(args: argparse.Namespace) -> int:
             experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
             population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
             changes=tuple(args.changes),
-            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
+            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
         )
         executor = make_executor(args.workers)
     except ConfigError as error:  # the engine's field is this command's option

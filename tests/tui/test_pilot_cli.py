@@ -121,6 +121,11 @@ def test_report_warns_about_a_torn_line_and_goes_on(pilot_run, tmp_path):
     (("pilot", "infinite", "--set", "face.pca_every=0"), "--set face.pca_every=0: pca_every must be at least 1"),
     (("pilot", "infinite", "--set", "face.smoothing=-1"), "--set face.smoothing=-1: smoothing must be in (0, 1]"),
     (("bench", "learner", "--grips", "0"), "--grips 0: expected at least 1"),
+    (("bench", "sensor", "--users", "1"), "--users 1: expected at least 2"),
+    (("bench", "sensor", "--amplitude", "0"), "--amplitude 0.0: expected more than 0 and at most 0.5"),
+    (("pilot", "infinite", "--sensor", "webcam"), "unknown sensor 'webcam': expected one of landmarks, tracker, tracker-model"),
+    (("run", "--user", "simulated", "--sensor", "tracker-model"), "unknown sensor 'tracker-model': expected one of landmarks, tracker"),
+    (("pilot", "transfer", "--sensor", "tracker"), "--sensor tracker: transfer runs with the landmarks only"),
 ])
 def test_errors_are_one_line(args, message, tmp_path):
     result = run_cli(*args, cwd=tmp_path)
@@ -200,3 +205,23 @@ def test_report_takes_several_paths(pilot_run):
     result = run_cli("report", *oracles, "--json", cwd=where)
     assert result.returncode == 0, result.stderr
     assert [s["file"] for s in json.loads(result.stdout)["sessions"]] == oracles
+
+
+def test_a_short_tracker_pilot_runs_on_a_pool(tmp_path):
+    """Two users, two episodes, each worker with its own Landmarker (closed
+    at its exit: tests/engine/sensor/test_render.py), nothing on stderr but
+    the progress bar."""
+    result = run_cli("pilot", "infinite", *TINY, "--workers", "2", "--json", "--sensor", "tracker", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["sensor"] == "tracker" and data["workers"] == 2
+    face = data["settings"][0]["agents"]["face-sarsa"]
+    assert face["frames_tracked"] == face["total_steps"]
+    assert "Exception" not in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_run_refuses_the_tracker_sensor_for_a_person(tmp_path):
+    result = run_cli("run", "--user", "webcam", "--sensor", "tracker", cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip() == ("facevalue: --sensor tracker is how a simulated user's face is seen: it needs "
+                                     "--user simulated (your own face is always read by the tracker)")
