@@ -382,6 +382,7 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")
     pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    _add_executor_options(pilot)
     pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
     pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
@@ -393,6 +394,33 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
     pilot.set_defaults(handler=_pilot)
+
+
+def _add_executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", default="pool", choices=("pool", "dask"),
+                        help="where the sessions run: pool (default: processes on this machine) or dask (a "
+                        "local Dask cluster of --workers processes, or the cluster at --scheduler)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                        help="with --executor dask: a running Dask scheduler, whose workers run the sessions "
+                        "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
+
+
+def _open_executor(args: argparse.Namespace, stack):
+    """The executor ``--workers``, ``--executor`` and ``--scheduler`` name,
+    started (a Dask cluster connected) inside ``stack``."""
+    from engine.errors import ConfigError
+    from engine.experiments.executors import make_executor
+
+    scheduler = args.scheduler
+    if args.executor == "dask" and not scheduler:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None  # the variable Dask's own tools read
+    try:
+        executor = make_executor(args.workers, args.executor, scheduler)
+        if hasattr(executor, "__enter__"):
+            stack.enter_context(executor)
+    except ConfigError as error:
+        raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
+    return executor
 
 
 def _writable_folder(folder: str, option: str, mode: int = 0o777) -> Path:
@@ -414,8 +442,9 @@ def _pilot(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
+    from contextlib import ExitStack
+
     from engine.errors import ConfigError
-    from engine.experiments.executors import make_executor
     from engine.experiments.outputs import write_outputs
     from engine.experiments.pilot import PilotConfig, run_pilot
     from tui.pilot_view import progress_bar
@@ -427,7 +456,6 @@ def _pilot(args: argparse.Namespace) -> int:
             changes=tuple(args.changes),
             max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None,
         )
-        executor = make_executor(args.workers)
     except ConfigError as error:  # the engine's field is this command's option
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
@@ -439,8 +467,10 @@ def _pilot(args: argparse.Namespace) -> int:
         _writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
     err = Console(stderr=True)
     try:
-        with progress_bar(err, args.experiment, enabled=True) as progress:
-            results = run_pilot(config, executor, progress=progress)
+        with ExitStack() as stack:
+            executor = _open_executor(args, stack)
+            with progress_bar(err, args.experiment, enabled=True) as progress:
+                results = run_pilot(config, executor, progress=progress)
     except NotImplementedError as error:
         raise CommandError(f"{error}") from None
     except OSError as error:

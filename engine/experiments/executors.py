@@ -1,10 +1,12 @@
 """Executors run jobs and yield ``(index, result)`` as each finishes: a
-process pool by default, serial for tests and ``--workers 1``."""
+process pool by default, serial for tests and ``--workers 1``, and Dask
+(``--executor dask``) on a local cluster or on one started elsewhere."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
+import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
@@ -59,6 +61,81 @@ class PoolExecutor:
                 raise
 
 
+class DaskExecutor:
+    """Jobs on a Dask cluster: a ``distributed.LocalCluster`` of ``workers``
+    single-threaded processes on this machine, or the scheduler at
+    ``scheduler`` (``tcp://HOST:8786``) and whatever workers it has.
+
+    Jobs are sent in batches of a few, so each costs one scheduler round trip
+    in several; the batches are small enough to share out evenly. A worker
+    that dies has its batches run again elsewhere (the scheduler's doing,
+    up to ``distributed.scheduler.allowed-failures`` times a batch). Used as a
+    context manager, one cluster serves every run inside it (a sweep's
+    trials); otherwise each ``imap`` starts and stops its own."""
+
+    #: Batches per worker a run is cut into, at most: enough that a slow
+    #: worker or a lost one leaves the others work to take.
+    BATCHES_PER_WORKER = 8
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        if workers is not None and scheduler:
+            raise ConfigError("workers", f"{workers}: the cluster at {scheduler} has its own workers; "
+                              "expected --workers only with a local cluster")
+        self.scheduler = scheduler
+        self.workers = workers or (None if scheduler else available_cores())
+        self._client = None
+        self._cluster = None
+
+    def __enter__(self) -> DaskExecutor:
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
+            try:
+                self._client = Client(self.scheduler, timeout=10)
+            except (OSError, TimeoutError) as error:
+                raise ConfigError("scheduler", f"{self.scheduler}: no Dask scheduler answered ({error}); "
+                                  "expected the address 'dask scheduler' prints, e.g. tcp://HOST:8786") from None
+            self.workers = max(1, sum(self._client.nthreads().values()))
+        else:
+            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None)
+            self._client = Client(self._cluster)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+        self._client = self._cluster = None
+
+    def batch_size(self, jobs: int) -> int:
+        return max(1, math.ceil(jobs / (max(self.workers or 1, 1) * self.BATCHES_PER_WORKER)))
+
+    def imap(self, fn, jobs):
+        if self._client is None:
+            with self:
+                yield from self.imap(fn, jobs)
+            return
+        from distributed import as_completed
+
+        jobs = list(jobs)
+        size = self.batch_size(len(jobs))
+        starts = range(0, len(jobs), size)
+        futures = {self._client.submit(_run_batch, fn, jobs[i:i + size], pure=False): i for i in starts}
+        try:
+            for future in as_completed(futures):
+                for k, result in enumerate(future.result()):
+                    yield futures[future] + k, result
+        except BaseException:
+            self._client.cancel(list(futures))
+            raise
+
+
+def _run_batch(fn: Callable[[Any], Any], batch: Sequence[Any]) -> list[Any]:
+    return [fn(job) for job in batch]
+
+
 def available_cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -66,8 +143,19 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def make_executor(workers: int | None = None) -> Executor:
-    """``workers`` 1: serial; ``None``: a pool on every core."""
+#: ``--executor`` names.
+EXECUTORS = ("pool", "dask")
+
+
+def make_executor(workers: int | None = None, kind: str = "pool", scheduler: str | None = None) -> Executor:
+    """``pool``: ``workers`` 1 serial, ``None`` a pool on every core;
+    ``dask``: a local cluster of ``workers`` (every core), or ``scheduler``'s."""
     if workers is not None and workers < 1:
         raise ConfigError("workers", f"must be at least 1, got {workers}")
+    if kind not in EXECUTORS:
+        raise ConfigError("executor", f"{kind!r}: expected one of {', '.join(EXECUTORS)}")
+    if kind == "dask":
+        return DaskExecutor(workers, scheduler)
+    if scheduler:
+        raise ConfigError("scheduler", f"{scheduler}: a scheduler is Dask's; expected it with --executor dask")
     return SerialExecutor() if workers == 1 else PoolExecutor(workers)
