@@ -1,0 +1,438 @@
+"""``facevalue sweep``: the face agents' ``--set`` keys chosen by an Optuna
+search, scored the way the robustness issue selects settings.
+
+A spec (TOML, ``read_spec``) names the pilot each trial runs (experiment,
+populations, users, seeds, grips) and the keys searched with their ranges
+or choices. A trial runs that pilot once per seed on the sweep's executor,
+keeps each ``results.json`` under ``trials/NNNN/seed-S/``, and is scored by
+``score``: per population (and grip setting), the face agent's paired
+difference from the task agent over every seed's users, relative to the
+task agent's mean; the objective is the worst of them in steps, and presses
+are held by a constraint (no population worse) or are a second objective.
+
+The study is an Optuna RDB storage: ``sweep.sqlite`` in the output folder
+by default, any SQLAlchemy URL otherwise, so that sweeps on several machines
+can share one study. Trials finished before a sweep was killed stay in it;
+run again, the sweep goes on until the spec's number of trials is complete.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from engine.errors import ConfigError
+from engine.experiments.pilot import PilotConfig, plan, run_pilot
+from engine.experiments.results import POOLED
+
+#: What the output folder's ``sweep.json`` holds: the storage and the study.
+FORMAT = "facevalue-sweep/1"
+PRESSES = ("constraint", "objective")
+#: Seconds between a running trial's heartbeats, and without one before it
+#: is failed (a sweep killed with it running): Optuna's RDB heartbeat.
+HEARTBEAT_SECONDS = 30
+GRACE_SECONDS = 120
+
+
+@dataclass(frozen=True)
+class Param:
+    """One ``--set`` key searched: a range (``low``, ``high``; whole numbers
+    when both are) or ``choices``."""
+
+    key: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: tuple | None = None
+
+    def suggest(self, trial) -> Any:
+        if self.choices is not None:
+            return trial.suggest_categorical(self.key, list(self.choices))
+        if isinstance(self.low, int) and isinstance(self.high, int) and not isinstance(self.step, float):
+            return trial.suggest_int(self.key, self.low, self.high, step=self.step or 1, log=self.log)
+        return trial.suggest_float(self.key, self.low, self.high, step=self.step, log=self.log)
+
+    @staticmethod
+    def text(value: Any) -> str:
+        """``value`` as ``--set`` reads it: a float to four significant
+        digits (what the trial runs with, and a setting one can read)."""
+        return str(value).lower() if isinstance(value, bool) else f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    params: tuple[Param, ...]
+    experiment: str = "infinite"
+    population: str = "all"
+    users: int = 10
+    seeds: tuple[int, ...] = (101,)
+    grips: tuple[int, ...] | None = (4,)
+    episodes: int = 15
+    variant: str = "tuned"
+    max_steps: int = 500
+    #: Trials to complete (across every machine sharing the study).
+    trials: int = 20
+    #: ``constraint``: no population's presses worse than the task agent's;
+    #: ``objective``: the worst population's presses, a second objective.
+    presses: str = "constraint"
+    #: The sampler's seed (TPE), so that a sweep can be run again.
+    sampler_seed: int = 0
+    #: The study's name in the storage.
+    study: str = "facevalue-sweep"
+
+    def pilot_config(self, seed: int, changes: tuple[str, ...] = ()) -> PilotConfig:
+        return PilotConfig(self.experiment, users=self.users, episodes=self.episodes, seed=seed,
+                           population=self.population, variant=self.variant, grips=self.grips,
+                           max_steps=self.max_steps, changes=changes)
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+_SPEC_FIELDS = {f.name for f in dataclasses.fields(SweepSpec)} - {"params"}
+_PARAM_FIELDS = {f.name for f in dataclasses.fields(Param)} - {"key"}
+
+
+def read_spec(path: Path | str) -> SweepSpec:
+    """A sweep's TOML spec, every key checked (the searched ones against the
+    face agents' settings) before anything runs."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ValueError(f"{path}: not a TOML sweep spec ({error})") from None
+    return spec_from_dict(data, str(path))
+
+
+def spec_from_dict(data: dict, where: str = "spec") -> SweepSpec:
+    unknown = set(data) - _SPEC_FIELDS - {"params"}
+    if unknown:
+        raise ValueError(f"{where}: unknown key {sorted(unknown)[0]!r}; expected {', '.join(sorted(_SPEC_FIELDS))} "
+                         "and a [params] table")
+    params = data.get("params")
+    if not isinstance(params, dict) or not params:
+        raise ValueError(f"{where}: no [params]; expected at least one key to search, e.g. "
+                         "face_alpha = {{ low = 0.01, high = 0.2, log = true }}")
+    fields = {}
+    for name in _SPEC_FIELDS & set(data):
+        value = data[name]
+        fields[name] = tuple(value) if isinstance(value, list) else value
+    if isinstance(fields.get("seeds"), int):
+        fields["seeds"] = (fields["seeds"],)
+    try:
+        spec = SweepSpec(params=tuple(_param(key, value, where) for key, value in params.items()), **fields)
+    except TypeError as error:
+        raise ValueError(f"{where}: {error}") from None
+    _check(spec, where)
+    return spec
+
+
+def _param(key: str, value: Any, where: str) -> Param:
+    example = "expected { low = L, high = H } (and log = true, step = S) or { choices = [A, B] }"
+    if not isinstance(value, dict) or set(value) - _PARAM_FIELDS:
+        raise ValueError(f"{where}: params.{key} = {value!r}: {example}")
+    if "choices" in value:
+        if set(value) != {"choices"} or not isinstance(value["choices"], list) or not value["choices"]:
+            raise ValueError(f"{where}: params.{key}: choices alone, a list of at least one value; {example}")
+        return Param(key, choices=tuple(value["choices"]))
+    low, high = value.get("low"), value.get("high")
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high))
+    if not numbers or not low < high:
+        raise ValueError(f"{where}: params.{key}: low {low!r} and high {high!r}: expected two numbers, low < high; "
+                         f"{example}")
+    if value.get("log") and low <= 0:
+        raise ValueError(f"{where}: params.{key}: log = true needs low > 0, got {low!r}")
+    return Param(key, low=low, high=high, log=bool(value.get("log", False)), step=value.get("step"))
+
+
+def _check(spec: SweepSpec, where: str) -> None:
+    for name in ("trials", "users", "episodes"):
+        if not isinstance(getattr(spec, name), int) or getattr(spec, name) < 1:
+            raise ValueError(f"{where}: {name} = {getattr(spec, name)!r}: expected a whole number, at least 1")
+    if not spec.seeds or not all(isinstance(s, int) and s >= 0 for s in spec.seeds):
+        raise ValueError(f"{where}: seeds = {list(spec.seeds)!r}: expected a list of whole numbers, 0 or more")
+    if spec.presses not in PRESSES:
+        raise ValueError(f"{where}: presses = {spec.presses!r}: expected one of {', '.join(PRESSES)}")
+    # every key at both ends of its range (or each choice) is one the face agents take
+    samples = [(p.key, v) for p in spec.params for v in (p.choices or (p.low, p.high))]
+    try:
+        spec.pilot_config(spec.seeds[0])
+        for key, value in samples:
+            spec.pilot_config(spec.seeds[0], (f"{key}={Param.text(value)}",))
+    except ConfigError as error:
+        raise ValueError(f"{where}: {'params: ' if error.field == 'set' else ''}{error.naming(error.field)}") from None
+    except ValueError as error:
+        raise ValueError(f"{where}: {error}") from None
+
+
+# --- the score --------------------------------------------------------------
+
+
+def score(results: list[dict]) -> dict:
+    """Over the pilots of one trial (one a seed): per population and grip
+    setting, the pair's (face − task) paired difference in total steps and
+    in presses over every seed's users, relative to the task agent's mean;
+    and the worst of each (the largest: the face agent's worst showing)."""
+    sums: dict[str, dict[str, float]] = {}
+    for r in results:
+        a, b = r["pair"]
+        for s in r["settings"]:
+            if s["population"] == POOLED:
+                continue
+            cell = sums.setdefault(f"{s['population']} {s['name']}", dict.fromkeys(("steps", "task_steps", "presses",
+                                                                                     "task_presses"), 0.0))
+            cell["steps"] += sum(s["agents"][a]["total_steps"]) - sum(s["agents"][b]["total_steps"])
+            cell["task_steps"] += sum(s["agents"][b]["total_steps"])
+            cell["presses"] += sum(s["agents"][a]["presses"]) - sum(s["agents"][b]["presses"])
+            cell["task_presses"] += sum(s["agents"][b]["presses"])
+    cells = {name: {"steps": c["steps"] / c["task_steps"], "presses": c["presses"] / max(c["task_presses"], 1.0)}
+             for name, c in sums.items()}
+    worst = max(cells, key=lambda name: cells[name]["steps"])
+    worst_presses = max(cells, key=lambda name: cells[name]["presses"])
+    return {"cells": cells, "worst_steps": cells[worst]["steps"], "worst_steps_at": worst,
+            "worst_presses": cells[worst_presses]["presses"], "worst_presses_at": worst_presses}
+
+
+# --- the sweep --------------------------------------------------------------
+
+
+class SweepProgress(Protocol):
+    """What a front end is told as the sweep goes."""
+
+    def started(self, complete: int, total: int) -> None: ...
+    def trial(self, number: int, changes: list[str]) -> None: ...
+    def sessions(self, done: int, total: int) -> None: ...
+    def finished(self, number: int, values: list[float], feasible: bool, best: dict | None) -> None: ...
+
+
+def default_storage(out: Path) -> str:
+    return f"sqlite:///{(out / 'sweep.sqlite').resolve()}"
+
+
+def _storage(url: str):
+    import warnings
+
+    import optuna
+    from sqlalchemy.exc import ArgumentError, OperationalError
+
+    kwargs = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}  # machines writing at once wait
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # the heartbeat's: it is what resumes
+        try:
+            return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_SECONDS, grace_period=GRACE_SECONDS,
+                                              engine_kwargs=kwargs)
+        except (ImportError, ArgumentError, OperationalError) as error:
+            raise ValueError(f"--storage {url}: SQLAlchemy cannot open it ({error}); expected a URL such as "
+                             "sqlite:///PATH or postgresql://USER@HOST/DB") from None
+
+
+def _quiet_optuna() -> None:
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the front end says what each trial did
+
+
+def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | None = None,
+              progress: SweepProgress | None = None) -> dict:
+    """Runs trials until the study has ``spec.trials`` complete ones; returns
+    ``summarise`` of it. ``out`` gets ``sweep.json`` and ``trials/``."""
+    import optuna
+    from optuna.samplers import TPESampler
+    from optuna.study import MaxTrialsCallback
+    from optuna.trial import TrialState
+
+    _quiet_optuna()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    url = storage or default_storage(out)
+    info = {"format": FORMAT, "storage": url, "study": spec.study, "spec": spec.to_json()}
+    two = spec.presses == "objective"
+    study = optuna.create_study(study_name=spec.study, storage=_storage(url), load_if_exists=True,
+                                directions=["minimize", "minimize"] if two else ["minimize"])
+    kept = study.user_attrs.get("spec")
+    if kept is None:
+        study.set_user_attr("spec", spec.to_json())
+    elif {k: v for k, v in kept.items() if k != "trials"} != {k: v for k, v in _jsonable(spec.to_json()).items()
+                                                              if k != "trials"}:
+        raise ValueError(f"the study {spec.study!r} in {url} was started from another spec; expected the same spec "
+                         "(only trials may change), or another study name or --out")
+    (out / "sweep.json").write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
+    # the sampler's draws go on from where the study is, not from its first trial again
+    study.sampler = TPESampler(seed=spec.sampler_seed + len(study.trials), multivariate=True)
+
+    def complete() -> int:
+        return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+
+    if progress:
+        progress.started(complete(), spec.trials)
+
+    def objective(trial) -> float | tuple[float, float]:
+        changes = [f"{p.key}={Param.text(p.suggest(trial))}" for p in spec.params]
+        if progress:
+            progress.trial(trial.number, changes)
+        folder = out / "trials" / f"{trial.number:04d}"
+        configs = [spec.pilot_config(seed, tuple(changes)) for seed in spec.seeds]
+        total, done = sum(len(plan(c)) for c in configs), 0
+        results = []
+        for seed, config in zip(spec.seeds, configs):
+            r = run_pilot(config, executor,
+                          progress=(lambda n, _, before=done: progress.sessions(before + n, total)) if progress else None)
+            done += len(plan(config))
+            (folder / f"seed-{seed}").mkdir(parents=True, exist_ok=True)
+            (folder / f"seed-{seed}" / "results.json").write_text(json.dumps(r, indent=1) + "\n", encoding="utf-8")
+            results.append(r)
+        s = score(results)
+        trial.set_user_attr("changes", changes)
+        trial.set_user_attr("score", s)
+        trial.set_user_attr("folder", str(folder))
+        trial.set_user_attr("sessions", sum(x["users"] * len(x["agents"]) for r in results for x in r["settings"]
+                                            if x["population"] != POOLED))
+        trial.set_user_attr("constraint", s["worst_presses"])  # feasible: ≤ 0, no population presses more
+        if not two:
+            trial.set_constraint("presses", s["worst_presses"])
+        return (s["worst_steps"], s["worst_presses"]) if two else s["worst_steps"]
+
+    def told(study, trial) -> None:
+        if progress and trial.state == TrialState.COMPLETE:
+            progress.finished(trial.number, list(trial.values), trial.user_attrs["constraint"] <= 0,
+                              (best_trials(study, spec) or [None])[0])
+
+    if complete() < spec.trials:
+        study.optimize(objective, callbacks=[MaxTrialsCallback(spec.trials, states=(TrialState.COMPLETE,)), told],
+                       gc_after_trial=False)
+    return summarise(out)
+
+
+def _jsonable(value):
+    return json.loads(json.dumps(value))
+
+
+def _trial_row(trial, two: bool) -> dict:
+    s = trial.user_attrs.get("score", {})
+    return {"number": trial.number, "values": list(trial.values), "changes": trial.user_attrs.get("changes", []),
+            "feasible": trial.user_attrs.get("constraint", 1.0) <= 0, "worst_steps": s.get("worst_steps"),
+            "worst_steps_at": s.get("worst_steps_at"), "worst_presses": s.get("worst_presses"),
+            "worst_presses_at": s.get("worst_presses_at"), "cells": s.get("cells", {}),
+            "folder": trial.user_attrs.get("folder"), "params": dict(trial.params)}
+
+
+def best_trials(study, spec: SweepSpec | dict, n: int = 5) -> list[dict]:
+    """Constraint: the feasible trials by the worst population's steps, then
+    the infeasible ones the same way (when none is feasible, the least bad
+    still says something). Two objectives: the Pareto front, by steps."""
+    from optuna.trial import TrialState
+
+    presses = spec.presses if isinstance(spec, SweepSpec) else spec["presses"]
+    two = presses == "objective"
+    if two:
+        front = [t for t in study.best_trials]
+        return [_trial_row(t, two) for t in sorted(front, key=lambda t: t.values[0])][:n]
+    done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    ranked = sorted(done, key=lambda t: (t.user_attrs.get("constraint", 1.0) > 0, t.values[0]))
+    return [_trial_row(t, two) for t in ranked[:n]]
+
+
+def load_study(out: Path | str):
+    """The study a sweep's output folder (its ``sweep.json``) names, and that file."""
+    import optuna
+
+    out = Path(out)
+    try:
+        info = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{out}: no sweep.json; expected a folder 'facevalue sweep' wrote (its --out)") from None
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{out}/sweep.json: not a sweep's ({error})") from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise ValueError(f"{out}/sweep.json: expected format {FORMAT!r}")
+    _quiet_optuna()
+    try:
+        study = optuna.load_study(study_name=info["study"], storage=_storage(info["storage"]))
+    except KeyError:
+        raise ValueError(f"{out}: no study {info['study']!r} in {info['storage']}") from None
+    return study, info
+
+
+def summarise(out: Path | str) -> dict:
+    """The sweep in ``out``: trials by state, the best ones, and each key's
+    importance (Optuna's default evaluator, PED-ANOVA) when there are enough."""
+    import warnings
+
+    import optuna
+    from optuna.trial import TrialState
+
+    study, info = load_study(out)
+    spec = info["spec"]
+    trials = study.get_trials(deepcopy=False)
+    states = {state.name.lower(): sum(t.state == state for t in trials) for state in TrialState}
+    importances, why = None, None
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    if len(complete) >= 4:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # that it ranks low values, which are the good ones
+                importances = {k: float(v) for k, v in optuna.importance.get_param_importances(
+                    study, target=lambda t: t.values[0]).items()}
+        except (ValueError, RuntimeError) as error:
+            why = str(error)
+    else:
+        why = f"{len(complete)} complete trials; importances need at least 4"
+    return {"format": FORMAT, "study": info["study"], "storage": info["storage"], "spec": spec,
+            "trials": states, "target": spec["trials"],
+            "best": best_trials(study, spec), "importances": importances, "importances_note": why,
+            "history": [{"number": t.number, "value": t.values[0], "feasible": t.user_attrs.get("constraint", 1.0) <= 0}
+                        for t in complete]}
+
+
+def write_history(summary: dict, path: Path | str) -> Path:
+    """A PNG of the worst population's relative steps per trial, with the
+    best so far (of the feasible trials, when presses are a constraint)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    history = sorted(summary["history"], key=lambda h: h["number"])
+    constraint = summary["spec"]["presses"] == "constraint"
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
+    groups = ([("presses no worse anywhere", "o", [h for h in history if h["feasible"]]),
+               ("presses worse somewhere", "x", [h for h in history if not h["feasible"]])]
+              if constraint else [("trial", "o", history)])
+    for label, marker, points in groups:
+        if points:
+            ax.plot([h["number"] for h in points], [100 * h["value"] for h in points], marker, linestyle="none",
+                    label=label, alpha=0.8)
+    def best_so_far(counted) -> list[float]:
+        best, line = float("nan"), []
+        for h in history:
+            if counted(h):
+                best = 100 * h["value"] if best != best else min(best, 100 * h["value"])
+            line.append(best)
+        return line
+
+    numbers = [h["number"] for h in history]
+    if constraint and any(h["feasible"] for h in history):
+        ax.step(numbers, best_so_far(lambda h: h["feasible"]), where="post", color="black", label="best so far")
+    ax.step(numbers, best_so_far(lambda h: True), where="post", color="gray", linestyle=":",
+            label="best so far, presses aside" if constraint else "best so far")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.axhline(0, color="gray", linewidth=0.8, linestyle="--")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("worst population: face − task steps (%)")
+    ax.set_title(f"{summary['study']}: {len(history)} complete trials", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
