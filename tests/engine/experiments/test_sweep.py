@@ -1,0 +1,168 @@
+"""``facevalue sweep``: the spec, the score, and a real sweep killed with
+SIGKILL in a subprocess and run again."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from engine.experiments.pilot import run_pilot
+from engine.experiments.sweep import read_spec, run_sweep, score, spec_from_dict, summarise, write_history
+
+SPEC = """\
+experiment = "infinite"
+population = "quick,faint"
+users = 2
+seeds = [7]
+grips = [2]
+episodes = {episodes}
+trials = {trials}
+
+[params]
+face_alpha = {{ low = 0.01, high = 0.2, log = true }}
+wait_steps = {{ low = 0, high = 6 }}
+"""
+
+
+def _write_spec(folder, trials=3, episodes=3):
+    path = folder / "tiny.toml"
+    path.write_text(SPEC.format(trials=trials, episodes=episodes))
+    return path
+
+
+# --- the score ----------------------------------------------------------------
+
+
+def _setting(population, face_steps, task_steps, face_presses, task_presses):
+    return {"population": population, "name": "infinite-grips-4", "agents": {
+        "face-sarsa": {"total_steps": face_steps, "presses": face_presses},
+        "task-sarsa": {"total_steps": task_steps, "presses": task_presses},
+        "oracle": {"total_steps": [1] * len(face_steps), "presses": [0] * len(face_steps)}}}
+
+
+def test_the_score_is_the_worst_populations_relative_paired_difference_over_seeds():
+    seed_a = {"pair": ["face-sarsa", "task-sarsa"], "settings": [
+        _setting("quick", [90, 110], [100, 100], [10, 10], [20, 20]),
+        _setting("faint", [300, 300], [200, 200], [30, 30], [25, 25]),
+        _setting("pooled", [0, 0], [1, 1], [0, 0], [1, 1])]}  # pooled: the populations' own users again, not scored
+    seed_b = {"pair": ["face-sarsa", "task-sarsa"], "settings": [
+        _setting("quick", [100, 100], [100, 100], [20, 20], [20, 20]),
+        _setting("faint", [100, 100], [200, 200], [20, 20], [25, 25])]}
+    s = score([seed_a, seed_b])
+    # faint over both seeds: face 800 vs task 800 steps (0%), presses 100 vs 100; quick: 400 vs 400, presses 60 vs 80
+    assert s["cells"]["faint infinite-grips-4"] == {"steps": 0.0, "presses": 0.0}
+    assert s["cells"]["quick infinite-grips-4"] == {"steps": 0.0, "presses": -0.25}
+    assert set(s["cells"]) == {"faint infinite-grips-4", "quick infinite-grips-4"}
+    worse = score([seed_a])
+    assert worse["worst_steps"] == pytest.approx(0.5) and worse["worst_steps_at"] == "faint infinite-grips-4"
+    assert worse["worst_presses"] == pytest.approx(0.2) and worse["worst_presses_at"] == "faint infinite-grips-4"
+
+
+# --- the spec -----------------------------------------------------------------
+
+
+def test_the_example_spec_reads(tmp_path):
+    spec = read_spec("docs/sweeps/robust.toml")
+    assert spec.population == "all" and spec.seeds == (201, 202) and spec.trials == 20
+    assert [p.key for p in spec.params] == ["face_alpha", "wait_steps", "face.tilings", "face.smoothing"]
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"users": 2}, "no \\[params\\]"),
+    ({"userz": 2, "params": {"wait_steps": {"low": 0, "high": 2}}}, "unknown key 'userz'"),
+    ({"params": {"wait_step": {"low": 0, "high": 2}}}, "wait_step: no setting 'wait_step'"),
+    ({"params": {"wait_steps": {"low": 3, "high": 2}}}, "low 3 and high 2: expected two numbers, low < high"),
+    ({"params": {"face_alpha": {"low": 0, "high": 0.2, "log": True}}}, "log = true needs low > 0"),
+    ({"params": {"face.tiling": {"choices": ["points", "nonsense"]}}}, "face.tiling=nonsense"),
+    ({"seeds": [-1], "params": {"wait_steps": {"low": 0, "high": 2}}}, "seeds = \\[-1\\]"),
+    ({"presses": "ignore", "params": {"wait_steps": {"low": 0, "high": 2}}}, "presses = 'ignore'"),
+    ({"population": "nobody", "params": {"wait_steps": {"low": 0, "high": 2}}}, "unknown population 'nobody'"),
+])
+def test_bad_specs_are_refused_naming_the_key(data, message):
+    with pytest.raises(ValueError, match=message):
+        spec_from_dict(data, "bad.toml")
+
+
+# --- a sweep --------------------------------------------------------------------
+
+
+def test_a_trials_results_are_kept_and_are_what_pilot_set_gives(tmp_path):
+    spec = read_spec(_write_spec(tmp_path, trials=3, episodes=2))
+    summary = run_sweep(spec, tmp_path / "out")
+    assert summary["trials"]["complete"] == 3 and len(summary["history"]) == 3
+    best = summary["best"][0]
+    assert best["worst_steps"] == min(h["value"] for h in summary["history"] if h["feasible"]) \
+        if any(h["feasible"] for h in summary["history"]) else best["worst_steps"] == min(
+            h["value"] for h in summary["history"])
+    kept = json.loads((tmp_path / "out" / "trials" / f"{best['number']:04d}" / "seed-7" / "results.json").read_text())
+    assert kept["changes"] == best["changes"]
+    again = run_pilot(spec.pilot_config(7, tuple(best["changes"])))
+    assert again["settings"] == kept["settings"]
+    assert score([again])["worst_steps"] == best["worst_steps"]
+    png = write_history(summary, tmp_path / "history.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # run again: the study has its trials; nothing more runs
+    assert summarise(tmp_path / "out")["history"] == run_sweep(spec, tmp_path / "out")["history"]
+
+
+def test_a_study_is_not_resumed_with_another_spec(tmp_path):
+    spec = read_spec(_write_spec(tmp_path, trials=1))
+    run_sweep(spec, tmp_path / "out")
+    other = read_spec(_write_spec(tmp_path, trials=1, episodes=4))
+    with pytest.raises(ValueError, match="started from another spec"):
+        run_sweep(other, tmp_path / "out")
+
+
+def _complete(db) -> list[tuple]:
+    """The study's complete trials, read from its SQLite file as another process would."""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    except sqlite3.OperationalError:
+        return []  # not made yet
+    with con:
+        try:
+            return con.execute("SELECT t.number, v.value FROM trials t JOIN trial_values v ON v.trial_id = t.trial_id "
+                               "WHERE t.state = 'COMPLETE' ORDER BY t.number").fetchall()
+        except sqlite3.OperationalError:
+            return []  # its tables not made yet
+
+
+def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_path):
+    _write_spec(tmp_path, trials=6, episodes=8)
+    command = [sys.executable, "-m", "tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "out"]
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    first = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    db = tmp_path / "out" / "sweep.sqlite"
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline and first.poll() is None:
+            if db.exists() and len(_complete(db)) >= 2:
+                break
+            time.sleep(0.05)
+        assert first.poll() is None, "the sweep ended before it could be killed"
+        first.send_signal(signal.SIGKILL)
+    finally:
+        first.wait()
+    assert first.returncode == -signal.SIGKILL
+    before = _complete(db)
+    assert 2 <= len(before) < 6
+    second = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert second.returncode == 0, second.stderr
+    assert f"resuming: {len(before)} of 6 trials complete" in second.stderr
+    after = _complete(db)
+    assert len(after) == 6 and after[:len(before)] == before  # nothing finished was lost or redone
+    for number, _ in after:
+        assert (tmp_path / "out" / "trials" / f"{number:04d}" / "seed-7" / "results.json").is_file()
+    report = subprocess.run([sys.executable, "-m", "tui.cli", "sweep", "report", "out", "--json"], cwd=tmp_path,
+                            env=env, capture_output=True, text=True)
+    summary = json.loads(report.stdout)
+    assert summary["trials"]["complete"] == 6 and summary["importances"] is not None
+    # a trial the kill cut short stays running until its heartbeat is stale; it is counted nowhere else
+    assert summary["trials"]["running"] <= 1 and summary["trials"]["fail"] == 0
