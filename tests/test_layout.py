@@ -85,3 +85,17 @@ def test_bench_learner_prints_json_for_every_agent():
     assert data["face-sarsa"]["features"] == 9201 and data["face-sarsa"]["actions"] == 10
     # the tuned agent's state: 4 components × 8 tilings × 3 tiles + bias, task and history features
     assert data["face-sarsa-tuned"]["features"] == 97 + 1024 + 8 + 1 + 28
+
+
+def test_bench_pilot_times_the_pool_and_dask():
+    import json
+
+    result = run_cli("bench", "pilot", "--users", "1", "--population", "quick", "--episodes", "2", "--repeats", "1",
+                     "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["pilot"]["sessions"] == 3 and set(data) >= {"pool-1", "dask-1", "job_pickle_bytes", "machine"}
+    for name in ("pool-1", "dask-1"):
+        assert data[name]["workers"] == 1 and data[name]["sessions_per_second"] > 0
+        assert 0 < data[name]["efficiency"] <= 1.5 and data[name]["overhead_ms_per_job"] > 0
+    assert data["dask-1"]["cluster_start_seconds"] > 0 and data["dask-1"]["overhead_ms_per_job_unbatched"] > 0

@@ -85,6 +85,36 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tui.add_argument("--plots", default="thread", choices=("thread", "loop"),
                      help="build plot rows in a worker thread (default, as the app does) or on the event loop")
     tui.set_defaults(handler=_bench_tui)
+    pilot = which.add_parser(
+        "pilot",
+        help="sessions/s of the pilot with the pool and with Dask, and the overhead per job",
+        description="Runs the same small pilot (infinite, --population, --users, --grips) on the process pool "
+        "and on a local Dask cluster at each of --workers; prints sessions per second, CPU seconds per session, "
+        "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
+    )
+    pilot.add_argument("--users", type=int, default=4, help="users a population (default 4)")
+    pilot.add_argument("--population", default="all", help="as pilot's --population (default all: 5 populations)")
+    pilot.add_argument("--grips", type=int, default=4, help="grips (default 4)")
+    pilot.add_argument("--episodes", type=int, default=15, help="episodes a session (default 15)")
+    pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")
+    pilot.add_argument("--workers", type=_int_list, default=(1, 2), metavar="N,N", help="worker counts (default 1,2)")
+    pilot.set_defaults(handler=_bench_pilot)
+
+
+def _bench_pilot(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.bench.pilot import bench_pilot
+
+    if args.repeats < 1:
+        raise CommandError(f"--repeats {args.repeats}: expected at least 1")
+    try:
+        result = bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips, population=args.population,
+                             repeats=args.repeats, workers=args.workers)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
 
 
 def _bench_tui(args: argparse.Namespace) -> int:

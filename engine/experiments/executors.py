@@ -95,12 +95,34 @@ class DaskExecutor:
             except (OSError, TimeoutError) as error:
                 raise ConfigError("scheduler", f"{self.scheduler}: no Dask scheduler answered ({error}); "
                                   "expected the address 'dask scheduler' prints, e.g. tcp://HOST:8786") from None
+            self._check_same_engine()
             self.workers = max(1, sum(self._client.nthreads().values()))
         else:
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None)
+                                         dashboard_address=":0")  # any free port: 8787 may be another cluster's
             self._client = Client(self._cluster)
         return self
+
+    def _check_same_engine(self) -> None:
+        """Refuses a cluster whose scheduler or workers run other engine code:
+        they would fail on the first batch, or, worse, run other sessions."""
+        here = engine_digest()
+        try:
+            workers = self._client.run(engine_digest)
+            there = {"the scheduler": self._client.run_on_scheduler(engine_digest),
+                     **{f"worker {w}": d for w, d in workers.items()}}
+        except Exception as error:  # noqa: BLE001 - whatever a remote import raised
+            workers, there = None, {"the cluster": f"not this engine: {type(error).__name__}: {error}"}
+        other = {who: digest for who, digest in there.items() if digest != here}
+        problem = None
+        if other:
+            who, digest = next(iter(other.items()))
+            problem = f"{who} runs other facevalue code ({digest}; here {here}); expected the same on every machine"
+        elif not workers:
+            problem = "the scheduler has no workers; expected 'dask worker ADDRESS' started on some machine"
+        if problem:
+            self.__exit__()
+            raise ConfigError("scheduler", f"{self.scheduler}: {problem}")
 
     def __exit__(self, *exc) -> None:
         if self._client is not None:
@@ -130,6 +152,21 @@ class DaskExecutor:
         except BaseException:
             self._client.cancel(list(futures))
             raise
+
+
+def engine_digest() -> str:
+    """The engine's version and a digest of its source files: what every
+    machine of a cluster must share for a run to mean one thing."""
+    import hashlib
+    from pathlib import Path
+
+    import engine
+
+    root = Path(engine.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return f"{engine.__version__} {digest.hexdigest()[:12]}"
 
 
 def _run_batch(fn: Callable[[Any], Any], batch: Sequence[Any]) -> list[Any]:

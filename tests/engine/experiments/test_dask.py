@@ -46,7 +46,7 @@ def test_dask_gives_the_pools_results_from_the_command_line(tmp_path):
 def cluster():
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         yield cluster, client
 
@@ -88,3 +88,11 @@ def test_dask_options_are_refused_where_they_do_not_apply():
         make_executor(2, "dask", "tcp://h:8786")
     with pytest.raises(ValueError, match="executor 'ray': expected one of pool, dask"):
         make_executor(None, "ray")
+
+
+def test_a_cluster_without_workers_is_refused_before_the_run():
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=0, dashboard_address=":0") as empty:
+        with pytest.raises(ValueError, match="the scheduler has no workers; expected 'dask worker ADDRESS'"):
+            DaskExecutor(scheduler=empty.scheduler_address).__enter__()
