@@ -5,6 +5,7 @@ process pool by default, serial for tests and ``--workers 1``, and Dask
 from __future__ import annotations
 
 import concurrent.futures as cf
+import logging
 import multiprocessing
 import math
 import os
@@ -98,8 +99,10 @@ class DaskExecutor:
             self._check_same_engine()
             self.workers = max(1, sum(self._client.nthreads().values()))
         else:
+            # any free port: 8787 may be another cluster's; errors only: an interrupted run's workers
+            # are stopped mid-batch, which Dask would report at length
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=":0")  # any free port: 8787 may be another cluster's
+                                         dashboard_address=":0", silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
         return self
 
