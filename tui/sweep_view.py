@@ -55,8 +55,8 @@ class SweepDisplay:
     def finished(self, number: int, values: list[float], feasible: bool, best: dict | None) -> None:
         self._complete += 1
         self.progress.update(self._trials, completed=self._complete,
-                             best="" if best is None else f"best #{best['number']}: {percent(best['worst_steps'])}"
-                             f"{'' if best['feasible'] else ' ✗'}")
+                             best="" if best is None else f"best so far #{best['number']}: "
+                             f"{percent(best['worst_steps'])} steps{'' if best['feasible'] else ' (presses worse)'}")
         self.progress.update(self._sessions, visible=False)
         self.console.print(f"trial #{number}: worst population {percent(values[0])} steps"
                            + (f", {percent(values[1])} presses" if len(values) > 1 else "")
