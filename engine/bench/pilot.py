@@ -11,7 +11,7 @@ started once, before the timing, and its start reported apart). Reported:
 - ``efficiency``: that CPU time over workers × wall time: 1 when every
   worker computed sessions all the time; less for scheduling, waiting at
   the end for the last job, and, on a shared machine, other programs;
-- ``overhead_ms_per_job``: the wall time per job of runs of the pilot's
+- ``overhead_ms_per_job``: the wall time per job of five runs of the pilot's
   jobs (its real ``Job`` objects, pickled and sent, in its batches) with a
   function that does nothing, so the executor's own cost, a pool's start
   included; for Dask also unbatched (a job a task). ``overhead_share`` puts
@@ -30,8 +30,8 @@ import time
 from engine.experiments.executors import DaskExecutor, PoolExecutor
 from engine.experiments.pilot import PilotConfig, plan, run_pilot
 
-#: No-op jobs timed per executor for its overhead.
-NOOP_JOBS = 2000
+#: Runs of the pilot's jobs, doing nothing, timed per executor for its overhead.
+NOOP_ROUNDS = 5
 
 
 def noop(job) -> None:
@@ -46,13 +46,13 @@ def _executors(workers: tuple[int, ...]):
         yield f"dask-{n}", lambda n=n: DaskExecutor(n)
 
 
-def _timed(executor, config: PilotConfig, repeats: int, noop_jobs: int) -> dict:
+def _timed(executor, config: PilotConfig, repeats: int, noop_rounds: int) -> dict:
     runs = [run_pilot(config, executor) for _ in range(repeats)]
     sessions = len(plan(config))
     walls = [r["elapsed_seconds"] for r in runs]
     cpu = statistics.median(r["cpu_seconds"] for r in runs) / sessions
     workers = runs[0]["workers"]
-    overhead = _overhead(executor, plan(config), noop_jobs)
+    overhead = _overhead(executor, plan(config), noop_rounds)
     return {
         "workers": workers,
         "sessions": sessions,
@@ -65,10 +65,9 @@ def _timed(executor, config: PilotConfig, repeats: int, noop_jobs: int) -> dict:
     }
 
 
-def _overhead(executor, jobs: list, noop_jobs: int) -> float:
+def _overhead(executor, jobs: list, rounds: int) -> float:
     """Seconds a job of doing nothing, run as the pilot's jobs are: in runs
     of the pilot's size (so in its batches, with each run's setting up)."""
-    rounds = max(1, noop_jobs // len(jobs))
     started = time.perf_counter()
     for _ in range(rounds):
         for _ in executor.imap(noop, jobs):
@@ -77,7 +76,7 @@ def _overhead(executor, jobs: list, noop_jobs: int) -> float:
 
 
 def bench_pilot(users: int = 4, episodes: int = 15, grips: int = 4, population: str = "all", repeats: int = 2,
-                workers: tuple[int, ...] = (1, 2), noop_jobs: int = NOOP_JOBS, seed: int = 0) -> dict:
+                workers: tuple[int, ...] = (1, 2), noop_rounds: int = NOOP_ROUNDS, seed: int = 0) -> dict:
     config = PilotConfig("infinite", users=users, episodes=episodes, grips=(grips,), population=population, seed=seed)
     load = [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else None
     results: dict = {"pilot": {"experiment": "infinite", "users": users, "episodes": episodes, "grips": grips,
@@ -88,14 +87,14 @@ def bench_pilot(users: int = 4, episodes: int = 15, grips: int = 4, population: 
         if isinstance(executor, DaskExecutor):
             with executor:
                 start_seconds = time.perf_counter() - started
-                results[name] = {**_timed(executor, config, repeats, noop_jobs),
+                results[name] = {**_timed(executor, config, repeats, noop_rounds),
                                  "cluster_start_seconds": round(start_seconds, 2),
                                  "jobs_per_batch": executor.batch_size(len(plan(config)))}
                 executor.BATCHES_PER_WORKER = len(plan(config))  # a job a task: what batching saves
                 results[name]["overhead_ms_per_job_unbatched"] = round(
-                    1000 * _overhead(executor, plan(config), noop_jobs), 3)
+                    1000 * _overhead(executor, plan(config), noop_rounds), 3)
         else:
-            results[name] = _timed(executor, config, repeats, noop_jobs)
+            results[name] = _timed(executor, config, repeats, noop_rounds)
     results["job_pickle_bytes"] = round(statistics.median(len(pickle.dumps(j)) for j in plan(config)))
     results["machine"] = {
         "cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(), "python": platform.python_version(),
