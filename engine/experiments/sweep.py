@@ -292,8 +292,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
         trial.set_user_attr("changes", changes)
         trial.set_user_attr("score", s)
         trial.set_user_attr("folder", str(folder))
-        trial.set_user_attr("sessions", sum(x["users"] * len(x["agents"]) for r in results for x in r["settings"]
-                                            if x["population"] != POOLED))
+        trial.set_user_attr("sessions", total)
         trial.set_user_attr("constraint", s["worst_presses"])  # feasible: ≤ 0, no population presses more
         if not two:
             trial.set_constraint("presses", s["worst_presses"])
@@ -314,7 +313,7 @@ def _jsonable(value):
     return json.loads(json.dumps(value))
 
 
-def _trial_row(trial, two: bool) -> dict:
+def _trial_row(trial) -> dict:
     s = trial.user_attrs.get("score", {})
     return {"number": trial.number, "values": list(trial.values), "changes": trial.user_attrs.get("changes", []),
             "feasible": trial.user_attrs.get("constraint", 1.0) <= 0, "worst_steps": s.get("worst_steps"),
@@ -332,11 +331,11 @@ def best_trials(study, spec: SweepSpec | dict, n: int = 5) -> list[dict]:
     presses = spec.presses if isinstance(spec, SweepSpec) else spec["presses"]
     two = presses == "objective"
     if two:
-        front = [t for t in study.best_trials]
-        return [_trial_row(t, two) for t in sorted(front, key=lambda t: t.values[0])][:n]
+        front = study.best_trials
+        return [_trial_row(t) for t in sorted(front, key=lambda t: t.values[0])][:n]
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     ranked = sorted(done, key=lambda t: (t.user_attrs.get("constraint", 1.0) > 0, t.values[0]))
-    return [_trial_row(t, two) for t in ranked[:n]]
+    return [_trial_row(t) for t in ranked[:n]]
 
 
 def load_study(out: Path | str):

@@ -14,7 +14,8 @@ import time
 import pytest
 
 from engine.experiments.pilot import run_pilot
-from engine.experiments.sweep import read_spec, run_sweep, score, spec_from_dict, summarise, write_history
+from engine.experiments.sweep import (load_study, read_spec, run_sweep, score, spec_from_dict, summarise,
+                                     write_history)
 
 SPEC = """\
 experiment = "infinite"
@@ -110,6 +111,23 @@ def test_a_trials_results_are_kept_and_are_what_pilot_set_gives(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # run again: the study has its trials; nothing more runs
     assert summarise(tmp_path / "out")["history"] == run_sweep(spec, tmp_path / "out")["history"]
+
+
+def test_presses_as_a_second_objective_give_a_pareto_front(tmp_path):
+    spec = read_spec(_write_spec(tmp_path, trials=3, episodes=2))
+    summary = run_sweep(spec_from_dict({**spec.to_json(), "presses": "objective", "params": {
+        "wait_steps": {"low": 0, "high": 6}}}), tmp_path / "out")
+    front = summary["best"]
+    assert front and all(len(row["values"]) == 2 for row in front)
+    assert [row["values"][0] for row in front] == sorted(row["values"][0] for row in front)
+    study, _ = load_study(tmp_path / "out")
+    every = [t.values for t in study.trials]
+    for row in front:  # no trial beats one of the front on both objectives
+        assert not any(o[0] < row["values"][0] and o[1] < row["values"][1] for o in every)
+        assert row["values"] == [row["worst_steps"], row["worst_presses"]]
+    off = [v for v in every if v not in [row["values"] for row in front]]
+    for v in off:  # and each trial off it is beaten by one of the front
+        assert any(r["values"][0] <= v[0] and r["values"][1] <= v[1] for r in front)
 
 
 def test_a_study_is_not_resumed_with_another_spec(tmp_path):
