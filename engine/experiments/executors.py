@@ -149,7 +149,9 @@ class DaskExecutor:
         starts = range(0, len(jobs), size)
         futures = {self._client.submit(_run_batch, fn, jobs[i:i + size], pure=False): i for i in starts}
         try:
-            for future in as_completed(futures):
+            # on this client's loop: as_completed's default is the process's default client, which with
+            # several clients (a test's beside the executor's) may be another, and then it fails or hangs
+            for future in as_completed(futures, loop=self._client.loop):
                 for k, result in enumerate(future.result()):
                     yield futures[future] + k, result
         except BaseException:
