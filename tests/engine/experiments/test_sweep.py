@@ -158,7 +158,7 @@ def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_p
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     first = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     db = tmp_path / "out" / "sweep.sqlite"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300  # a loaded machine takes long to import all of it
     try:
         while time.monotonic() < deadline and first.poll() is None:
             if db.exists() and len(_complete(db)) >= 2:
