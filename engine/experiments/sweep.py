@@ -167,7 +167,7 @@ def _check(spec: SweepSpec, where: str) -> None:
         for key, value in samples:
             spec.pilot_config(spec.seeds[0], (f"{key}={Param.text(value)}",))
     except ConfigError as error:
-        raise ValueError(f"{where}: {'params: ' if error.field == 'set' else ''}{error.naming(error.field)}") from None
+        raise ValueError(f"{where}: params.{error.detail}" if error.field == "set" else f"{where}: {error}") from None
     except ValueError as error:
         raise ValueError(f"{where}: {error}") from None
 

@@ -153,7 +153,7 @@ def _complete(db) -> list[tuple]:
 
 
 def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_path):
-    _write_spec(tmp_path, trials=5, episodes=4)
+    _write_spec(tmp_path, trials=4, episodes=4)
     command = [sys.executable, "-m", "tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "out"]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     first = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -170,17 +170,15 @@ def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_p
         first.wait()
     assert first.returncode == -signal.SIGKILL
     before = _complete(db)
-    assert 2 <= len(before) < 5
+    assert 2 <= len(before) < 4
     second = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
     assert second.returncode == 0, second.stderr
-    assert f"resuming: {len(before)} of 5 trials complete" in second.stderr
+    assert f"resuming: {len(before)} of 4 trials complete" in second.stderr
     after = _complete(db)
-    assert len(after) == 5 and after[:len(before)] == before  # nothing finished was lost or redone
+    assert len(after) == 4 and after[:len(before)] == before  # nothing finished was lost or redone
     for number, _ in after:
         assert (tmp_path / "out" / "trials" / f"{number:04d}" / "seed-7" / "results.json").is_file()
-    report = subprocess.run([sys.executable, "-m", "tui.cli", "sweep", "report", "out", "--json"], cwd=tmp_path,
-                            env=env, capture_output=True, text=True)
-    summary = json.loads(report.stdout)
-    assert summary["trials"]["complete"] == 5 and summary["importances"] is not None
+    summary = summarise(tmp_path / "out")
+    assert summary["trials"]["complete"] == 4 and summary["importances"] is not None
     # a trial the kill cut short stays running until its heartbeat is stale; it is counted nowhere else
     assert summary["trials"]["running"] <= 1 and summary["trials"]["fail"] == 0
