@@ -621,7 +621,7 @@ def _print_sweep(summary: dict, out: Path) -> None:
     console.print(best_table(summary))
     console.print(importance_table(summary))
     if summary["history"]:
-        console.print(f"wrote {write_history(summary, out / 'history.png')}")
+        console.print(f"wrote {write_history(summary, out / 'history.png')}", soft_wrap=True)  # a path, whole
     if summary["best"]:
         spec, best = summary["spec"], summary["best"][0]
         grips = "" if spec["grips"] is None else f" --grips {','.join(map(str, spec['grips']))}"
