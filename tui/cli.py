@@ -99,6 +99,36 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     tui.add_argument("--plots", default="thread", choices=("thread", "loop"),
                      help="build plot rows in a worker thread (default, as the app does) or on the event loop")
     tui.set_defaults(handler=_bench_tui)
+    pilot = which.add_parser(
+        "pilot",
+        help="sessions/s of the pilot with the pool and with Dask, and the overhead per job",
+        description="Runs the same small pilot (infinite, --population, --users, --grips) on the process pool "
+        "and on a local Dask cluster at each of --workers; prints sessions per second, CPU seconds per session, "
+        "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
+    )
+    pilot.add_argument("--users", type=int, default=4, help="users a population (default 4)")
+    pilot.add_argument("--population", default="all", help="as pilot's --population (default all: 5 populations)")
+    pilot.add_argument("--grips", type=int, default=4, help="grips (default 4)")
+    pilot.add_argument("--episodes", type=int, default=15, help="episodes a session (default 15)")
+    pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")
+    pilot.add_argument("--workers", type=_int_list, default=(1, 2), metavar="N,N", help="worker counts (default 1,2)")
+    pilot.set_defaults(handler=_bench_pilot)
+
+
+def _bench_pilot(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.bench.pilot import bench_pilot
+
+    if args.repeats < 1:
+        raise CommandError(f"--repeats {args.repeats}: expected at least 1")
+    try:
+        result = bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips, population=args.population,
+                             repeats=args.repeats, workers=args.workers)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
 
 
 def _bench_tui(args: argparse.Namespace) -> int:
@@ -423,6 +453,7 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")
     pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    _add_executor_options(pilot)
     pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
     pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
@@ -439,6 +470,33 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                             "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "
                             "as the tracker would report them, measured by 'bench sensor'; fast); not for transfer")
     pilot.set_defaults(handler=_pilot)
+
+
+def _add_executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", default="pool", choices=("pool", "dask"),
+                        help="where the sessions run: pool (default: processes on this machine) or dask (a "
+                        "local Dask cluster of --workers processes, or the cluster at --scheduler)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                        help="with --executor dask: a running Dask scheduler, whose workers run the sessions "
+                        "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
+
+
+def _open_executor(args: argparse.Namespace, stack):
+    """The executor ``--workers``, ``--executor`` and ``--scheduler`` name,
+    started (a Dask cluster connected) inside ``stack``."""
+    from engine.errors import ConfigError
+    from engine.experiments.executors import make_executor
+
+    scheduler = args.scheduler
+    if args.executor == "dask" and not scheduler:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None  # the variable Dask's own tools read
+    try:
+        executor = make_executor(args.workers, args.executor, scheduler)
+        if hasattr(executor, "__enter__"):
+            stack.enter_context(executor)
+    except ConfigError as error:
+        raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
+    return executor
 
 
 def _writable_folder(folder: str, option: str, mode: int = 0o777) -> Path:
@@ -460,8 +518,9 @@ def _pilot(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
+    from contextlib import ExitStack
+
     from engine.errors import ConfigError
-    from engine.experiments.executors import make_executor
     from engine.experiments.outputs import write_outputs
     from engine.experiments.pilot import PilotConfig, run_pilot
     from tui.pilot_view import progress_bar
@@ -473,7 +532,6 @@ def _pilot(args: argparse.Namespace) -> int:
             changes=tuple(args.changes),
             max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
         )
-        executor = make_executor(args.workers)
     except ConfigError as error:  # the engine's field is this command's option
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
@@ -485,8 +543,10 @@ def _pilot(args: argparse.Namespace) -> int:
         _writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
     err = Console(stderr=True)
     try:
-        with progress_bar(err, args.experiment, enabled=True) as progress:
-            results = run_pilot(config, executor, progress=progress)
+        with ExitStack() as stack:
+            executor = _open_executor(args, stack)
+            with progress_bar(err, args.experiment, enabled=True) as progress:
+                results = run_pilot(config, executor, progress=progress)
     except NotImplementedError as error:
         raise CommandError(f"{error}") from None
     except OSError as error:
@@ -514,6 +574,107 @@ def _pilot(args: argparse.Namespace) -> int:
     elif not args.record:
         out.print("[dim]not recorded: --record writes each session to --sessions-dir for facevalue report[/dim]")
     return 0
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    sweep = sub.add_parser(
+        "sweep",
+        help="choose the face agents' settings by an Optuna search",
+        description="'facevalue sweep SPEC.toml' searches the face agents' --set keys over the ranges and "
+        "choices in SPEC.toml (README, 'Settings chosen by a sweep'); each trial runs the spec's pilot once per "
+        "seed and is scored by its worst population: the face agent's paired difference from the task agent in "
+        "steps, relative to the task agent's, with presses a constraint (no population worse) or a second "
+        "objective. The study lives in --storage (default: sweep.sqlite in --out); a sweep killed and run "
+        "again goes on where it stopped. Every trial's results.json is kept in --out/trials/. "
+        "'facevalue sweep report DIR' prints the best trials and each key's importance, and writes "
+        "DIR/history.png.",
+    )
+    sweep.add_argument("spec", metavar="SPEC.toml|report", help="a sweep spec, or 'report' and a sweep's folder")
+    sweep.add_argument("folder", metavar="DIR", nargs="?", help="with report: the sweep's --out folder")
+    sweep.add_argument("--out", metavar="DIR", help="where the study, sweep.json and trials/ go (default: "
+                       "sweeps/SPEC, SPEC's name without .toml)")
+    sweep.add_argument("--storage", metavar="URL", help="an SQLAlchemy URL of the study's storage, shared by "
+                       "sweeps on several machines (default: sqlite:///DIR/sweep.sqlite)")
+    sweep.add_argument("--trials", type=int, metavar="N", help="trials to complete (default: the spec's)")
+    sweep.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    _add_executor_options(sweep)
+    sweep.add_argument("--json", action="store_true", help="with report: the summary as JSON on stdout")
+    sweep.set_defaults(handler=_sweep)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    import dataclasses
+    from contextlib import ExitStack
+
+    from engine.experiments.sweep import read_spec, run_sweep
+    from tui.sweep_view import SweepDisplay
+
+    if args.spec == "report":
+        return _sweep_report(args)
+    if args.folder:
+        raise CommandError(f"{args.folder}: expected one SPEC.toml, or 'report DIR'")
+    if args.json:
+        raise CommandError("--json: is the report's; expected 'facevalue sweep report DIR --json'")
+    try:
+        spec = read_spec(args.spec)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    if args.trials is not None:
+        if args.trials < 1:
+            raise CommandError(f"--trials {args.trials}: expected at least 1")
+        spec = dataclasses.replace(spec, trials=args.trials)
+    out = _writable_folder(args.out or str(Path("sweeps") / Path(args.spec).stem), "--out")
+    from rich.console import Console
+
+    err = Console(stderr=True, highlight=False)
+    try:
+        with ExitStack() as stack:
+            executor = _open_executor(args, stack)
+            with SweepDisplay(err) as display:
+                summary = run_sweep(spec, out, executor, storage=args.storage, progress=display)
+    except ValueError as error:  # a study of another spec, a storage URL SQLAlchemy does not take
+        raise CommandError(str(error)) from None
+    _print_sweep(summary, out)
+    return 0
+
+
+def _sweep_report(args: argparse.Namespace) -> int:
+    import json
+
+    from engine.experiments.sweep import summarise
+
+    if not args.folder:
+        raise CommandError("report: expected the sweep's folder, e.g. facevalue sweep report sweeps/SPEC")
+    try:
+        summary = summarise(args.folder)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    _print_sweep(summary, Path(args.folder))
+    return 0
+
+
+def _print_sweep(summary: dict, out: Path) -> None:
+    from engine.experiments.sweep import write_history
+    from tui.sweep_view import best_table, importance_table
+
+    console = _console()
+    states = summary["trials"]
+    console.print(f"{summary['study']}: {states['complete']} of {summary['target']} trials complete"
+                  + "".join(f", {states[s]} {s}" for s in ("running", "fail", "pruned") if states.get(s)))
+    console.print(best_table(summary))
+    console.print(importance_table(summary))
+    if summary["history"]:
+        console.print(f"wrote {write_history(summary, out / 'history.png')}", soft_wrap=True)  # a path, whole
+    if summary["best"]:
+        spec, best = summary["spec"], summary["best"][0]
+        grips = "" if spec["grips"] is None else f" --grips {','.join(map(str, spec['grips']))}"
+        console.print("check the best on seeds the sweep did not use, e.g.:\n  facevalue pilot "
+                      f"{spec['experiment']} --population {spec['population']}{grips} --users {spec['users']} "
+                      f"--episodes {spec['episodes']} --variant {spec['variant']} --seed 0 "
+                      + " ".join(f"--set {c}" for c in best["changes"]), highlight=False, soft_wrap=True)
 
 
 def _console():
@@ -723,6 +884,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report(sub)
     _add_replay(sub)
     _add_study(sub)
+    _add_sweep(sub)
     _add_face(sub)
     _add_bench(sub)
     return parser
