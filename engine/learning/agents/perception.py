@@ -33,18 +33,41 @@ class GripMemory:
         self.grip = 0
         self.since_change = 0
         self.pressed_since_change = False
+        #: ``since_change`` when the first press since the change came (None: none yet).
+        self.pressed_at: int | None = None
+        #: Steps from leaving the station to the first press of each trip that
+        #: had one: how late this user's finger answers (``finger_lag``).
+        self.trip_press_lags: list[int] = []
+        self._trip: int | None = None  # steps since leaving the station (None: at it)
+        self._trip_pressed = False
         self._new_episode = True
 
-    def see(self, grip: int, reward: float) -> None:
+    def see(self, grip: int, reward: float, at_station: bool = True) -> None:
         """``reward``: what this tick brought (a press), known before the features are."""
         if self._new_episode or grip != self.grip:
             self.since_change = 0
             self.pressed_since_change = False
+            self.pressed_at = None
         else:
             self.since_change += 1
+        if reward < 0 and not self.pressed_since_change:
+            self.pressed_at = self.since_change
         self.pressed_since_change |= reward < 0
+        if at_station or self._new_episode:
+            self._trip, self._trip_pressed = (None, False) if at_station else (0, False)
+        else:
+            self._trip = 0 if self._trip is None else self._trip + 1
+            if reward < 0 and not self._trip_pressed:
+                self.trip_press_lags.append(self._trip)
+                self._trip_pressed = True
         self._new_episode = False
         self.grip = grip
+
+    @property
+    def finger_lag(self) -> int | None:
+        """The median steps from leaving the station to a press (None: no press on a trip yet)."""
+        lags = self.trip_press_lags
+        return int(np.median(lags[-20:])) if lags else None
 
     def end_episode(self) -> None:
         self._new_episode = True
