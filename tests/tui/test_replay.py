@@ -166,7 +166,8 @@ async def test_it_plays_at_the_recorded_pace_pauses_and_steps():
         await pilot.press("plus", "plus", "plus", "plus")
         assert app.speed == 64 and app._steps_a_tick == 11
         await pilot.press("space")  # space pauses and plays too
-        await until(pilot, lambda: app.replay.at_end, limit=1000)
+        # the end's notice is a message the app handles after the step that arrived
+        await until(pilot, lambda: app.replay.at_end and said(app)[-1].startswith("the end of the record"), limit=1000)
         assert app.paused and said(app)[-1].startswith("the end of the record: 3 of 3 episodes")
 
 

@@ -29,8 +29,10 @@ class Terminal:
         self.master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", size[1], size[0], 0, 0))
         env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": str(size[0]), "LINES": str(size[1])}
+        # started as from a login shell: a test run under nohup would hand down an ignored SIGHUP
         self.process = subprocess.Popen([sys.executable, "-m", "tui.cli", *args], stdin=slave, stdout=slave,
-                                        stderr=slave, cwd=cwd, env=env, start_new_session=True)
+                                        stderr=slave, cwd=cwd, env=env, start_new_session=True,
+                                        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))
         os.close(slave)
         self.seen = ""
 
