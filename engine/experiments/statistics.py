@@ -69,18 +69,10 @@ def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_
     return out
 
 
-class PairedComparison(TypedDict, total=False):
+class PairedComparison(TTest, total=False):
     """``paired_t_test``'s fields, and a Wilcoxon signed-rank test, a 95%
     confidence interval of the mean difference and an effect size."""
 
-    measure: str
-    a: str
-    b: str
-    n: int
-    mean_difference: float | None
-    statistic: float | None
-    p_value: float | None
-    note: str
     #: t-based 95% interval of the mean of a − b.
     ci95: list[float | None]
     #: Cohen's d for paired data (d_z): the mean difference over the differences' standard deviation.
