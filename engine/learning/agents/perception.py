@@ -32,7 +32,6 @@ class GripMemory:
     def __init__(self) -> None:
         self.grip = 0
         self.since_change = 0
-        self.pressed_since_change = False
         #: ``since_change`` when the first press since the change came (None: none yet).
         self.pressed_at: int | None = None
         #: Steps from leaving the station to the first press of each trip that
@@ -46,22 +45,24 @@ class GripMemory:
         """``reward``: what this tick brought (a press), known before the features are."""
         if self._new_episode or grip != self.grip:
             self.since_change = 0
-            self.pressed_since_change = False
             self.pressed_at = None
         else:
             self.since_change += 1
-        if reward < 0 and not self.pressed_since_change:
+        if reward < 0 and self.pressed_at is None:
             self.pressed_at = self.since_change
-        self.pressed_since_change |= reward < 0
         if at_station or self._new_episode:
-            self._trip, self._trip_pressed = (None, False) if at_station else (0, False)
-        else:
+            self._trip, self._trip_pressed = None, False
+        if not at_station:
             self._trip = 0 if self._trip is None else self._trip + 1
             if reward < 0 and not self._trip_pressed:
                 self.trip_press_lags.append(self._trip)
                 self._trip_pressed = True
         self._new_episode = False
         self.grip = grip
+
+    @property
+    def pressed_since_change(self) -> bool:
+        return self.pressed_at is not None
 
     @property
     def finger_lag(self) -> int | None:
