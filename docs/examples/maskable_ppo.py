@@ -46,6 +46,7 @@ def train_one_user(user: int, seed: int, grips: int, episodes: int, n_steps: int
     import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)  # one process a user: the cores are the pool's
@@ -70,6 +71,7 @@ def train_one_user(user: int, seed: int, grips: int, episodes: int, n_steps: int
     venv = VecNormalize(venv, norm_obs=True, norm_obs_keys=["landmarks"], norm_reward=False)
     agent_seed = int(np.random.SeedSequence([seed, user, 0x0BB0]).generate_state(1)[0])
     model = MaskablePPO("MultiInputPolicy", venv, n_steps=n_steps, batch_size=64, seed=agent_seed, device="cpu")
+    model.set_logger(Logger(None, []))  # its default makes a folder in the temp dir on every learn()
     venv.seed(task_seed(user, seed, grips, episodes))  # after the model's own seeding, which reseeds the env
     callback = Episodes()
     model.learn(total_timesteps=10**7, callback=callback)  # the callback stops it after the episodes

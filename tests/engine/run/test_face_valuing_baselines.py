@@ -16,6 +16,7 @@ sb3_contrib = pytest.importorskip("sb3_contrib", reason="the baselines extra is 
 from sb3_contrib import MaskablePPO  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from stable_baselines3.common.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.logger import Logger  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "docs/examples/maskable_ppo.py"
 
@@ -38,6 +39,7 @@ def test_maskable_ppo_learns_for_a_few_hundred_steps_and_never_takes_a_masked_ac
 
     env = gym.make("facevalue/FaceValuing-v0", user=1, user_seed=0, grips=4, max_steps=100)
     model = MaskablePPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=2, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # no SB3-… folder left in the temp dir
     seen = Infos()
     model.learn(total_timesteps=320, callback=seen)
     assert model.num_timesteps >= 320 and len(seen.infos) >= 320
