@@ -1,8 +1,9 @@
 """Named agent settings: ``thesis``, the thesis' agents as written;
 ``tuned``, each kind's settings chosen by the worst of several user
-populations; ``tuned-on-default``, as chosen on the default population
-alone before; and ``set_option``, one setting changed from text
-(``--set KEY=VALUE``)."""
+populations, with a wait learned per user; ``tuned-fixed-wait``, the same
+with the fixed wait it had before; ``tuned-on-default``, as chosen on the
+default population alone before that; and ``set_option``, one setting
+changed from text (``--set KEY=VALUE``)."""
 
 from __future__ import annotations
 
@@ -41,13 +42,18 @@ _TUNED_ON_DEFAULT = {
     ),
     "task": AgentConfig(sarsa=_TUNED_SARSA, actor_critic=_TUNED_AC, relative_grips=True, history=6),
 }
+#: Chosen by the worst of five populations (issue 13's first rule): the
+#: face's tiles learn at their own step size, so the task's features learn as
+#: fast as in the task agent and a face that says little costs less. Its
+#: wait is fixed; ``tuned``'s is learned per user.
+_TUNED_FIXED_WAIT = {"face": replace(_TUNED_ON_DEFAULT["face"], face_alpha=0.05), "task": _TUNED_ON_DEFAULT["task"]}
 VARIANTS: dict[str, dict[str, AgentConfig]] = {
     "thesis": {"face": AgentConfig(), "task": AgentConfig()},
-    # chosen by the worst of five populations, five development seeds pooled
-    # (README, "Face valuing on users it was not tuned on"): the face's tiles
-    # learn at their own step size, so the task's features learn as fast as
-    # in the task agent and a face that says little costs less
-    "tuned": {"face": replace(_TUNED_ON_DEFAULT["face"], face_alpha=0.05), "task": _TUNED_ON_DEFAULT["task"]},
+    # chosen by the worst of the populations, five development seeds pooled
+    # (README, "Face valuing on users it was not tuned on"): on top of
+    # tuned-fixed-wait, the wait is learned for each user
+    "tuned": {"face": replace(_TUNED_FIXED_WAIT["face"], adapt_to_face="wait"), "task": _TUNED_FIXED_WAIT["task"]},
+    "tuned-fixed-wait": _TUNED_FIXED_WAIT,
     "tuned-on-default": _TUNED_ON_DEFAULT,
 }
 

@@ -52,13 +52,15 @@ class AgentConfig:
     #: late the face tells the right grip (``FaceEvidence``, from the agent's
     #: own episodes); once it knows, the face features are used, and the
     #: agent waits for the face, only as that says. Until then it waits
-    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "none":
-    #: the face is always used, the wait always ``wait_steps``.
+    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "wait":
+    #: the face is always used, and only the wait is learned (``wait_steps``
+    #: until the face has told the grip). "none": the face is always used,
+    #: the wait always ``wait_steps``.
     adapt_to_face: str = "none"
 
     def __post_init__(self) -> None:
-        if self.adapt_to_face not in ("none", "trust", "earn"):
-            raise ValueError(f"adapt_to_face must be 'none', 'trust' or 'earn', got {self.adapt_to_face!r}")
+        if self.adapt_to_face not in ("none", "trust", "earn", "wait"):
+            raise ValueError(f"adapt_to_face must be 'none', 'trust', 'earn' or 'wait', got {self.adapt_to_face!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha"):

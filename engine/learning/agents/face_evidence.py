@@ -11,7 +11,9 @@ a change when its average log-loss there beats the base rate's by a
 margin; once it has told it at some k, the face is used for good, and the
 agent waits ``SETTLE`` steps more than the smallest such k. (Measured as
 an agent, this lost to a fixed 4-step wait: README, "Face valuing on users
-it was not tuned on".)
+it was not tuned on".) With ``wait_only`` (``adapt_to_face=wait``, the
+``tuned`` agent's) the evidence only shortens the wait: the face is always
+used, and a face that has not told the grip is waited for as before.
 """
 
 from __future__ import annotations
@@ -40,10 +42,13 @@ class FaceEvidence:
     PASSES = 5
     SHRINK = 0.05
 
-    def __init__(self, dims: int, prior_wait: int, trusting: bool = True) -> None:
+    def __init__(self, dims: int, prior_wait: int, trusting: bool = True, wait_only: bool = False) -> None:
         self.prior_wait = prior_wait
         #: Whether the face counts as telling the grip until there is evidence.
         self.trusting = trusting
+        #: The evidence sets the wait alone: the face is always used, and
+        #: waited for ``prior_wait`` steps until it has told the grip.
+        self.wait_only = wait_only
         n = self.MAX_WAIT + 1
         self.weights = np.zeros((n, dims + 1))  # face coordinates, then a bias
         self.base = np.zeros(n)  # the bias alone
@@ -98,6 +103,8 @@ class FaceEvidence:
         """Does this user's face tell the grip? Until there is evidence:
         ``trusting``; once it has told it, for good (features that come and
         go between episodes would unsettle what was learned on them)."""
+        if self.wait_only:
+            return True
         return self._told if self.ready else self.trusting
 
     @property
@@ -110,7 +117,9 @@ class FaceEvidence:
         tells = np.flatnonzero(self._tells())
         if not tells.size:
             return self.prior_wait if self.face_helps else 0
-        return min(int(tells[0]) + self.SETTLE, self.MAX_WAIT)
+        # wait_only shortens the wait, never lengthens it: a faint face that
+        # tells a little, late, is not worth the wait
+        return min(int(tells[0]) + self.SETTLE, self.prior_wait if self.wait_only else self.MAX_WAIT)
 
 
 def _sigmoid(z):

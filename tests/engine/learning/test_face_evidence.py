@@ -16,8 +16,10 @@ from engine.world.users.user import SimulatedUser, UserConfig
 TASK = TaskConfig(grips=4, objects=None)
 
 
-def _session(user: UserConfig, seed: int, episodes: int = 10):
-    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="trust", face_alpha=0.1)
+def _session(user: UserConfig, seed: int, episodes: int = 10, adapt: str = "trust"):
+    config = replace(variant("tuned", "face-sarsa"), adapt_to_face=adapt)
+    if adapt == "trust":
+        config = replace(config, face_alpha=0.1)
     agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), config)
     episodes = Session(TASK, agent, SimulatedUser(user, seed), episodes=episodes, seed=seed).run()
     return agent, episodes
@@ -51,3 +53,21 @@ def test_evidence_is_deterministic_and_prior_until_it_knows():
     assert np.array_equal(a.evidence.loss, b.evidence.loss)
     fresh = FaceEvidence(4, prior_wait=4)
     assert not fresh.ready and fresh.face_helps and fresh.wait == 4
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_wait_mode_shortens_the_wait_for_a_quick_face_and_keeps_it_for_a_late_one(seed):
+    quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed, adapt="wait")
+    slow, _ = _session(UserConfig(face_delay=3, press_delay=3), seed, adapt="wait")
+    prior = variant("tuned", "face-sarsa").wait_steps
+    assert quick.evidence.ready and slow.evidence.ready
+    assert quick.evidence.wait <= 1 + FaceEvidence.SETTLE < prior == slow.evidence.wait
+    assert quick.actions[0].wait == quick.evidence.wait and slow.actions[0].wait == prior
+
+
+def test_wait_mode_keeps_a_blank_face_and_the_prior_wait():
+    """Only the wait is learned: a face that tells nothing is still used,
+    and waited for as long as before (never longer)."""
+    agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0, adapt="wait")
+    assert agent.evidence.ready and not agent.evidence._tells().any()
+    assert agent.evidence.face_helps and agent.evidence.wait == variant("tuned", "face-sarsa").wait_steps
