@@ -1,6 +1,9 @@
 """The per-user evidence of what the face tells (``adapt_to_face``), on real sessions."""
 
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,3 +74,13 @@ def test_wait_mode_keeps_a_blank_face_and_the_prior_wait():
     agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0, adapt="wait")
     assert agent.evidence.ready and not agent.evidence._tells().any()
     assert agent.evidence.face_helps and agent.evidence.wait == variant("tuned", "face-sarsa").wait_steps
+
+
+def test_the_learned_waits_example_counts_every_user():
+    """docs/examples/learned_waits.py, which the README's figures come from, on two users."""
+    example = Path(__file__).resolve().parents[3] / "docs/examples/learned_waits.py"
+    out = subprocess.run([sys.executable, str(example), "--population", "restless", "--users", "2"],
+                         capture_output=True, text=True, check=True, timeout=120).stdout
+    line = next(line for line in out.splitlines() if line.split()[:1] == ["restless"])
+    counts = [int(part.split(":")[1]) for part in line.split(None, 1)[1].split(",")]
+    assert sum(counts) == 2
