@@ -466,6 +466,9 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
                        help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
+    pilot.add_argument("--no-oracle", action="store_true",
+                       help="leave out the oracle (a calibration, never in the t-test): a third fewer sessions, "
+                            "for runs that only compare the two agents")
     pilot.add_argument("--sensor", default="landmarks",
                        help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
                             "default), tracker (its face rendered as a webcam image of a real face and read by "
@@ -533,6 +536,7 @@ def _pilot(args: argparse.Namespace) -> int:
             population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
             changes=tuple(args.changes),
             max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
+            calibrate=not args.no_oracle,
         )
     except ConfigError as error:  # the engine's field is this command's option
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None

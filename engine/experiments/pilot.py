@@ -43,6 +43,9 @@ class PilotConfig:
     changes: tuple[str, ...] = ()
     #: How the face agents get the face (``engine.sensor.simulated.SENSORS``).
     sensor: str = "landmarks"
+    #: Also run the calibration agents (the oracle). Off for sweeps, which
+    #: score the compared pair alone: a third fewer sessions.
+    calibrate: bool = True
 
     def __post_init__(self) -> None:
         from engine.learning.variants import VARIANTS
@@ -85,6 +88,12 @@ class PilotConfig:
             raise ConfigError("sensor", f"{self.sensor}: transfer runs with the landmarks only")
 
     @property
+    def agents(self) -> tuple[str, ...]:
+        """The agents that run: the experiment's pair, and its calibration unless ``calibrate`` is off."""
+        exp = experiment(self.experiment)
+        return exp.agents if self.calibrate else exp.pair
+
+    @property
     def populations(self) -> tuple[str, ...]:
         from engine.world.users import POPULATIONS
 
@@ -102,14 +111,14 @@ def plan(config: PilotConfig) -> list[Job]:
     """Every job of the run, longest settings and face agents first (so the
     pool's last jobs are short ones)."""
     exp = experiment(config.experiment)
-    configs = {agent: exp.agent_config(config.variant, agent, config.changes) for agent in exp.agents}
+    configs = {agent: exp.agent_config(config.variant, agent, config.changes) for agent in config.agents}
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
         Job(setting, agent, user, config.episodes, config.seed, population, config.variant, configs[agent],
             config.max_steps, config.record_dir, run_id, config.sensor)
         for population in config.populations
         for setting in exp.settings(config.grips, config.objects)
-        for agent in exp.agents
+        for agent in config.agents
         for user in range(config.users)
     ]
     weight = {a: i for i, a in enumerate(exp.agents)}
@@ -146,7 +155,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
 
     settings = [
         summarise_setting(s, exp, s.task_config(config.max_steps), config.episodes,
-                          {agent: runs(population, s, agent) for agent in exp.agents}, population)
+                          {agent: runs(population, s, agent) for agent in config.agents}, population)
         for population in pooled
         for s in exp.settings(config.grips, config.objects)
     ]
@@ -161,10 +170,10 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         variant=config.variant,
         sensor=config.sensor,
         agent_configs={agent: dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes))
-                       for agent in exp.agents},
+                       for agent in config.agents},
         changes=list(config.changes),
         pair=list(exp.pair),
-        calibration=list(exp.calibration),
+        calibration=[agent for agent in exp.calibration if agent in config.agents],
         users=config.users,
         user_models=[{"population": p, "index": i, "name": u.name, "config": dataclasses.asdict(u.config)}
                      for p in populations for i, u in ((i, make_user(p, i, config.seed)) for i in range(config.users))],

@@ -196,7 +196,7 @@ def summarise_agent(runs, perfect_steps: float) -> AgentSummary:
 def summarise_setting(setting, experiment, task, episodes: int, runs: dict, population: str) -> SettingResult:
     """``runs[agent]``: that agent's ``JobResult`` per user, in user order (paired across agents)."""
     perfect = task.perfect_steps
-    agents = {agent: summarise_agent(runs[agent], perfect) for agent in experiment.agents}
+    agents = {agent: summarise_agent(runs[agent], perfect) for agent in experiment.agents if agent in runs}
     a, b = experiment.pair
     users = len(runs[a])
 

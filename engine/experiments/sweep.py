@@ -88,7 +88,7 @@ class SweepSpec:
     def pilot_config(self, seed: int, changes: tuple[str, ...] = ()) -> PilotConfig:
         return PilotConfig(self.experiment, users=self.users, episodes=self.episodes, seed=seed,
                            population=self.population, variant=self.variant, grips=self.grips,
-                           max_steps=self.max_steps, changes=changes)
+                           max_steps=self.max_steps, changes=changes, calibrate=False)
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)

@@ -103,6 +103,17 @@ def test_plan_covers_every_setting_agent_and_user():
     assert {(j.setting.objects, j.setting.grips) for j in custom} == {(5, 3), (6, 3)}
 
 
+def test_without_the_oracle_the_pair_runs_the_same_sessions():
+    config = dict(users=2, episodes=2, grips=(2,))
+    full = run_pilot(PilotConfig("infinite", **config))
+    pair = run_pilot(PilotConfig("infinite", calibrate=False, **config))
+    assert len(plan(PilotConfig("infinite", calibrate=False, **config))) == 2 * 2
+    assert pair["calibration"] == [] and set(pair["settings"][0]["agents"]) == {"face-sarsa", "task-sarsa"}
+    for agent in ("face-sarsa", "task-sarsa"):
+        assert pair["settings"][0]["agents"][agent] == full["settings"][0]["agents"][agent]
+    assert pair["settings"][0]["t_test"] == full["settings"][0]["t_test"]
+
+
 def test_a_user_meets_the_same_task_with_every_agent():
     setting = Setting("infinite", 4, None)
     seeds = {(agent, user): (Job(setting, agent, user, 15, 0, "default", "tuned", None).env_seed(),
