@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -492,6 +493,10 @@ def _open_executor(args: argparse.Namespace, stack):
     from engine.errors import ConfigError
     from engine.experiments.executors import make_executor
 
+    # SIGTERM (kill, a batch scheduler) ends the run through the executor, which stops its workers;
+    # killed outright, the pool's workers and fork server were left running
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    stack.callback(signal.signal, signal.SIGTERM, previous)
     scheduler = args.scheduler
     if args.executor == "dask" and not scheduler:
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None  # the variable Dask's own tools read
@@ -502,6 +507,11 @@ def _open_executor(args: argparse.Namespace, stack):
     except ConfigError as error:
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     return executor
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    print("facevalue: stopped (SIGTERM)", file=sys.stderr)
+    raise SystemExit(128 + signum)
 
 
 def _writable_folder(folder: str, option: str, mode: int = 0o777) -> Path:

@@ -56,9 +56,11 @@ class PoolExecutor:
             try:
                 for future in cf.as_completed(futures):
                     yield futures[future], future.result()
-            except BaseException:
-                for future in futures:
-                    future.cancel()
+            except BaseException:  # a job failed, or the run was interrupted or stopped (SIGTERM)
+                # every worker stops now, running jobs too, and the pool fails the jobs not run (no
+                # public API for this before Python 3.14; cancelling them first trips a bug in 3.11's pool)
+                for process in list(pool._processes.values()):
+                    process.terminate()
                 raise
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -225,3 +227,34 @@ def test_run_refuses_the_tracker_sensor_for_a_person(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == ("facevalue: --sensor tracker is how a simulated user's face is seen: it needs "
                                      "--user simulated (your own face is always read by the tracker)")
+
+
+def test_a_stopped_pilot_takes_its_workers_with_it(tmp_path):
+    """SIGTERM (kill, a batch scheduler) ends the run with status 143 and no
+    process of it left: before, the pool's fork server and workers outlived it."""
+    process = subprocess.Popen([sys.executable, "-m", "tui.cli", "pilot", "infinite", "--users", "4", "--grips", "8",
+                                "--population", "slow", "--workers", "2", "--no-plot"],
+                               cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # its own process group, which the pool's processes join
+    try:
+        deadline = time.monotonic() + 60
+        while len(_group(process.pid)) < 3 and time.monotonic() < deadline:  # it, the fork server and a worker
+            time.sleep(0.2)
+        assert len(_group(process.pid)) >= 3, "the pool never started"
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=30)
+        assert process.returncode == 143 and "stopped (SIGTERM)" in err, err
+        deadline = time.monotonic() + 10
+        while _group(process.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _group(process.pid), f"left running: {_group(process.pid)}"
+    finally:
+        if _group(process.pid):
+            os.killpg(process.pid, signal.SIGKILL)
+
+
+def _group(pgid: int) -> list[int]:
+    """The live (not zombie) processes in process group ``pgid``."""
+    out = subprocess.run(["ps", "-eo", "pid=,pgid=,stat="], capture_output=True, text=True, check=True).stdout
+    return [int(pid) for pid, group, stat in (line.split() for line in out.splitlines())
+            if int(group) == pgid and not stat.startswith("Z")]
