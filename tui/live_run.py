@@ -205,7 +205,7 @@ class LiveRun:
                  "variant": condition or self.config.variant,
                  "record": None if self.record_path is None else str(self.record_path)}
         face = self.parts.agent.face
-        path = save_agent(f"{base}-agent.npz", learner, extra, face)  # owner-only, as records are
+        path = save_agent(f"{base}-agent.npz", learner, extra, face, self.parts.agent.evidence)  # owner-only
         message = f"agent saved to {shown_path(path)}"
         # in a study, a critic's file beside the agent's would tell which conditions have one
         if hasattr(learner, "critic") and condition is None:  # an actor-critic, or a Sarsa with a critic beside it

@@ -190,7 +190,7 @@ def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, conditi
     agent = make_agent(name, config.task, agent_ss, settings)
     loaded = {}
     if config.load_agent:
-        loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face)
+        loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face, agent.evidence)
     if config.load_critic:
         loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
     return Parts(agent=agent, agent_name=name, blind=blind, rng=app_ss, loaded=loaded,

@@ -86,6 +86,26 @@ class FaceEvidence:
         self.episodes += 1
         self._told = self._told or (self.ready and bool(self._tells().any()))
 
+    def state(self) -> dict[str, np.ndarray]:
+        """What it has learned of this user, as arrays (saved with the agent)."""
+        return {"weights": self.weights.copy(), "base": self.base.copy(), "loss": self.loss.copy(),
+                "base_loss": self.base_loss.copy(), "trials": self.trials.copy(),
+                "episodes": np.array(self.episodes), "told": np.array(self._told)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """``state()``'s arrays back; a missing or misshapen one raises a ``ValueError`` naming it."""
+        current = self.state()
+        for key, like in current.items():
+            if key not in state or np.shape(state[key]) != like.shape:
+                got = "missing" if key not in state else f"of shape {np.shape(state[key])}"
+                raise ValueError(f"face evidence {key!r} is {got}, expected shape {like.shape}")
+            if not np.isfinite(np.asarray(state[key], dtype=float)).all():
+                raise ValueError(f"face evidence {key!r} holds NaN or infinite values")
+        self.weights[:], self.base[:] = state["weights"], state["base"]
+        self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
+        self.episodes, self._told = int(state["episodes"]), bool(state["told"])
+        self._seen = []
+
     @property
     def ready(self) -> bool:
         """Enough trials at every k up to the prior wait (later, with a shorter

@@ -128,19 +128,36 @@ def _load_face_state(path, arrays: dict, face) -> None:
     face.set_state(state)
 
 
-def save_agent(path, learner, extra: dict | None = None, face=None) -> Path:
-    """The whole learner: weights (and the actor's), settings and sizes, and
-    ``face``'s per-user state (``FaceFeatures``) when it has one."""
+_EVIDENCE = "evidence_"  # prefix of what the agent learned of how soon this user's face tells
+
+
+def save_agent(path, learner, extra: dict | None = None, face=None, evidence=None) -> Path:
+    """The whole learner: weights (and the actor's), settings and sizes,
+    ``face``'s per-user state (``FaceFeatures``) when it has one, and
+    ``evidence`` (``FaceEvidence``: the wait it learned for this user)."""
     if isinstance(learner, SarsaAgent):
         arrays = {"w": learner.w.weights}
         if hasattr(learner, "critic"):  # a Sarsa with a critic beside it keeps that too
             arrays["critic"] = learner.critic.weights
     else:
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
+    if evidence is not None:
+        arrays |= {_EVIDENCE + k: v for k, v in evidence.state().items()}
     return _write(path, arrays | _face_state(face), _metadata(learner, "agent", extra))
 
 
-def load_agent(path, learner, face=None) -> dict:
+def _load_evidence(path, arrays: dict, evidence) -> None:
+    """A file from before the wait was learned has none: the agent then learns it again."""
+    state = {k[len(_EVIDENCE):]: v for k, v in arrays.items() if k.startswith(_EVIDENCE)}
+    if evidence is None or not state:
+        return
+    try:
+        evidence.set_state(state)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}: a damaged file, or one saved with other face settings") from None
+
+
+def load_agent(path, learner, face=None, evidence=None) -> dict:
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "agent")
     if meta["kind"] != learner.kind:
@@ -154,6 +171,7 @@ def load_agent(path, learner, face=None) -> dict:
         learner.theta[:] = _weights(path, arrays, "theta", learner.theta)
         learner.theta_trace[:] = 0.0
     _load_face_state(path, arrays, face)
+    _load_evidence(path, arrays, evidence)
     return meta
 
 

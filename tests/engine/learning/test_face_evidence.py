@@ -19,11 +19,13 @@ from engine.world.users.user import SimulatedUser, UserConfig
 TASK = TaskConfig(grips=4, objects=None)
 
 
-def _session(user: UserConfig, seed: int, episodes: int = 10, adapt: str = "trust"):
+def agent_config(adapt: str):
     config = replace(variant("tuned", "face-sarsa"), adapt_to_face=adapt)
-    if adapt == "trust":
-        config = replace(config, face_alpha=0.1)
-    agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), config)
+    return replace(config, face_alpha=0.1) if adapt == "trust" else config
+
+
+def _session(user: UserConfig, seed: int, episodes: int = 10, adapt: str = "trust"):
+    agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), agent_config(adapt))
     episodes = Session(TASK, agent, SimulatedUser(user, seed), episodes=episodes, seed=seed).run()
     return agent, episodes
 
@@ -84,3 +86,31 @@ def test_the_learned_waits_example_counts_every_user():
     line = next(line for line in out.splitlines() if line.split()[:1] == ["restless"])
     counts = [int(part.split(":")[1]) for part in line.split(None, 1)[1].split(",")]
     assert sum(counts) == 2
+
+
+def test_a_saved_agent_keeps_the_wait_it_learned(tmp_path):
+    from engine.learning.agents.io import load_agent, save_agent
+
+    agent, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), 0, adapt="wait")
+    assert agent.evidence.ready and agent.evidence.wait < agent.evidence.prior_wait
+    path = save_agent(tmp_path / "agent", agent.learner, face=agent.face, evidence=agent.evidence)
+
+    def fresh():
+        return make_agent("face-sarsa", TASK, np.random.default_rng(1), agent_config("wait"))
+
+    loaded = fresh()
+    load_agent(path, loaded.learner, loaded.face, loaded.evidence)
+    assert loaded.evidence.ready and loaded.evidence.wait == agent.evidence.wait
+    assert loaded.actions[0].wait == agent.evidence.wait
+    # a file from before the wait was learned loads, and the wait is learned again
+    older = save_agent(tmp_path / "older", agent.learner, face=agent.face)
+    relearning = fresh()
+    load_agent(older, relearning.learner, relearning.face, relearning.evidence)
+    assert not relearning.evidence.ready and relearning.evidence.wait == relearning.evidence.prior_wait
+    # a damaged one is refused, naming the file and the array
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["evidence_trials"] = arrays["evidence_trials"][:2]
+    np.savez(tmp_path / "damaged.npz", **arrays)
+    with pytest.raises(ValueError, match=r"damaged\.npz: face evidence 'trials' is of shape \(2,\)"):
+        load_agent(tmp_path / "damaged.npz", fresh().learner, fresh().face, fresh().evidence)
