@@ -52,10 +52,11 @@ class AgentConfig:
     #: late the face tells the right grip (``FaceEvidence``, from the agent's
     #: own episodes); once it knows, the face features are used, and the
     #: agent waits for the face, only as that says. Until then it waits
-    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "wait":
-    #: the face is always used, and only the wait is learned (``wait_steps``
-    #: until the face has told the grip). "none": the face is always used,
-    #: the wait always ``wait_steps``.
+    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "wait"
+    #: (``tuned``): the face is always used, and the wait is the one the
+    #: evidence says when that is shorter than ``wait_steps``; until the
+    #: face has told the grip, ``wait_steps``. "none": the face is always
+    #: used, the wait always ``wait_steps``.
     adapt_to_face: str = "none"
 
     def __post_init__(self) -> None:
