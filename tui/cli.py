@@ -22,6 +22,12 @@ class CommandError(Exception):
 # --- bench ---------------------------------------------------------------
 
 
+#: ``--variant`` of run and pilot (``engine.learning.variants``).
+VARIANT_HELP = ("agent settings: tuned (the default: chosen by the worst of several user populations, with a "
+                "wait learned per user), tuned-fixed-wait (the same with a fixed wait), tuned-on-default (chosen "
+                "on the default users alone, before) or thesis (as written)")
+
+
 def _bench_learner(args: argparse.Namespace) -> int:
     import json
 
@@ -357,10 +363,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--population", default="default",
                      help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
                      "lagging or restless")
-    run.add_argument("--variant", default="tuned",
-                     help="agent settings: tuned (chosen by the worst of several user populations, with a wait "
-                          "learned per user; default), tuned-fixed-wait (the same with a fixed wait), "
-                          "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
+    run.add_argument("--variant", default="tuned", help=VARIANT_HELP)
     run.add_argument("--sensor", default="landmarks",
                      help="with --user simulated: how its face is seen, landmarks (its points as they are; the "
                           "default) or tracker (rendered as a webcam image of a real face and read by the camera "
@@ -448,10 +451,7 @@ def _add_pilot(sub: argparse._SubParsersAction) -> None:
                        help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
                        "lagging or restless (README, 'The simulated users'); several separated by commas, or all "
                        "(every one but clean): each is reported, and all of their users pooled"),
-    pilot.add_argument("--variant", default="tuned",
-                       help="agent settings: tuned (chosen by the worst of several user populations, with a "
-                            "wait learned per user), tuned-fixed-wait (the same with a fixed wait), "
-                            "tuned-on-default (chosen on the default users alone, before) or thesis (as written)")
+    pilot.add_argument("--variant", default="tuned", help=VARIANT_HELP)
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")
