@@ -1,12 +1,10 @@
 """facevalue's engine: the task, features, learners and the step loop.
 
-Pure Python + numpy: nothing here imports ``textual`` or ``tui``, so the
-pilot runner, the benchmarks and any other front end can use it headless.
+Pure Python + numpy: nothing here imports ``textual`` or ``facevalue.tui``,
+so the pilot runner, the benchmarks and any other front end can use it
+headless. Importing the package itself loads nothing (the command line reads
+its registries without numpy); ``import facevalue.engine.envs`` registers the
+Gymnasium ids.
 """
 
-__version__ = "0.1.0"
-
-# gymnasium.make("facevalue/…") works once the engine is imported
-from engine.envs import register_envs  # noqa: E402
-
-register_envs()
+from facevalue import __version__  # noqa: F401

@@ -1,8 +1,10 @@
-"""facevalue: ``python -m facevalue`` is the ``facevalue`` command.
+"""facevalue: teach a machine with your face.
 
-The code lives in ``engine`` (headless, pure) and ``tui`` (the app and the
-command line); importing this registers the Gymnasium ids, as importing
-``engine`` does.
+Installed, the code is ``facevalue.engine`` (headless, pure: the task,
+features, learners and the step loop) and ``facevalue.tui`` (the app and the
+command line); ``python -m facevalue`` is the ``facevalue`` command.
+``import facevalue.engine.envs`` registers the Gymnasium ids ``facevalue/…``.
+Importing this package loads nothing else: ``facevalue --help`` stays instant.
 """
 
-from engine import __version__  # noqa: F401  (and registers facevalue/… with Gymnasium)
+__version__ = "0.1.0"

@@ -7,18 +7,18 @@ from pathlib import Path
 
 import pytest
 
-from engine import __version__
+from facevalue.engine import __version__
 
 ENGINE = Path(__file__).resolve().parents[1] / "engine"
 
 
 def test_engine_never_loads_textual():
     code = (
-        "import sys, engine, engine.learning.agents, engine.world.task, engine.learning.features, engine.bench.learner\n"
+        "import sys\nfrom facevalue import engine\n"
         "import pkgutil, importlib\n"
-        "for m in pkgutil.walk_packages(engine.__path__, 'engine.'):\n"
+        "for m in pkgutil.walk_packages(engine.__path__, 'facevalue.engine.'):\n"
         "    importlib.import_module(m.name)\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('textual', 'tui'))\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'textual' or m.startswith('facevalue.tui'))\n"
         "print(bad)\n"
         "sys.exit(1 if bad else 0)\n"
     )
@@ -42,8 +42,8 @@ def imported_modules(folder: Path) -> dict[str, set[str]]:
 
 @pytest.mark.parametrize("folder, forbidden", [
     ("", ("textual", "tui")),
-    ("sensor", ("engine.learning",)),
-    ("learning", ("engine.sensor", "engine.run")),
+    ("sensor", ("facevalue.engine.learning",)),
+    ("learning", ("facevalue.engine.sensor", "facevalue.engine.run")),
 ])
 def test_the_engine_folders_import_only_down_the_data_flow(folder, forbidden):
     files = imported_modules(ENGINE / folder)
@@ -54,7 +54,7 @@ def test_the_engine_folders_import_only_down_the_data_flow(folder, forbidden):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True)
 
 
 def test_help_and_version():

@@ -13,10 +13,10 @@ from collections import Counter
 
 import numpy as np
 
-from engine.experiments.jobs import Job
-from engine.experiments.pilot import PilotConfig, plan
-from engine.learning.agents import make_agent
-from engine.run.builder import build_session
+from facevalue.engine.experiments.jobs import Job
+from facevalue.engine.experiments.pilot import PilotConfig, plan
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.run.builder import build_session
 
 AGENT = "face-sarsa"
 

@@ -26,11 +26,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-import engine  # noqa: F401  (registers facevalue/FaceValuing-v0)
-from engine.experiments.catalog import Setting
-from engine.experiments.jobs import Job
-from engine.experiments.results import FORMAT
-from engine.experiments.statistics import mean_std, paired_t_test
+import facevalue.engine.envs  # noqa: F401  (registers facevalue/FaceValuing-v0)
+from facevalue.engine.experiments.catalog import Setting
+from facevalue.engine.experiments.jobs import Job
+from facevalue.engine.experiments.results import FORMAT
+from facevalue.engine.experiments.statistics import mean_std, paired_t_test
 
 AGENT = "maskable-ppo"
 

@@ -12,10 +12,10 @@ import sys
 import cv2
 import numpy as np
 
-from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-from engine.sensor.tracker import Landmarker
-from engine.world.users import make_user
-from engine.world.users.user import FacePose
+from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+from facevalue.engine.sensor.tracker import Landmarker
+from facevalue.engine.world.users import make_user
+from facevalue.engine.world.users.user import FacePose
 
 
 def panel(image: np.ndarray, truth: np.ndarray, found: np.ndarray | None, label: str) -> np.ndarray:

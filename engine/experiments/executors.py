@@ -12,7 +12,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
-from engine.errors import ConfigError
+from facevalue.engine.errors import ConfigError
 
 
 class Executor(Protocol):
@@ -46,8 +46,8 @@ class PoolExecutor:
         methods = multiprocessing.get_all_start_methods()
         if "forkserver" in methods:
             context = multiprocessing.get_context("forkserver")
-            context.set_forkserver_preload(["engine.experiments.pilot", "engine.run.builder", "engine.learning.agents",
-                                            "engine.world.users"])
+            context.set_forkserver_preload(["facevalue.engine.experiments.pilot", "facevalue.engine.run.builder", "facevalue.engine.learning.agents",
+                                            "facevalue.engine.world.users"])
         else:
             context = multiprocessing.get_context("spawn")
         jobs = list(jobs)  # no more processes than jobs
@@ -167,7 +167,7 @@ def engine_digest() -> str:
     import hashlib
     from pathlib import Path
 
-    import engine
+    from facevalue import engine
 
     root = Path(engine.__file__).parent
     digest = hashlib.sha256()

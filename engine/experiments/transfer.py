@@ -25,11 +25,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from engine.learning.agents import AgentConfig, make_agent
-from engine.names import AGENTS
-from engine.run.session import Episode, Session
-from engine.world.task import TaskConfig
-from engine.world.users import make_user
+from facevalue.engine.learning.agents import AgentConfig, make_agent
+from facevalue.engine.names import AGENTS
+from facevalue.engine.run.session import Episode, Session
+from facevalue.engine.world.task import TaskConfig
+from facevalue.engine.world.users import make_user
 
 SOURCE_GRIPS = 4
 
@@ -89,8 +89,8 @@ def transfer_job(job) -> JobResult:  # noqa: F821 (imported below)
     only the test session is returned (and recorded)."""
     import time
 
-    from engine.experiments.jobs import JobResult
-    from engine.run.builder import open_record
+    from facevalue.engine.experiments.jobs import JobResult
+    from facevalue.engine.run.builder import open_record
 
     start = time.process_time()
     task = job.setting.task_config(job.max_steps)

@@ -9,9 +9,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from engine.run.record import SessionWriter
-from engine.run.session import Episode, Session, Step
-from engine.world.users import SimulatedUser, make_user
+from facevalue.engine.run.record import SessionWriter
+from facevalue.engine.run.session import Episode, Session, Step
+from facevalue.engine.world.users import SimulatedUser, make_user
 
 
 @dataclass(frozen=True)

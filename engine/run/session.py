@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.learning.agents import Agent
-from engine.world.task import CountingConfig, TaskConfig
-from engine.world.users import SimulatedUser, View
+from facevalue.engine.learning.agents import Agent
+from facevalue.engine.world.task import CountingConfig, TaskConfig
+from facevalue.engine.world.users import SimulatedUser, View
 
 
 @dataclass

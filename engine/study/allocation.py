@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.study.config import CODES, Condition, StudyConfig
+from facevalue.engine.study.config import CODES, Condition, StudyConfig
 
 ALLOCATION_FORMAT = "facevalue-allocation/1"
 

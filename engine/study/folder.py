@@ -25,11 +25,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from engine import __version__
-from engine.errors import ConfigError
-from engine.study import StudyError
-from engine.study.allocation import Allocation
-from engine.study.config import StudyConfig, config_hash, parse_config
+from facevalue.engine import __version__
+from facevalue.engine.errors import ConfigError
+from facevalue.engine.study import StudyError
+from facevalue.engine.study.allocation import Allocation
+from facevalue.engine.study.config import StudyConfig, config_hash, parse_config
 
 STUDY_FORMAT = "facevalue-study/1"
 #: A participant's ID in files: a pseudonym (letters, digits, - and _, with a digit), never a name.

@@ -33,7 +33,7 @@ def chelsea_bgr() -> np.ndarray:
 def bundle():
     """The installed face model bundle: built once (from the package
     registry, offline build) into the user cache dir and reused after."""
-    from engine.sensor import models
+    from facevalue.engine.sensor import models
 
     return models.ensure_bundle(progress=False)
 

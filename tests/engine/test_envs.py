@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env, data_equivalence
 from gymnasium.wrappers import FlattenObservation, RecordEpisodeStatistics
 
-import engine  # noqa: F401  (registers the ids)
-from engine.envs import ENVS
+import facevalue.engine.envs  # noqa: F401  (registers the ids)
+from facevalue.engine.envs import ENVS
 
 #: Short episodes, so that a random policy finishes some in a few hundred steps.
 SHORT = {

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tui.app import FaceValueApp
-from engine.sensor.face_source import NoCamera, StandInCamera
-from tui.options import RunConfig
+from facevalue.tui.app import FaceValueApp
+from facevalue.engine.sensor.face_source import NoCamera, StandInCamera
+from facevalue.tui.options import RunConfig
 
 
 @pytest.fixture
@@ -19,8 +19,8 @@ def in_tmp(tmp_path, monkeypatch):
 
 
 def still_face(i: int) -> np.ndarray:
-    from engine.world.users import make_user
-    from engine.world.users.face import head_pose
+    from facevalue.engine.world.users import make_user
+    from facevalue.engine.world.users.face import head_pose
 
     return head_pose(make_user("clean", 3, 0).neutral, (320.0, 240.0), 60.0, 0.0)
 
@@ -34,7 +34,7 @@ class ScriptedAgent:
     name = "scripted"
 
     def __init__(self, task) -> None:
-        from engine.learning.agents.base import StepValues
+        from facevalue.engine.learning.agents.base import StepValues
 
         self.task, self.learner = task, None
         self._values = StepValues
@@ -42,7 +42,7 @@ class ScriptedAgent:
         self._try, self._value, self._obs = 0, 0.0, None
 
     def perceive(self, obs, landmarks, *more):
-        from engine.learning.agents import Percept
+        from facevalue.engine.learning.agents import Percept
 
         self._obs = obs
         return Percept(obs, face_present=landmarks is not None)
@@ -85,7 +85,7 @@ def make_app(*, timer: bool = False, show_start: bool = True, face_source=None, 
     config = RunConfig(**options)
     parts = None
     if scripted:
-        from tui.options import Parts
+        from facevalue.tui.options import Parts
 
         parts = Parts(agent=ScriptedAgent(config.task), agent_name="scripted", blind=False,
                       rng=np.random.default_rng(config.seed))

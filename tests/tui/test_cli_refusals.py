@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tui import cli
+from facevalue.tui import cli
 
 LONG = "x" * 300  # past any file system's 255-byte name
 
 
 def run_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def one_line(result) -> str:

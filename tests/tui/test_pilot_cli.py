@@ -12,12 +12,12 @@ import time
 
 import pytest
 
-from engine.experiments.catalog import EXPERIMENTS
+from facevalue.engine.experiments.catalog import EXPERIMENTS
 
 
 def run_cli(*args, cwd=None):
     env = {**os.environ, "COLUMNS": "120"}  # the table's width when stdout is not a terminal
-    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=cwd, env=env)
+    return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True, cwd=cwd, env=env)
 
 
 TINY = ("--users", "2", "--episodes", "2", "--grips", "2", "--seed", "1")
@@ -170,8 +170,8 @@ def test_the_pilot_reports_the_workers_it_can_use(tmp_path):
 
 @pytest.mark.parametrize("flag", ["--load-agent", "--load-critic"])
 def test_an_empty_or_truncated_agent_file_is_one_line(flag, tmp_path):
-    from engine.learning.agents.io import save_agent
-    from engine.learning.agents.sarsa import SarsaAgent
+    from facevalue.engine.learning.agents.io import save_agent
+    from facevalue.engine.learning.agents.sarsa import SarsaAgent
 
     (tmp_path / "empty.npz").write_bytes(b"")
     whole = save_agent(tmp_path / "whole", SarsaAgent(4000, 3)).read_bytes()
@@ -232,7 +232,7 @@ def test_run_refuses_the_tracker_sensor_for_a_person(tmp_path):
 def test_a_stopped_pilot_takes_its_workers_with_it(tmp_path):
     """SIGTERM (kill, a batch scheduler) ends the run with status 143 and no
     process of it left: before, the pool's fork server and workers outlived it."""
-    process = subprocess.Popen([sys.executable, "-m", "tui.cli", "pilot", "infinite", "--users", "4", "--grips", "8",
+    process = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", "4", "--grips", "8",
                                 "--population", "slow", "--workers", "2", "--no-plot"],
                                cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)  # its own process group, which the pool's processes join

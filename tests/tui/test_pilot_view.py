@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from engine.run.record import SessionRecord
-from tui.pilot_view import pilot_plots, pilot_table, report_plot, report_table, session_summary
+from facevalue.engine.run.record import SessionRecord
+from facevalue.tui.pilot_view import pilot_plots, pilot_table, report_plot, report_table, session_summary
 
 
 def summary(file, agent="face-sarsa", user="default-0", task="2 grips, new objects", steps=525):
@@ -95,7 +95,7 @@ def test_steps_and_presses_count_every_recorded_step_an_episode_cut_off_included
 
 
 def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
-    from engine.experiments.pilot import PilotConfig, run_pilot
+    from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 
     for experiment in ("infinite", "transfer"):
         results = run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=(2,), max_steps=60))
@@ -111,7 +111,7 @@ def test_the_pilot_table_keeps_every_column_readable_at_80_columns():
 
 @pytest.fixture(scope="module")
 def two_settings():
-    from engine.experiments.pilot import PilotConfig, run_pilot
+    from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 
     return {experiment: run_pilot(PilotConfig(experiment, users=2, episodes=2, grips=grips, max_steps=60))
             for experiment, grips in (("infinite", (2, 4)), ("transfer", (2,)))}
@@ -151,7 +151,7 @@ def test_without_colour_each_line_of_a_plot_has_its_own_mark(two_settings):
 
 
 def test_one_of_a_thing_is_said_in_the_singular():
-    from tui.pilot_view import _short_task, _task_label, setting_label
+    from facevalue.tui.pilot_view import _short_task, _task_label, setting_label
 
     assert setting_label({"objects": 1, "grips": 1}) == "1 object, 1 grip"
     assert setting_label({"objects": None, "grips": 4}) == "4 grips"

@@ -19,22 +19,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.names import AGENT_NAMES
-from engine.run.record import read_session
+from facevalue.engine.names import AGENT_NAMES
+from facevalue.engine.run.record import read_session
 from tests.tui.conftest import ScriptedAgent, make_app
 from tests.tui.test_app import until
 from tests.tui.test_terminal import Terminal
-from tui.cli import main
-from tui.live_run import LiveRun
-from tui.options import Parts, RunConfig, build_agent
-from tui.replay_app import ReplayApp
-from tui.replay_run import Replay
-from tui.screens.help import HelpScreen
-from tui.widgets.episode_plot import EpisodePlot
-from tui.widgets.face_view import FaceView
-from tui.widgets.status_bar import StatusBar
-from tui.widgets.task_view import TaskView
-from tui.widgets.value_plot import ValuePlot
+from facevalue.tui.cli import main
+from facevalue.tui.live_run import LiveRun
+from facevalue.tui.options import Parts, RunConfig, build_agent
+from facevalue.tui.replay_app import ReplayApp
+from facevalue.tui.replay_run import Replay
+from facevalue.tui.screens.help import HelpScreen
+from facevalue.tui.widgets.episode_plot import EpisodePlot
+from facevalue.tui.widgets.face_view import FaceView
+from facevalue.tui.widgets.status_bar import StatusBar
+from facevalue.tui.widgets.task_view import TaskView
+from facevalue.tui.widgets.value_plot import ValuePlot
 
 pytestmark = pytest.mark.usefixtures("in_tmp")
 
@@ -202,8 +202,8 @@ async def test_a_study_record_replays_with_its_code_only():
 
 
 async def test_a_pilots_records_replay_at_the_apps_pace():
-    from engine.experiments.executors import make_executor
-    from engine.experiments.pilot import PilotConfig, run_pilot
+    from facevalue.engine.experiments.executors import make_executor
+    from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 
     config = PilotConfig(experiment="infinite", users=1, episodes=2, grips=(2,), record_dir="records")
     records = run_pilot(config, make_executor(1))["records"]

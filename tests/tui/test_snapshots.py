@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from tests.tui.conftest import screenshot_app
-from engine.sensor.face_source import NoCamera
+from facevalue.engine.sensor.face_source import NoCamera
 
 pytestmark = pytest.mark.usefixtures("in_tmp")
 

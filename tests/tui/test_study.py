@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from engine.learning.agents.io import read_metadata
-from engine.names import AGENT_NAMES
-from engine.run.record import SessionWriter, read_session
+from facevalue.engine.learning.agents.io import read_metadata
+from facevalue.engine.names import AGENT_NAMES
+from facevalue.engine.run.record import SessionWriter, read_session
 from tests.tui.test_terminal import Terminal
-from tui.cli import main
+from facevalue.tui.cli import main
 
 CONFIG = """
 [study]
@@ -59,7 +59,7 @@ def cli(capsys, *args: str) -> tuple[int, str, str]:
 
 def start(folder: Path, participant: str, *more: str) -> subprocess.Popen:
     """A participant's next session, headless, in a process of its own."""
-    return subprocess.Popen([sys.executable, "-m", "tui.cli", "study", "run", str(folder), "--participant", participant,
+    return subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", "study", "run", str(folder), "--participant", participant,
                              "--user", "simulated", "--headless", *more],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
                             cwd=folder.parent)
@@ -332,8 +332,8 @@ def test_forgetting_a_record_in_a_study_is_logged(study, capsys):
 
 
 def study_app(tmp_path, **consent_options):
-    from tui.app import FaceValueApp
-    from tui.options import RunConfig, build_condition
+    from facevalue.tui.app import FaceValueApp
+    from facevalue.tui.options import RunConfig, build_condition
 
     config = RunConfig(user="simulated", agent="blind", grips=1, objects=1, episodes=1, seed=0,
                        sessions_dir=str(tmp_path / "P01"))
@@ -347,7 +347,7 @@ def study_app(tmp_path, **consent_options):
 
 
 async def test_nothing_is_recorded_until_the_participant_agrees(tmp_path):
-    from tui.screens.consent import ConsentScreen
+    from facevalue.tui.screens.consent import ConsentScreen
 
     app, agreed, record = study_app(tmp_path)
     async with app.run_test(size=(80, 24)) as pilot:
@@ -361,7 +361,7 @@ async def test_nothing_is_recorded_until_the_participant_agrees(tmp_path):
 
 
 async def test_a_study_session_names_its_condition_only(tmp_path):
-    from tui.screens.summary import SummaryScreen
+    from facevalue.tui.screens.summary import SummaryScreen
 
     app, agreed, record = study_app(tmp_path)
     async with app.run_test(size=(100, 30)) as pilot:

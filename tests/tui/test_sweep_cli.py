@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from tui.cli import main
+from facevalue.tui.cli import main
 
 SPEC = """\
 experiment = "infinite"
@@ -55,6 +55,6 @@ def test_bad_sweeps_are_one_line(tmp_path, capsys):
 def _face_agent_settings() -> str:
     import dataclasses
 
-    from engine.learning.variants import variant
+    from facevalue.engine.learning.variants import variant
 
     return ", ".join(sorted(f.name for f in dataclasses.fields(variant("tuned", "face-sarsa"))))

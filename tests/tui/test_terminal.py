@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from engine.run.record import read_session
+from facevalue.engine.run.record import read_session
 
 ANSI = re.compile(r"\x1b\[[0-9;?<>=]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]|\x1b\][^\x07]*\x07")
 
@@ -30,7 +30,7 @@ class Terminal:
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", size[1], size[0], 0, 0))
         env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": str(size[0]), "LINES": str(size[1])}
         # started as from a login shell: a test run under nohup would hand down an ignored SIGHUP
-        self.process = subprocess.Popen([sys.executable, "-m", "tui.cli", *args], stdin=slave, stdout=slave,
+        self.process = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", *args], stdin=slave, stdout=slave,
                                         stderr=slave, cwd=cwd, env=env, start_new_session=True,
                                         preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))
         os.close(slave)
@@ -131,7 +131,7 @@ def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_pa
 
 def test_bad_options_are_one_line_errors(tmp_path):
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "tui.cli", "run", *args], capture_output=True, text=True,
+        return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "run", *args], capture_output=True, text=True,
                               cwd=tmp_path)
 
     for args, words in [
@@ -156,13 +156,13 @@ def test_bad_options_are_one_line_errors(tmp_path):
 def test_a_file_saved_for_another_agent_is_refused_in_one_line(tmp_path):
     import numpy as np
 
-    from engine.learning.agents import make_agent
-    from engine.learning.agents.io import save_agent
-    from engine.world.task import TaskConfig
+    from facevalue.engine.learning.agents import make_agent
+    from facevalue.engine.learning.agents.io import save_agent
+    from facevalue.engine.world.task import TaskConfig
 
     agent = make_agent("task-sarsa", TaskConfig(), np.random.default_rng(0))
     path = save_agent(tmp_path / "task.npz", agent.learner)
-    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--agent", "face-sarsa", "--load-agent", str(path)],
+    result = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "run", "--agent", "face-sarsa", "--load-agent", str(path)],
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert "features" in result.stderr
@@ -193,10 +193,10 @@ def _saved_like_the_app(path, name: str, grips: int):
     """A file as 's' saves it: the agent's kind and the session's options beside the weights."""
     import numpy as np
 
-    from engine.learning.agents import make_agent
-    from engine.learning.agents.io import save_agent, save_critic
-    from engine.learning.variants import variant
-    from engine.world.task import TaskConfig
+    from facevalue.engine.learning.agents import make_agent
+    from facevalue.engine.learning.agents.io import save_agent, save_critic
+    from facevalue.engine.learning.variants import variant
+    from facevalue.engine.world.task import TaskConfig
 
     agent = make_agent(name, TaskConfig(grips=grips), np.random.default_rng(0), variant("tuned", name))
     extra = {"agent": name, "grips": grips, "objects": 4, "variant": "tuned"}
@@ -207,7 +207,7 @@ def _saved_like_the_app(path, name: str, grips: int):
 def test_without_agent_the_kind_that_saved_the_file_is_the_kind_loaded(tmp_path):
     path = _saved_like_the_app(tmp_path / "ac.npz", "face-ac", grips=4)
     for flag, given in (("--load-agent", path), ("--load-critic", path.with_name("ac-critic.npz"))):
-        result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--user", "simulated", flag, str(given)],
+        result = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "run", "--user", "simulated", flag, str(given)],
                                 capture_output=True, text=True, cwd=tmp_path)
         # loaded: what stops it is only that the test's stdin is no terminal
         assert result.returncode == 2 and "needs a terminal" in result.stderr, (flag, result.stderr)
@@ -215,12 +215,12 @@ def test_without_agent_the_kind_that_saved_the_file_is_the_kind_loaded(tmp_path)
 
 def test_the_advice_for_a_file_of_another_session_names_every_option_to_start_with(tmp_path):
     path = _saved_like_the_app(tmp_path / "ac8.npz", "face-ac", grips=8)
-    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--agent", "face-ac", "--load-agent", str(path)],
+    result = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "run", "--agent", "face-ac", "--load-agent", str(path)],
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2
     assert "start with those" in result.stderr and "--agent face-ac --grips 8 --objects 4" in result.stderr
     folder = tmp_path / "saved"
     folder.mkdir()
-    result = subprocess.run([sys.executable, "-m", "tui.cli", "run", "--load-agent", str(folder)],
+    result = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "run", "--load-agent", str(folder)],
                             capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and f"--load-agent {folder}: is a folder; expected a .npz" in result.stderr

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from rich.color import Color
 
-from tui.widgets.face_view import braille
-from tui.widgets.plot_lines import PLOTEXT_HD_GROUP, hd_group, row_to_strip
-from tui.widgets.value_plot import _ticks, _yticks
+from facevalue.tui.widgets.face_view import braille
+from facevalue.tui.widgets.plot_lines import PLOTEXT_HD_GROUP, hd_group, row_to_strip
+from facevalue.tui.widgets.value_plot import _ticks, _yticks
 
 
 def test_plotext_rows_become_strips_with_their_colours():

@@ -9,7 +9,7 @@ from rich.text import Text
 from textual.geometry import Size
 from textual.widget import Widget
 
-from tui.widgets.changed_lines import ChangedLines
+from facevalue.tui.widgets.changed_lines import ChangedLines
 
 
 @dataclass(frozen=True)

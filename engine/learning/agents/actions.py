@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.learning.agents.face_evidence import FaceEvidence
-from engine.learning.agents.perception import GripMemory
+from facevalue.engine.learning.agents.face_evidence import FaceEvidence
+from facevalue.engine.learning.agents.perception import GripMemory
 
 
 class WaitForFace:

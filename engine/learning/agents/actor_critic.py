@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.learning.agents.base import StepValues, available_actions, check_features, check_learner_settings
-from engine.learning.agents.traces import TracedWeights
-from engine.learning.features import ValueFeatures
+from facevalue.engine.learning.agents.base import StepValues, available_actions, check_features, check_learner_settings
+from facevalue.engine.learning.agents.traces import TracedWeights
+from facevalue.engine.learning.features import ValueFeatures
 
 ACTOR_INPUTS = ("value", "state", "both")
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from engine.learning.agents.actor_critic import ActorCriticConfig
-from engine.learning.agents.sarsa import SarsaConfig
-from engine.learning.features import FaceFeatureConfig
+from facevalue.engine.learning.agents.actor_critic import ActorCriticConfig
+from facevalue.engine.learning.agents.sarsa import SarsaConfig
+from facevalue.engine.learning.features import FaceFeatureConfig
 
 
 @dataclass(frozen=True)

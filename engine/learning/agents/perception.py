@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.learning.agents.face_evidence import FaceEvidence
-from engine.learning.features import ConcatFeatures, FaceEncoder, TaskFeatures
+from facevalue.engine.learning.agents.face_evidence import FaceEvidence
+from facevalue.engine.learning.features import ConcatFeatures, FaceEncoder, TaskFeatures
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from engine.learning.features.normalise import PointFilter
+from facevalue.engine.learning.features.normalise import PointFilter
 
 if TYPE_CHECKING:
-    from engine.learning.features.face import FaceFeatureConfig
+    from facevalue.engine.learning.features.face import FaceFeatureConfig
 
 
 class DenseCoordinates:

@@ -6,12 +6,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from engine.learning.features.face_tiles import TiledFace
-from engine.learning.features.normalise import PointFilter, centre
-from engine.learning.tiles import TileCoder
+from facevalue.engine.learning.features.face_tiles import TiledFace
+from facevalue.engine.learning.features.normalise import PointFilter, centre
+from facevalue.engine.learning.tiles import TileCoder
 
 if TYPE_CHECKING:
-    from engine.learning.features.face import FaceFeatureConfig
+    from facevalue.engine.learning.features.face import FaceFeatureConfig
 
 
 def _tile_range(c: FaceFeatureConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from engine.learning.tiles import TileCoder
+from facevalue.engine.learning.tiles import TileCoder
 
 if TYPE_CHECKING:
-    from engine.learning.features.face import FaceFeatureConfig
+    from facevalue.engine.learning.features.face import FaceFeatureConfig
 
 
 class TiledFace:

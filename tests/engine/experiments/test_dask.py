@@ -11,8 +11,8 @@ import sys
 
 import pytest
 
-from engine.experiments.executors import DaskExecutor, SerialExecutor, make_executor
-from engine.experiments.pilot import PilotConfig, run_pilot
+from facevalue.engine.experiments.executors import DaskExecutor, SerialExecutor, make_executor
+from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 
 #: What may differ between two runs of the same pilot: how long it took.
 TIMING = ("elapsed_seconds", "cpu_seconds")
@@ -25,7 +25,7 @@ def _untimed(results: dict) -> dict:
 def _pilot_json(*args: str, cwd) -> dict:
     env = {**os.environ, "COLUMNS": "120"}
     env.pop("DASK_SCHEDULER_ADDRESS", None)
-    done = subprocess.run([sys.executable, "-m", "tui.cli", "pilot", "infinite", "--users", "20", "--episodes", "2",
+    done = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", "20", "--episodes", "2",
                            "--grips", "2", "--seed", "5", "--workers", "2", "--json", *args],
                           capture_output=True, text=True, cwd=cwd, env=env)
     assert done.returncode == 0, done.stderr

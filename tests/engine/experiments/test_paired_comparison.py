@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from engine.experiments.statistics import paired_comparison
+from facevalue.engine.experiments.statistics import paired_comparison
 
 
 def test_against_scipy_and_the_textbook_interval():

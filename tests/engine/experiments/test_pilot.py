@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from engine.experiments.catalog import EXPERIMENTS, Setting
-from engine.experiments.executors import PoolExecutor, SerialExecutor, make_executor
-from engine.experiments.jobs import Job, JobResult
-from engine.experiments.outputs import write_outputs
-from engine.experiments.pilot import PilotConfig, plan, run_pilot
-from engine.experiments.results import summarise_agent
-from engine.experiments.statistics import mean_std, paired_t_test
-from engine.run.record import read_session
+from facevalue.engine.experiments.catalog import EXPERIMENTS, Setting
+from facevalue.engine.experiments.executors import PoolExecutor, SerialExecutor, make_executor
+from facevalue.engine.experiments.jobs import Job, JobResult
+from facevalue.engine.experiments.outputs import write_outputs
+from facevalue.engine.experiments.pilot import PilotConfig, plan, run_pilot
+from facevalue.engine.experiments.results import summarise_agent
+from facevalue.engine.experiments.statistics import mean_std, paired_t_test
+from facevalue.engine.run.record import read_session
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 # --- statistics ---------------------------------------------------------------
@@ -94,7 +94,7 @@ def test_plan_covers_every_setting_agent_and_user():
     assert {j.setting.objects for j in plan(PilotConfig("infinite", users=1))} == {None}
     assert {j.agent for j in plan(PilotConfig("actor-critic", users=1))} == {"face-ac", "task-ac", "oracle"}
     # each agent gets its own kind's settings of the variant
-    from engine.learning.variants import variant
+    from facevalue.engine.learning.variants import variant
 
     for job in plan(PilotConfig("infinite", users=1, grips=(2,))):
         assert job.config == variant("tuned", job.agent)
@@ -179,7 +179,7 @@ def test_results_schema(tiny_serial):
                 "episodes", "pair", "calibration", "user_models"):
         assert key in r, key
     assert r["variant"] == "tuned" and r["seed"] == 3 and r["population"] == "default"
-    from engine.learning.variants import variant
+    from facevalue.engine.learning.variants import variant
 
     assert set(r["agent_configs"]) == {"face-sarsa", "task-sarsa", "oracle"}
     for agent, config in r["agent_configs"].items():
@@ -285,7 +285,7 @@ def test_several_populations_each_reported_then_pooled():
 
 
 def test_all_populations_are_every_one_but_clean():
-    from engine.world.users import POPULATIONS
+    from facevalue.engine.world.users import POPULATIONS
 
     assert PilotConfig("infinite", population="all").populations == tuple(p for p in POPULATIONS if p != "clean")
     with pytest.raises(ValueError, match="names a population twice"):

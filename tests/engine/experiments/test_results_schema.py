@@ -12,9 +12,9 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from engine.experiments import results
-from engine.experiments.pilot import PilotConfig, run_pilot
-from engine.experiments.statistics import MeanStd, TTest
+from facevalue.engine.experiments import results
+from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
+from facevalue.engine.experiments.statistics import MeanStd, TTest
 
 ROOT = Path(__file__).resolve().parents[3]
 SCHEMA = json.loads((ROOT / "docs/schemas/facevalue-pilot-1.schema.json").read_text(encoding="utf-8"))

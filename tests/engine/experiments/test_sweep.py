@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from engine.experiments.pilot import run_pilot
-from engine.experiments.sweep import (load_study, read_spec, run_sweep, score, spec_from_dict, summarise,
+from facevalue.engine.experiments.pilot import run_pilot
+from facevalue.engine.experiments.sweep import (load_study, read_spec, run_sweep, score, spec_from_dict, summarise,
                                      write_history)
 
 SPEC = """\
@@ -154,7 +154,7 @@ def _complete(db) -> list[tuple]:
 
 def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_path):
     _write_spec(tmp_path, trials=4, episodes=4)
-    command = [sys.executable, "-m", "tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "out"]
+    command = [sys.executable, "-m", "facevalue.tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "out"]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     first = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     db = tmp_path / "out" / "sweep.sqlite"

@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from engine.learning.agents import make_agent
-from engine.learning.agents.io import load_agent, load_critic, read_metadata, save_agent, save_critic
-from engine.learning.variants import variant
-from engine.world.task import TaskConfig
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.learning.agents.io import load_agent, load_critic, read_metadata, save_agent, save_critic
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.world.task import TaskConfig
 
 
 def agent(name: str):

@@ -5,14 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from engine.learning.agents import AGENT_NAMES, AgentConfig, make_agent
-from engine.learning.variants import variant
-from engine.learning.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
-from engine.learning.agents.io import load_agent, load_critic, save_agent, save_critic
-from engine.learning.agents.sarsa import SarsaAgent, SarsaConfig
-from engine.learning.agents.traces import TracedWeights
-from engine.learning.features import FaceFeatureConfig
-from engine.world.task import GripSelectionEnv, TaskConfig
+from facevalue.engine.learning.agents import AGENT_NAMES, AgentConfig, make_agent
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.learning.agents.actor_critic import ActorCriticAgent, ActorCriticConfig
+from facevalue.engine.learning.agents.io import load_agent, load_critic, save_agent, save_critic
+from facevalue.engine.learning.agents.sarsa import SarsaAgent, SarsaConfig
+from facevalue.engine.learning.agents.traces import TracedWeights
+from facevalue.engine.learning.features import FaceFeatureConfig
+from facevalue.engine.world.task import GripSelectionEnv, TaskConfig
 
 ALL = np.ones(3, dtype=np.int8)
 
@@ -216,7 +216,7 @@ def run_trajectory(name: str, seed: int, steps: int = 300):
     env = GripSelectionEnv(task)
     agent = make_agent(name, task, np.random.default_rng(seed))
     face_rng = np.random.default_rng(99)
-    from engine.landmarks import template_face
+    from facevalue.engine.landmarks import template_face
 
     base = template_face() * 200
 
@@ -262,8 +262,8 @@ def test_save_and_load_roundtrip(tmp_path):
 
 
 def test_a_saved_tuned_face_agent_carries_its_expression_basis(tmp_path):
-    from engine.learning.variants import variant
-    from engine.world.users import make_user
+    from facevalue.engine.learning.variants import variant
+    from facevalue.engine.world.users import make_user
 
     task = TaskConfig(grips=4, objects=None)
     config = variant("tuned", "face-sarsa")
@@ -359,7 +359,7 @@ def test_per_feature_step_sizes_equal_the_textbook_update(seed, replacing, decay
 
 
 def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
-    from engine.learning.agents.sarsa import SarsaWithCritic
+    from facevalue.engine.learning.agents.sarsa import SarsaWithCritic
 
     agent = SarsaWithCritic(3, 2, SarsaConfig(alpha=0.1, lam=0.0, epsilon=0.0),
                               ActorCriticConfig(alpha_v=0.5, lam=0.0), np.random.default_rng(0))
@@ -375,8 +375,8 @@ def test_critic_shaped_sarsa_learns_from_the_reward_shaped_by_its_critic():
 
 
 def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and_objects(tmp_path):
-    from engine.learning.variants import variant
-    from engine.landmarks import template_face
+    from facevalue.engine.learning.variants import variant
+    from facevalue.engine.landmarks import template_face
 
     small = make_agent("face-sarsa", TaskConfig(grips=4, objects=4), np.random.default_rng(0),
                        variant("tuned", "face-sarsa"))
@@ -397,7 +397,7 @@ def test_a_face_sarsas_critic_leaves_out_the_task_and_carries_to_other_grips_and
 
 
 def test_a_saved_face_sarsa_keeps_the_critic_beside_it(tmp_path):
-    from engine.learning.variants import variant
+    from facevalue.engine.learning.variants import variant
 
     task = TaskConfig(grips=4, objects=4)
     agent = make_agent("face-sarsa", task, np.random.default_rng(0), variant("tuned", "face-sarsa"))

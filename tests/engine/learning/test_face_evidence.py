@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.learning.agents import make_agent
-from engine.learning.agents.face_evidence import FaceEvidence
-from engine.learning.variants import variant
-from engine.run.session import Session
-from engine.world.task import TaskConfig
-from engine.world.users.face import head_pose
-from engine.world.users.user import SimulatedUser, UserConfig
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.learning.agents.face_evidence import FaceEvidence
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.run.session import Session
+from facevalue.engine.world.task import TaskConfig
+from facevalue.engine.world.users.face import head_pose
+from facevalue.engine.world.users.user import SimulatedUser, UserConfig
 
 TASK = TaskConfig(grips=4, objects=None)
 
@@ -89,7 +89,7 @@ def test_the_learned_waits_example_counts_every_user():
 
 
 def test_a_saved_agent_keeps_the_wait_it_learned(tmp_path):
-    from engine.learning.agents.io import load_agent, save_agent
+    from facevalue.engine.learning.agents.io import load_agent, save_agent
 
     agent, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), 0, adapt="wait")
     assert agent.evidence.ready and agent.evidence.wait < agent.evidence.prior_wait

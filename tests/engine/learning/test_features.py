@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from engine.learning.features import (
+from facevalue.engine.learning.features import (
     EXPRESSIVE_POINTS,
     ConcatFeatures,
     ExpressionBasis,
@@ -11,7 +11,7 @@ from engine.learning.features import (
     ValueFeatures,
     normalise,
 )
-from engine.landmarks import JAW, template_face
+from facevalue.engine.landmarks import JAW, template_face
 
 
 # a fixed irregularity, so that no point sits exactly on a tile boundary

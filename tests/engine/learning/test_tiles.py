@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from engine.learning.tiles import TileCoder
+from facevalue.engine.learning.tiles import TileCoder
 
 finite = st.floats(-50, 50, allow_nan=False)
 

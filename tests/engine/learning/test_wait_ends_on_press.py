@@ -6,13 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from engine.learning.agents import make_agent
-from engine.learning.agents.actions import WaitForFace
-from engine.learning.agents.perception import GripMemory
-from engine.learning.variants import variant
-from engine.run.session import Session
-from engine.world.task import TaskConfig
-from engine.world.users.user import SimulatedUser, UserConfig
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.learning.agents.actions import WaitForFace
+from facevalue.engine.learning.agents.perception import GripMemory
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.run.session import Session
+from facevalue.engine.world.task import TaskConfig
+from facevalue.engine.world.users.user import SimulatedUser, UserConfig
 
 TASK = TaskConfig(grips=4, objects=None)
 

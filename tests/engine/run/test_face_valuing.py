@@ -1,13 +1,15 @@
 import gymnasium as gym
+
+import facevalue.engine.envs  # noqa: F401  (registers the ids)
 import numpy as np
 import pytest
 
-from engine.learning.agents import make_agent
-from engine.learning.variants import variant
-from engine.run.face_valuing import FaceValuingEnv
-from engine.run.session import Session
-from engine.world.task import TaskConfig
-from engine.world.users import make_user
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.run.face_valuing import FaceValuingEnv
+from facevalue.engine.run.session import Session
+from facevalue.engine.world.task import TaskConfig
+from facevalue.engine.world.users import make_user
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 
@@ -119,8 +121,8 @@ def test_bad_reset_options_and_actions_are_refused_naming_them():
 
 @pytest.mark.parametrize("sensor", ["tracker", "tracker-model"])
 def test_the_env_sees_the_users_face_through_its_sensor(sensor, bundle):  # noqa: F811
-    from engine.landmarks import interocular
-    from engine.world.users.face import head_pose
+    from facevalue.engine.landmarks import interocular
+    from facevalue.engine.world.users.face import head_pose
 
     env = FaceValuingEnv(user=1, user_seed=0, sensor=sensor)
     env.reset(seed=2)

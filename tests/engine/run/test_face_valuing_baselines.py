@@ -8,7 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 
-import engine  # noqa: F401  (registers the ids)
+import facevalue.engine.envs  # noqa: F401  (registers the ids)
 
 pytestmark = pytest.mark.baselines
 sb3_contrib = pytest.importorskip("sb3_contrib", reason="the baselines extra is not installed")

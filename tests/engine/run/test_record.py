@@ -14,7 +14,7 @@ import warnings
 
 import pytest
 
-from engine.run.record import FORMAT, SessionWriter, find_sessions, read_session
+from facevalue.engine.run.record import FORMAT, SessionWriter, find_sessions, read_session
 
 #: A recording session in its own process: task-sarsa with a clean simulated
 #: user, every step written and then announced on stdout (so the test knows
@@ -24,11 +24,11 @@ RECORDER = textwrap.dedent(
     """
     import sys, time
     import numpy as np
-    from engine.learning.agents import make_agent
-    from engine.run.record import SessionWriter
-    from engine.run.session import Session
-    from engine.world.task import TaskConfig
-    from engine.world.users import make_user
+    from facevalue.engine.learning.agents import make_agent
+    from facevalue.engine.run.record import SessionWriter
+    from facevalue.engine.run.session import Session
+    from facevalue.engine.world.task import TaskConfig
+    from facevalue.engine.world.users import make_user
 
     folder, mode = sys.argv[1], sys.argv[2]
     task = TaskConfig(grips=2, objects=4)

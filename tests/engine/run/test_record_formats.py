@@ -13,11 +13,11 @@ import pandas as pd
 import polars as pl
 import pytest
 
-from engine.learning.agents import Percept
-from engine.learning.agents.base import StepValues
-from engine.run.builder import UserSpec, build_session
-from engine.run.record import FIELD_TYPES
-from engine.world.task import TaskConfig
+from facevalue.engine.learning.agents import Percept
+from facevalue.engine.learning.agents.base import StepValues
+from facevalue.engine.run.builder import UserSpec, build_session
+from facevalue.engine.run.record import FIELD_TYPES
+from facevalue.engine.world.task import TaskConfig
 
 ROOT = Path(__file__).resolve().parents[3]
 SCHEMA = json.loads((ROOT / "docs/schemas/facevalue-session-1.schema.json").read_text(encoding="utf-8"))

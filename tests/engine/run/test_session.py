@@ -2,13 +2,13 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from engine.learning.agents import make_agent
-from engine.learning.variants import variant
-from engine.learning.agents.io import save_critic
-from engine.run.session import Session
-from engine.world.task import CleverHansEnv, CountingConfig, TaskConfig
-from engine.experiments.transfer import portable, run_transfer, train_critic
-from engine.world.users import make_user
+from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.learning.variants import variant
+from facevalue.engine.learning.agents.io import save_critic
+from facevalue.engine.run.session import Session
+from facevalue.engine.world.task import CleverHansEnv, CountingConfig, TaskConfig
+from facevalue.engine.experiments.transfer import portable, run_transfer, train_critic
+from facevalue.engine.world.users import make_user
 
 
 class ScriptedAgent:
@@ -17,13 +17,13 @@ class ScriptedAgent:
     name = "scripted"
 
     def __init__(self, actions):
-        from engine.learning.agents.base import StepValues
+        from facevalue.engine.learning.agents.base import StepValues
 
         self.actions = list(actions)
         self.last = StepValues()
 
     def perceive(self, obs, landmarks, reward=0.0, info=None):
-        from engine.learning.agents import Percept
+        from facevalue.engine.learning.agents import Percept
 
         return Percept(np.array([0]), face_present=False)
 

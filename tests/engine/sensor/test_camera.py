@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.sensor.camera import Camera, CameraConfig, CameraError, CameraStatus, open_capture
+from facevalue.engine.sensor.camera import Camera, CameraConfig, CameraError, CameraStatus, open_capture
 from tests.engine.face_fixtures import face_video  # noqa: F401 - a fixture
 
 ROOT = str(Path(__file__).resolve().parents[3])
@@ -238,7 +238,7 @@ def test_a_broken_cv2_import_says_how_to_fix_it(tmp_path):
     # A cv2 that fails to import as the GUI build does without libGL.
     (tmp_path / "cv2").mkdir()
     (tmp_path / "cv2" / "__init__.py").write_text("raise ImportError('libGL.so.1: cannot open shared object file')\n")
-    code = "from engine.sensor.camera import load_cv2\ntry:\n    load_cv2()\nexcept ImportError as e:\n    print(e)\n"
+    code = "from facevalue.engine.sensor.camera import load_cv2\ntry:\n    load_cv2()\nexcept ImportError as e:\n    print(e)\n"
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
     from importlib import metadata
@@ -250,7 +250,7 @@ def test_a_broken_cv2_import_says_how_to_fix_it(tmp_path):
 def test_an_image_folder_of_which_nothing_decodes_is_refused_when_probed(tmp_path):
     import cv2
 
-    from engine.sensor.camera import check_source
+    from facevalue.engine.sensor.camera import check_source
 
     for name in ("a.png", "b.jpg"):
         (tmp_path / name).write_bytes(b"not an image")

@@ -17,7 +17,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from engine.sensor import models
+from facevalue.engine.sensor import models
 from tests.engine.face_fixtures import astronaut_bgr, bundle  # noqa: F401 - a fixture
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -76,7 +76,7 @@ def test_offline_build_decodes_the_mesh_and_the_iris_is_a_copy(offline_bytes, tm
     import mediapipe as mp
     from mediapipe.tasks.python import BaseOptions, vision
 
-    from engine.sensor.camera import quiet_stderr
+    from facevalue.engine.sensor.camera import quiet_stderr
 
     path = tmp_path / "offline.task"
     path.write_bytes(offline_bytes)
@@ -206,7 +206,7 @@ def test_when_every_source_fails_the_error_names_each(tmp_path, monkeypatch):
 
 def run_cli(*args, cache):
     env = {**os.environ, models.CACHE_ENV: str(cache)}
-    return subprocess.run([sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
 
 
 def test_models_commands(bundle, tmp_path):

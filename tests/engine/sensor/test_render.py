@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from engine.landmarks import MOUTH_OUTER, interocular
-from engine.sensor.render import PHOTOS, FaceRenderer, photo
-from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-from engine.sensor.tracker import Landmarker
-from engine.world.users import make_user
-from engine.world.users.face import ACTION_UNITS
-from engine.world.users.user import FacePose
+from facevalue.engine.landmarks import MOUTH_OUTER, interocular
+from facevalue.engine.sensor.render import PHOTOS, FaceRenderer, photo
+from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+from facevalue.engine.sensor.tracker import Landmarker
+from facevalue.engine.world.users import make_user
+from facevalue.engine.world.users.face import ACTION_UNITS
+from facevalue.engine.world.users.user import FacePose
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 
@@ -112,7 +112,7 @@ def test_a_sessions_frames_do_not_depend_on_the_sessions_before_it(bundle):  # n
 
 
 def test_the_cue_transfer_measure_sees_a_smile_more_than_a_brow_lowering(landmarker):
-    from engine.bench.sensor import cue_transfer
+    from facevalue.engine.bench.sensor import cue_transfer
 
     t = cue_transfer(landmarker, users=2, repeats=2)
     assert t["frames"] == 2 * 8 * 2 * 6 and t["no_face_frames"] == 0
@@ -133,7 +133,7 @@ def test_the_worker_landmarker_is_closed_when_its_process_exits(bundle):  # noqa
     code = ("import atexit\n"
             "made = {}\n"
             "atexit.register(lambda: print('closed' if made['one']._landmarker is None else 'open'))\n"
-            "from engine.sensor import simulated\n"
+            "from facevalue.engine.sensor import simulated\n"
             "made['one'] = simulated.worker_landmarker()\n"
             "assert simulated.worker_landmarker() is made['one']\n")
     root = Path(__file__).resolve().parents[3]

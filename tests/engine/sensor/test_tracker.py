@@ -14,9 +14,9 @@ import threading
 import numpy as np
 import pytest
 
-from engine.sensor.camera import CameraConfig
-from engine.landmarks import BROW_LEFT, BROW_RIGHT, EYE_LEFT, EYE_RIGHT, JAW, MOUTH_INNER, MOUTH_OUTER, NOSE_LOWER, interocular
-from engine.sensor.tracker import IBUG_FROM_MESH, FaceStatus, FaceTracker, Landmarker, TrackerConfig
+from facevalue.engine.sensor.camera import CameraConfig
+from facevalue.engine.landmarks import BROW_LEFT, BROW_RIGHT, EYE_LEFT, EYE_RIGHT, JAW, MOUTH_INNER, MOUTH_OUTER, NOSE_LOWER, interocular
+from facevalue.engine.sensor.tracker import IBUG_FROM_MESH, FaceStatus, FaceTracker, Landmarker, TrackerConfig
 from tests.engine.face_fixtures import astronaut_bgr, bundle, chelsea_bgr, face_video  # noqa: F401 - fixtures
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -154,7 +154,7 @@ def test_bad_images_are_one_clear_error(bundle):
 def test_closing_explicitly_leaves_a_clean_exit(bundle):
     code = (
         "import numpy as np, skimage.data\n"
-        "from engine.sensor.tracker import Landmarker, TrackerConfig\n"
+        "from facevalue.engine.sensor.tracker import Landmarker, TrackerConfig\n"
         f"lm = Landmarker(TrackerConfig(model_path={bundle.path!r}))\n"
         "assert lm.detect(np.ascontiguousarray(skimage.data.astronaut()[:, :, ::-1]), 0.0) is not None\n"
         "lm.close()\n"
@@ -237,7 +237,7 @@ def test_tracker_belongs_to_the_thread_that_reads(bundle, face_video):
 
 def run_cli(*args, env=None):
     return subprocess.run(
-        [sys.executable, "-m", "tui.cli", *args], capture_output=True, text=True, cwd=ROOT, timeout=300, env=env
+        [sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True, cwd=ROOT, timeout=300, env=env
     )
 
 
@@ -285,7 +285,7 @@ def test_landmarks_command_on_photos_and_video(bundle, face_video, tmp_path):
 def test_a_bundle_mediapipe_cannot_load_is_one_clear_error_at_open(tmp_path, face_video):
     import zipfile
 
-    from engine.sensor.models import ModelError
+    from facevalue.engine.sensor.models import ModelError
 
     junk = tmp_path / "junk.task"
     with zipfile.ZipFile(junk, "w") as z:  # a well-formed bundle of nonsense models

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.bench.sensor import _session_poses
-from engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-from engine.sensor.tracker import Landmarker
-from engine.sensor.tracker_model import ModelledWebcam, TrackerModel
-from engine.world.users import make_user
-from engine.world.users.face import ACTION_UNITS, head_pose
-from engine.world.users.user import FacePose
+from facevalue.engine.bench.sensor import _session_poses
+from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+from facevalue.engine.sensor.tracker import Landmarker
+from facevalue.engine.sensor.tracker_model import ModelledWebcam, TrackerModel
+from facevalue.engine.world.users import make_user
+from facevalue.engine.world.users.face import ACTION_UNITS, head_pose
+from facevalue.engine.world.users.user import FacePose
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 
@@ -21,7 +21,7 @@ def test_each_unit_comes_back_as_the_tracker_returned_it():
     for name, unit in ACTION_UNITS.items():
         for size in (0.03, 0.06):
             seen = model.face(model.coefficients(user.neutral + size * unit, user.neutral), user.neutral)
-            from engine.sensor.tracker_fields import FIELDS
+            from facevalue.engine.sensor.tracker_fields import FIELDS
 
             assert np.allclose(seen - user.neutral, size * np.asarray(FIELDS[name])), name
 

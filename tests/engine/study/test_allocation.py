@@ -8,8 +8,8 @@ from itertools import pairwise
 
 import pytest
 
-from engine.study.allocation import Allocation, latin_square
-from engine.study.config import parse_config
+from facevalue.engine.study.allocation import Allocation, latin_square
+from facevalue.engine.study.config import parse_config
 
 CONDITIONS = {2: ("face-sarsa", "task-sarsa"), 3: ("face-sarsa", "task-sarsa", "face-ac"),
               4: ("face-sarsa", "task-sarsa", "face-ac", "task-ac")}

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from engine.errors import ConfigError
-from engine.study.config import DEFAULT_CONFIG, Condition, parse_config
+from facevalue.engine.errors import ConfigError
+from facevalue.engine.study.config import DEFAULT_CONFIG, Condition, parse_config
 
 SMALL = """
 [[conditions]]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from engine.world.task import GripSelectionEnv, TaskConfig
+from facevalue.engine.world.task import GripSelectionEnv, TaskConfig
 
 
 def perfect_episode(env: GripSelectionEnv) -> int:

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from engine.learning.features import normalise
-from engine.landmarks import interocular
-from engine.world.users import POPULATIONS, STYLES, make_population, make_user
-from engine.world.users.user import SimulatedUser, UserConfig, View
+from facevalue.engine.learning.features import normalise
+from facevalue.engine.landmarks import interocular
+from facevalue.engine.world.users import POPULATIONS, STYLES, make_population, make_user
+from facevalue.engine.world.users.user import SimulatedUser, UserConfig, View
 
 
 def view(grip, pref_right=None, position=0, move="grip", obj=0, grips=4, previous=None):
