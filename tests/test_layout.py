@@ -99,3 +99,29 @@ def test_bench_pilot_times_the_pool_and_dask():
         assert data[name]["workers"] == 1 and data[name]["sessions_per_second"] > 0
         assert 0 < data[name]["efficiency"] <= 1.5 and data[name]["overhead_ms_per_job"] > 0
     assert data["dask-1"]["cluster_start_seconds"] > 0 and data["dask-1"]["overhead_ms_per_job_unbatched"] > 0
+
+
+def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
+    """``pip install`` adds ``facevalue`` alone to site-packages, and the
+    package list in pyproject.toml has every folder of engine/ and tui/."""
+    import zipfile
+
+    root = ENGINE.parent
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                            "-w", str(tmp_path), str(root)], capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    (wheel,) = tmp_path.glob("facevalue-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {n.split("/")[0] for n in names} == {"facevalue", wheel.name.split("-py")[0] + ".dist-info"}
+    folders = {"facevalue/" + str(init.parent.relative_to(root)) for top in ("engine", "tui")
+               for init in (root / top).rglob("__init__.py")}
+    assert folders == {n.rsplit("/", 1)[0] for n in names if n.endswith("/__init__.py")} - {"facevalue"}
+    assert "facevalue/tui/app.tcss" in names
+
+
+def test_help_loads_neither_numpy_nor_gymnasium():
+    code = ("import sys\nfrom facevalue.tui.cli import main\n"
+            "try:\n    main(['pilot', '--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'gymnasium', 'textual'}))\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.strip().splitlines()[-1] == "[]", result.stdout + result.stderr
