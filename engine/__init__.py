@@ -7,4 +7,4 @@ its registries without numpy); ``import facevalue.engine.envs`` registers the
 Gymnasium ids.
 """
 
-from facevalue import __version__  # noqa: F401
+from .. import __version__  # noqa: F401

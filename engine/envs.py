@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 
 if TYPE_CHECKING:
-    from facevalue.engine.world.task import CleverHansEnv, GripSelectionEnv
+    from .world.task import CleverHansEnv, GripSelectionEnv
 
 NAMESPACE = "facevalue"
 
@@ -28,7 +28,7 @@ def grip_selection(grips: int = 4, objects: int | None = 4, track_length: int = 
                    render_mode: str | None = None) -> GripSelectionEnv:
     """The grip task alone (its reward is always 0: the user's presses are
     ``env.press()``); the preferred grips are drawn from the reset's seed."""
-    from facevalue.engine.world.task import GripSelectionEnv, TaskConfig
+    from .world.task import GripSelectionEnv, TaskConfig
 
     return GripSelectionEnv(TaskConfig(grips=grips, objects=objects, track_length=track_length, max_steps=max_steps),
                             render_mode=render_mode)
@@ -36,7 +36,7 @@ def grip_selection(grips: int = 4, objects: int | None = 4, track_length: int = 
 
 def clever_hans(answers: int = 5, max_steps: int = 500, render_mode: str | None = None) -> CleverHansEnv:
     """The counting task alone; the user's numbers are drawn from the reset's seed."""
-    from facevalue.engine.world.task import CleverHansEnv, CountingConfig
+    from .world.task import CleverHansEnv, CountingConfig
 
     return CleverHansEnv(CountingConfig(answers=answers, max_steps=max_steps), render_mode=render_mode)
 

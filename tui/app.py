@@ -28,21 +28,21 @@ from textual.screen import Screen
 from textual.widgets import Footer
 from textual.worker import get_current_worker
 
-from facevalue.engine.run.session import Episode, Step
-from facevalue.engine.sensor import face_source as fs
-from facevalue.engine.sensor.status import FaceStatus
-from facevalue.tui.live_run import LiveRun, shown_path
-from facevalue.tui.options import Parts, RunConfig, build_agent
-from facevalue.tui.screens.consent import ConsentScreen
-from facevalue.tui.screens.help import HelpScreen
-from facevalue.tui.screens.quit import QuitScreen
-from facevalue.tui.screens.start import StartScreen
-from facevalue.tui.screens.summary import SummaryScreen, summary_text
-from facevalue.tui.widgets.episode_plot import EpisodePlot
-from facevalue.tui.widgets.face_view import FaceView
-from facevalue.tui.widgets.status_bar import StatusBar, StatusState
-from facevalue.tui.widgets.task_view import TaskState, TaskView
-from facevalue.tui.widgets.value_plot import ValuePlot
+from ..engine.run.session import Episode, Step
+from ..engine.sensor import face_source as fs
+from ..engine.sensor.status import FaceStatus
+from .live_run import LiveRun, shown_path
+from .options import Parts, RunConfig, build_agent
+from .screens.consent import ConsentScreen
+from .screens.help import HelpScreen
+from .screens.quit import QuitScreen
+from .screens.start import StartScreen
+from .screens.summary import SummaryScreen, summary_text
+from .widgets.episode_plot import EpisodePlot
+from .widgets.face_view import FaceView
+from .widgets.status_bar import StatusBar, StatusState
+from .widgets.task_view import TaskState, TaskView
+from .widgets.value_plot import ValuePlot
 
 #: How each face status is shown (its words are the status's own label).
 _FACE_STYLE = {FaceStatus.NO_CAMERA: "red", FaceStatus.RECONNECTING: "red"}

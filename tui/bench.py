@@ -41,8 +41,8 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def _stand_in_faces(seed: int, n: int = 90):
-    from facevalue.engine.world.users import make_user
-    from facevalue.engine.world.users.face import head_pose
+    from ..engine.world.users import make_user
+    from ..engine.world.users.face import head_pose
 
     rng = np.random.default_rng(seed)
     neutral = make_user("clean", 1, seed).neutral
@@ -67,9 +67,9 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     os.environ["TEXTUAL_COLOR_SYSTEM"] = color_system
     from textual.drivers.headless_driver import HeadlessDriver
 
-    from facevalue.engine.sensor.face_source import StandInCamera
-    from facevalue.tui.app import FaceValueApp
-    from facevalue.tui.options import RunConfig
+    from ..engine.sensor.face_source import StandInCamera
+    from .app import FaceValueApp
+    from .options import RunConfig
 
     class TimedApp(FaceValueApp):
         """The app, timing each step from the timer firing to the last screen

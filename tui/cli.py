@@ -12,7 +12,7 @@ import signal
 import sys
 from pathlib import Path
 
-from facevalue.engine import __version__
+from ..engine import __version__
 
 
 class CommandError(Exception):
@@ -31,7 +31,7 @@ VARIANT_HELP = ("agent settings: tuned (the default: chosen by the worst of seve
 def _bench_learner(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.engine.bench.learner import bench_learner
+    from ..engine.bench.learner import bench_learner
 
     if args.steps < 100:
         raise CommandError(f"--steps {args.steps}: expected at least 100 (the default, 20000, times well)")
@@ -125,7 +125,7 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
 def _bench_pilot(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.engine.bench.pilot import bench_pilot
+    from ..engine.bench.pilot import bench_pilot
 
     if args.repeats < 1:
         raise CommandError(f"--repeats {args.repeats}: expected at least 1")
@@ -141,7 +141,7 @@ def _bench_pilot(args: argparse.Namespace) -> int:
 def _bench_tui(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.tui.bench import bench_tui, parse_size
+    from .bench import bench_tui, parse_size
 
     try:
         size = parse_size(args.size)
@@ -157,8 +157,8 @@ def _bench_tui(args: argparse.Namespace) -> int:
 def _bench_tracker(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.engine.sensor.models import ModelError
-    from facevalue.engine.bench.tracker import bench_tracker
+    from ..engine.sensor.models import ModelError
+    from ..engine.bench.tracker import bench_tracker
 
     try:
         result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
@@ -171,8 +171,8 @@ def _bench_tracker(args: argparse.Namespace) -> int:
 def _bench_sensor(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
-    from facevalue.engine.sensor.models import ModelError
+    from ..engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
+    from ..engine.sensor.models import ModelError
 
     for option, value, least in (("--frames", args.frames, 50), ("--users", args.users, 2), ("--repeats", args.repeats, 2)):
         if value < least:
@@ -197,9 +197,9 @@ def _landmarks(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from facevalue.engine.sensor.camera import CameraError
-    from facevalue.engine.sensor.models import ModelError
-    from facevalue.engine.sensor.tracker import TrackerConfig, draw_points, landmarks_in_file
+    from ..engine.sensor.camera import CameraError
+    from ..engine.sensor.models import ModelError
+    from ..engine.sensor.tracker import TrackerConfig, draw_points, landmarks_in_file
 
     draw = None if args.draw is None else _draw_target(args.draw, args.source)  # before the tracker's work
     frames, times, last = [], [], None
@@ -264,7 +264,7 @@ def _write_private_image(path: Path, image, option: str) -> None:
 
 
 def _models_install(args: argparse.Namespace) -> int:
-    from facevalue.engine.sensor import models
+    from ..engine.sensor import models
 
     before = models.installed()
     try:
@@ -282,7 +282,7 @@ def _models_info(args: argparse.Namespace) -> int:
     import json
     from dataclasses import asdict
 
-    from facevalue.engine.sensor import models
+    from ..engine.sensor import models
 
     info = models.installed()
     if args.json:
@@ -372,7 +372,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from facevalue.tui.options import RunConfig, agent_for, build_agent, parse_camera
+    from .options import RunConfig, agent_for, build_agent, parse_camera
 
     try:
         config = RunConfig(
@@ -396,7 +396,7 @@ def _run(args: argparse.Namespace) -> int:
             raise CommandError(f"--sessions-dir {config.sessions_dir}: not writable; expected a folder you can write to")
     if not sys.stdout.isatty():
         raise CommandError("'facevalue run' needs a terminal: stdout is not one (try it in a terminal or over ssh -t)")
-    from facevalue.tui.app import FaceValueApp
+    from .app import FaceValueApp
 
     app = FaceValueApp(config, parts=parts)
     app.run()
@@ -431,7 +431,7 @@ def _int_list(text: str) -> tuple[int, ...]:
 
 
 def _add_pilot(sub: argparse._SubParsersAction) -> None:
-    from facevalue.engine.experiments.catalog import EXPERIMENTS
+    from ..engine.experiments.catalog import EXPERIMENTS
 
     pilot = sub.add_parser(
         "pilot",
@@ -490,8 +490,8 @@ def _add_executor_options(parser: argparse.ArgumentParser) -> None:
 def _open_executor(args: argparse.Namespace, stack):
     """The executor ``--workers``, ``--executor`` and ``--scheduler`` name,
     started (a Dask cluster connected) inside ``stack``."""
-    from facevalue.engine.errors import ConfigError
-    from facevalue.engine.experiments.executors import make_executor
+    from ..engine.errors import ConfigError
+    from ..engine.experiments.executors import make_executor
 
     # SIGTERM (kill, a batch scheduler) ends the run through the executor, which stops its workers;
     # killed outright, the pool's workers and fork server were left running
@@ -535,10 +535,10 @@ def _pilot(args: argparse.Namespace) -> int:
 
     from contextlib import ExitStack
 
-    from facevalue.engine.errors import ConfigError
-    from facevalue.engine.experiments.outputs import write_outputs
-    from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
-    from facevalue.tui.pilot_view import progress_bar
+    from ..engine.errors import ConfigError
+    from ..engine.experiments.outputs import write_outputs
+    from ..engine.experiments.pilot import PilotConfig, run_pilot
+    from .pilot_view import progress_bar
 
     try:
         config = PilotConfig(
@@ -622,8 +622,8 @@ def _sweep(args: argparse.Namespace) -> int:
     import dataclasses
     from contextlib import ExitStack
 
-    from facevalue.engine.experiments.sweep import read_spec, run_sweep
-    from facevalue.tui.sweep_view import SweepDisplay
+    from ..engine.experiments.sweep import read_spec, run_sweep
+    from .sweep_view import SweepDisplay
 
     if args.spec == "report":
         return _sweep_report(args)
@@ -657,7 +657,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _sweep_report(args: argparse.Namespace) -> int:
     import json
 
-    from facevalue.engine.experiments.sweep import summarise
+    from ..engine.experiments.sweep import summarise
 
     if not args.folder:
         raise CommandError("report: expected the sweep's folder, e.g. facevalue sweep report sweeps/SPEC")
@@ -673,8 +673,8 @@ def _sweep_report(args: argparse.Namespace) -> int:
 
 
 def _print_sweep(summary: dict, out: Path) -> None:
-    from facevalue.engine.experiments.sweep import write_history
-    from facevalue.tui.sweep_view import best_table, importance_table
+    from ..engine.experiments.sweep import write_history
+    from .sweep_view import best_table, importance_table
 
     console = _console()
     states = summary["trials"]
@@ -726,9 +726,9 @@ def _report(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from facevalue.engine.experiments.results import read_results
-    from facevalue.engine.run.record import find_sessions, read_session
-    from facevalue.tui.pilot_view import episode_table, report_plot, report_table, session_summary
+    from ..engine.experiments.results import read_results
+    from ..engine.run.record import find_sessions, read_session
+    from .pilot_view import episode_table, report_plot, report_table, session_summary
 
     err = Console(stderr=True, highlight=False)
     pilots, pilot_paths, found = [], [], {}  # a path named twice (or a file and its folder) is read once
@@ -780,7 +780,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _print_pilot(out, results: dict, plot: bool) -> None:
     """A pilot's table and, with ``plot``, its plots: after the run, and again in report."""
-    from facevalue.tui.pilot_view import pilot_plots, pilot_table
+    from .pilot_view import pilot_plots, pilot_table
 
     out.print(pilot_table(results, out.width))
     if plot:
@@ -830,8 +830,8 @@ def _replay(args: argparse.Namespace) -> int:
     import math
     import warnings
 
-    from facevalue.engine.run.record import read_session
-    from facevalue.tui.replay_run import Replay
+    from ..engine.run.record import read_session
+    from .replay_run import Replay
 
     if not (math.isfinite(args.speed) and 0.1 <= args.speed <= 1000):
         raise CommandError(f"--speed {args.speed:g}: expected 0.1 to 1000 (1: the recorded pace)")
@@ -851,7 +851,7 @@ def _replay(args: argparse.Namespace) -> int:
     if not sys.stdout.isatty():
         raise CommandError("'facevalue replay' needs a terminal: stdout is not one (try it in a terminal or over "
                            "ssh -t; facevalue report summarises a record without one)")
-    from facevalue.tui.replay_app import ReplayApp
+    from .replay_app import ReplayApp
 
     app = ReplayApp(replay, speed=args.speed, playing=not args.paused, start=start)
     app.run()
@@ -864,7 +864,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _add_study(sub: argparse._SubParsersAction) -> None:
-    from facevalue.tui.study import add_sessions, add_study
+    from .study import add_sessions, add_study
 
     add_study(sub)
     add_sessions(sub)
@@ -873,7 +873,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
 def _study_errors(handler):
     """A study command's ``StudyError`` is this command line's one-line error."""
     def run(args: argparse.Namespace) -> int:
-        from facevalue.engine.study import StudyError
+        from ..engine.study import StudyError
 
         try:
             return handler(args)

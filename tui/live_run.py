@@ -14,12 +14,12 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from facevalue.engine.names import BLIND
-from facevalue.engine.run.builder import BuiltSession, UserSpec, build_session
-from facevalue.engine.run.session import Episode, Session, Step
-from facevalue.engine.sensor import face_source as fs
-from facevalue.engine.sensor.status import FaceStatus
-from facevalue.tui.options import Parts, RunConfig
+from ..engine.names import BLIND
+from ..engine.run.builder import BuiltSession, UserSpec, build_session
+from ..engine.run.session import Episode, Session, Step
+from ..engine.sensor import face_source as fs
+from ..engine.sensor.status import FaceStatus
+from .options import Parts, RunConfig
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ class LiveRun:
     def save(self) -> str:
         """Saves the agent (and its critic, if it has one); returns what to tell
         the person. Raises ``OSError``."""
-        from facevalue.engine.learning.agents.io import save_agent, save_critic
+        from ..engine.learning.agents.io import save_agent, save_critic
 
         learner = self.parts.agent.learner
         if self.record_path is not None:

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine.learning.agents import AGENT_NAMES, Agent, make_agent
-from facevalue.engine.learning.variants import VARIANTS, variant
-from facevalue.engine.names import AGENTS as KINDS
-from facevalue.engine.names import BLIND, sees_face
-from facevalue.engine.world.users import POPULATIONS
-from facevalue.engine.world.task import TaskConfig
+from ..engine.learning.agents import AGENT_NAMES, Agent, make_agent
+from ..engine.learning.variants import VARIANTS, variant
+from ..engine.names import AGENTS as KINDS
+from ..engine.names import BLIND, sees_face
+from ..engine.world.users import POPULATIONS
+from ..engine.world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
 #: The app's sensors for a simulated user (``engine.sensor.simulated.SENSORS`` but
@@ -112,7 +112,7 @@ def agent_for(agent: str | None, load_agent: str | None = None, load_critic: str
         return agent
     for path in (load_agent, load_critic):
         if path is not None and Path(path).is_file():
-            from facevalue.engine.learning.agents.io import read_metadata
+            from ..engine.learning.agents.io import read_metadata
 
             saved = read_metadata(path)[0].get("agent")
             if saved in AGENT_NAMES:
@@ -122,7 +122,7 @@ def agent_for(agent: str | None, load_agent: str | None = None, load_critic: str
 
 def parse_camera(text: str) -> int | str:
     """``--camera``: a device index (0, 1, ...) or a video file or image folder."""
-    from facevalue.engine.sensor.camera import CameraError, check_source
+    from ..engine.sensor.camera import CameraError, check_source
 
     text = text.strip()
     if text.lstrip("-").isdigit():
@@ -162,7 +162,7 @@ def build_agent(config: RunConfig) -> Parts:
     name = config.agent
     if name == BLIND and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
-        from facevalue.engine.learning.agents.io import read_metadata
+        from ..engine.learning.agents.io import read_metadata
 
         meta = read_metadata(config.load_agent)[0]
         name = meta.get("agent") if meta.get("agent") in AGENT_NAMES else _saved_agent(meta, config)
@@ -179,7 +179,7 @@ def build_condition(config: RunConfig, agent: str, variant_name: str, code: str)
 
 
 def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, condition: str | None = None) -> Parts:
-    from facevalue.engine.learning.agents.io import load_agent, load_critic
+    from ..engine.learning.agents.io import load_agent, load_critic
 
     seeds = np.random.SeedSequence(config.seed).spawn(3)
     _, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)

@@ -170,7 +170,7 @@ def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> 
     like the thesis' Figures 5.3-5.5 and 6.1."""
     import plotext as plt
 
-    from facevalue.engine.experiments.outputs import grid_shape
+    from ..engine.experiments.outputs import grid_shape
 
     settings = results["settings"]
     rows, cols = grid_shape(settings)

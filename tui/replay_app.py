@@ -16,14 +16,14 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 
-from facevalue.tui.app import MIN_HEIGHT, MIN_WIDTH, FaceValueApp, compose_panels, settle_plots, terminal_hung_up, title_panels
-from facevalue.tui.replay_run import Replay
-from facevalue.tui.screens.help import REPLAY_HELP, HelpScreen
-from facevalue.tui.widgets.episode_plot import EpisodePlot
-from facevalue.tui.widgets.face_view import FaceView
-from facevalue.tui.widgets.status_bar import StatusBar, StatusState
-from facevalue.tui.widgets.task_view import TaskState, TaskView
-from facevalue.tui.widgets.value_plot import ValuePlot
+from .app import MIN_HEIGHT, MIN_WIDTH, FaceValueApp, compose_panels, settle_plots, terminal_hung_up, title_panels
+from .replay_run import Replay
+from .screens.help import REPLAY_HELP, HelpScreen
+from .widgets.episode_plot import EpisodePlot
+from .widgets.face_view import FaceView
+from .widgets.status_bar import StatusBar, StatusState
+from .widgets.task_view import TaskState, TaskView
+from .widgets.value_plot import ValuePlot
 
 #: Speeds the keys step through (``--speed`` may be any of 0.1 to 1000).
 SPEEDS = (0.25, 0.5, 1, 2, 4, 8, 16, 32, 64, 128)

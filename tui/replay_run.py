@@ -18,9 +18,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from facevalue.engine.run.record import SessionRecord
-from facevalue.engine.world.task import STEP_SECONDS, TaskConfig
-from facevalue.tui.live_run import shown_path
+from ..engine.run.record import SessionRecord
+from ..engine.world.task import STEP_SECONDS, TaskConfig
+from .live_run import shown_path
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,12 @@ import json
 import sys
 from pathlib import Path
 
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.study import StudyError
+from ..engine.errors import ConfigError
+from ..engine.study import StudyError
 
 
 def _console():
-    from facevalue.tui.cli import _console
+    from .cli import _console
 
     return _console()
 
@@ -23,7 +23,7 @@ INCOMPLETE_CHOICES = ("repeat", "continue")
 
 
 def _open(folder: str):
-    from facevalue.engine.study.folder import Study
+    from ..engine.study.folder import Study
 
     try:
         return Study(folder)
@@ -37,8 +37,8 @@ def _open(folder: str):
 
 
 def study_new(args: argparse.Namespace) -> int:
-    from facevalue.engine.study.config import CODES, DEFAULT_CONFIG
-    from facevalue.engine.study.folder import Study
+    from ..engine.study.config import CODES, DEFAULT_CONFIG
+    from ..engine.study.folder import Study
 
     if args.config is None:
         text, source = DEFAULT_CONFIG, "the default study"
@@ -84,8 +84,8 @@ def _ask_incomplete(state, session) -> str:
 
 
 def study_run(args: argparse.Namespace) -> int:
-    from facevalue.tui.live_run import LiveRun
-    from facevalue.tui.options import RunConfig, build_condition, parse_camera
+    from .live_run import LiveRun
+    from .options import RunConfig, build_condition, parse_camera
 
     study = _open(args.folder)
     if args.headless and args.user != "simulated":
@@ -144,7 +144,7 @@ def study_run(args: argparse.Namespace) -> int:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
         outcome, agreed = live.outcome(), True
     else:
-        from facevalue.tui.app import FaceValueApp
+        from .app import FaceValueApp
 
         app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
                            consent=(c.title, f"participant {args.participant}, session {session.number} of "
@@ -239,7 +239,7 @@ def _comparison_table(title: str, names: tuple[str, str], measures: dict, words:
 
 
 def study_report(args: argparse.Namespace) -> int:
-    from facevalue.engine.study.analysis import study_report as report_of, write_tables
+    from ..engine.study.analysis import study_report as report_of, write_tables
 
     study = _open(args.folder)
     report = report_of(study, unblind=args.unblind)
@@ -280,7 +280,7 @@ def study_report(args: argparse.Namespace) -> int:
 
 def _participant_plots(out, report: dict, name) -> None:
     """Each participant's sessions' cumulative steps, as ``facevalue report`` draws them."""
-    from facevalue.tui.pilot_view import report_plot
+    from .pilot_view import report_plot
 
     for person in report["participants"]:
         summaries = [{"file": f"session {s['session']}", "agent": name(s["condition"]),
@@ -307,8 +307,8 @@ def sessions_forget(args: argparse.Namespace) -> int:
     """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``)."""
     import warnings
 
-    from facevalue.engine.run.record import read_session
-    from facevalue.engine.study.folder import study_of
+    from ..engine.run.record import read_session
+    from ..engine.study.folder import study_of
 
     paths = []
     for given in args.records:

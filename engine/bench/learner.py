@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from facevalue.engine.learning.agents import AGENT_NAMES, make_agent
-from facevalue.engine.landmarks import template_face
-from facevalue.engine.world.task import GripSelectionEnv, TaskConfig
+from ..learning.agents import AGENT_NAMES, make_agent
+from ..landmarks import template_face
+from ..world.task import GripSelectionEnv, TaskConfig
 
 
 def _noisy_faces(rng: np.random.Generator) -> np.ndarray:
@@ -74,8 +74,8 @@ def _dense_reference(steps: int, grips: int, seed: int) -> float:
     """Steps/s of the straightforward implementation, for the ratio: the same
     face features as a dense 0/1 vector, and traces and weights updated in
     full every step (10 × 9201 of each)."""
-    from facevalue.engine.learning.agents.sarsa import SarsaAgent
-    from facevalue.engine.learning.features import FaceFeatures
+    from ..learning.agents.sarsa import SarsaAgent
+    from ..learning.features import FaceFeatures
 
     rng = np.random.default_rng(seed)
     face_features = FaceFeatures()
@@ -100,7 +100,7 @@ def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: in
     import os
     import platform
 
-    from facevalue.engine.learning.variants import variant
+    from ..learning.variants import variant
 
     results = {}
     # the thesis' agents, and the tuned face agent the app runs by default

@@ -27,8 +27,8 @@ import platform
 import statistics
 import time
 
-from facevalue.engine.experiments.executors import DaskExecutor, PoolExecutor
-from facevalue.engine.experiments.pilot import PilotConfig, plan, run_pilot
+from ..experiments.executors import DaskExecutor, PoolExecutor
+from ..experiments.pilot import PilotConfig, plan, run_pilot
 
 #: Runs of the pilot's jobs, doing nothing, timed per executor for its overhead.
 NOOP_ROUNDS = 5

@@ -37,8 +37,8 @@ def _stats(ms: list[float]) -> dict:
 def _session_poses(user, n: int, seed: int) -> list:
     """The faces ``user`` makes over ``n`` steps of a session with an agent
     that wanders (what the renderer is given in a pilot)."""
-    from facevalue.engine.world.task import TaskConfig
-    from facevalue.engine.world.users import View
+    from ..world.task import TaskConfig
+    from ..world.users import View
 
     rng = np.random.default_rng(seed)
     task = TaskConfig(grips=4)
@@ -61,8 +61,8 @@ def _session_poses(user, n: int, seed: int) -> list:
 
 
 def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
-    from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-    from facevalue.engine.world.users import make_user
+    from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from ..world.users import make_user
 
     result = {}
     for index in (0, 1):  # one user per photo
@@ -98,10 +98,10 @@ def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
 def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: int = 8, hold: int = 3,
                  seed: int = 0) -> dict:
     """The recovered share and residual of each action unit (see the module's docstring)."""
-    from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-    from facevalue.engine.sensor.tracker_model import movements
-    from facevalue.engine.world.users import make_user
-    from facevalue.engine.world.users.user import FacePose
+    from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from ..sensor.tracker_model import movements
+    from ..world.users import make_user
+    from ..world.users.user import FacePose
 
     units = movements()
     rows: dict[str, dict[str, list]] = {name: {"dot": [], "norm2": [], "residual2": [], "share": []}
@@ -166,9 +166,9 @@ def tracker_error(landmarker, fields: dict, users: int = 8, steps: int = 250, se
     head motion, blinks, idle faces, the webcam's drift), in the face's own
     frame and IOD, each user's mean (its photo's own shape) taken out: the
     lag that explains most of it, then the main components of what is left."""
-    from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-    from facevalue.engine.sensor.tracker_model import TrackerModel
-    from facevalue.engine.world.users import make_user
+    from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
+    from ..sensor.tracker_model import TrackerModel
+    from ..world.users import make_user
 
     sessions = []
     for index in range(users):
@@ -251,7 +251,7 @@ def write_tracker_fields(result: dict, path=None) -> str:
 
 def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, repeats: int = 8,
                  seed: int = 0, model_path: str | None = None) -> dict:
-    from facevalue.engine.sensor.tracker import Landmarker, TrackerConfig
+    from ..sensor.tracker import Landmarker, TrackerConfig
 
     if frames < 50:
         raise ValueError(f"frames={frames}: expected at least 50")
@@ -267,7 +267,7 @@ def bench_sensor(frames: int = 500, users: int = 8, amplitude: float = 0.06, rep
         "frame": "640x480",
     }
     with Landmarker(TrackerConfig(model_path=model_path), progress=True) as landmarker:
-        from facevalue.engine.sensor import models
+        from ..sensor import models
 
         info = models.installed()
         result["model"] = landmarker.model_path if info is None or info.path != landmarker.model_path else info.source

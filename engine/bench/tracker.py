@@ -72,9 +72,9 @@ def bench_tracker(frames: int = 10000, detect_frames: int = 2000, image: str | N
                   cpu_seconds: float = 5.0, model_path: str | None = None) -> dict:  # fmt: skip
     import mediapipe as mp
 
-    from facevalue.engine.sensor.camera import Camera, CameraConfig
-    from facevalue.engine.learning.features import FaceFeatures
-    from facevalue.engine.sensor.tracker import Landmarker, TrackerConfig
+    from ..sensor.camera import Camera, CameraConfig
+    from ..learning.features import FaceFeatures
+    from ..sensor.tracker import Landmarker, TrackerConfig
 
     if frames < 1 or detect_frames < 1:
         raise ValueError(f"frames={frames}, detect_frames={detect_frames}: expected at least 1 each")
@@ -86,7 +86,7 @@ def bench_tracker(frames: int = 10000, detect_frames: int = 2000, image: str | N
     }
 
     with Landmarker(config, progress=True) as landmarker:
-        from facevalue.engine.sensor import models
+        from ..sensor import models
 
         info = models.installed()
         result["model"] = landmarker.model_path if info is None or info.path != landmarker.model_path else f"{info.source}: {info.path}"

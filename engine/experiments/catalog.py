@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from facevalue.engine.names import ORACLE, sees_face
+from ..names import ORACLE, sees_face
 
 GRIP_TASK = "grip-selection"
 CLEVER_HANS = "clever-hans"
@@ -39,7 +39,7 @@ class Setting:
         return f"{objects}-grips-{self.grips}"
 
     def task_config(self, max_steps: int = 500):
-        from facevalue.engine.world.task import CountingConfig, TaskConfig
+        from ..world.task import CountingConfig, TaskConfig
 
         if self.task == CLEVER_HANS:
             return CountingConfig(max_steps=max_steps)
@@ -79,7 +79,7 @@ class Experiment:
     def agent_config(self, variant_name: str, agent: str, changes: Sequence[str] = ()):
         """The variant's settings for ``agent``, with ``changes`` (``KEY=VALUE``,
         for the face agents)."""
-        from facevalue.engine.learning.variants import set_option, variant
+        from ..learning.variants import set_option, variant
 
         agent = self.learner_name(agent, variant_name)
         config = variant(variant_name, agent)
@@ -91,7 +91,7 @@ class Experiment:
 
     def run_job(self, job):
         """One session of ``job`` (in whichever process the executor chose)."""
-        from facevalue.engine.experiments.jobs import session_job
+        from .jobs import session_job
 
         return session_job(job)
 
@@ -102,12 +102,12 @@ class TransferExperiment(Experiment):
     ``transferred`` and ``fresh``, are both the variant's transfer agent."""
 
     def learner_name(self, agent: str, variant_name: str) -> str:
-        from facevalue.engine.experiments.transfer import transfer_agent
+        from .transfer import transfer_agent
 
         return transfer_agent(variant_name)
 
     def run_job(self, job):
-        from facevalue.engine.experiments.transfer import transfer_job
+        from .transfer import transfer_job
 
         return transfer_job(job)
 

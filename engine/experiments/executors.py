@@ -12,7 +12,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
-from facevalue.engine.errors import ConfigError
+from ..errors import ConfigError
 
 
 class Executor(Protocol):
@@ -167,7 +167,7 @@ def engine_digest() -> str:
     import hashlib
     from pathlib import Path
 
-    from facevalue import engine
+    from ... import engine
 
     root = Path(engine.__file__).parent
     digest = hashlib.sha256()

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from facevalue.engine.experiments.catalog import Setting
+    from .catalog import Setting
 
 
 def _tag(text: str) -> int:
@@ -68,7 +68,7 @@ class Job:
         return f"{self.run_id}{self.setting.experiment}-{self.setting.name}-{self.agent}-user{self.user:03d}.jsonl"
 
     def user_spec(self):
-        from facevalue.engine.run.builder import UserSpec
+        from ..run.builder import UserSpec
 
         return UserSpec(self.population, self.user, self.seed)
 
@@ -124,8 +124,8 @@ class JobResult:
 
 def session_job(job: Job) -> JobResult:
     """One session of a named agent with a simulated user."""
-    from facevalue.engine.learning.agents import make_agent
-    from facevalue.engine.run.builder import build_session
+    from ..learning.agents import make_agent
+    from ..run.builder import build_session
 
     start = time.process_time()
     task = job.setting.task_config(job.max_steps)
@@ -145,9 +145,9 @@ def webcam(job: Job, user):
     landmarker), or ``None``: the landmarks as they are. Only for an agent
     that sees the face: the others never read it, so their sessions are the
     same whichever the sensor."""
-    from facevalue.engine.names import sees_face
-    from facevalue.engine.sensor.simulated import session_camera
-    from facevalue.engine.world.task import STEP_SECONDS
+    from ..names import sees_face
+    from ..sensor.simulated import session_camera
+    from ..world.task import STEP_SECONDS
 
     if not sees_face(job.agent):
         return None

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine.experiments.catalog import CLEVER_HANS, GRIP_TASK
-from facevalue.engine.experiments.results import POOLED
+from .catalog import CLEVER_HANS, GRIP_TASK
+from .results import POOLED
 
 CSV_FIELDS = ("experiment", "population", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",
               "presses", "turned_back_before_press", "wrong_trips", "truncated")

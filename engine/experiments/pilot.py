@@ -13,12 +13,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from facevalue.engine import __version__
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.experiments.catalog import EXPERIMENTS, experiment
-from facevalue.engine.experiments.executors import Executor, SerialExecutor
-from facevalue.engine.experiments.jobs import Job, JobResult
-from facevalue.engine.experiments.results import FORMAT, POOLED, PilotResults, summarise_setting
+from .. import __version__
+from ..errors import ConfigError
+from .catalog import EXPERIMENTS, experiment
+from .executors import Executor, SerialExecutor
+from .jobs import Job, JobResult
+from .results import FORMAT, POOLED, PilotResults, summarise_setting
 
 #: ``--population all``: every population but ``clean`` (which has no nuisances).
 ALL = "all"
@@ -48,8 +48,8 @@ class PilotConfig:
     calibrate: bool = True
 
     def __post_init__(self) -> None:
-        from facevalue.engine.learning.variants import VARIANTS
-        from facevalue.engine.world.users import POPULATIONS
+        from ..learning.variants import VARIANTS
+        from ..world.users import POPULATIONS
 
         experiment(self.experiment)
         for name in ("users", "episodes"):
@@ -81,7 +81,7 @@ class PilotConfig:
             if "=" not in change:
                 raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
         EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
-        from facevalue.engine.sensor.simulated import check_sensor
+        from ..sensor.simulated import check_sensor
 
         check_sensor(self.sensor)
         if self.sensor != "landmarks" and self.experiment == "transfer":  # its critic is trained in a session of its own
@@ -95,7 +95,7 @@ class PilotConfig:
 
     @property
     def populations(self) -> tuple[str, ...]:
-        from facevalue.engine.world.users import POPULATIONS
+        from ..world.users import POPULATIONS
 
         if self.population == ALL:
             return tuple(name for name in POPULATIONS if name != "clean")
@@ -130,7 +130,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
               progress: Callable[[int, int], None] | None = None) -> dict:
     """Runs the experiment; returns the results in their JSON form
     (``PilotResults.to_json``). ``progress(done, total)`` is called after each job."""
-    from facevalue.engine.world.users import make_user
+    from ..world.users import make_user
 
     executor = executor or SerialExecutor()
     exp = experiment(config.experiment)

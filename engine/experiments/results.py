@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine.experiments.statistics import MeanStd, TTest, _num, mean_std, paired_t_test
+from .statistics import MeanStd, TTest, _num, mean_std, paired_t_test
 
 FORMAT = "facevalue-pilot/1"
 #: The population of a setting's result over the users of every population run.

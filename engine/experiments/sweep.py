@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.experiments.pilot import PilotConfig, plan, run_pilot
-from facevalue.engine.experiments.results import POOLED
+from ..errors import ConfigError
+from .pilot import PilotConfig, plan, run_pilot
+from .results import POOLED
 
 #: What the output folder's ``sweep.json`` holds: the storage and the study.
 FORMAT = "facevalue-sweep/1"

@@ -25,11 +25,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from facevalue.engine.learning.agents import AgentConfig, make_agent
-from facevalue.engine.names import AGENTS
-from facevalue.engine.run.session import Episode, Session
-from facevalue.engine.world.task import TaskConfig
-from facevalue.engine.world.users import make_user
+from ..learning.agents import AgentConfig, make_agent
+from ..names import AGENTS
+from ..run.session import Episode, Session
+from ..world.task import TaskConfig
+from ..world.users import make_user
 
 SOURCE_GRIPS = 4
 
@@ -89,8 +89,8 @@ def transfer_job(job) -> JobResult:  # noqa: F821 (imported below)
     only the test session is returned (and recorded)."""
     import time
 
-    from facevalue.engine.experiments.jobs import JobResult
-    from facevalue.engine.run.builder import open_record
+    from .jobs import JobResult
+    from ..run.builder import open_record
 
     start = time.process_time()
     task = job.setting.task_config(job.max_steps)

@@ -10,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import replace
 
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.learning.agents.actor_critic import ActorCriticConfig
-from facevalue.engine.learning.agents.config import AgentConfig
-from facevalue.engine.learning.agents.sarsa import SarsaConfig
-from facevalue.engine.learning.features import FaceFeatureConfig
-from facevalue.engine.names import sees_face
+from ..errors import ConfigError
+from .agents.actor_critic import ActorCriticConfig
+from .agents.config import AgentConfig
+from .agents.sarsa import SarsaConfig
+from .features import FaceFeatureConfig
+from ..names import sees_face
 
 #: Named settings, compared side by side in the pilot runs, per kind of
 #: agent: ``thesis`` is the thesis' agent as written (the same for both

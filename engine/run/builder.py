@@ -9,9 +9,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from facevalue.engine.run.record import SessionWriter
-from facevalue.engine.run.session import Episode, Session, Step
-from facevalue.engine.world.users import SimulatedUser, make_user
+from .record import SessionWriter
+from .session import Episode, Session, Step
+from ..world.users import SimulatedUser, make_user
 
 
 @dataclass(frozen=True)

@@ -24,11 +24,11 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from facevalue.engine.landmarks import N_LANDMARKS
-from facevalue.engine.run.session import Session
-from facevalue.engine.sensor.simulated import SENSORS
-from facevalue.engine.world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
-from facevalue.engine.world.users import POPULATIONS, make_user
+from ..landmarks import N_LANDMARKS
+from .session import Session
+from ..sensor.simulated import SENSORS
+from ..world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
+from ..world.users import POPULATIONS, make_user
 
 # SENSORS: how the agent gets the face. ``landmarks``, the simulated user's
 # points; ``tracker``, its face rendered as a webcam image and read by
@@ -162,10 +162,10 @@ class FaceValuingEnv(gym.Env):
         # moves, flagged in info (what Gymnasium's checker expects of any action)
         self.session = Session(self.task, None, user, episodes=None, seed=task_seed, strict=False)
         if self.sensor == "tracker" and self._landmarker is None:
-            from facevalue.engine.sensor.tracker import Landmarker
+            from ..sensor.tracker import Landmarker
 
             self._landmarker = Landmarker()
-        from facevalue.engine.sensor.simulated import session_camera
+        from ..sensor.simulated import session_camera
 
         self.session.camera = session_camera(self.sensor, user, self.population, self.user_index, user_seed,
                                              self._landmarker, STEP_SECONDS)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine import __version__
+from .. import __version__
 
 FORMAT = "facevalue-session/1"
 DEFAULT_DIR = Path("sessions")

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.learning.agents import Agent
-from facevalue.engine.world.task import CountingConfig, TaskConfig
-from facevalue.engine.world.users import SimulatedUser, View
+from ..learning.agents import Agent
+from ..world.task import CountingConfig, TaskConfig
+from ..world.users import SimulatedUser, View
 
 
 @dataclass

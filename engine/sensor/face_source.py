@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine.sensor.status import FaceStatus
+from .status import FaceStatus
 
 @dataclass(frozen=True)
 class FaceReading:
@@ -106,7 +106,7 @@ class TrackerSource(FaceSource):
 
     def open(self) -> None:
         try:
-            from facevalue.engine.sensor.tracker import FaceTracker
+            from .tracker import FaceTracker
 
             tracker = FaceTracker()
             # installs the model on first use: that can take a while, which is
@@ -180,8 +180,8 @@ def rendered_face_source(population: str, index: int, seed: int, pose: Callable)
     ``population`` at ``seed`` rendered as a webcam image (``pose()`` is the
     face it shows now, ``None`` before the session), read by the real
     camera thread and tracker as a webcam is."""
-    from facevalue.engine.sensor.simulated import RenderedCapture, camera_seed, renderer_for
-    from facevalue.engine.world.users import make_user
+    from .simulated import RenderedCapture, camera_seed, renderer_for
+    from ..world.users import make_user
 
     preview = make_user(population, index, seed)  # the session's user has the same face
     renderer = renderer_for(preview, camera_seed(population, index, seed), index)

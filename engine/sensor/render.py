@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.landmarks import BROW_LEFT, BROW_RIGHT, JAW, interocular, template_face
+from ..landmarks import BROW_LEFT, BROW_RIGHT, JAW, interocular, template_face
 
 W, H = 640, 480
 

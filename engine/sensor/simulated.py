@@ -16,7 +16,7 @@ import zlib
 
 import numpy as np
 
-from facevalue.engine.sensor.render import PHOTOS, FaceRenderer, draw_look
+from .render import PHOTOS, FaceRenderer, draw_look
 
 #: How the agent gets the face: ``landmarks``, the simulated user's points as
 #: they are; ``tracker``, its face rendered as an image and read by
@@ -46,7 +46,7 @@ def worker_landmarker():
         if _worker_landmarker is None:
             from multiprocessing import util
 
-            from facevalue.engine.sensor.tracker import Landmarker
+            from .tracker import Landmarker
 
             _worker_landmarker = Landmarker()
             # run at exit by multiprocessing in a pool's worker and in the main process alike
@@ -86,7 +86,7 @@ def session_camera(sensor: str, user, population: str, index: int, seed: int, la
         return None
     camera = camera_seed(population, index, seed)
     if sensor == "tracker-model":
-        from facevalue.engine.sensor.tracker_model import ModelledWebcam
+        from .tracker_model import ModelledWebcam
 
         return ModelledWebcam(camera)
     return SimulatedWebcam(renderer_for(user, camera, index), landmarker or worker_landmarker(), step_seconds)

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine.sensor.camera import Camera, CameraConfig, CameraStatus, quiet_stderr
-from facevalue.engine.sensor.status import FaceStatus
-from facevalue.engine.landmarks import N_LANDMARKS
+from .camera import Camera, CameraConfig, CameraStatus, quiet_stderr
+from .status import FaceStatus
+from ..landmarks import N_LANDMARKS
 
 #: MediaPipe face-mesh index for each iBUG/dlib point, in iBUG order: jaw
 #: 0-16, brows 17-26, nose 27-35, eyes 36-47, outer lips 48-59, inner lips
@@ -74,7 +74,7 @@ def mesh_to_ibug(mesh: np.ndarray) -> np.ndarray:
 
 def resolve_model(model_path: str | None = None, progress: bool = False) -> str:
     """The bundle to load: the given one (checked) or the installed one."""
-    from facevalue.engine.sensor import models
+    from . import models
 
     if model_path is not None:
         models.check_bundle(Path(model_path))
@@ -94,7 +94,7 @@ class Landmarker:
     def __init__(self, config: TrackerConfig | None = None, progress: bool = False) -> None:
         from mediapipe.tasks.python import BaseOptions, vision
 
-        from facevalue.engine.sensor.camera import load_cv2
+        from .camera import load_cv2
 
         self._cv2 = load_cv2()
         self.config = c = config or TrackerConfig()
@@ -112,7 +112,7 @@ class Landmarker:
             with quiet_stderr():
                 self._landmarker = vision.FaceLandmarker.create_from_options(options)
         except (RuntimeError, ValueError) as error:
-            from facevalue.engine.sensor.models import ModelError
+            from .models import ModelError
 
             reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
             raise ModelError(f"MediaPipe cannot load {self.model_path!r}: {reason}") from None
@@ -278,7 +278,7 @@ class FileResult:
 def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, progress: bool = False):
     """Yields a ``FileResult`` for an image, or for every frame of a video
     (read through the camera thread, in order, none dropped)."""
-    from facevalue.engine.sensor.camera import IMAGE_SUFFIXES, CameraConfig, CameraError, probe_file
+    from .camera import IMAGE_SUFFIXES, CameraConfig, CameraError, probe_file
 
     expected = "an image or a video file"
     source = Path(path)

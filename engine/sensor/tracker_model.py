@@ -31,13 +31,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from facevalue.engine.sensor import tracker_fields
+from . import tracker_fields
 
 
 def movements() -> dict[str, np.ndarray]:
     """The movements a simulated face is made of: the action units and a
     blink, each scaled so that its main point moves 1 IOD."""
-    from facevalue.engine.world.users.face import ACTION_UNITS, BLINK
+    from ..world.users.face import ACTION_UNITS, BLINK
 
     return {**ACTION_UNITS, "blink": BLINK / np.linalg.norm(BLINK, axis=1).max()}
 
@@ -73,7 +73,7 @@ class TrackerModel:
                error: np.ndarray | None = None) -> np.ndarray:
         """Pixels of what the tracker reports for ``state`` after ``previous``
         (``None``: the first frame), with ``error`` (IOD, the face's frame) added."""
-        from facevalue.engine.world.users.face import head_pose
+        from ..world.users.face import head_pose
 
         if previous is not None:
             state = (1 - self.lag) * state + self.lag * previous

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.study.config import CODES, Condition, StudyConfig
+from .config import CODES, Condition, StudyConfig
 
 ALLOCATION_FORMAT = "facevalue-allocation/1"
 

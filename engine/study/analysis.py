@@ -9,9 +9,9 @@ from __future__ import annotations
 import warnings
 from itertools import combinations
 
-from facevalue.engine.experiments.statistics import mean_std, paired_comparison
-from facevalue.engine.study.config import CODES
-from facevalue.engine.study.folder import Study
+from ..experiments.statistics import mean_std, paired_comparison
+from .config import CODES
+from .folder import Study
 
 REPORT_FORMAT = "facevalue-study-report/1"
 #: What is compared, with the words that say it.
@@ -40,7 +40,7 @@ def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str
 
 
 def _read(path):
-    from facevalue.engine.run.record import read_session
+    from ..run.record import read_session
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # an incomplete attempt may end in a torn line

@@ -9,10 +9,10 @@ import math
 import tomllib
 from dataclasses import dataclass
 
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.learning.variants import VARIANTS
-from facevalue.engine.names import AGENT_NAMES
-from facevalue.engine.world.users import POPULATIONS
+from ..errors import ConfigError
+from ..learning.variants import VARIANTS
+from ..names import AGENT_NAMES
+from ..world.users import POPULATIONS
 
 #: The orders a config may ask for: ``balanced``, each order of a Latin
 #: square (AB/BA for two) in turn, its rows shuffled in blocks; ``random``,

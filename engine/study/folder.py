@@ -25,11 +25,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from facevalue.engine import __version__
-from facevalue.engine.errors import ConfigError
-from facevalue.engine.study import StudyError
-from facevalue.engine.study.allocation import Allocation
-from facevalue.engine.study.config import StudyConfig, config_hash, parse_config
+from .. import __version__
+from ..errors import ConfigError
+from . import StudyError
+from .allocation import Allocation
+from .config import StudyConfig, config_hash, parse_config
 
 STUDY_FORMAT = "facevalue-study/1"
 #: A participant's ID in files: a pseudonym (letters, digits, - and _, with a digit), never a name.

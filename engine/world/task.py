@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 if TYPE_CHECKING:
-    from facevalue.engine.world.users.user import SimulatedUser, View
+    from .users.user import SimulatedUser, View
 
 #: Object ids in the infinite setting (and Clever Hans' questions) are
 #: episode counters, never repeated. The observation carries ``id % 1024``:

@@ -8,7 +8,7 @@ from textual.containers import VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Static
 
-from facevalue.engine.run.session import Episode
+from ...engine.run.session import Episode
 
 
 def summary_text(agent: str, blind: bool, episodes: list[Episode], perfect: int,

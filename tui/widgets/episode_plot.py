@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from textual_plotext import PlotextPlot
 
-from facevalue.tui.widgets.plot_lines import PlotLines
-from facevalue.tui.widgets.value_plot import _ticks
+from .plot_lines import PlotLines
+from .value_plot import _ticks
 
 
 class EpisodePlot(PlotLines, PlotextPlot):

@@ -9,7 +9,7 @@ from rich.text import Text
 from textual.geometry import Size
 from textual.widget import Widget
 
-from facevalue.tui.widgets.changed_lines import ChangedLines
+from .changed_lines import ChangedLines
 
 # (start, end, closed) runs of the iBUG 68 layout, drawn as outlines.
 _RUNS = ((0, 17, False), (17, 22, False), (22, 27, False), (27, 31, False), (31, 36, False),

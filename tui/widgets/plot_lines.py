@@ -24,7 +24,7 @@ from textual.strip import Strip
 
 from textual.geometry import Region
 
-from facevalue.tui.widgets.changed_lines import changed_span
+from .changed_lines import changed_span
 
 
 

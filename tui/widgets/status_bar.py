@@ -9,7 +9,7 @@ from rich.text import Text
 from textual.geometry import Size
 from textual.widget import Widget
 
-from facevalue.tui.widgets.changed_lines import ChangedLines
+from .changed_lines import ChangedLines
 
 
 @dataclass(frozen=True)

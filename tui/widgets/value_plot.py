@@ -15,7 +15,7 @@ import math
 
 from textual_plotext import PlotextPlot
 
-from facevalue.tui.widgets.plot_lines import PlotLines
+from .plot_lines import PlotLines
 
 
 class ValuePlot(PlotLines, PlotextPlot):

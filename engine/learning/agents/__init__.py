@@ -7,9 +7,9 @@ which. ``AgentConfig`` holds everything that varies between agents of one
 kind; ``engine.learning.variants`` names the settings the pilot compares.
 """
 
-from facevalue.engine.learning.agents.agent import Agent, make_agent
-from facevalue.engine.learning.agents.config import AgentConfig
-from facevalue.engine.learning.agents.perception import Percept
-from facevalue.engine.names import AGENT_NAMES, ORACLE
+from .agent import Agent, make_agent
+from .config import AgentConfig
+from .perception import Percept
+from ...names import AGENT_NAMES, ORACLE
 
 __all__ = ["AGENT_NAMES", "ORACLE", "Agent", "AgentConfig", "Percept", "make_agent"]

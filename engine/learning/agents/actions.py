@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from facevalue.engine.learning.agents.face_evidence import FaceEvidence
-from facevalue.engine.learning.agents.perception import GripMemory
+from .face_evidence import FaceEvidence
+from .perception import GripMemory
 
 
 class WaitForFace:

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.learning.agents.base import StepValues, available_actions, check_features, check_learner_settings
-from facevalue.engine.learning.agents.traces import TracedWeights
-from facevalue.engine.learning.features import ValueFeatures
+from .base import StepValues, available_actions, check_features, check_learner_settings
+from .traces import TracedWeights
+from ..features import ValueFeatures
 
 ACTOR_INPUTS = ("value", "state", "both")
 

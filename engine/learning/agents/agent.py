@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from facevalue.engine.learning.agents.actions import RelativeGrips, WaitForFace
-from facevalue.engine.learning.agents.actor_critic import ActorCriticAgent
-from facevalue.engine.learning.agents.base import StepValues
-from facevalue.engine.learning.agents.config import AgentConfig
-from facevalue.engine.learning.agents.face_evidence import FaceEvidence
-from facevalue.engine.learning.agents.perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
+from .actions import RelativeGrips, WaitForFace
+from .actor_critic import ActorCriticAgent
+from .base import StepValues
+from .config import AgentConfig
+from .face_evidence import FaceEvidence
+from .perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
-from facevalue.engine.learning.agents.sarsa import SarsaAgent, SarsaWithCritic
-from facevalue.engine.learning.features import FaceEncoder, FaceFeatures
-from facevalue.engine.names import AGENT_NAMES, AGENTS, ORACLE
+from .sarsa import SarsaAgent, SarsaWithCritic
+from ..features import FaceEncoder, FaceFeatures
+from ...names import AGENT_NAMES, AGENTS, ORACLE
 
 
 class Agent:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from facevalue.engine.learning.agents.actor_critic import ActorCriticConfig
-from facevalue.engine.learning.agents.sarsa import SarsaConfig
-from facevalue.engine.learning.features import FaceFeatureConfig
+from .actor_critic import ActorCriticConfig
+from .sarsa import SarsaConfig
+from ..features import FaceFeatureConfig
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from facevalue.engine import __version__
-from facevalue.engine.learning.agents.sarsa import SarsaAgent
+from ... import __version__
+from .sarsa import SarsaAgent
 
 FORMAT = "facevalue-agent/1"
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.learning.agents.face_evidence import FaceEvidence
-from facevalue.engine.learning.features import ConcatFeatures, FaceEncoder, TaskFeatures
+from .face_evidence import FaceEvidence
+from ..features import ConcatFeatures, FaceEncoder, TaskFeatures
 
 
 @dataclass(frozen=True)

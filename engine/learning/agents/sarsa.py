@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facevalue.engine.learning.agents.base import (StepValues, available_actions, check_dense, check_features, check_learner_settings,
+from .base import (StepValues, available_actions, check_dense, check_features, check_learner_settings,
                                 epsilon_greedy)
-from facevalue.engine.learning.agents.traces import DenseTracedWeights, TracedWeights
+from .traces import DenseTracedWeights, TracedWeights
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,7 @@ class SarsaWithCritic(SarsaAgent):
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = True,
                  skip: tuple[int, int] | None = None,
                  parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        from facevalue.engine.learning.agents.actor_critic import ActorCriticConfig
+        from .actor_critic import ActorCriticConfig
 
         super().__init__(n_features, n_actions, config, rng, parts=parts)
         self.shaping = shaping

@@ -5,14 +5,14 @@ active ones (``int64``), the last of which is its bias, or for a ``dense``
 one the whole vector. ``size`` is the length of the vector either describes.
 """
 
-from facevalue.engine.learning.features.concat import ConcatFeatures
-from facevalue.engine.learning.features.face import EXPRESSIVE_POINTS, FaceEncoder, FaceFeatureConfig, FaceFeatures
-from facevalue.engine.learning.features.face_linear import DenseCoordinates
-from facevalue.engine.learning.features.face_pca import ExpressionBasis, ExpressionTiles
-from facevalue.engine.learning.features.face_points import CoordinateTiles, PointTiles
-from facevalue.engine.learning.features.normalise import PointFilter, level_eyes, normalise
-from facevalue.engine.learning.features.task import TaskFeatures
-from facevalue.engine.learning.features.value import ValueFeatures
+from .concat import ConcatFeatures
+from .face import EXPRESSIVE_POINTS, FaceEncoder, FaceFeatureConfig, FaceFeatures
+from .face_linear import DenseCoordinates
+from .face_pca import ExpressionBasis, ExpressionTiles
+from .face_points import CoordinateTiles, PointTiles
+from .normalise import PointFilter, level_eyes, normalise
+from .task import TaskFeatures
+from .value import ValueFeatures
 
 __all__ = ["EXPRESSIVE_POINTS", "ConcatFeatures", "CoordinateTiles", "DenseCoordinates", "ExpressionBasis",
            "ExpressionTiles", "FaceEncoder", "FaceFeatureConfig", "FaceFeatures", "PointFilter", "PointTiles",

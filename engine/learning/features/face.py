@@ -8,10 +8,10 @@ from typing import Protocol
 
 import numpy as np
 
-from facevalue.engine.landmarks import N_LANDMARKS
-from facevalue.engine.learning.features.face_linear import DenseCoordinates
-from facevalue.engine.learning.features.face_pca import ExpressionTiles
-from facevalue.engine.learning.features.face_points import CoordinateTiles, PointTiles
+from ...landmarks import N_LANDMARKS
+from .face_linear import DenseCoordinates
+from .face_pca import ExpressionTiles
+from .face_points import CoordinateTiles, PointTiles
 
 #: The 23 expressive points the face features use: the thesis' count, our
 #: choice (it lists none), no jaw. Why these: docs/features.md.

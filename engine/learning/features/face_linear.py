@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from facevalue.engine.learning.features.normalise import PointFilter
+from .normalise import PointFilter
 
 if TYPE_CHECKING:
-    from facevalue.engine.learning.features.face import FaceFeatureConfig
+    from .face import FaceFeatureConfig
 
 
 class DenseCoordinates:

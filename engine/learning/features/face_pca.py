@@ -6,13 +6,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from facevalue.engine.landmarks import N_LANDMARKS
-from facevalue.engine.learning.features.face_tiles import TiledFace
-from facevalue.engine.learning.features.normalise import level_eyes, normalise
-from facevalue.engine.learning.tiles import TileCoder
+from ...landmarks import N_LANDMARKS
+from .face_tiles import TiledFace
+from .normalise import level_eyes, normalise
+from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from facevalue.engine.learning.features.face import FaceFeatureConfig
+    from .face import FaceFeatureConfig
 
 
 class ExpressionTiles(TiledFace):

@@ -6,12 +6,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from facevalue.engine.learning.features.face_tiles import TiledFace
-from facevalue.engine.learning.features.normalise import PointFilter, centre
-from facevalue.engine.learning.tiles import TileCoder
+from .face_tiles import TiledFace
+from .normalise import PointFilter, centre
+from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from facevalue.engine.learning.features.face import FaceFeatureConfig
+    from .face import FaceFeatureConfig
 
 
 def _tile_range(c: FaceFeatureConfig) -> tuple[np.ndarray, np.ndarray]:

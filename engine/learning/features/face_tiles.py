@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from facevalue.engine.learning.tiles import TileCoder
+from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from facevalue.engine.learning.features.face import FaceFeatureConfig
+    from .face import FaceFeatureConfig
 
 
 class TiledFace:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from facevalue.engine.landmarks import N_LANDMARKS
+from ...landmarks import N_LANDMARKS
 
 _MEAN_68 = np.full(N_LANDMARKS, 1.0 / N_LANDMARKS)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facevalue.engine.learning.tiles import TileCoder
+from ..tiles import TileCoder
 
 
 class ValueFeatures:

@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from facevalue.engine.world.users.user import SimulatedUser, UserConfig, View, user_seed
+from .user import SimulatedUser, UserConfig, View, user_seed
 
 __all__ = ["POPULATIONS", "SimulatedUser", "UserConfig", "View", "make_population", "make_user"]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facevalue.engine.landmarks import (
+from ...landmarks import (
     BROW_LEFT,
     BROW_RIGHT,
     EYE_LEFT,

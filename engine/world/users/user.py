@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from facevalue.engine.world.task import CountingJudge, GripJudge, TaskConfig
-from facevalue.engine.world.users.face import ACTION_UNITS, BLINK, head_pose, neutral_face
+from ..task import CountingJudge, GripJudge, TaskConfig
+from .face import ACTION_UNITS, BLINK, head_pose, neutral_face
 
 
 @dataclass(frozen=True)
