@@ -106,11 +106,19 @@ def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
     package list in pyproject.toml has every folder of engine/ and tui/."""
     import zipfile
 
+    import shutil
+
     root = ENGINE.parent
+    source = tmp_path / "source"  # a copy: setuptools writes build/ beside the sources
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md", "engine", "tui", "facevalue"):
+        copy = shutil.copytree if (root / name).is_dir() else shutil.copy
+        copy(root / name, source / name, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                            if (root / name).is_dir() else {}))
     built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                            "-w", str(tmp_path), str(root)], capture_output=True, text=True)
+                            "-w", str(tmp_path / "wheel"), str(source)], capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
-    (wheel,) = tmp_path.glob("facevalue-*.whl")
+    (wheel,) = (tmp_path / "wheel").glob("facevalue-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert {n.split("/")[0] for n in names} == {"facevalue", wheel.name.split("-py")[0] + ".dist-info"}
     folders = {"facevalue/" + str(init.parent.relative_to(root)) for top in ("engine", "tui")

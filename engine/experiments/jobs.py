@@ -44,7 +44,7 @@ class Job:
     record_dir: str | None = None
     #: Prefix of the record's file name: one per pilot run.
     run_id: str = ""
-    #: How the agent gets the face (``engine.sensor.simulated.SENSORS``).
+    #: How the agent gets the face (``engine.sensor.sensors.SENSORS``).
     sensor: str = "landmarks"
 
     def agent_seed(self) -> np.random.SeedSequence:

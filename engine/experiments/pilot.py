@@ -20,9 +20,6 @@ from .executors import Executor, SerialExecutor
 from .jobs import Job, JobResult
 from .results import FORMAT, POOLED, PilotResults, summarise_setting
 
-#: ``--population all``: every population but ``clean`` (which has no nuisances).
-ALL = "all"
-
 
 @dataclass
 class PilotConfig:
@@ -30,7 +27,7 @@ class PilotConfig:
     users: int = 20
     episodes: int = 15
     seed: int = 0
-    #: A population (``engine.world.users.POPULATIONS``), several separated by
+    #: A population (``engine.world.populations.POPULATIONS``), several separated by
     #: commas, or ``all`` (every one but ``clean``): each is reported, and with
     #: more than one, the users of all of them pooled.
     population: str = "default"
@@ -41,7 +38,7 @@ class PilotConfig:
     record_dir: str | None = None
     #: Changes to the face agents' settings, ``KEY=VALUE`` (``--set``).
     changes: tuple[str, ...] = ()
-    #: How the face agents get the face (``engine.sensor.simulated.SENSORS``).
+    #: How the face agents get the face (``engine.sensor.sensors.SENSORS``).
     sensor: str = "landmarks"
     #: Also run the calibration agents (the oracle). Off for sweeps, which
     #: score the compared pair alone: a third fewer sessions.
@@ -49,7 +46,6 @@ class PilotConfig:
 
     def __post_init__(self) -> None:
         from ..learning.variants import VARIANTS
-        from ..world.users import POPULATIONS
 
         experiment(self.experiment)
         for name in ("users", "episodes"):
@@ -57,10 +53,7 @@ class PilotConfig:
                 raise ConfigError(name, f"must be at least 1, got {getattr(self, name)}")
         if self.seed < 0:
             raise ConfigError("seed", f"must be 0 or more, got {self.seed}")
-        for name in self.populations:
-            if name not in POPULATIONS:
-                raise ValueError(f"unknown population {name!r}: expected one of {', '.join(POPULATIONS)}, "
-                                 "several separated by commas, or all")
+        self.populations  # refuses an unknown name
         if len(set(self.populations)) != len(self.populations):
             raise ConfigError("population", f"{self.population}: names a population twice")
         if self.variant not in VARIANTS:
@@ -81,7 +74,7 @@ class PilotConfig:
             if "=" not in change:
                 raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
         EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
-        from ..sensor.simulated import check_sensor
+        from ..sensor.sensors import check_sensor
 
         check_sensor(self.sensor)
         if self.sensor != "landmarks" and self.experiment == "transfer":  # its critic is trained in a session of its own
@@ -95,11 +88,9 @@ class PilotConfig:
 
     @property
     def populations(self) -> tuple[str, ...]:
-        from ..world.users import POPULATIONS
+        from ..world.populations import parse_populations
 
-        if self.population == ALL:
-            return tuple(name for name in POPULATIONS if name != "clean")
-        return tuple(name.strip() for name in self.population.split(","))
+        return parse_populations(self.population)
 
 
 def run_job(job: Job) -> JobResult:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..landmarks import N_LANDMARKS
 from .session import Session
-from ..sensor.simulated import SENSORS
+from ..sensor.sensors import SENSORS
 from ..world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
 from ..world.users import POPULATIONS, make_user
 

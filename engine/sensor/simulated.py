@@ -17,12 +17,7 @@ import zlib
 import numpy as np
 
 from .render import PHOTOS, FaceRenderer, draw_look
-
-#: How the agent gets the face: ``landmarks``, the simulated user's points as
-#: they are; ``tracker``, its face rendered as an image and read by
-#: MediaPipe; ``tracker-model``, its points as the tracker would report them
-#: (``engine.sensor.tracker_model``: measured, no image).
-SENSORS = ("landmarks", "tracker", "tracker-model")
+from .sensors import check_sensor
 
 #: Media seconds between two sessions on one landmarker: MediaPipe treats
 #: the first frame of the next session as a new scene, not a jump.
@@ -30,12 +25,6 @@ _SESSION_GAP_S = 10.0
 
 _worker_landmarker = None
 _worker_lock = threading.Lock()
-
-
-def check_sensor(sensor: str) -> str:
-    if sensor not in SENSORS:
-        raise ValueError(f"unknown sensor {sensor!r}: expected one of {', '.join(SENSORS)}")
-    return sensor
 
 
 def worker_landmarker():

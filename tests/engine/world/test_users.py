@@ -3,7 +3,7 @@ import pytest
 
 from facevalue.engine.learning.features import normalise
 from facevalue.engine.landmarks import interocular
-from facevalue.engine.world.users import POPULATIONS, STYLES, make_population, make_user
+from facevalue.engine.world.populations import POPULATIONS, STYLES, make_population, make_user
 from facevalue.engine.world.users.user import SimulatedUser, UserConfig, View
 
 
@@ -146,7 +146,7 @@ def test_cues_fade_with_habituation():
 # --- the populations that vary what decides whether face valuing pays -------------
 
 
-NEW_POPULATIONS = ("quick", "slow", "annoyed", "faint", "leading", "lagging", "restless")
+NEW_POPULATIONS = tuple(p for p in POPULATIONS if p not in ("default", "clean"))  # every population added
 
 
 @pytest.mark.parametrize("population", NEW_POPULATIONS)
