@@ -6,6 +6,9 @@ model never knows which runs) and its calibration agents (the ``oracle``,
 never in the t-test) run one session with each of the same simulated users.
 
 Cheap to import (no numpy): the command line lists the experiments from here.
+A setting is ``engine.experiments.setting``'s (below this, the jobs and the
+transfer); each experiment runs its jobs with ``jobs.session_job`` or
+``transfer.transfer_job``, imported when a job runs.
 """
 
 from __future__ import annotations
@@ -14,36 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..names import ORACLE, sees_face
-
-GRIP_TASK = "grip-selection"
-CLEVER_HANS = "clever-hans"
-
-
-@dataclass(frozen=True)
-class Setting:
-    """One task configuration of an experiment."""
-
-    experiment: str
-    #: Grips of the grip-selection task (``None`` for the Clever Hans task).
-    grips: int | None
-    #: ``None``: the infinite setting (a new object every episode).
-    objects: int | None
-    #: ``grip-selection`` or ``clever-hans`` (transfer's second task).
-    task: str = GRIP_TASK
-
-    @property
-    def name(self) -> str:
-        if self.task == CLEVER_HANS:
-            return CLEVER_HANS
-        objects = "infinite" if self.objects is None else f"objects-{self.objects}"
-        return f"{objects}-grips-{self.grips}"
-
-    def task_config(self, max_steps: int = 500):
-        from ..world.task import CountingConfig, TaskConfig
-
-        if self.task == CLEVER_HANS:
-            return CountingConfig(max_steps=max_steps)
-        return TaskConfig(grips=self.grips, objects=self.objects, max_steps=max_steps)
+from .setting import CLEVER_HANS, Setting
 
 
 @dataclass(frozen=True)

@@ -14,12 +14,11 @@ import dataclasses
 import time
 import zlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .catalog import Setting
+from .setting import Setting
 
 
 def _tag(text: str) -> int:

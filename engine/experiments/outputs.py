@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .catalog import CLEVER_HANS, GRIP_TASK
+from .setting import CLEVER_HANS, GRIP_TASK
 from .results import POOLED
 
 CSV_FIELDS = ("experiment", "population", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",

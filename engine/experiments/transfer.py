@@ -30,6 +30,7 @@ from ..names import AGENTS
 from ..run.session import Episode, Session
 from ..world.task import TaskConfig
 from ..world.users import make_user
+from .jobs import JobResult
 
 SOURCE_GRIPS = 4
 
@@ -81,7 +82,7 @@ def run_transfer(which: str, task, config: AgentConfig, population: str, user: i
     return session.run()
 
 
-def transfer_job(job) -> JobResult:  # noqa: F821 (imported below)
+def transfer_job(job) -> JobResult:
     """``transfer``'s two agents: ``transferred``, a fresh face agent
     (``transfer_agent(job.variant)``) given the critic learned with user
     ``job.user`` in the source setting; ``fresh``, the same agent with a
@@ -89,7 +90,6 @@ def transfer_job(job) -> JobResult:  # noqa: F821 (imported below)
     only the test session is returned (and recorded)."""
     import time
 
-    from .jobs import JobResult
     from ..run.builder import open_record
 
     start = time.process_time()
