@@ -32,7 +32,7 @@ from ..engine.run.session import Episode, Step
 from ..engine.sensor import face_source as fs
 from ..engine.sensor.status import FaceStatus
 from .live_run import LiveRun, shown_path
-from .options import Parts, RunConfig, build_agent
+from ..engine.run.live_config import Parts, RunConfig, build_agent
 from .screens.consent import ConsentScreen
 from .screens.help import HelpScreen
 from .screens.quit import QuitScreen

@@ -69,7 +69,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
 
     from ..engine.sensor.face_source import StandInCamera
     from .app import FaceValueApp
-    from .options import RunConfig
+    from ..engine.run.live_config import RunConfig
 
     class TimedApp(FaceValueApp):
         """The app, timing each step from the timer firing to the last screen

@@ -372,7 +372,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .options import RunConfig, agent_for, build_agent, parse_camera
+    from ..engine.run.live_config import RunConfig, agent_for, build_agent, parse_camera
 
     try:
         config = RunConfig(

@@ -19,7 +19,7 @@ from ..engine.run.builder import BuiltSession, UserSpec, build_session
 from ..engine.run.session import Episode, Session, Step
 from ..engine.sensor import face_source as fs
 from ..engine.sensor.status import FaceStatus
-from .options import Parts, RunConfig
+from ..engine.run.live_config import Parts, RunConfig
 
 
 @dataclass(frozen=True)

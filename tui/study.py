@@ -85,7 +85,7 @@ def _ask_incomplete(state, session) -> str:
 
 def study_run(args: argparse.Namespace) -> int:
     from .live_run import LiveRun
-    from .options import RunConfig, build_condition, parse_camera
+    from ..engine.run.live_config import RunConfig, build_condition, parse_camera
 
     study = _open(args.folder)
     if args.headless and args.user != "simulated":

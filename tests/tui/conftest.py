@@ -8,7 +8,7 @@ import pytest
 
 from facevalue.tui.app import FaceValueApp
 from facevalue.engine.sensor.face_source import NoCamera, StandInCamera
-from facevalue.tui.options import RunConfig
+from facevalue.engine.run.live_config import RunConfig
 
 
 @pytest.fixture
@@ -85,7 +85,7 @@ def make_app(*, timer: bool = False, show_start: bool = True, face_source=None, 
     config = RunConfig(**options)
     parts = None
     if scripted:
-        from facevalue.tui.options import Parts
+        from facevalue.engine.run.live_config import Parts
 
         parts = Parts(agent=ScriptedAgent(config.task), agent_name="scripted", blind=False,
                       rng=np.random.default_rng(config.seed))

@@ -173,7 +173,7 @@ async def test_save_then_quit_without_asking(tmp_path):
         await pilot.press("q")  # saved: no question
     assert app.return_code == 0
     # the saved critic loads into a new actor-critic session (the transfer of chapter 6)
-    from facevalue.tui.options import RunConfig, build_agent
+    from facevalue.engine.run.live_config import RunConfig, build_agent
 
     parts = build_agent(RunConfig(agent="face-ac", user="simulated", load_critic="sessions/test-critic.npz"))
     assert np.array_equal(parts.agent.learner.critic.weights, app.parts.agent.learner.critic.weights)
@@ -187,7 +187,7 @@ async def test_a_face_sarsa_saves_the_critic_it_learned_beside_it_and_a_new_sess
         await pilot.press("s")
         await pilot.press("q")
     assert Path("sessions/test-critic.npz").is_file()
-    from facevalue.tui.options import RunConfig, build_agent
+    from facevalue.engine.run.live_config import RunConfig, build_agent
 
     parts = build_agent(RunConfig(user="simulated", load_critic="sessions/test-critic.npz"))
     learner = parts.agent.learner
@@ -360,7 +360,7 @@ async def test_blind_with_a_saved_agent_runs_that_agent_still_hidden():
     async with first.run_test() as pilot:
         await start_paused(pilot)
         await pilot.press("n", "n", "s", "q")
-    from facevalue.tui.options import RunConfig, build_agent
+    from facevalue.engine.run.live_config import RunConfig, build_agent
 
     parts = build_agent(RunConfig(agent="blind", user="simulated", load_agent="sessions/test-agent.npz"))
     assert parts.agent_name == "task-ac" and parts.blind
@@ -444,7 +444,7 @@ async def test_the_start_screen_offers_only_the_keys_it_takes():
 
 
 def test_blind_is_not_picked_from_the_seed():
-    from facevalue.tui.options import RunConfig, build_agent
+    from facevalue.engine.run.live_config import RunConfig, build_agent
 
     names = {build_agent(RunConfig(agent="blind", user="simulated", seed=0)).agent_name for _ in range(30)}
     assert len(names) > 1  # four agents, 30 draws: all the same by chance has p = 4 · 4**-30
@@ -452,7 +452,7 @@ def test_blind_is_not_picked_from_the_seed():
 
 async def test_a_blind_session_quit_early_names_its_agent_and_its_saved_file_does_not():
     from facevalue.engine.learning.agents.io import read_metadata
-    from facevalue.tui.options import RunConfig, build_agent
+    from facevalue.engine.run.live_config import RunConfig, build_agent
 
     app = make_app(agent="blind", episodes=3)
     async with app.run_test() as pilot:

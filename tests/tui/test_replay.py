@@ -26,7 +26,7 @@ from tests.tui.test_app import until
 from tests.tui.test_terminal import Terminal
 from facevalue.tui.cli import main
 from facevalue.tui.live_run import LiveRun
-from facevalue.tui.options import Parts, RunConfig, build_agent
+from facevalue.engine.run.live_config import Parts, RunConfig, build_agent
 from facevalue.tui.replay_app import ReplayApp
 from facevalue.tui.replay_run import Replay
 from facevalue.tui.screens.help import HelpScreen

@@ -333,7 +333,7 @@ def test_forgetting_a_record_in_a_study_is_logged(study, capsys):
 
 def study_app(tmp_path, **consent_options):
     from facevalue.tui.app import FaceValueApp
-    from facevalue.tui.options import RunConfig, build_condition
+    from facevalue.engine.run.live_config import RunConfig, build_condition
 
     config = RunConfig(user="simulated", agent="blind", grips=1, objects=1, episodes=1, seed=0,
                        sessions_dir=str(tmp_path / "P01"))

@@ -1,0 +1,213 @@
+"""A live session's configuration (``facevalue run``'s options, a study
+session's condition), checked, and the parts built from it: the agent,
+any saved weights loaded, and the session's random streams. Not UI: the
+app runs what this builds.
+
+Everything that can be wrong with the options is found here, before the
+app takes over the terminal, and raised as a one-line ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import secrets
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..learning.agents import AGENT_NAMES, Agent, make_agent
+from ..learning.variants import VARIANTS, variant
+from ..names import AGENTS as KINDS
+from ..names import BLIND, sees_face
+from ..world.users import POPULATIONS
+from ..world.task import TaskConfig
+
+USERS = ("webcam", "simulated")
+#: The app's sensors for a simulated user (``engine.sensor.simulated.SENSORS`` but
+#: the tracker model, which is for pilots), named here without loading OpenCV.
+SENSORS = ("landmarks", "tracker")
+AGENTS = AGENT_NAMES + (BLIND,)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The settings of one live session (``facevalue run``'s options)."""
+
+    user: str = "webcam"
+    agent: str = "face-sarsa"
+    grips: int = 4
+    #: ``None``: a new object every episode (``--infinite``).
+    objects: int | None = 4
+    episodes: int = 15
+    seed: int = 0
+    load_agent: str | None = None
+    load_critic: str | None = None
+    camera: int | str = 0
+    #: The thesis' 0.3 s between agent steps.
+    step_seconds: float = 0.3
+    record: bool = True
+    sessions_dir: str = "sessions"
+    #: The simulated users' population (``engine.world.users``).
+    population: str = "default"
+    #: The agents' settings (``engine.learning.agents.VARIANTS``): ``tuned``, the
+    #: best measured, or ``thesis``, the thesis' agents as written.
+    variant: str = "tuned"
+    #: A simulated user's face: its landmarks as they are, or ``tracker``
+    #: (rendered as a webcam image and read by the real camera and tracker).
+    sensor: str = "landmarks"
+
+    def __post_init__(self) -> None:
+        if self.user not in USERS:
+            raise ValueError(f"unknown user {self.user!r}: expected one of {', '.join(USERS)}")
+        if self.agent not in AGENTS:
+            raise ValueError(f"unknown agent {self.agent!r}: expected one of {', '.join(AGENTS)}")
+        if self.variant not in VARIANTS:
+            raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
+        if self.population not in POPULATIONS:
+            raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
+        if self.sensor not in SENSORS:
+            raise ValueError(f"unknown sensor {self.sensor!r}: expected one of {', '.join(SENSORS)}")
+        if self.sensor != "landmarks" and self.user != "simulated":
+            raise ValueError(f"--sensor {self.sensor} is how a simulated user's face is seen: it needs --user "
+                             "simulated (your own face is always read by the tracker)")
+        if not 1 <= self.grips <= 9:
+            raise ValueError(f"--grips {self.grips}: expected 1 to 9 (one digit per grip on screen)")
+        if self.objects is not None and self.objects < 1:
+            raise ValueError(f"--objects {self.objects}: expected at least 1 (or --infinite)")
+        if self.episodes < 1:
+            raise ValueError(f"--episodes {self.episodes}: expected at least 1")
+        if not 0.01 <= self.step_seconds <= 10:
+            raise ValueError(f"--step-seconds {self.step_seconds}: expected 0.01 to 10 (the thesis used 0.3)")
+        if self.seed < 0:
+            raise ValueError(f"--seed {self.seed}: expected 0 or more")
+        for flag, path in (("--load-agent", self.load_agent), ("--load-critic", self.load_critic)):
+            if path is not None and Path(path).is_dir():
+                raise ValueError(f"{flag} {path}: is a folder; expected a .npz saved with 's' in an earlier session")
+            if path is not None and not Path(path).is_file():
+                raise ValueError(f"{flag} {path}: no such file; expected a .npz saved with 's' in an earlier session")
+        if self.load_critic is not None and self.agent == BLIND:
+            raise ValueError("--load-critic cannot be blind: a critic fits only the kind of agent that saved it, "
+                             "so it would give the agent away; name the agent with --agent")
+        if self.load_critic is not None and self.agent not in ("face-sarsa", "face-ac", "task-ac"):
+            raise ValueError(f"--load-critic needs an agent with a critic (face-sarsa, face-ac or task-ac), "
+                             f"not {self.agent}")
+        if self.load_critic is not None and self.agent == "face-sarsa" and self.variant == "thesis":
+            raise ValueError("--load-critic with face-sarsa needs --variant tuned: the thesis' Sarsa has no critic")
+        sessions = Path(self.sessions_dir)
+        if sessions.exists() and not sessions.is_dir():
+            raise ValueError(f"--sessions-dir {self.sessions_dir}: is a file; expected a folder")
+
+    @property
+    def task(self) -> TaskConfig:
+        return TaskConfig(grips=self.grips, objects=self.objects)
+
+
+#: The agent when neither ``--agent`` nor a saved file says which.
+DEFAULT_AGENT = "face-sarsa"
+
+
+def agent_for(agent: str | None, load_agent: str | None = None, load_critic: str | None = None) -> str:
+    """``--agent`` if given, else the kind that saved ``--load-agent`` (or
+    ``--load-critic``), else face-sarsa: a file saved by another kind then
+    loads as it is, instead of failing against the default."""
+    if agent is not None:
+        return agent
+    for path in (load_agent, load_critic):
+        if path is not None and Path(path).is_file():
+            from ..learning.agents.io import read_metadata
+
+            saved = read_metadata(path)[0].get("agent")
+            if saved in AGENT_NAMES:
+                return saved
+    return DEFAULT_AGENT
+
+
+def parse_camera(text: str) -> int | str:
+    """``--camera``: a device index (0, 1, ...) or a video file or image folder."""
+    from ..sensor.camera import CameraError, check_source
+
+    text = text.strip()
+    if text.lstrip("-").isdigit():
+        index = int(text)
+        if index < 0:
+            raise ValueError(f"--camera {text}: expected a device index 0, 1, ... or a video file")
+        return index
+    try:
+        # an image folder with no images, or a file OpenCV cannot read, is refused here, not in the app
+        return str(check_source(text, probe=True))
+    except CameraError as error:
+        raise ValueError(f"--camera {text}: {error}") from None
+
+
+@dataclass
+class Parts:
+    """What the app runs: the agent (its real name hidden when blind) and
+    the random streams of the session."""
+
+    agent: Agent
+    agent_name: str
+    blind: bool
+    rng: np.random.Generator
+    loaded: dict = field(default_factory=dict)
+    #: Whether the agent reads the face (the start screen says so unless blind).
+    sees_face: bool = True
+    #: A study's code for the agent (A, B, …): it stands for the agent's name
+    #: in the record, saved files, the screen and the exit message.
+    condition: str | None = None
+
+
+def build_agent(config: RunConfig) -> Parts:
+    """The agent, with any saved weights loaded. Blind picks one at random,
+    from fresh entropy rather than ``--seed`` (which defaults to 0, and would
+    pick the same agent every time); the person never sees which until the
+    end, and the record's end line names it."""
+    name = config.agent
+    if name == BLIND and config.load_agent:
+        # a saved agent decides which one it is (and it stays hidden)
+        from ..learning.agents.io import read_metadata
+
+        meta = read_metadata(config.load_agent)[0]
+        name = meta.get("agent") if meta.get("agent") in AGENT_NAMES else _saved_agent(meta, config)
+    elif name == BLIND:
+        name = AGENT_NAMES[secrets.randbelow(len(AGENT_NAMES))]
+    return _parts(config, name, config.variant, blind=config.agent == BLIND)
+
+
+def build_condition(config: RunConfig, agent: str, variant_name: str, code: str) -> Parts:
+    """A study's condition ``code``: ``agent`` with ``variant_name``'s
+    settings, blind, named by its code (``config``'s own agent and variant
+    are not used)."""
+    return _parts(config, agent, variant_name, blind=True, condition=code)
+
+
+def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, condition: str | None = None) -> Parts:
+    from ..learning.agents.io import load_agent, load_critic
+
+    seeds = np.random.SeedSequence(config.seed).spawn(3)
+    _, agent_ss, app_ss = (np.random.default_rng(s) for s in seeds)
+    settings = variant(variant_name, name)
+    if config.load_critic and KINDS[name].learns == "sarsa":
+        # a Sarsa given a critic learns from the presses shaped by it (engine.experiments.transfer)
+        settings = dataclasses.replace(settings, sarsa_critic="shaping")
+    agent = make_agent(name, config.task, agent_ss, settings)
+    loaded = {}
+    if config.load_agent:
+        loaded["agent"] = load_agent(config.load_agent, agent.learner, agent.face, agent.evidence)
+    if config.load_critic:
+        loaded["critic"] = load_critic(config.load_critic, agent.learner, agent.face)
+    return Parts(agent=agent, agent_name=name, blind=blind, rng=app_ss, loaded=loaded,
+                 sees_face=sees_face(name), condition=condition)
+
+
+def _saved_agent(meta: dict, config: RunConfig) -> str:
+    """Which agent a file saved by a blind session holds (it does not say): the
+    one of its kind whose features have the size the file's weights do."""
+    fits = [name for name in AGENT_NAMES if KINDS[name].learns == meta.get("kind")
+            and make_agent(name, config.task, np.random.default_rng(0), variant(config.variant, name)).learner.n_features
+            == meta.get("n_features")]
+    if len(fits) != 1:
+        raise ValueError(f"--load-agent {config.load_agent}: cannot tell which agent it holds "
+                         f"({meta.get('kind')}, {meta.get('n_features')} features, with --grips {config.grips}); "
+                         "use --agent NAME instead of blind")
+    return fits[0]
