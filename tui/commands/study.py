@@ -1,7 +1,8 @@
 """``facevalue study``: new, run, status, report, forget; and ``facevalue
 sessions forget``. The study's logic is ``engine.study``; this is the
 command line's part and the app's start for a study session. A bad input
-raises ``StudyError``, which ``tui.cli`` prints as one line."""
+raises ``StudyError``, which the handlers' wrapper turns into the command
+line's one-line ``CommandError``."""
 
 from __future__ import annotations
 
@@ -10,20 +11,15 @@ import json
 import sys
 from pathlib import Path
 
-from ..engine.errors import ConfigError
-from ..engine.study import StudyError
-
-
-def _console():
-    from .cli import _console
-
-    return _console()
+from ...engine.errors import ConfigError
+from ...engine.study import StudyError
+from ..console import CommandError, console
 
 INCOMPLETE_CHOICES = ("repeat", "continue")
 
 
 def _open(folder: str):
-    from ..engine.study.folder import Study
+    from ...engine.study.folder import Study
 
     try:
         return Study(folder)
@@ -37,8 +33,8 @@ def _open(folder: str):
 
 
 def study_new(args: argparse.Namespace) -> int:
-    from ..engine.study.config import CODES, DEFAULT_CONFIG
-    from ..engine.study.folder import Study
+    from ...engine.study.config import CODES, DEFAULT_CONFIG
+    from ...engine.study.folder import Study
 
     if args.config is None:
         text, source = DEFAULT_CONFIG, "the default study"
@@ -84,8 +80,8 @@ def _ask_incomplete(state, session) -> str:
 
 
 def study_run(args: argparse.Namespace) -> int:
-    from .live_run import LiveRun
-    from ..engine.run.live_config import RunConfig, build_condition, parse_camera
+    from ..live_run import LiveRun
+    from ...engine.run.live_config import RunConfig, build_condition, parse_camera
 
     study = _open(args.folder)
     if args.headless and args.user != "simulated":
@@ -144,7 +140,7 @@ def study_run(args: argparse.Namespace) -> int:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
         outcome, agreed = live.outcome(), True
     else:
-        from .app import FaceValueApp
+        from ..app import FaceValueApp
 
         app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
                            consent=(c.title, f"participant {args.participant}, session {session.number} of "
@@ -196,7 +192,7 @@ def study_status(args: argparse.Namespace) -> int:
                            "attempts": [{"record": a.path.name, "episodes": a.episodes, "complete": a.complete}
                                         for a in s.attempts]} for s in p.sessions]} for p in people]}))
         return 0
-    out = _console()
+    out = console()
     table = Table(title=f"{study.config.title}: {len(people)} participants, {k} conditions (blind)")
     for column in ("participant", "order", *(f"session {n}" for n in range(1, k + 1)), "next"):
         table.add_column(column)
@@ -239,7 +235,7 @@ def _comparison_table(title: str, names: tuple[str, str], measures: dict, words:
 
 
 def study_report(args: argparse.Namespace) -> int:
-    from ..engine.study.analysis import study_report as report_of, write_tables
+    from ...engine.study.analysis import study_report as report_of, write_tables
 
     study = _open(args.folder)
     report = report_of(study, unblind=args.unblind)
@@ -254,7 +250,7 @@ def study_report(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report))
         return 0
-    out = _console()
+    out = console()
     agents = report.get("agents", {})
 
     def name(code: str) -> str:
@@ -280,7 +276,7 @@ def study_report(args: argparse.Namespace) -> int:
 
 def _participant_plots(out, report: dict, name) -> None:
     """Each participant's sessions' cumulative steps, as ``facevalue report`` draws them."""
-    from .pilot_view import report_plot
+    from ..pilot_view import report_plot
 
     for person in report["participants"]:
         summaries = [{"file": f"session {s['session']}", "agent": name(s["condition"]),
@@ -307,8 +303,8 @@ def sessions_forget(args: argparse.Namespace) -> int:
     """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``)."""
     import warnings
 
-    from ..engine.run.record import read_session
-    from ..engine.study.folder import study_of
+    from ...engine.run.record import read_session
+    from ...engine.study.folder import study_of
 
     paths = []
     for given in args.records:
@@ -335,6 +331,21 @@ def sessions_forget(args: argparse.Namespace) -> int:
 # --- the parsers -------------------------------------------------------------------
 
 
+def add(sub: argparse._SubParsersAction) -> None:
+    add_study(sub)
+    add_sessions(sub)
+
+
+def _one_line(handler):
+    """A study command's ``StudyError`` is the command line's one-line error."""
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return handler(args)
+        except StudyError as error:
+            raise CommandError(str(error)) from None
+    return run
+
+
 def add_study(sub: argparse._SubParsersAction) -> None:
     study = sub.add_parser(
         "study", help="a blind, counterbalanced study with people",
@@ -349,7 +360,7 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                            "episode, 15 episodes, 0.3 s steps.")
     new.add_argument("folder", metavar="DIR")
     new.add_argument("--config", metavar="STUDY.toml", help="the study's config (default: the default study)")
-    new.set_defaults(handler=study_new)
+    new.set_defaults(handler=_one_line(study_new))
 
     run = which.add_parser("run", help="a participant's next session", description="Runs the participant's next "
                            "session in their order: a consent screen first (nothing is recorded before they "
@@ -364,13 +375,13 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--incomplete", choices=INCOMPLETE_CHOICES,
                      help="when the participant's session is incomplete: repeat it, or continue with the next "
                      "(default: ask)")
-    run.set_defaults(handler=study_run)
+    run.set_defaults(handler=_one_line(study_run))
 
     status = which.add_parser("status", help="who has done what", description="Each participant's order and "
                               "sessions (done, incomplete, to do), by code only.")
     status.add_argument("folder", metavar="DIR")
     status.add_argument("--json", action="store_true")
-    status.set_defaults(handler=study_status)
+    status.set_defaults(handler=_one_line(study_status))
 
     report = which.add_parser("report", help="the paired comparison across participants",
                               description="For each pair of conditions, paired over the participants who "
@@ -383,14 +394,14 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     report.add_argument("--json", action="store_true", help="the report as JSON on stdout")
     report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv and OUT/sessions.csv (tidy)")
     report.add_argument("--no-plot", action="store_true", help="no per-participant plots")
-    report.set_defaults(handler=study_report)
+    report.set_defaults(handler=_one_line(study_report))
 
     forget = which.add_parser("forget", help="delete a participant's data",
                               description="Deletes the participant's records and saved agents (biometric data) "
                               "and logs that it was done.")
     forget.add_argument("folder", metavar="DIR")
     forget.add_argument("--participant", required=True, metavar="ID")
-    forget.set_defaults(handler=study_forget)
+    forget.set_defaults(handler=_one_line(study_forget))
 
 
 def add_sessions(sub: argparse._SubParsersAction) -> None:
@@ -401,4 +412,4 @@ def add_sessions(sub: argparse._SubParsersAction) -> None:
                               description="Deletes each session record and the agent and critic saved beside it "
                               "(RECORD-agent.npz, RECORD-critic.npz); in a study folder, logs it.")
     forget.add_argument("records", metavar="RECORD", nargs="+", help="session record files (.jsonl)")
-    forget.set_defaults(handler=sessions_forget)
+    forget.set_defaults(handler=_one_line(sessions_forget))

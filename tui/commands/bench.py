@@ -1,0 +1,172 @@
+"""``facevalue bench``: learner, tracker, sensor, tui and pilot; each prints
+what it measured (JSON, or the sensor's table)."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..console import CommandError, int_list
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    bench = sub.add_parser("bench", help="measure speed (JSON on stdout)", description="Benchmarks; each prints JSON.")
+    which = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
+    learner = which.add_parser(
+        "learner",
+        help="steps/s of each learner, features included",
+        description="Steps per second of face-sarsa, face-ac, task-sarsa and task-ac, "
+        "including feature construction from a 68-point face.",
+    )
+    learner.add_argument("--steps", type=int, default=20000, help="steps timed per agent (default 20000)")
+    learner.add_argument("--grips", type=int, default=8, help="grips in the task (default 8: 10 actions)")
+    learner.add_argument("--seed", type=int, default=0, help="seed of the faces, presses and agents (default 0)")
+    learner.set_defaults(handler=_bench_learner)
+    tracker = which.add_parser(
+        "tracker",
+        help="ms per frame of the face tracker",
+        description="Median and p95 ms per 640x480 frame for FaceLandmarker (VIDEO mode) and for "
+        "frame -> 68 points -> 9201 face features, memory over the run, and the camera reader "
+        "thread's CPU share at 30 fps.",
+    )
+    tracker.add_argument("--frames", type=int, default=10000, help="frames through the whole path (default 10000)")
+    tracker.add_argument("--detect-frames", type=int, default=2000, help="frames timed for detect_for_video alone (default 2000)")
+    tracker.add_argument("--image", metavar="PATH", help="photo of a face (default: scikit-image's astronaut)")
+    tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
+    tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    tracker.set_defaults(handler=_bench_tracker)
+    sensor = which.add_parser(
+        "sensor",
+        help="the simulated webcam: ms per rendered frame, and the share of each cue MediaPipe recovers",
+        description="Median and p95 ms per 640x480 frame of the face renderer (--sensor tracker's webcam, "
+        "camera nuisances included) and of render + FaceLandmarker; then, per action unit, the share of a "
+        "simulated cue's displacement that MediaPipe reports from the rendered image (negative: the wrong "
+        "way) and the residual; then the tracker's error about that in sessions with head motion, its lag "
+        "and main patterns (the model --sensor tracker-model runs on). A table, or JSON with --json.",
+    )
+    sensor.add_argument("--frames", type=int, default=500, help="frames rendered and timed per photo (default 500)")
+    sensor.add_argument("--users", type=int, default=8, help="default-population users whose cues are measured (default 8)")
+    sensor.add_argument("--amplitude", type=float, default=0.06,
+                        help="size of each cue: its main point's movement in inter-ocular distances (default 0.06)")
+    sensor.add_argument("--repeats", type=int, default=8, help="times each cue is shown to each user's webcam (default 8)")
+    sensor.add_argument("--seed", type=int, default=0, help="seed of the users (default 0)")
+    sensor.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    sensor.add_argument("--json", action="store_true", help="print JSON (with the tracker's field per unit) instead of the table")
+    sensor.add_argument("--write-model", metavar="FILE",
+                        help="also write the measured tracker model as a Python module (what --sensor tracker-model "
+                             "runs on: engine/sensor/tracker_fields.py)")
+    sensor.set_defaults(handler=_bench_sensor)
+    tui = which.add_parser(
+        "tui",
+        help="ms per step of the app and bytes/s to the terminal",
+        description="Runs the app headless (no terminal is touched) with a simulated user and a "
+        "stand-in camera at 30 fps; prints the median and p95 time of one agent step including "
+        "the widget updates and the screen update, and the bytes per second the app writes "
+        "to the terminal (what an SSH link carries).",
+    )
+    tui.add_argument("--steps", type=int, default=200, help="agent steps timed (default 200)")
+    tui.add_argument("--step-seconds", type=float, default=0.3, help="seconds between steps (default 0.3, the thesis')")
+    tui.add_argument("--size", default="120x40", help="terminal size WIDTHxHEIGHT (default 120x40)")
+    tui.add_argument("--agent", default="face-sarsa", help="agent (default face-sarsa)")
+    tui.add_argument("--seed", type=int, default=0)
+    tui.add_argument("--colors", default="truecolor", choices=("truecolor", "256"),
+                     help="colour system of the counted terminal (default truecolor: the most bytes)")
+    tui.add_argument("--plots", default="thread", choices=("thread", "loop"),
+                     help="build plot rows in a worker thread (default, as the app does) or on the event loop")
+    tui.set_defaults(handler=_bench_tui)
+    pilot = which.add_parser(
+        "pilot",
+        help="sessions/s of the pilot with the pool and with Dask, and the overhead per job",
+        description="Runs the same small pilot (infinite, --population, --users, --grips) on the process pool "
+        "and on a local Dask cluster at each of --workers; prints sessions per second, CPU seconds per session, "
+        "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
+    )
+    pilot.add_argument("--users", type=int, default=4, help="users a population (default 4)")
+    pilot.add_argument("--population", default="all", help="as pilot's --population (default all: 5 populations)")
+    pilot.add_argument("--grips", type=int, default=4, help="grips (default 4)")
+    pilot.add_argument("--episodes", type=int, default=15, help="episodes a session (default 15)")
+    pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")
+    pilot.add_argument("--workers", type=int_list, default=(1, 2), metavar="N,N", help="worker counts (default 1,2)")
+    pilot.set_defaults(handler=_bench_pilot)
+
+
+
+def _bench_learner(args: argparse.Namespace) -> int:
+    import json
+
+    from ...engine.bench.learner import bench_learner
+
+    if args.steps < 100:
+        raise CommandError(f"--steps {args.steps}: expected at least 100 (the default, 20000, times well)")
+    if args.grips < 1:
+        raise CommandError(f"--grips {args.grips}: expected at least 1")
+    print(json.dumps(bench_learner(steps=args.steps, grips=args.grips, seed=args.seed), indent=2))
+    return 0
+
+
+
+def _bench_pilot(args: argparse.Namespace) -> int:
+    import json
+
+    from ...engine.bench.pilot import bench_pilot
+
+    if args.repeats < 1:
+        raise CommandError(f"--repeats {args.repeats}: expected at least 1")
+    try:
+        result = bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips, population=args.population,
+                             repeats=args.repeats, workers=args.workers)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_tui(args: argparse.Namespace) -> int:
+    import json
+
+    from ..bench import bench_tui, parse_size
+
+    try:
+        size = parse_size(args.size)
+        result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed,
+                           color_system="256" if args.colors == "256" else "truecolor",
+                           threaded_plots=args.plots == "thread")
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_tracker(args: argparse.Namespace) -> int:
+    import json
+
+    from ...engine.sensor.models import ModelError
+    from ...engine.bench.tracker import bench_tracker
+
+    try:
+        result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
+    except (ValueError, ModelError, ImportError) as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_sensor(args: argparse.Namespace) -> int:
+    import json
+
+    from ...engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
+    from ...engine.sensor.models import ModelError
+
+    for option, value, least in (("--frames", args.frames, 50), ("--users", args.users, 2), ("--repeats", args.repeats, 2)):
+        if value < least:
+            raise CommandError(f"{option} {value}: expected at least {least}")
+    if not 0 < args.amplitude <= 0.5:
+        raise CommandError(f"--amplitude {args.amplitude}: expected more than 0 and at most 0.5 (inter-ocular distances)")
+    try:
+        result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
+        if args.write_model:
+            write_tracker_fields(result, args.write_model)
+    except (ValueError, ModelError, ImportError, OSError) as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2) if args.json else "\n".join(cue_table(result)))
+    return 0
+

@@ -1,0 +1,149 @@
+"""``facevalue landmarks`` and ``facevalue models``: the face tracker on a
+file, and its model bundle."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from ..console import CommandError
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    landmarks = sub.add_parser(
+        "landmarks",
+        help="68 face landmarks from an image or video",
+        description="Per frame: whether there is a face and its 68 iBUG points in pixels; then the "
+        "median and p95 detection time. Images never leave the machine.",
+    )
+    landmarks.add_argument("source", metavar="IMAGE_OR_VIDEO")
+    landmarks.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    landmarks.add_argument("--draw", metavar="OUT.png", help="write the image (a video's last face) with the points drawn")
+    landmarks.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
+    landmarks.set_defaults(handler=_landmarks)
+
+    models = sub.add_parser("models", help="install or inspect the face-landmark model", description="The face_landmarker.task bundle in the user cache directory.")
+    which = models.add_subparsers(dest="models", metavar="ACTION", required=True)
+    install = which.add_parser(
+        "install",
+        help="install a verified bundle",
+        description="Installs from --model PATH if given; else the official download (SHA-256 checked), "
+        "else a build from the mediapipe 0.10.21 wheel on the package registry.",
+    )
+    install.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle to install")
+    install.add_argument("--force", action="store_true", help="replace the installed bundle")
+    install.add_argument("--offline", action="store_true", help="skip the official download: build from the package registry")
+    install.add_argument("--quiet", action="store_true", help="no progress bar")
+    install.set_defaults(handler=_models_install)
+    info = which.add_parser("info", help="which bundle is in use and where it came from")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(handler=_models_info)
+
+
+
+def _landmarks(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from ...engine.sensor.camera import CameraError
+    from ...engine.sensor.models import ModelError
+    from ...engine.sensor.tracker import TrackerConfig, draw_points, landmarks_in_file
+
+    draw = None if args.draw is None else _draw_target(args.draw, args.source)  # before the tracker's work
+    frames, times, last = [], [], None
+    try:
+        for result in landmarks_in_file(args.source, TrackerConfig(model_path=args.model), progress=True):
+            times.append(result.detect_ms)
+            points = None if result.points is None else np.round(result.points, 2).tolist()
+            frames.append({"frame": result.frame, "present": points is not None, "points": points, "detect_ms": round(result.detect_ms, 3)})
+            if args.draw and (result.points is not None or last is None):
+                last = (result.image, result.points)
+            if not args.json:
+                where = " ".join(f"{x:.1f},{y:.1f}" for x, y in points) if points else ""
+                print(f"frame {result.frame}: {'face' if points else 'no face'} {where}".rstrip())
+    except (CameraError, ModelError, ImportError) as error:
+        raise CommandError(str(error)) from None
+    if not frames:
+        raise CommandError(f"no frames in {args.source!r}: expected an image or a video with at least one frame")
+    summary = {"median": round(float(np.median(times)), 3), "p95": round(float(np.percentile(times, 95)), 3)}
+    if args.json:
+        print(json.dumps({"source": args.source, "frames": frames, "detect_ms": summary}))
+    else:
+        present = sum(f["present"] for f in frames)
+        print(f"{present}/{len(frames)} frames with a face; detection {summary['median']} ms median, {summary['p95']} ms p95")
+    if draw is not None:
+        _write_private_image(draw, draw_points(*last), option="--draw")
+        print(f"drew the points on {draw} (readable by you only: a face is biometric data)", file=sys.stderr)
+    return 0
+
+
+#: What OpenCV writes without optional codecs, by suffix.
+IMAGE_WRITE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def _draw_target(draw: str, source: str) -> Path:
+    """``--draw``'s path, refused up front when it cannot be an image of its
+    own: a folder, a suffix OpenCV does not write, or the input itself."""
+    path = Path(draw)
+    if path.is_dir():
+        raise CommandError(f"--draw {draw}: is a folder; expected an image file to write, e.g. out.png")
+    if path.suffix.lower() not in IMAGE_WRITE_SUFFIXES:
+        raise CommandError(f"--draw {draw}: {path.suffix or 'no suffix'} is not an image format; expected "
+                           f"one of {', '.join(IMAGE_WRITE_SUFFIXES)}")
+    if path.exists() and Path(source).exists() and os.path.samefile(path, source):
+        raise CommandError(f"--draw {draw}: is the input; expected another file, so the photo is not overwritten")
+    return path
+
+
+def _write_private_image(path: Path, image, option: str) -> None:
+    """An image of a face, created owner-only (0600) like the session records."""
+    import cv2
+
+    ok, encoded = cv2.imencode(path.suffix.lower(), image)
+    if not ok:
+        raise CommandError(f"{option} {path}: OpenCV could not encode a {path.suffix} image")
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o600)  # a file that was there keeps no wider mode
+            f.write(encoded.tobytes())
+    except OSError as error:
+        raise CommandError(f"{option} {path}: cannot write it ({error.strerror or error})") from None
+
+
+def _models_install(args: argparse.Namespace) -> int:
+    from ...engine.sensor import models
+
+    before = models.installed()
+    try:
+        info = models.install(args.model, force=args.force, official=not args.offline, progress=not args.quiet)
+    except models.ModelError as error:
+        raise CommandError(str(error)) from None
+    kept = args.model is None and not args.force and before == info
+    print(f"{'already installed' if kept else 'installed'} {info.path} ({info.source}: {info.origin}; sha256 {info.sha256[:16]}...)")
+    if kept:
+        print("'facevalue models install --force' replaces it")
+    return 0
+
+
+def _models_info(args: argparse.Namespace) -> int:
+    import json
+    from dataclasses import asdict
+
+    from ...engine.sensor import models
+
+    info = models.installed()
+    if args.json:
+        print(json.dumps(asdict(info) if info else {"path": None, "cache_dir": str(models.cache_dir())}, indent=2))
+    elif info is None:
+        print(f"no face model installed in {models.cache_dir()}; 'facevalue models install' installs one (so does first use)")
+    else:
+        print(f"bundle:    {info.path}\nsource:    {info.source}\norigin:    {info.origin}")
+        print(f"sha256:    {info.sha256}\nsize:      {info.size} bytes\ninstalled: {info.installed_at}")
+        if info.notes:
+            print(f"notes:     {info.notes}")
+    return 0 if info else 1
+

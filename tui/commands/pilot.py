@@ -1,0 +1,133 @@
+"""``facevalue pilot``: one of the thesis' experiments, headless, with
+simulated users."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..console import (VARIANT_HELP, CommandError, add_executor_options, console, grip_list, int_list,
+                       open_executor, writable_folder)
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    from ...engine.experiments.catalog import EXPERIMENTS
+
+    pilot = sub.add_parser(
+        "pilot",
+        help="scripted experiments with simulated users",
+        description="Runs one of the thesis' experiments headless: in each setting the face-valuing "
+        "agent and the task-feature agent (and the oracle, a calibration that is told whether its "
+        "grip is right) each work with the same simulated users, compared by a paired two-tailed "
+        "t-test. Deterministic from --seed whatever the number of workers. "
+        + "; ".join(f"{name}: {e.summary}" for name, e in EXPERIMENTS.items()) + ".",
+    )
+    pilot.add_argument("experiment", metavar="EXPERIMENT", choices=list(EXPERIMENTS),
+                       help=f"one of {', '.join(EXPERIMENTS)}")
+    pilot.add_argument("--users", type=int, default=20, help="simulated users, the same for every agent (default 20)")
+    pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
+    pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
+                       help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
+                       "lagging or restless (README, 'The simulated users'); several separated by commas, or all "
+                       "(every one but clean): each is reported, and all of their users pooled"),
+    pilot.add_argument("--variant", default="tuned", help=VARIANT_HELP)
+    pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
+                       help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
+                       "face.tiling=points (repeatable; for ablations)")
+    pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    add_executor_options(pilot)
+    pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
+    pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
+    pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
+    pilot.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
+    pilot.add_argument("--grips", type=grip_list, metavar="N,N", help="grips per setting, 1 to 9 (default 2,4,8)")
+    pilot.add_argument("--objects", type=int_list, metavar="N,N",
+                       help="objects per setting, grid only (default 2,4,8)")
+    pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
+                       help="steps after which an episode is cut off, counted as truncated (default 500)")
+    pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
+    pilot.add_argument("--no-oracle", action="store_true",
+                       help="leave out the oracle (a calibration, never in the t-test): a third fewer sessions, "
+                            "for runs that only compare the two agents")
+    pilot.add_argument("--sensor", default="landmarks",
+                       help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
+                            "default), tracker (its face rendered as a webcam image of a real face and read by "
+                            "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "
+                            "as the tracker would report them, measured by 'bench sensor'; fast); not for transfer")
+    pilot.set_defaults(handler=_pilot)
+
+
+
+def _pilot(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from contextlib import ExitStack
+
+    from ...engine.errors import ConfigError
+    from ...engine.experiments.outputs import write_outputs
+    from ...engine.experiments.pilot import PilotConfig, run_pilot
+    from ..pilot_view import progress_bar
+
+    try:
+        config = PilotConfig(
+            experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
+            population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
+            changes=tuple(args.changes),
+            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
+            calibrate=not args.no_oracle,
+        )
+    except ConfigError as error:  # the engine's field is this command's option
+        raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    # before the run, not after minutes of it
+    if args.out:
+        writable_folder(args.out, "--out")
+    if args.record:
+        writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
+    err = Console(stderr=True)
+    try:
+        with ExitStack() as stack:
+            executor = open_executor(args, stack)
+            with progress_bar(err, args.experiment, enabled=True) as progress:
+                results = run_pilot(config, executor, progress=progress)
+    except NotImplementedError as error:
+        raise CommandError(f"{error}") from None
+    except OSError as error:
+        raise CommandError(f"cannot write a session record: {error}") from None
+    written = []
+    if args.out:
+        try:
+            written = write_outputs(results, args.out)
+        except OSError as error:
+            raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
+    if args.json:
+        print(json.dumps(results))
+        return 0
+    out = console()
+    print_pilot(out, results, plot=not args.no_plot)
+    sessions = sum(s["users"] * len(s["agents"]) for s in results["settings"] if s.get("population") != "pooled")
+    out.print(f"{sessions} "
+              f"sessions in {results['elapsed_seconds']:.1f} s on {results['workers']} "
+              f"worker{'s' if results['workers'] != 1 else ''} ({results['cpu_seconds']:.1f} s of CPU)")
+    if written:
+        out.print(f"wrote {len(written)} files in {args.out}: results.json, "
+                  f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")
+    if results["records"]:
+        out.print(f"recorded {len(results['records'])} sessions in {args.sessions_dir}")
+    elif not args.record:
+        out.print("[dim]not recorded: --record writes each session to --sessions-dir for facevalue report[/dim]")
+    return 0
+
+
+
+def print_pilot(out, results: dict, plot: bool) -> None:
+    """A pilot's table and, with ``plot``, its plots: after the run, and again in report."""
+    from ..pilot_view import pilot_plots, pilot_table
+
+    out.print(pilot_table(results, out.width))
+    if plot:
+        print(pilot_plots(results, width=out.width, color=out.is_terminal))
+

@@ -1,0 +1,102 @@
+"""``facevalue report``: a summary of recorded sessions, or a pilot's
+results shown again."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..console import CommandError, console
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    report = sub.add_parser(
+        "report",
+        help="summarise recorded sessions",
+        description="A summary table and a plot of cumulative steps per episode for one session "
+        "record (.jsonl) or every record in a folder. Torn or malformed lines are skipped with a "
+        "warning that names them. A pilot's --out folder (its results.json) shows the pilot's "
+        "table and plots again.",
+    )
+    report.add_argument("paths", metavar="PATH", nargs="+", help="session files, folders of them, or a pilot's --out folder")
+    report.add_argument("--json", action="store_true", help="the summary as JSON on stdout")
+    report.add_argument("--no-plot", action="store_true", help="no plot")
+    report.set_defaults(handler=_report)
+
+
+
+def _report(args: argparse.Namespace) -> int:
+    import json
+    import warnings
+
+    from rich.console import Console
+
+    from ...engine.experiments.results import read_results
+    from ...engine.run.record import find_sessions, read_session
+    from ..pilot_view import episode_table, report_plot, report_table, session_summary
+
+    err = Console(stderr=True, highlight=False)
+    pilots, pilot_paths, found = [], [], {}  # a path named twice (or a file and its folder) is read once
+    try:
+        for given in args.paths:
+            if Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl")):
+                pilots.append(read_results(given))  # a pilot's --out folder
+                pilot_paths.append(Path(given, "results.json"))
+                continue
+            for path in find_sessions(given):
+                found.setdefault(path.resolve(), path)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    if pilots and not (args.json and found):  # with sessions too, the JSON holds both
+        _report_pilots(pilots, pilot_paths, json_out=args.json, plot=not args.no_plot)
+        if not found:
+            return 0
+    paths = list(found.values())
+    records, failed = [], []
+    for path in paths:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the reader's problems are printed below, once each
+            try:
+                record = read_session(path)
+            except (ValueError, OSError) as error:
+                failed.append(str(error))
+                continue
+        records.append(record)
+        for problem in record.problems:
+            err.print(f"warning: {problem}", markup=False, soft_wrap=True)
+    if not records:
+        raise CommandError(failed[0] if len(failed) == 1 else
+                           f"{' '.join(args.paths)}: none of the {len(failed)} .jsonl files is a session record "
+                           f"({failed[0]})")
+    for message in failed:
+        err.print(f"warning: skipped {message}", markup=False, soft_wrap=True)
+    summaries = [session_summary(r) for r in records]
+    if args.json:
+        print(json.dumps({"sessions": summaries, "skipped": failed, **({"pilots": pilots} if pilots else {})}))
+        return 0
+    out = console()
+    if len(records) == 1:
+        out.print(episode_table(records[0]))
+    out.print(report_table(summaries, width=out.width))
+    if not args.no_plot and any(s["steps"] for s in summaries):
+        print(report_plot(summaries, width=out.width, color=out.is_terminal))
+    return 0
+
+
+
+def _report_pilots(pilots: list[dict], paths: list[Path], json_out: bool, plot: bool) -> None:
+    import json
+
+    from .pilot import print_pilot
+
+    if json_out:
+        print(json.dumps(pilots[0] if len(pilots) == 1 else pilots))
+        return
+    out = console()
+    for results, path in zip(pilots, paths):
+        try:
+            print_pilot(out, results, plot)
+        except (KeyError, IndexError, TypeError, ValueError) as error:  # cut short or edited by hand
+            raise CommandError(f"{path}: not a whole pilot's results ({type(error).__name__}: {error}); "
+                               "expected what facevalue pilot --out writes") from None
+

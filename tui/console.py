@@ -1,0 +1,118 @@
+"""What every command of the ``facevalue`` command line shares: its one-line
+error, the console it prints to, and the options (and their checks) that
+several commands take. Cheap to import: ``--help`` reads it."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from pathlib import Path
+
+
+class CommandError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def console():
+    """stdout; 120 columns when it is not a terminal (rich would use 80)."""
+    from rich.console import Console
+
+    out = Console(highlight=False)
+    if not out.is_terminal and "COLUMNS" not in os.environ:
+        out = Console(highlight=False, width=120)
+    return out
+
+
+def os_error(error: OSError) -> str:
+    """``error`` as one line, its file named (a long name shortened)."""
+    name = "" if error.filename is None else str(error.filename)
+    if len(name) > 80:
+        name = f"{name[:40]}…{name[-20:]} ({len(name)} characters)"
+    what = error.strerror or str(error)
+    return f"{name}: {what}" if name else what
+
+
+# --- options several commands take ---------------------------------------------
+
+
+#: ``--variant`` of run and pilot (``engine.learning.variants``).
+VARIANT_HELP = ("agent settings: tuned (the default: chosen by the worst of several user populations, with a "
+                "wait learned per user), tuned-fixed-wait (the same with a fixed wait), tuned-on-default (chosen "
+                "on the default users alone, before) or thesis (as written)")
+
+
+def int_list(text: str) -> tuple[int, ...]:
+    """``2,4,8`` (argparse names the option in its message)."""
+    try:
+        values = tuple(int(v) for v in text.split(","))  # an empty item is refused, not skipped
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers separated by commas, e.g. 2,4,8") from None
+    if min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers of at least 1, e.g. 2,4,8")
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"{text!r}: names a setting twice; expected each number once, e.g. 2,4,8")
+    return values
+
+
+def grip_list(text: str) -> tuple[int, ...]:
+    """``--grips 2,4,8``: 1 to 9 each, the grips ``facevalue run`` can show (one digit each)."""
+    values = int_list(text)
+    if max(values) > 9:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 1 to 9 grips each, as facevalue run has "
+                                         "(one digit per grip on screen)")
+    return values
+
+
+def writable_folder(folder: str, option: str, mode: int = 0o777) -> Path:
+    """``folder``, made if need be; refused unless it is a folder this process may write in."""
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise CommandError(f"{option} {folder}: is a file; expected a folder")
+    try:
+        path.mkdir(mode=mode, parents=True, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"{option} {folder}: cannot make this folder ({error.strerror or error})") from None
+    if not os.access(path, os.W_OK):
+        raise CommandError(f"{option} {folder}: this folder is not writable")
+    return path
+
+
+# --- where the sessions run (pilot and sweep) ----------------------------------
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--executor", default="pool", choices=("pool", "dask"),
+                        help="where the sessions run: pool (default: processes on this machine) or dask (a "
+                        "local Dask cluster of --workers processes, or the cluster at --scheduler)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                        help="with --executor dask: a running Dask scheduler, whose workers run the sessions "
+                        "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
+
+
+def open_executor(args: argparse.Namespace, stack):
+    """The executor ``--workers``, ``--executor`` and ``--scheduler`` name,
+    started (a Dask cluster connected) inside ``stack``."""
+    from ..engine.errors import ConfigError
+    from ..engine.experiments.executors import make_executor
+
+    # SIGTERM (kill, a batch scheduler) ends the run through the executor, which stops its workers;
+    # killed outright, the pool's workers and fork server were left running
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    stack.callback(signal.signal, signal.SIGTERM, previous)
+    scheduler = args.scheduler
+    if args.executor == "dask" and not scheduler:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None  # the variable Dask's own tools read
+    try:
+        executor = make_executor(args.workers, args.executor, scheduler)
+        if hasattr(executor, "__enter__"):
+            stack.enter_context(executor)
+    except ConfigError as error:
+        raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
+    return executor
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    print("facevalue: stopped (SIGTERM)", file=sys.stderr)
+    raise SystemExit(128 + signum)
