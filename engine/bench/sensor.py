@@ -37,8 +37,8 @@ def _stats(ms: list[float]) -> dict:
 def _session_poses(user, n: int, seed: int) -> list:
     """The faces ``user`` makes over ``n`` steps of a session with an agent
     that wanders (what the renderer is given in a pilot)."""
+    from ..world.judges import View
     from ..world.task import TaskConfig
-    from ..world.users import View
 
     rng = np.random.default_rng(seed)
     task = TaskConfig(grips=4)

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..learning.agents import Agent
+from ..world.judges import View
 from ..world.task import CountingConfig, TaskConfig
-from ..world.users import SimulatedUser, View
+from ..world.users import SimulatedUser
 
 
 @dataclass

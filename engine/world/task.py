@@ -16,21 +16,19 @@ thesis).
 Observation: ``[object, grip, position, locked]``. The user's preferred grip
 is hidden from it; the environment alone knows it, to decide a grasp.
 
-Each task comes with its judge: what a simulated user who wants that task
-done thinks of what it sees, so that the user itself knows no task.
+Each task comes with its judge (``judges.py``): what a simulated user who
+wants that task done thinks of what it sees, so that the user itself knows
+no task.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import gymnasium as gym
 import numpy as np
 
-if TYPE_CHECKING:
-    from .users.user import SimulatedUser, View
+from .judges import GRIP_JUDGE, CountingJudge
 
 #: Object ids in the infinite setting (and Clever Hans' questions) are
 #: episode counters, never repeated. The observation carries ``id % 1024``:
@@ -47,51 +45,6 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
-class GripJudge:
-    """What a user who wants the grip task done thinks of what it sees: the
-    right grip, taken straight to the object. ``user`` lends what it wants
-    and how long it has waited."""
-
-    def satisfaction(self, v: View, user: SimulatedUser) -> float:
-        """How the user feels about what it sees, in [−1, 1]."""
-        right = v.grip == user.wanted(v)
-        if v.grasped:
-            return 1.0
-        if v.locked:
-            return -0.3
-        if v.position == 0:
-            return 0.6 if right else -0.6
-        if v.last_move == "up":
-            return 1.0 if right else -1.0
-        return -0.8 if right else 0.4  # moving away: bad with the right grip, good with a wrong one
-
-    def mistake(self, v: View, user: SimulatedUser) -> bool:
-        """Would the user press at what it sees?"""
-        right = v.grip == user.wanted(v)
-        # heading for the object with the wrong grip, or away with the right one
-        if (not right and v.last_move == "up") or (right and v.last_move == "down"):
-            return True
-        if v.position > 0:
-            # shuffling on the track: more steps out than the position gained
-            # (with the wrong grip, any time out there past patience)
-            wasted = user.track_steps - (0 if not right else v.position)
-            return wasted > user.config.track_patience
-        # throwing away the right grip, or dithering at the station
-        threw_away = v.last_move == "grip" and v.previous_grip != v.grip and v.previous_grip == user.wanted(v)
-        return threw_away or user.station_steps > user.config.station_patience
-
-    def corrected(self, seen: View, now: View, user: SimulatedUser) -> bool:
-        """Has the agent, since ``seen``, undone the mistake it showed there?"""
-        right = user.wanted(now)
-        if seen.position > 0 or seen.last_move in ("up", "down"):
-            if seen.last_move == "down" and seen.grip == right:
-                return now.last_move == "up"  # moving on again
-            return now.last_move == "down" or now.position == 0  # turned back
-        if seen.previous_grip == right and seen.grip != right:
-            return now.grip == right  # took the right grip back
-        return now.position > 0  # stopped dithering
-
-
 @dataclass(frozen=True)
 class TaskConfig:
     grips: int = 4
@@ -106,7 +59,7 @@ class TaskConfig:
     #: There are trips to the object, and a wrong one to turn back from.
     has_trips = True
     #: What a simulated user makes of each step (the user knows no task).
-    judge = GripJudge()
+    judge = GRIP_JUDGE
 
     def __post_init__(self) -> None:
         if self.grips < 1:
@@ -331,33 +284,6 @@ class GripSelectionEnv(_TaskEnv):
         return f"grip {self.grip + 1}/{c.grips} |{''.join(track)}| object {self.object}" + (
             " (locked)" if self.locked else ""
         )
-
-
-class CountingJudge:
-    """What a user who wants the counting done thinks of what it sees: the
-    count (``View.grip``) climbing to its number and stopping there."""
-
-    def _number(self, v: View, user: SimulatedUser) -> int:
-        return 1 + user.wanted(v)
-
-    def satisfaction(self, v: View, user: SimulatedUser) -> float:
-        # tense while the count climbs, relieved at the number, upset past it
-        if v.grasped:
-            return 1.0
-        if v.last_move == "stop":
-            return -0.8
-        n = self._number(v, user)
-        return -0.2 if v.grip < n else (0.8 if v.grip == n else -1.0)
-
-    def mistake(self, v: View, user: SimulatedUser) -> bool:
-        # tapped past the number, stopped at the wrong one, or dawdling (the
-        # agent never leaves the station: its steps there are all since the
-        # question or the last press)
-        return v.grip > self._number(v, user) or v.last_move == "stop" or \
-            user.station_steps > 4 * v.grips + user.config.station_patience
-
-    def corrected(self, seen: View, now: View, user: SimulatedUser) -> bool:
-        return now.last_move == "stop" and now.grasped
 
 
 @dataclass(frozen=True)

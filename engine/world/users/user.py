@@ -1,11 +1,12 @@
 """A simulated user: watches the agent, makes faces, sometimes presses.
 
-Each step the user sees what a person at the screen sees (``View``) and,
-on the next tick, answers with a 68-point face in image pixels (exactly what
-the webcam tracker returns) and whether they pressed the button. Its face
-and finger react to what it saw a few steps earlier (its reaction delay),
-and a camera's nuisances are on top: head motion, landmark noise, blinks,
-idle expressions, and cues that fade as the user habituates.
+Each step the user sees what a person at the screen sees (``View``, in
+``judges.py``) and, on the next tick, answers with a 68-point face in image
+pixels (exactly what the webcam tracker returns) and whether they pressed
+the button. Its face and finger react to what it saw a few steps earlier
+(its reaction delay), and a camera's nuisances are on top: head motion,
+landmark noise, blinks, idle expressions, and cues that fade as the user
+habituates.
 
 Nothing here knows which agent is running, nor which task: what the user
 makes of a step is the judgement of the task's judge (``View.judge``).
@@ -19,31 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..task import CountingJudge, GripJudge, TaskConfig
+from ..judges import View
 from .face import ACTION_UNITS, BLINK, head_pose, neutral_face
-
-
-@dataclass(frozen=True)
-class View:
-    """What a person watching the screen sees after a step."""
-
-    object: int
-    #: The grip held; in the counting task, the count so far.
-    grip: int
-    position: int
-    #: The task's name for the move ("grip", "up", "down"; "tap", "wait",
-    #: "stop"), or None at the start of an episode.
-    last_move: str | None
-    #: The grip held before the last action (to see a grip being thrown away).
-    previous_grip: int
-    locked: bool
-    grasped: bool
-    #: How many answers the user can prefer (the task's ``choices``: grips,
-    #: or in the counting task the largest number the user may think of).
-    grips: int
-    track_length: int
-    #: How a user who wants this task done judges what it sees (the task's).
-    judge: GripJudge | CountingJudge = TaskConfig.judge
 
 
 @dataclass(frozen=True)
