@@ -4,6 +4,7 @@ what it measured (JSON, or the sensor's table)."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
 from ..console import CommandError, int_list
 
@@ -90,83 +91,76 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 
-def _bench_learner(args: argparse.Namespace) -> int:
+def _measured(measure: Callable[[], dict], *refused: type[Exception],
+              shown: Callable[[dict], str] | None = None) -> int:
+    """Every bench's end: runs ``measure`` and prints what it measured (as
+    JSON, or as ``shown`` has it); an error of a ``refused`` type is the
+    command line's one-line error."""
     import json
 
-    from ...engine.bench.learner import bench_learner
-
-    if args.steps < 100:
-        raise CommandError(f"--steps {args.steps}: expected at least 100 (the default, 20000, times well)")
-    if args.grips < 1:
-        raise CommandError(f"--grips {args.grips}: expected at least 1")
-    print(json.dumps(bench_learner(steps=args.steps, grips=args.grips, seed=args.seed), indent=2))
+    try:
+        result = measure()
+    except refused as error:
+        raise CommandError(str(error)) from None
+    print(json.dumps(result, indent=2) if shown is None else shown(result))
     return 0
 
+
+def _at_least(option: str, value: int, least: int, why: str = "") -> None:
+    if value < least:
+        raise CommandError(f"{option} {value}: expected at least {least}{why}")
+
+
+def _bench_learner(args: argparse.Namespace) -> int:
+    from ...engine.bench.learner import bench_learner
+
+    _at_least("--steps", args.steps, 100, " (the default, 20000, times well)")
+    _at_least("--grips", args.grips, 1)
+    return _measured(lambda: bench_learner(steps=args.steps, grips=args.grips, seed=args.seed))
 
 
 def _bench_pilot(args: argparse.Namespace) -> int:
-    import json
-
     from ...engine.bench.pilot import bench_pilot
 
-    if args.repeats < 1:
-        raise CommandError(f"--repeats {args.repeats}: expected at least 1")
-    try:
-        result = bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips, population=args.population,
-                             repeats=args.repeats, workers=args.workers)
-    except ValueError as error:
-        raise CommandError(str(error)) from None
-    print(json.dumps(result, indent=2))
-    return 0
+    _at_least("--repeats", args.repeats, 1)
+    return _measured(lambda: bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips,
+                                         population=args.population, repeats=args.repeats, workers=args.workers),
+                     ValueError)
 
 
 def _bench_tui(args: argparse.Namespace) -> int:
-    import json
-
     from ..bench import bench_tui, parse_size
 
-    try:
-        size = parse_size(args.size)
-        result = bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=size, agent=args.agent, seed=args.seed,
-                           color_system="256" if args.colors == "256" else "truecolor",
-                           threaded_plots=args.plots == "thread")
-    except ValueError as error:
-        raise CommandError(str(error)) from None
-    print(json.dumps(result, indent=2))
-    return 0
+    return _measured(lambda: bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=parse_size(args.size),
+                                       agent=args.agent, seed=args.seed,
+                                       color_system="256" if args.colors == "256" else "truecolor",
+                                       threaded_plots=args.plots == "thread"),
+                     ValueError)
 
 
 def _bench_tracker(args: argparse.Namespace) -> int:
-    import json
-
-    from ...engine.sensor.models import ModelError
     from ...engine.bench.tracker import bench_tracker
+    from ...engine.sensor.models import ModelError
 
-    try:
-        result = bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model)
-    except (ValueError, ModelError, ImportError) as error:
-        raise CommandError(str(error)) from None
-    print(json.dumps(result, indent=2))
-    return 0
+    return _measured(lambda: bench_tracker(args.frames, args.detect_frames, args.image, args.cpu_seconds, args.model),
+                     ValueError, ModelError, ImportError)
 
 
 def _bench_sensor(args: argparse.Namespace) -> int:
-    import json
-
     from ...engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
     from ...engine.sensor.models import ModelError
 
-    for option, value, least in (("--frames", args.frames, 50), ("--users", args.users, 2), ("--repeats", args.repeats, 2)):
-        if value < least:
-            raise CommandError(f"{option} {value}: expected at least {least}")
+    _at_least("--frames", args.frames, 50)
+    _at_least("--users", args.users, 2)
+    _at_least("--repeats", args.repeats, 2)
     if not 0 < args.amplitude <= 0.5:
         raise CommandError(f"--amplitude {args.amplitude}: expected more than 0 and at most 0.5 (inter-ocular distances)")
-    try:
+
+    def measure() -> dict:
         result = bench_sensor(args.frames, args.users, args.amplitude, args.repeats, args.seed, args.model)
         if args.write_model:
             write_tracker_fields(result, args.write_model)
-    except (ValueError, ModelError, ImportError, OSError) as error:
-        raise CommandError(str(error)) from None
-    print(json.dumps(result, indent=2) if args.json else "\n".join(cue_table(result)))
-    return 0
+        return result
 
+    return _measured(measure, ValueError, ModelError, ImportError, OSError,
+                     shown=None if args.json else lambda result: "\n".join(cue_table(result)))
