@@ -127,9 +127,13 @@ def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
     assert "facevalue/tui/app.tcss" in names
 
 
-def test_help_loads_neither_numpy_nor_gymnasium():
+@pytest.mark.parametrize("command", [(), ("run",), ("pilot",), ("report",), ("replay",), ("study",), ("study", "run"),
+                                     ("sessions",), ("sweep",), ("landmarks",), ("models",), ("bench",),
+                                     ("bench", "sensor")])
+def test_help_loads_neither_numpy_nor_gymnasium(command):
     code = ("import sys\nfrom facevalue.tui.cli import main\n"
-            "try:\n    main(['pilot', '--help'])\nexcept SystemExit:\n    pass\n"
+            f"try:\n    main({[*command, '--help']!r})\nexcept SystemExit:\n    pass\n"
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'gymnasium', 'textual'}))\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0 and result.stdout.strip().splitlines()[-1] == "[]", result.stdout + result.stderr
+    assert "usage: facevalue" in result.stdout, result.stdout
