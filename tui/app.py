@@ -6,107 +6,44 @@ and then updates the widgets that changed. A thread worker owns the camera
 and the tracker and posts the newest face as a message that replaces a
 stale queued one. A key press between two steps is the feedback for the
 next step.
+
+The run itself is ``tui.live_run``'s; what the widgets show of it,
+``tui.live_states``; the camera's worker and message, ``tui.camera_feed``;
+the panels (the replay's too), ``tui.panels``.
 """
 
 from __future__ import annotations
 
 import gc
 import os
-import select
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from rich.text import Text
 from textual import events, on, work
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
 from textual.css.query import NoMatches
-from textual.message import Message
 from textual.screen import Screen
-from textual.widgets import Footer
-from textual.worker import get_current_worker
 
+from ..engine.run.live_config import Parts, RunConfig, build_agent
 from ..engine.run.session import Episode, Step
 from ..engine.sensor import face_source as fs
 from ..engine.sensor.status import FaceStatus
+from .camera_feed import FaceUpdate, read_camera
 from .live_run import LiveRun, shown_path
-from ..engine.run.live_config import Parts, RunConfig, build_agent
+from .live_states import face_status, live_summary, status_state, task_state
+from .panels import BREAKPOINTS, compose_panels, settle_plots, terminal_hung_up, title_panels, too_small
 from .screens.consent import ConsentScreen
 from .screens.help import HelpScreen
 from .screens.quit import QuitScreen
 from .screens.start import StartScreen
-from .screens.summary import SummaryScreen, summary_text
+from .screens.summary import SummaryScreen
 from .widgets.episode_plot import EpisodePlot
 from .widgets.face_view import FaceView
-from .widgets.status_bar import StatusBar, StatusState
-from .widgets.task_view import TaskState, TaskView
+from .widgets.status_bar import StatusBar
+from .widgets.task_view import TaskView
 from .widgets.value_plot import ValuePlot
-
-#: How each face status is shown (its words are the status's own label).
-_FACE_STYLE = {FaceStatus.NO_CAMERA: "red", FaceStatus.RECONNECTING: "red"}
-
-
-class FaceUpdate(Message):
-    """The newest reading from the camera worker; a newer one replaces it in the queue."""
-
-    def __init__(self, reading: fs.FaceReading) -> None:
-        super().__init__()
-        self.reading = reading
-
-    def can_replace(self, message: Message) -> bool:
-        return isinstance(message, FaceUpdate)
-
-#: The smallest terminal the layout shows whole in (app.tcss)
-MIN_WIDTH, MIN_HEIGHT = 80, 24
-
-
-def compose_panels(episodes: int, perfect_steps: int) -> ComposeResult:
-    """The screen: the task and the face above the two plots, the status line
-    and the footer (the live app's, and the replay's: ``tui.replay_app``)."""
-    # The borders belong to the boxes, so a widget's update repaints its
-    # content only (what goes over the wire at every step).
-    with Horizontal(id="top"):
-        with Vertical(id="task-box", classes="box"):
-            yield TaskView(id="task")
-        with Vertical(id="face-box", classes="box"):
-            yield FaceView(id="face")
-    with Horizontal(id="plots"):
-        with Vertical(id="values-box", classes="box"):
-            yield ValuePlot(id="values")
-        with Vertical(id="episodes-box", classes="box"):
-            yield EpisodePlot(episodes, perfect_steps, id="episodes")
-    yield StatusBar(id="status")
-    yield Footer()
-
-
-def title_panels(app: App, task_label: str, perfect_steps: int) -> None:
-    """The boxes' titles, once ``compose_panels``' widgets are mounted."""
-    app.query_one("#task-box").border_title = f"task · {task_label}"
-    app.query_one("#face-box").border_title = "face"
-    app.query_one("#values-box").border_title = ValuePlot.TITLE
-    app.query_one("#episodes-box").border_title = f"steps per episode [green]─ {perfect_steps}[/]"
-
-
-async def settle_plots(app: App) -> None:
-    """Waits until the plots have drawn every step so far (their rows are
-    built in threads)."""
-    import asyncio
-
-    plots = [app.query_one(ValuePlot), app.query_one(EpisodePlot)]
-    for _ in range(2000):
-        if not any(plot.building for plot in plots):
-            break
-        await asyncio.sleep(0.005)
-
-
-def terminal_hung_up() -> bool:
-    """Whether the terminal on stdin hung up (a dropped SSH link) without a
-    SIGHUP reaching the app."""
-    poll = select.poll()
-    poll.register(0, select.POLLIN)
-    return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
 
 
 class FaceValueApp(App[int]):
@@ -120,7 +57,7 @@ class FaceValueApp(App[int]):
     CSS_PATH = "app.tcss"
     TITLE = "facevalue"
     ENABLE_COMMAND_PALETTE = True
-    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
+    HORIZONTAL_BREAKPOINTS = BREAKPOINTS
 
     BINDINGS = [
         Binding("space", "feedback", "Feedback"),
@@ -169,8 +106,7 @@ class FaceValueApp(App[int]):
         self._timer = None
         self._last_face_draw = 0.0
         self._summary: SummaryScreen | None = None
-        self._holding = False
-        self._hold_timer = None
+        self._hold_timer = None  # while the display is held (one frame per step)
 
     # what the run holds, under the names the widgets' code reads
     parts = property(lambda self: self.live.parts)
@@ -187,12 +123,6 @@ class FaceValueApp(App[int]):
     def compose(self) -> ComposeResult:
         yield from compose_panels(self.config.episodes, self.task_config.perfect_steps)
 
-    def _started_from(self) -> str:
-        """What the agent was loaded with, for the start screen."""
-        started = [f"{part} from {Path(getattr(self.config, f'load_{part}')).name}"
-                   for part in ("agent", "critic") if part in self.parts.loaded]
-        return f"\n       {', '.join(started)}" if started and not self.parts.blind else ""
-
     def on_mount(self) -> None:
         title_panels(self, self.task_config.label, self.task_config.perfect_steps)
         self.query_one(ValuePlot).on_rows = self._release_display
@@ -207,7 +137,7 @@ class FaceValueApp(App[int]):
             self.push_screen(ConsentScreen(*self.consent), self._consented)
         elif self.show_start:
             sees_face = None if self.parts.blind else self.parts.sees_face
-            self.push_screen(StartScreen(self.live.agent_label + self._started_from(), self.task_config.label,
+            self.push_screen(StartScreen(self.live.agent_label + self.live.started_from(), self.task_config.label,
                                          self.live.user_label(), self.config.episodes, self.task_config.max_steps,
                                          sees_face), self._started)
         else:
@@ -215,11 +145,10 @@ class FaceValueApp(App[int]):
             self.resume()
 
     def on_resize(self, event: events.Resize) -> None:
-        small = event.size.width < MIN_WIDTH or event.size.height < MIN_HEIGHT
-        if small and not self._said_too_small:
-            self.notify(f"the terminal is {event.size.width}×{event.size.height}: facevalue needs "
-                        f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything", severity="warning", timeout=8)
-        self._said_too_small = small  # said once each time it becomes too small
+        said = too_small(event.size)
+        if said and not self._said_too_small:
+            self.notify(said, severity="warning", timeout=8)
+        self._said_too_small = said is not None  # said once each time it becomes too small
 
     def _consented(self, agreed: bool | None) -> None:
         self.consented = bool(agreed)
@@ -286,119 +215,42 @@ class FaceValueApp(App[int]):
     HOLD_SECONDS = 0.1
 
     def _hold_display(self) -> None:
-        if self._holding or not self.threaded_plots:  # built in place: nothing to wait for
+        if self._hold_timer is not None or not self.threaded_plots:  # built in place: nothing to wait for
             return
-        self._holding = True
         self._begin_batch()
         self._hold_timer = self.set_timer(self.HOLD_SECONDS, self._release_display)
 
     def _release_display(self) -> None:
-        if not self._holding:
+        if self._hold_timer is None:
             return
-        self._holding = False
-        if self._hold_timer is not None:
-            self._hold_timer.stop()
-            self._hold_timer = None
+        self._hold_timer.stop()
+        self._hold_timer = None
         self._end_batch()
         self.screen.check_idle()
 
     def _finish(self) -> None:
         self.pause()
         self.live.close()
-        self.query_one(StatusBar).show(self._status_state())  # "recorded in", not "recording to"
-        self._summary = SummaryScreen(self._summary_text())
+        self.query_one(StatusBar).show(status_state(self.live, self.paused))  # "recorded in", not "recording to"
+        self._summary = SummaryScreen(live_summary(self.live))
         self.push_screen(self._summary)
-
-    def _summary_text(self) -> str:
-        if self.parts.condition is not None:  # a study's: the code, never the agent
-            agent, blind = f"condition {self.parts.condition} (hidden until the study is unblinded)", False
-        else:
-            agent, blind = self.parts.agent_name, self.parts.blind
-        return summary_text(agent, blind, self.session.history,
-                            self.task_config.perfect_steps, shown_path(self.live.record_path),
-                            shown_path(self.live.saved_path))
 
     # --- drawing -------------------------------------------------------------
 
-    def _task_state(self, step: Step | None) -> TaskState:
-        env = self.session.env if self.session is not None else None
-        c = self.task_config
-        preferred, who = None, "you"
-        if env is not None and env.episode >= 0:
-            preferred = env.preferred_grip()
-            who = "you" if self.user is None else "simulated user"
-        event = ""
-        if step is not None:
-            if step.terminated:
-                event = "grasp"
-            elif step.truncated:
-                event = "cut"
-            elif step.pressed:
-                event = "feedback"
-        return TaskState(
-            episode=(env.episode + 1) if env is not None and env.episode >= 0 else 0,
-            episodes=self.config.episodes,
-            step=env.steps if env is not None else 0,
-            presses=env.presses if env is not None else 0,
-            grips=c.grips, track_length=c.track_length,
-            grip=env.grip if env is not None else 0,
-            position=env.position if env is not None else 0,
-            object=env.object if env is not None else 0,
-            infinite=c.infinite,
-            locked=bool(env.locked) if env is not None else False,
-            last_action=step.action_name if step is not None else None,
-            preferred=preferred, preferred_for=who, event=event,
-            pending=self.live.pending_press, paused=self.paused and self.session is not None,
-        )
-
-    def _status_state(self) -> StatusState:
-        path = self.live.record_path
-        if path is not None:
-            verb = "recording to" if self.live.recording else "recorded in"  # closed at the session's end
-            record = f"{verb} {shown_path(path.parent)}/"
-        elif self.config.record:
-            record = f"records to {self.config.sessions_dir}/"
-        else:
-            record = "not recording"
-        return StatusState(running=not self.paused, agent=self.live.agent_label,
-                           user=self.live.user_label(short=True), record=record,
-                           saved=self.live.saved_path is not None and not self.live.unsaved)
-
-    def _face_status(self) -> Text:
-        if self.face_source is None:
-            if self.fallback:
-                return Text.assemble(("no camera\n", "bold red"), ("simulated face", "dim"))
-            return Text("simulated face", style="dim")
-        r = self.reading
-        if r is None:
-            return Text("opening the camera…", style="yellow")
-        if r.status == FaceStatus.TRACKING:
-            if not self.show_timing:
-                return Text("tracking", style="green")
-            return Text(f"tracking {r.fps:.0f} fps\n{r.latency_ms:.0f} ms behind", style="green")
-        status = FaceStatus(r.status)
-        text, style = status.label, _FACE_STYLE.get(status, "yellow")
-        if r.detail.startswith("camera stopped"):
-            text, style = r.detail, "red"
-        return Text(text, style=style)
-
     def _show(self, step: Step | None) -> None:
-        self.query_one(TaskView).show(self._task_state(step))
-        self.query_one(StatusBar).show(self._status_state())
+        self.query_one(TaskView).show(task_state(self.live, step, self.paused))
+        self.query_one(StatusBar).show(status_state(self.live, self.paused))
         if step is not None:
             points = step.landmarks if step.face_present else None
-            self.query_one(FaceView).show(points, self._face_status())
+            self.query_one(FaceView).show(points, face_status(self.live, self.reading, self.show_timing))
 
     def _show_idle(self) -> None:
         """Redraws after something other than a step (pause, a press, a save)."""
         step = self.session.last if self.session is not None else None
-        task = self._task_state(None)
-        if step is not None:
-            task = self._task_state(step)
-        self.query_one(TaskView).show(task)
-        self.query_one(StatusBar).show(self._status_state())
+        self.query_one(TaskView).show(task_state(self.live, step, self.paused))
+        self.query_one(StatusBar).show(status_state(self.live, self.paused))
         if step is None:
-            self.query_one(FaceView).show(None, self._face_status())
+            self.query_one(FaceView).show(None, face_status(self.live, self.reading, self.show_timing))
 
     def _draw_live_face(self) -> None:
         """While paused or before the start: the camera's face, at most once a step."""
@@ -407,7 +259,7 @@ class FaceValueApp(App[int]):
             return
         self._last_face_draw = now
         r = self.reading
-        self.query_one(FaceView).show(None if r is None else r.points, self._face_status())
+        self.query_one(FaceView).show(None if r is None else r.points, face_status(self.live, r, self.show_timing))
 
     async def settle(self) -> None:
         """Waits until the plots have drawn every step so far: for tests and screenshots."""
@@ -417,20 +269,7 @@ class FaceValueApp(App[int]):
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="camera")
     def _watch_camera(self) -> None:
-        worker = get_current_worker()
-        source = self.face_source
-        try:
-            source.open()
-            while not worker.is_cancelled:
-                reading = source.read(timeout=0.5)
-                if worker.is_cancelled:
-                    break
-                self.post_message(FaceUpdate(reading))
-        except Exception as error:  # a broken camera or tracker: say so, keep the session
-            detail = f"camera stopped: {error}".splitlines()[0]
-            self.post_message(FaceUpdate(fs.FaceReading(None, FaceStatus.ENDED, detail)))
-        finally:
-            source.close()
+        read_camera(self.face_source, self.post_message)
 
     @on(FaceUpdate)
     def _face_update(self, message: FaceUpdate) -> None:
@@ -505,7 +344,7 @@ class FaceValueApp(App[int]):
         self.notify(message, timeout=6)
         self._show_idle()
         if self._summary is not None and self.screen is self._summary:
-            self._summary.update(self._summary_text())
+            self._summary.update(live_summary(self.live))
 
     def action_help(self) -> None:
         if isinstance(self.screen, HelpScreen):

@@ -256,6 +256,22 @@ class LiveRun:
             return f"condition {self.parts.condition} (blind)"
         return "hidden (blind session)" if self.parts.blind else self.parts.agent_name
 
+    def started_from(self) -> str:
+        """What the agent was loaded with, for the start screen's agent line."""
+        started = [f"{part} from {Path(getattr(self.config, f'load_{part}')).name}"
+                   for part in ("agent", "critic") if part in self.parts.loaded]
+        return f"\n       {', '.join(started)}" if started and not self.parts.blind else ""
+
+    def record_label(self) -> str:
+        """Where the session is recorded, for the status line."""
+        path = self.record_path
+        if path is not None:
+            verb = "recording to" if self.recording else "recorded in"  # closed at the session's end
+            return f"{verb} {shown_path(path.parent)}/"
+        if self.config.record:
+            return f"records to {self.config.sessions_dir}/"
+        return "not recording"
+
     def user_label(self, short: bool = False) -> str:
         if short:
             if not self.person:

@@ -16,13 +16,13 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 
-from .app import MIN_HEIGHT, MIN_WIDTH, FaceValueApp, compose_panels, settle_plots, terminal_hung_up, title_panels
+from .panels import BREAKPOINTS, compose_panels, settle_plots, terminal_hung_up, title_panels, too_small
 from .replay_run import Replay
 from .screens.help import REPLAY_HELP, HelpScreen
 from .widgets.episode_plot import EpisodePlot
 from .widgets.face_view import FaceView
 from .widgets.status_bar import StatusBar, StatusState
-from .widgets.task_view import TaskState, TaskView
+from .widgets.task_view import TaskState, TaskView, step_event
 from .widgets.value_plot import ValuePlot
 
 #: Speeds the keys step through (``--speed`` may be any of 0.1 to 1000).
@@ -40,7 +40,7 @@ class ReplayApp(App[int]):
     TITLE = "facevalue replay"
     # the palette's screenshot would keep a face where Textual puts it, not owner-only
     ENABLE_COMMAND_PALETTE = False
-    HORIZONTAL_BREAKPOINTS = FaceValueApp.HORIZONTAL_BREAKPOINTS
+    HORIZONTAL_BREAKPOINTS = BREAKPOINTS
 
     BINDINGS = [
         Binding("p,space", "pause", "Pause"),
@@ -79,9 +79,9 @@ class ReplayApp(App[int]):
         if problems:  # each one line; all of them are printed again when the replay ends
             more = f" (and {len(problems) - 1} more, printed when you quit)" if len(problems) > 1 else ""
             self.notify(problems[0] + more, severity="warning", timeout=15)
-        if self.size.width < MIN_WIDTH or self.size.height < MIN_HEIGHT:
-            self.notify(f"the terminal is {self.size.width}×{self.size.height}: facevalue needs "
-                        f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything", severity="warning", timeout=8)
+        said = too_small(self.size)
+        if said:
+            self.notify(said, severity="warning", timeout=8)
 
     # --- moving on ------------------------------------------------------------------
 
@@ -150,20 +150,14 @@ class ReplayApp(App[int]):
             return TaskState(episode=0, episodes=replay.episodes, step=0, presses=0, grips=task.grips,
                              track_length=task.track_length, grip=0, position=0, object=0,
                              infinite=task.infinite, locked=False)
-        event = ""
-        if step.get("terminated"):
-            event = "grasp"
-        elif step.get("truncated"):
-            event = "cut"
-        elif step.get("pressed"):
-            event = "feedback"
         return TaskState(
             episode=step["episode"] + 1, episodes=replay.episodes, step=step["step"],
             presses=replay.presses(replay.cursor - 1), grips=task.grips, track_length=task.track_length,
             grip=step.get("grip", 0), position=step.get("position", 0), object=step.get("object", 0),
             infinite=task.infinite, locked=replay.locked(step), last_action=step.get("action_name"),
             preferred=replay.preferred.get(step.get("object")), preferred_for=replay.preferred_for,
-            event=event, paused=self.paused)
+            event=step_event(step.get("terminated"), step.get("truncated"), step.get("pressed")),
+            paused=self.paused)
 
     async def settle(self) -> None:
         """Waits until the plots have drawn every step so far: for tests and screenshots."""

@@ -12,7 +12,8 @@ import pytest
 
 from facevalue.engine.run.record import read_session
 from tests.tui.conftest import make_app, no_camera_app, person_app
-from facevalue.tui.app import FaceUpdate
+from facevalue.tui.camera_feed import FaceUpdate
+from facevalue.tui.live_states import face_status
 from facevalue.engine.sensor.face_source import FaceReading
 from facevalue.tui.screens.quit import QuitScreen
 from facevalue.tui.screens.summary import SummaryScreen
@@ -384,7 +385,7 @@ async def test_a_camera_that_breaks_is_reported_and_the_session_goes_on():
         await start_paused(pilot)
         await pilot.press("n")
         assert app.session.last is not None and not app.session.last.face_present
-        assert "device unplugged" in str(app._face_status())
+        assert "device unplugged" in str(face_status(app.live, app.reading, app.show_timing))
 
 
 async def test_a_terminal_below_80x24_is_told_once_each_time_it_becomes_too_small():

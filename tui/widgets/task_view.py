@@ -39,6 +39,11 @@ class TaskState:
     paused: bool = False
 
 
+def step_event(terminated: bool, truncated: bool, pressed: bool) -> str:
+    """A step's ``TaskState.event``: a grasp, a cut, or a press (in that order)."""
+    return "grasp" if terminated else "cut" if truncated else "feedback" if pressed else ""
+
+
 class TaskView(ChangedLines, Widget):
     """Draws a ``TaskState`` in seven lines; ``show`` replaces it and repaints
     the lines that changed."""

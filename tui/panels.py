@@ -1,0 +1,78 @@
+"""The screen the live app (``tui.app``) and the replay (``tui.replay_app``)
+both show: its panels and their titles, the smallest terminal it fits, the
+wait for the plots to draw, and the check for a terminal that hung up."""
+
+from __future__ import annotations
+
+import asyncio
+import select
+
+from textual.app import App, ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.geometry import Size
+from textual.widgets import Footer
+
+from .widgets.episode_plot import EpisodePlot
+from .widgets.face_view import FaceView
+from .widgets.status_bar import StatusBar
+from .widgets.task_view import TaskView
+from .widgets.value_plot import ValuePlot
+
+#: The smallest terminal the layout shows whole in (app.tcss)
+MIN_WIDTH, MIN_HEIGHT = 80, 24
+#: Both apps' ``HORIZONTAL_BREAKPOINTS``: app.tcss widens the face at 110 columns.
+BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
+
+
+def compose_panels(episodes: int, perfect_steps: int) -> ComposeResult:
+    """The screen: the task and the face above the two plots, the status line
+    and the footer."""
+    # The borders belong to the boxes, so a widget's update repaints its
+    # content only (what goes over the wire at every step).
+    with Horizontal(id="top"):
+        with Vertical(id="task-box", classes="box"):
+            yield TaskView(id="task")
+        with Vertical(id="face-box", classes="box"):
+            yield FaceView(id="face")
+    with Horizontal(id="plots"):
+        with Vertical(id="values-box", classes="box"):
+            yield ValuePlot(id="values")
+        with Vertical(id="episodes-box", classes="box"):
+            yield EpisodePlot(episodes, perfect_steps, id="episodes")
+    yield StatusBar(id="status")
+    yield Footer()
+
+
+def title_panels(app: App, task_label: str, perfect_steps: int) -> None:
+    """The boxes' titles, once ``compose_panels``' widgets are mounted."""
+    app.query_one("#task-box").border_title = f"task · {task_label}"
+    app.query_one("#face-box").border_title = "face"
+    app.query_one("#values-box").border_title = ValuePlot.TITLE
+    app.query_one("#episodes-box").border_title = f"steps per episode [green]─ {perfect_steps}[/]"
+
+
+def too_small(size: Size) -> str | None:
+    """What to tell a terminal of ``size`` that the layout does not fit in
+    (``None``: it fits)."""
+    if size.width < MIN_WIDTH or size.height < MIN_HEIGHT:
+        return (f"the terminal is {size.width}×{size.height}: facevalue needs "
+                f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything")
+    return None
+
+
+async def settle_plots(app: App) -> None:
+    """Waits until the plots have drawn every step so far (their rows are
+    built in threads)."""
+    plots = [app.query_one(ValuePlot), app.query_one(EpisodePlot)]
+    for _ in range(2000):
+        if not any(plot.building for plot in plots):
+            break
+        await asyncio.sleep(0.005)
+
+
+def terminal_hung_up() -> bool:
+    """Whether the terminal on stdin hung up (a dropped SSH link) without a
+    SIGHUP reaching the app."""
+    poll = select.poll()
+    poll.register(0, select.POLLIN)
+    return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
