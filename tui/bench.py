@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import asyncio
 import os
-import platform
 import tempfile
 import time
 
@@ -67,9 +66,10 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     os.environ["TEXTUAL_COLOR_SYSTEM"] = color_system
     from textual.drivers.headless_driver import HeadlessDriver
 
+    from ..engine.bench.machine import machine
+    from ..engine.run.live_config import RunConfig
     from ..engine.sensor.face_source import StandInCamera
     from .app import FaceValueApp
-    from ..engine.run.live_config import RunConfig
 
     class TimedApp(FaceValueApp):
         """The app, timing each step from the timer firing to the last screen
@@ -165,7 +165,5 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         "camera_frames_posted": window["frames"],
         "targets": {"step_ms_p95": 30, "bytes_per_second": 20_000},
         "wall_seconds": round(wall, 1),
-        "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-                    "python": platform.python_version(),
-                    "load_average_1min": None if load is None else round(load, 2)},
+        "machine": {**machine(), "load_average_1min": None if load is None else round(load, 2)},
     }

@@ -9,6 +9,7 @@ import numpy as np
 from ..learning.agents import AGENT_NAMES, make_agent
 from ..landmarks import template_face
 from ..world.task import GripSelectionEnv, TaskConfig
+from .machine import machine
 
 
 def _noisy_faces(rng: np.random.Generator) -> np.ndarray:
@@ -97,9 +98,6 @@ def _dense_reference(steps: int, grips: int, seed: int) -> float:
 
 
 def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: int = 3) -> dict:
-    import os
-    import platform
-
     from ..learning.variants import variant
 
     results = {}
@@ -116,10 +114,5 @@ def bench_learner(steps: int = 20000, grips: int = 8, seed: int = 0, repeats: in
     dense = float(np.median([_dense_reference(max(steps // 10, 100), grips, seed + r) for r in range(repeats)]))
     results["face-sarsa"]["dense_traces_steps_per_second"] = round(dense)
     results["face-sarsa"]["speedup_over_dense_traces"] = round(results["face-sarsa"]["learner_only_steps_per_second"] / dense, 1)
-    results["machine"] = {
-        "cpu": platform.processor() or platform.machine(),
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-    }
+    results["machine"] = {**machine(), "numpy": np.__version__}
     return results

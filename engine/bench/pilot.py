@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import os
 import pickle
-import platform
 import statistics
 import time
 
 from ..experiments.executors import DaskExecutor, PoolExecutor
 from ..experiments.pilot import PilotConfig, plan, run_pilot
+from .machine import machine
 
 #: Runs of the pilot's jobs, doing nothing, timed per executor for its overhead.
 NOOP_ROUNDS = 5
@@ -97,8 +97,7 @@ def bench_pilot(users: int = 4, episodes: int = 15, grips: int = 4, population: 
             results[name] = _timed(executor, config, repeats, noop_rounds)
     results["job_pickle_bytes"] = round(statistics.median(len(pickle.dumps(j)) for j in plan(config)))
     results["machine"] = {
-        "cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(), "python": platform.python_version(),
-        "load_average_before": load,
+        **machine(), "load_average_before": load,
         "load_average_after": [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg") else None,
     }
     return results
