@@ -40,7 +40,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def _stand_in_faces(seed: int, n: int = 90):
-    from ..engine.world.users import make_user
+    from ..engine.world.populations import make_user
     from ..engine.world.users.face import head_pose
 
     rng = np.random.default_rng(seed)
