@@ -124,7 +124,7 @@ def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
     folders = {"facevalue/" + str(init.parent.relative_to(root)) for top in ("engine", "tui")
                for init in (root / top).rglob("__init__.py")}
     assert folders == {n.rsplit("/", 1)[0] for n in names if n.endswith("/__init__.py")} - {"facevalue"}
-    assert "facevalue/tui/app.tcss" in names
+    assert "facevalue/tui/panels.tcss" in names
 
 
 @pytest.mark.parametrize("command", [(), ("run",), ("pilot",), ("report",), ("replay",), ("study",), ("study", "run"),

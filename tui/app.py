@@ -54,7 +54,7 @@ class FaceValueApp(App[int]):
     screen's title, session line, instructions and consent notice): the
     first screen is then the consent, and nothing is recorded before it."""
 
-    CSS_PATH = "app.tcss"
+    CSS_PATH = "panels.tcss"
     TITLE = "facevalue"
     ENABLE_COMMAND_PALETTE = True
     HORIZONTAL_BREAKPOINTS = BREAKPOINTS

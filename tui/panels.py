@@ -1,6 +1,7 @@
 """The screen the live app (``tui.app``) and the replay (``tui.replay_app``)
-both show: its panels and their titles, the smallest terminal it fits, the
-wait for the plots to draw, and the check for a terminal that hung up."""
+both show: its panels and their titles (styled by panels.tcss, both apps'
+stylesheet), the smallest terminal it fits, the wait for the plots to draw,
+and the check for a terminal that hung up."""
 
 from __future__ import annotations
 
@@ -18,9 +19,9 @@ from .widgets.status_bar import StatusBar
 from .widgets.task_view import TaskView
 from .widgets.value_plot import ValuePlot
 
-#: The smallest terminal the layout shows whole in (app.tcss)
+#: The smallest terminal the layout shows whole in (panels.tcss)
 MIN_WIDTH, MIN_HEIGHT = 80, 24
-#: Both apps' ``HORIZONTAL_BREAKPOINTS``: app.tcss widens the face at 110 columns.
+#: Both apps' ``HORIZONTAL_BREAKPOINTS``: panels.tcss widens the face at 110 columns.
 BREAKPOINTS = [(0, "-narrow"), (110, "-wide")]
 
 

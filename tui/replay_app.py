@@ -36,7 +36,7 @@ class ReplayApp(App[int]):
     ``playing``: start at once (else paused); ``start``: how many steps are
     shown at the start (default: the first one)."""
 
-    CSS_PATH = "app.tcss"
+    CSS_PATH = "panels.tcss"
     TITLE = "facevalue replay"
     # the palette's screenshot would keep a face where Textual puts it, not owner-only
     ENABLE_COMMAND_PALETTE = False
