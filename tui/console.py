@@ -8,6 +8,7 @@ import argparse
 import os
 import signal
 import sys
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 
@@ -35,6 +36,16 @@ def os_error(error: OSError) -> str:
 
 
 # --- options several commands take ---------------------------------------------
+
+
+def listed(registry: Mapping[str, object], about: Callable[[object], str] = lambda spec: spec.help,
+           last: str = " or ") -> str:
+    """Each name of a registry (``engine.names.AGENTS``, ``POPULATIONS``,
+    ``SENSORS``...) with its one line, for an option's help: ``a (what a
+    is), b (...) or c (...)``. A new entry needs no edit here."""
+    items = [f"{name} ({about(spec)})" for name, spec in registry.items()]
+    text = items[0] if len(items) == 1 else f"{', '.join(items[:-1])}{last}{items[-1]}"
+    return text.replace("%", "%%")  # argparse formats help with %
 
 
 #: ``--variant`` of run and pilot (``engine.learning.variants``).

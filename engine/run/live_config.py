@@ -20,13 +20,14 @@ from ..learning.agents import AGENT_NAMES, Agent, make_agent
 from ..learning.variants import VARIANTS, variant
 from ..names import AGENTS as KINDS
 from ..names import BLIND, sees_face
-from ..world.users import POPULATIONS
+from ..sensor.sensors import SENSORS as ALL_SENSORS
+from ..world.populations import POPULATIONS
 from ..world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
-#: The app's sensors for a simulated user (``engine.sensor.simulated.SENSORS`` but
-#: the tracker model, which is for pilots), named here without loading OpenCV.
-SENSORS = ("landmarks", "tracker")
+#: The app's sensors for a simulated user: the registry's that ``facevalue
+#: run`` offers (the tracker model is for pilots).
+SENSORS = tuple(name for name, sensor in ALL_SENSORS.items() if sensor.in_app)
 AGENTS = AGENT_NAMES + (BLIND,)
 
 
@@ -48,7 +49,7 @@ class RunConfig:
     step_seconds: float = 0.3
     record: bool = True
     sessions_dir: str = "sessions"
-    #: The simulated users' population (``engine.world.users``).
+    #: The simulated users' population (``engine.world.populations``).
     population: str = "default"
     #: The agents' settings (``engine.learning.agents.VARIANTS``): ``tuned``, the
     #: best measured, or ``thesis``, the thesis' agents as written.

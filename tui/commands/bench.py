@@ -10,6 +10,9 @@ from ..console import CommandError, int_list
 
 
 def add(sub: argparse._SubParsersAction) -> None:
+    from ...engine.names import AGENTS
+    from ...engine.world.populations import ALL, POPULATIONS
+
     bench = sub.add_parser("bench", help="measure speed (JSON on stdout)", description="Benchmarks; each prints JSON.")
     which = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
     learner = which.add_parser(
@@ -67,7 +70,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     tui.add_argument("--steps", type=int, default=200, help="agent steps timed (default 200)")
     tui.add_argument("--step-seconds", type=float, default=0.3, help="seconds between steps (default 0.3, the thesis')")
     tui.add_argument("--size", default="120x40", help="terminal size WIDTHxHEIGHT (default 120x40)")
-    tui.add_argument("--agent", default="face-sarsa", help="agent (default face-sarsa)")
+    tui.add_argument("--agent", default="face-sarsa", help=f"agent: {', '.join(AGENTS)} (default face-sarsa)")
     tui.add_argument("--seed", type=int, default=0)
     tui.add_argument("--colors", default="truecolor", choices=("truecolor", "256"),
                      help="colour system of the counted terminal (default truecolor: the most bytes)")
@@ -82,7 +85,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
     )
     pilot.add_argument("--users", type=int, default=4, help="users a population (default 4)")
-    pilot.add_argument("--population", default="all", help="as pilot's --population (default all: 5 populations)")
+    pilot.add_argument("--population", default=ALL, help=f"as pilot's --population (default {ALL}: "
+                       f"{sum(p.in_all for p in POPULATIONS.values())} populations)")
     pilot.add_argument("--grips", type=int, default=4, help="grips (default 4)")
     pilot.add_argument("--episodes", type=int, default=15, help="episodes a session (default 15)")
     pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")

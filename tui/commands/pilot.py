@@ -5,12 +5,17 @@ from __future__ import annotations
 
 import argparse
 
-from ..console import (VARIANT_HELP, CommandError, add_executor_options, console, grip_list, int_list,
+from ..console import (VARIANT_HELP, CommandError, add_executor_options, console, grip_list, int_list, listed,
                        open_executor, writable_folder)
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     from ...engine.experiments.catalog import EXPERIMENTS
+    from ...engine.sensor.sensors import SENSORS
+    from ...engine.world.populations import ALL, POPULATIONS
+
+    left_out = [name for name, population in POPULATIONS.items() if not population.in_all]
+    every = f"every one but {' and '.join(left_out)}" if left_out else "every one"
 
     pilot = sub.add_parser(
         "pilot",
@@ -27,9 +32,8 @@ def add(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
     pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
-                       help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
-                       "lagging or restless (README, 'The simulated users'); several separated by commas, or all "
-                       "(every one but clean): each is reported, and all of their users pooled"),
+                       help=f"simulated users: {listed(POPULATIONS)}; several separated by commas, or {ALL} "
+                       f"({every}): each is reported, and all of their users pooled")
     pilot.add_argument("--variant", default="tuned", help=VARIANT_HELP)
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
@@ -50,10 +54,7 @@ def add(sub: argparse._SubParsersAction) -> None:
                        help="leave out the oracle (a calibration, never in the t-test): a third fewer sessions, "
                             "for runs that only compare the two agents")
     pilot.add_argument("--sensor", default="landmarks",
-                       help="how the face agents get the face: landmarks (the simulated user's points, fast; the "
-                            "default), tracker (its face rendered as a webcam image of a real face and read by "
-                            "MediaPipe, as a person's would be; about 6 times slower) or tracker-model (its points "
-                            "as the tracker would report them, measured by 'bench sensor'; fast); not for transfer")
+                       help=f"how the face agents get the face: {listed(SENSORS)}; not for transfer")
     pilot.set_defaults(handler=_pilot)
 
 

@@ -7,10 +7,15 @@ import os
 import sys
 from pathlib import Path
 
-from ..console import VARIANT_HELP, CommandError
+from ..console import VARIANT_HELP, CommandError, listed
 
 
 def add(sub: argparse._SubParsersAction) -> None:
+    from ...engine.names import AGENTS, BLIND
+    from ...engine.sensor.sensors import SENSORS
+    from ...engine.world.populations import POPULATIONS
+
+    APP_SENSORS = {name: sensor for name, sensor in SENSORS.items() if sensor.in_app}
     run = sub.add_parser(
         "run",
         help="a live session in the terminal (simulated user without a camera)",
@@ -22,7 +27,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     run.add_argument("--user", default="webcam", help="webcam (you; a simulated user when there is no camera) or simulated")
     run.add_argument("--agent", default=None,
-                     help="face-sarsa, task-sarsa, face-ac, task-ac, or blind (one of them at random, not from --seed; "
+                     help=f"{listed(AGENTS, last=', ')}, or {BLIND} (one of them at random, not from --seed; "
                      "named only when the session ends, however it ends, and in the record's last line); "
                      "default: the kind that saved --load-agent or --load-critic, else face-sarsa")
     run.add_argument("--grips", type=int, default=4, help="grips at the station (default 4)")
@@ -39,14 +44,11 @@ def add(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--step-seconds", type=float, default=0.3, metavar="S", help="seconds between agent steps (default 0.3)")
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
-    run.add_argument("--population", default="default",
-                     help="simulated users: default (messy faces), clean, quick, slow, annoyed, faint, leading, "
-                     "lagging or restless")
+    run.add_argument("--population", default="default", help=f"simulated users: {listed(POPULATIONS)}")
     run.add_argument("--variant", default="tuned", help=VARIANT_HELP)
     run.add_argument("--sensor", default="landmarks",
-                     help="with --user simulated: how its face is seen, landmarks (its points as they are; the "
-                          "default) or tracker (rendered as a webcam image of a real face and read by the camera "
-                          "thread and MediaPipe, as yours would be; the face panel shows what MediaPipe found)")
+                     help=f"with --user simulated: how its face is seen, {listed(APP_SENSORS)}; the face panel "
+                     "shows what MediaPipe found")
     run.set_defaults(handler=_run)
 
 
