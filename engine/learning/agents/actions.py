@@ -15,15 +15,12 @@ class WaitForFace:
     user's face has time to react (§5.2.3). With ``evidence``
     (``FaceEvidence``), ``steps`` holds only until it knows this user: then
     the wait is as long as this user's face takes to tell the grip, or none
-    for a face that tells nothing. With ``ends_on_press``, a press this
-    user's finger gave for the grip held ends the wait (``wait_ends_on_press``)."""
+    for a face that tells nothing."""
 
-    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None,
-                 ends_on_press: bool = False) -> None:
+    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None) -> None:
         self.steps = steps
         self.memory = memory
         self.evidence = evidence
-        self.ends_on_press = ends_on_press
 
     @property
     def wait(self) -> int:
@@ -33,9 +30,6 @@ class WaitForFace:
     def mask(self, mask: np.ndarray) -> np.ndarray:
         memory = self.memory
         grip = memory.grip
-        if self.ends_on_press and memory.pressed_at is not None and memory.finger_lag is not None \
-                and memory.pressed_at >= memory.finger_lag:
-            return mask  # a press this user's finger gave for the grip held (or for waiting), not the last
         if memory.since_change < self.wait and mask[grip]:
             waiting = np.zeros_like(mask)
             waiting[grip] = 1

@@ -42,7 +42,7 @@ class Agent:
     def perceive(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> Percept:
         """``reward``: what this tick brought (a press), known before the
         features are, so the agent's memory can include it."""
-        self.memory.see(int(obs[1]), reward, obs[2] == 0)
+        self.memory.see(int(obs[1]), reward)
         return self.perception(obs, landmarks, info, self.memory)
 
     def features(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> np.ndarray:
@@ -134,7 +134,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
     if config.wait_steps:
-        actions.append(WaitForFace(config.wait_steps, memory, evidence, config.wait_ends_on_press))
+        actions.append(WaitForFace(config.wait_steps, memory, evidence))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
     return Agent(name, learner, perception, memory, actions, evidence)

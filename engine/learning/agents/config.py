@@ -28,12 +28,6 @@ class AgentConfig:
     #: this many steps, so the user's face has time to react (§5.2.3: the
     #: agent may repeat an action so the user can respond). 0: no rule.
     wait_steps: int = 0
-    #: End a wait when the user presses for the grip held (or for the
-    #: waiting): the wait is there to give the user time to respond, and a
-    #: press is a response. Which presses count is learned per user: one
-    #: that comes sooner after the grip change than this user's finger takes
-    #: on a trip (``GripMemory.finger_lag``) was for the grip before.
-    wait_ends_on_press: bool = False
     #: Face agents only: also see what the task agent sees (object and grip
     #: one-hots). The thesis' face agent sees the face alone.
     task_features: bool = False

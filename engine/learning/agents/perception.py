@@ -32,43 +32,21 @@ class GripMemory:
     def __init__(self) -> None:
         self.grip = 0
         self.since_change = 0
-        #: ``since_change`` when the first press since the change came (None: none yet).
-        self.pressed_at: int | None = None
-        #: Steps from leaving the station to the first press of each trip that
-        #: had one: how late this user's finger answers (``finger_lag``).
-        self.trip_press_lags: list[int] = []
-        self._trip: int | None = None  # steps since leaving the station (None: at it)
-        self._trip_pressed = False
+        #: Whether the user pressed since the grip last changed.
+        self.pressed_since_change = False
         self._new_episode = True
 
-    def see(self, grip: int, reward: float, at_station: bool = True) -> None:
+    def see(self, grip: int, reward: float) -> None:
         """``reward``: what this tick brought (a press), known before the features are."""
         if self._new_episode or grip != self.grip:
             self.since_change = 0
-            self.pressed_at = None
+            self.pressed_since_change = False
         else:
             self.since_change += 1
-        if reward < 0 and self.pressed_at is None:
-            self.pressed_at = self.since_change
-        if at_station or self._new_episode:
-            self._trip, self._trip_pressed = None, False
-        if not at_station:
-            self._trip = 0 if self._trip is None else self._trip + 1
-            if reward < 0 and not self._trip_pressed:
-                self.trip_press_lags.append(self._trip)
-                self._trip_pressed = True
+        if reward < 0:
+            self.pressed_since_change = True
         self._new_episode = False
         self.grip = grip
-
-    @property
-    def pressed_since_change(self) -> bool:
-        return self.pressed_at is not None
-
-    @property
-    def finger_lag(self) -> int | None:
-        """The median steps from leaving the station to a press (None: no press on a trip yet)."""
-        lags = self.trip_press_lags
-        return int(np.median(lags[-20:])) if lags else None
 
     def end_episode(self) -> None:
         self._new_episode = True

@@ -21,7 +21,9 @@ from facevalue.engine.learning.variants import VARIANTS, variant
 PINNED = json.loads((Path(__file__).parent / "variant_configs.json").read_text())
 AGENTS = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
 #: Fields removed with the options they held, and the default each had.
-RETIRED: dict[str, object] = {}
+RETIRED: dict[str, object] = {
+    "wait_ends_on_press": False,
+}
 
 
 def _flat(config) -> dict:
