@@ -48,10 +48,12 @@ def listed(registry: Mapping[str, object], about: Callable[[object], str] = lamb
     return text.replace("%", "%%")  # argparse formats help with %
 
 
-#: ``--variant`` of run and pilot (``engine.learning.variants``).
-VARIANT_HELP = ("agent settings: tuned (the default: chosen by the worst of several user populations, with a "
-                "wait learned per user), tuned-fixed-wait (the same with a fixed wait), tuned-on-default (chosen "
-                "on the default users alone, before) or thesis (as written)")
+def variant_help(default: str) -> str:
+    """``--variant``'s help (run and pilot): each variant file's summary
+    (``engine.learning.variants.VARIANTS``)."""
+    from ..engine.learning.variants import VARIANTS
+
+    return f"agent settings (default {default}): {listed(VARIANTS, about=lambda spec: spec.summary)}"
 
 
 def int_list(text: str) -> tuple[int, ...]:

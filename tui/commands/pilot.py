@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from ..console import (VARIANT_HELP, CommandError, add_executor_options, console, grip_list, int_list, listed,
-                       open_executor, writable_folder)
+from ..console import (CommandError, add_executor_options, console, grip_list, int_list, listed,
+                       open_executor, variant_help, writable_folder)
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +34,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
                        help=f"simulated users: {listed(POPULATIONS)}; several separated by commas, or {ALL} "
                        f"({every}): each is reported, and all of their users pooled")
-    pilot.add_argument("--variant", default="tuned", help=VARIANT_HELP)
+    pilot.add_argument("--variant", default="tuned", help=variant_help("tuned"))
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..console import VARIANT_HELP, CommandError, listed
+from ..console import CommandError, listed, variant_help
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -45,7 +45,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--no-record", action="store_true", help="do not write a session record")
     run.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
     run.add_argument("--population", default="default", help=f"simulated users: {listed(POPULATIONS)}")
-    run.add_argument("--variant", default="tuned", help=VARIANT_HELP)
+    run.add_argument("--variant", default="tuned", help=variant_help("tuned"))
     run.add_argument("--sensor", default="landmarks",
                      help=f"with --user simulated: how its face is seen, {listed(APP_SENSORS)}; the face panel "
                      "shows what MediaPipe found")
