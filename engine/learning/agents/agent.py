@@ -102,8 +102,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             if config.face.tiling != "pca":
                 raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
                                  f"it needs face.tiling=pca, not {config.face.tiling}")
-            evidence = FaceEvidence(config.face.components, config.wait_steps, config.adapt_to_face != "earn",
-                                    wait_only=config.adapt_to_face == "wait")
+            evidence = FaceEvidence(config.face.components, config.wait_steps)
         parts.append(FacePart(FaceFeatures(config.face), evidence))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))

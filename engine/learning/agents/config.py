@@ -42,20 +42,16 @@ class AgentConfig:
     #: over all of them. The rest then learns as fast as in the task agent,
     #: and a face that carries nothing no longer slows it down. 0: shared.
     face_alpha: float = 0.0
-    #: Face agents with face.tiling=pca: learn for each user whether and how
-    #: late the face tells the right grip (``FaceEvidence``, from the agent's
-    #: own episodes); once it knows, the face features are used, and the
-    #: agent waits for the face, only as that says. Until then it waits
-    #: ``wait_steps``, and "trust" uses the face, "earn" does not. "wait"
-    #: (``tuned``): the face is always used, and the wait is the one the
-    #: evidence says when that is shorter than ``wait_steps``; until the
-    #: face has told the grip, ``wait_steps``. "none": the face is always
-    #: used, the wait always ``wait_steps``.
+    #: Face agents with face.tiling=pca: "wait" (``tuned``) learns for each
+    #: user how late the face tells the right grip (``FaceEvidence``, from
+    #: the agent's own episodes), and waits that long when it is shorter than
+    #: ``wait_steps``; until the face has told the grip, ``wait_steps``.
+    #: "none": the wait is always ``wait_steps``. The face is used either way.
     adapt_to_face: str = "none"
 
     def __post_init__(self) -> None:
-        if self.adapt_to_face not in ("none", "trust", "earn", "wait"):
-            raise ValueError(f"adapt_to_face must be 'none', 'trust', 'earn' or 'wait', got {self.adapt_to_face!r}")
+        if self.adapt_to_face not in ("none", "wait"):
+            raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha"):

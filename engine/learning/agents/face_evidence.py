@@ -1,4 +1,5 @@
-"""Whether, and how soon, this user's face tells the right grip from a wrong one.
+"""How soon this user's face tells the right grip from a wrong one
+(``adapt_to_face=wait``, the ``tuned`` agent's).
 
 Learned per user from the agent's own episodes, with no press needed: an
 episode is won with the right grip held, so afterwards every grip the agent
@@ -8,12 +9,12 @@ was taken, and a second one, with no face, from nothing (the base rate).
 Each episode first scores both on its trials, with what they learned
 before it, then they learn from it. The face tells the grip k steps after
 a change when its average log-loss there beats the base rate's by a
-margin; once it has told it at some k, the face is used for good, and the
-agent waits ``SETTLE`` steps more than the smallest such k. (Measured as
-an agent, this lost to a fixed 4-step wait: README, "Face valuing on users
-it was not tuned on".) With ``wait_only`` (``adapt_to_face=wait``, the
-``tuned`` agent's) the evidence only shortens the wait: the face is always
-used, and a face that has not told the grip is waited for as before.
+margin; the agent then waits ``SETTLE`` steps more than the smallest such
+k, never longer than the wait it started with. The evidence only shortens
+the wait: the face is always used, and a face that has not told the grip
+is waited for as before. (Using the same evidence to switch the face off,
+``adapt_to_face=trust`` or ``earn``, lost and was retired:
+docs/results/retired-options.md.)
 """
 
 from __future__ import annotations
@@ -24,8 +25,7 @@ import numpy as np
 class FaceEvidence:
     #: Steps after a grip change tried: 0 (the face on the first step that shows the grip) to this.
     MAX_WAIT = 5
-    #: Episodes scored before the evidence is used (until then: ``prior_wait``,
-    #: and the face is used if ``trusting``).
+    #: Episodes scored before the evidence is used (until then: ``prior_wait``).
     MIN_EPISODES = 2
     #: Trials scored, at each k up to the prior wait, before it is used.
     MIN_TRIALS = 40
@@ -42,13 +42,9 @@ class FaceEvidence:
     PASSES = 5
     SHRINK = 0.05
 
-    def __init__(self, dims: int, prior_wait: int, trusting: bool = True, wait_only: bool = False) -> None:
+    def __init__(self, dims: int, prior_wait: int) -> None:
+        #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
-        #: Whether the face counts as telling the grip until there is evidence.
-        self.trusting = trusting
-        #: The evidence sets the wait alone: the face is always used, and
-        #: waited for ``prior_wait`` steps until it has told the grip.
-        self.wait_only = wait_only
         n = self.MAX_WAIT + 1
         self.weights = np.zeros((n, dims + 1))  # face coordinates, then a bias
         self.base = np.zeros(n)  # the bias alone
@@ -57,7 +53,6 @@ class FaceEvidence:
         self.base_loss = np.zeros(n)
         self.trials = np.zeros(n, dtype=int)
         self.episodes = 0
-        self._told = False
         self._seen: list[tuple[int, np.ndarray, int]] = []  # (k, face, grip) this episode
 
     def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int) -> None:
@@ -84,16 +79,17 @@ class FaceEvidence:
                 w += self.RATE * ((y - _sigmoid(x @ w)) @ x / y.size - self.SHRINK * np.append(w[:-1], 0.0))
                 self.base[k] += self.RATE * np.mean(y - _sigmoid(self.base[k]))
         self.episodes += 1
-        self._told = self._told or (self.ready and bool(self._tells().any()))
 
     def state(self) -> dict[str, np.ndarray]:
         """What it has learned of this user, as arrays (saved with the agent)."""
         return {"weights": self.weights.copy(), "base": self.base.copy(), "loss": self.loss.copy(),
                 "base_loss": self.base_loss.copy(), "trials": self.trials.copy(),
-                "episodes": np.array(self.episodes), "told": np.array(self._told)}
+                "episodes": np.array(self.episodes)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
-        """``state()``'s arrays back; a missing or misshapen one raises a ``ValueError`` naming it."""
+        """``state()``'s arrays back; a missing or misshapen one raises a
+        ``ValueError`` naming it. Others are ignored: ``told``, in files saved
+        while the face could be switched off, mattered only then."""
         current = self.state()
         for key, like in current.items():
             if key not in state or np.shape(state[key]) != like.shape:
@@ -103,7 +99,7 @@ class FaceEvidence:
                 raise ValueError(f"face evidence {key!r} holds NaN or infinite values")
         self.weights[:], self.base[:] = state["weights"], state["base"]
         self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
-        self.episodes, self._told = int(state["episodes"]), bool(state["told"])
+        self.episodes = int(state["episodes"])
         self._seen = []
 
     @property
@@ -119,27 +115,17 @@ class FaceEvidence:
         return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - self.MARGIN)
 
     @property
-    def face_helps(self) -> bool:
-        """Does this user's face tell the grip? Until there is evidence:
-        ``trusting``; once it has told it, for good (features that come and
-        go between episodes would unsettle what was learned on them)."""
-        if self.wait_only:
-            return True
-        return self._told if self.ready else self.trusting
-
-    @property
     def wait(self) -> int:
         """Steps to wait after a grip change: the prior until there is evidence,
-        then ``SETTLE`` more than the first k at which the face tells the grip
-        (0 if it never does)."""
+        or while the face has told the grip at no k; then ``SETTLE`` more than
+        the first k at which it does, never more than the prior."""
         if not self.ready:
             return self.prior_wait
         tells = np.flatnonzero(self._tells())
         if not tells.size:
-            return self.prior_wait if self.face_helps else 0
-        # wait_only shortens the wait, never lengthens it: a faint face that
-        # tells a little, late, is not worth the wait
-        return min(int(tells[0]) + self.SETTLE, self.prior_wait if self.wait_only else self.MAX_WAIT)
+            return self.prior_wait
+        # shortened, never lengthened: a faint face that tells a little, late, is not worth the wait
+        return min(int(tells[0]) + self.SETTLE, self.prior_wait)
 
 
 def _sigmoid(z):

@@ -54,22 +54,20 @@ class GripMemory:
 
 class FacePart:
     """The face features (the thesis' face valuing). With ``evidence``
-    (``FaceEvidence``), each face is also shown to it, and while it finds
-    that this user's face does not tell the grip, the part is its bias alone."""
+    (``FaceEvidence``), each face is also shown to it, to learn how soon
+    this user's face tells the grip."""
 
     def __init__(self, features: FaceEncoder, evidence: FaceEvidence | None = None) -> None:
         self.features = features
         self.size = features.size
         self.dense = features.dense
         self.evidence = evidence
-        self._bias_only = np.array([features.bias], dtype=np.int64)
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
         x = self.features(landmarks)
-        if self.evidence is None:
-            return x
-        self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change)
-        return x if self.evidence.face_helps else self._bias_only
+        if self.evidence is not None:
+            self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change)
+        return x
 
 
 class TaskPart:

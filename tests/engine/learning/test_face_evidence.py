@@ -1,8 +1,7 @@
-"""The per-user evidence of what the face tells (``adapt_to_face``), on real sessions."""
+"""The per-user evidence of how soon the face tells the grip (``adapt_to_face=wait``), on real sessions."""
 
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,36 +18,10 @@ from facevalue.engine.world.users.user import SimulatedUser, UserConfig
 TASK = TaskConfig(grips=4, objects=None)
 
 
-def agent_config(adapt: str):
-    config = replace(variant("tuned", "face-sarsa"), adapt_to_face=adapt)
-    return replace(config, face_alpha=0.1) if adapt == "trust" else config
-
-
-def _session(user: UserConfig, seed: int, episodes: int = 10, adapt: str = "trust"):
-    agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), agent_config(adapt))
+def _session(user: UserConfig, seed: int, episodes: int = 10):
+    agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), variant("tuned", "face-sarsa"))
     episodes = Session(TASK, agent, SimulatedUser(user, seed), episodes=episodes, seed=seed).run()
     return agent, episodes
-
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_the_wait_follows_the_users_reaction_time(seed):
-    quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed)
-    slow, _ = _session(UserConfig(face_delay=3, press_delay=3), seed)
-    assert quick.evidence.ready and slow.evidence.ready
-    assert quick.evidence.face_helps and slow.evidence.face_helps
-    assert quick.evidence.wait <= 1 + FaceEvidence.SETTLE < 3 + FaceEvidence.SETTLE <= slow.evidence.wait
-    # and the waiting rule waits that long
-    assert quick.actions[0].wait == quick.evidence.wait and slow.actions[0].wait == slow.evidence.wait
-
-
-def test_a_face_that_shows_nothing_is_not_used_nor_waited_for():
-    agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0)
-    assert agent.evidence.ready and not agent.evidence.face_helps and agent.evidence.wait == 0
-    # the face part is then its bias alone
-    face = agent.perception.parts[0]
-    landmarks = head_pose(SimulatedUser(UserConfig(), 0).neutral, np.array([320.0, 240.0]), 60.0, 0.0)
-    assert list(face(np.array([0, 0, 0, 0]), landmarks, None, agent.memory)) == [face.features.bias]
-    assert face.features.last_face_present
 
 
 def test_evidence_is_deterministic_and_prior_until_it_knows():
@@ -57,13 +30,13 @@ def test_evidence_is_deterministic_and_prior_until_it_knows():
     assert [e.steps for e in ea] == [e.steps for e in eb]
     assert np.array_equal(a.evidence.loss, b.evidence.loss)
     fresh = FaceEvidence(4, prior_wait=4)
-    assert not fresh.ready and fresh.face_helps and fresh.wait == 4
+    assert not fresh.ready and fresh.wait == 4
 
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_wait_mode_shortens_the_wait_for_a_quick_face_and_keeps_it_for_a_late_one(seed):
-    quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed, adapt="wait")
-    slow, _ = _session(UserConfig(face_delay=3, press_delay=3), seed, adapt="wait")
+    quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed)
+    slow, _ = _session(UserConfig(face_delay=3, press_delay=3), seed)
     prior = variant("tuned", "face-sarsa").wait_steps
     assert quick.evidence.ready and slow.evidence.ready
     assert quick.evidence.wait <= 1 + FaceEvidence.SETTLE < prior == slow.evidence.wait
@@ -73,9 +46,13 @@ def test_wait_mode_shortens_the_wait_for_a_quick_face_and_keeps_it_for_a_late_on
 def test_wait_mode_keeps_a_blank_face_and_the_prior_wait():
     """Only the wait is learned: a face that tells nothing is still used,
     and waited for as long as before (never longer)."""
-    agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0, adapt="wait")
+    agent, _ = _session(UserConfig(amplitude=0.0, landmark_noise_px=1.0), 0)
     assert agent.evidence.ready and not agent.evidence._tells().any()
-    assert agent.evidence.face_helps and agent.evidence.wait == variant("tuned", "face-sarsa").wait_steps
+    assert agent.evidence.wait == variant("tuned", "face-sarsa").wait_steps
+    # the face part is the whole face, not its bias alone
+    face = agent.perception.parts[0]
+    landmarks = head_pose(SimulatedUser(UserConfig(), 0).neutral, np.array([320.0, 240.0]), 60.0, 0.0)
+    assert len(face(np.array([0, 0, 0, 0]), landmarks, None, agent.memory)) > 1
 
 
 def test_the_learned_waits_example_counts_every_user():
@@ -91,12 +68,12 @@ def test_the_learned_waits_example_counts_every_user():
 def test_a_saved_agent_keeps_the_wait_it_learned(tmp_path):
     from facevalue.engine.learning.agents.io import load_agent, save_agent
 
-    agent, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), 0, adapt="wait")
+    agent, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), 0)
     assert agent.evidence.ready and agent.evidence.wait < agent.evidence.prior_wait
     path = save_agent(tmp_path / "agent", agent.learner, face=agent.face, evidence=agent.evidence)
 
     def fresh():
-        return make_agent("face-sarsa", TASK, np.random.default_rng(1), agent_config("wait"))
+        return make_agent("face-sarsa", TASK, np.random.default_rng(1), variant("tuned", "face-sarsa"))
 
     loaded = fresh()
     load_agent(path, loaded.learner, loaded.face, loaded.evidence)
