@@ -1,0 +1,56 @@
+"""The options' help is built from the registries: every population, sensor,
+variant and agent is offered without an edit to the command line."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from facevalue.engine.learning.variants import VARIANTS
+from facevalue.engine.names import AGENTS
+from facevalue.engine.sensor.sensors import SENSORS
+from facevalue.engine.world.populations import POPULATIONS
+from facevalue.tui.cli import build_parser
+from facevalue.tui.console import listed
+
+
+def option_help(command: str, option: str) -> str:
+    (commands,) = [a.choices for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    (action,) = [a for a in commands[command]._actions if option in a.option_strings]
+    return " ".join((action.help % {}).split())  # as argparse shows it: %% is %
+
+
+@pytest.mark.parametrize("command", ["run", "pilot"])
+def test_every_population_and_variant_is_in_the_help_with_its_line(command):
+    populations, variants = option_help(command, "--population"), option_help(command, "--variant")
+    for name, population in POPULATIONS.items():
+        assert f"{name} ({population.help})" in populations
+    for name, spec in VARIANTS.items():
+        assert f"{name} ({spec.summary})" in variants
+
+
+def test_all_says_which_populations_it_leaves_out():
+    left_out = [name for name, p in POPULATIONS.items() if not p.in_all]
+    assert left_out, "the test needs a population that all leaves out"
+    assert f"all (every one but {' and '.join(left_out)})" in option_help("pilot", "--population")
+
+
+def test_run_offers_the_apps_sensors_and_pilot_every_sensor():
+    run, pilot = option_help("run", "--sensor"), option_help("pilot", "--sensor")
+    for name, sensor in SENSORS.items():
+        assert f"{name} ({sensor.help})" in pilot
+        assert (f"{name} ({sensor.help})" in run) == sensor.in_app
+
+
+def test_every_agent_and_blind_is_in_runs_help():
+    help = option_help("run", "--agent")
+    for name, kind in AGENTS.items():
+        assert f"{name} ({kind.help})" in help
+    assert ", or blind (" in help
+
+
+def test_a_percent_sign_in_a_registry_line_cannot_break_help():
+    text = listed({"a": "50% slower", "b": "as is"}, about=str)
+    assert text % {} == "a (50% slower) or b (as is)"
+    assert listed({"x": "y"}, about=str) == "x (y)"
