@@ -23,8 +23,6 @@ class SarsaConfig:
     #: 1: the task is undiscounted and episodic.
     gamma: float = 1.0
     epsilon: float = 0.05
-    #: Initial value of every weight.
-    init: float = 0.0
     #: "accumulating" (the thesis) or "replacing" traces.
     traces: str = "accumulating"
 
@@ -50,10 +48,10 @@ class SarsaAgent:
         #: Dense: features are a real vector, not active indices.
         self.dense = dense
         if dense:
-            self.w = DenseTracedWeights(n_features, n_actions, c.gamma * c.lam, c.init)
+            self.w = DenseTracedWeights(n_features, n_actions, c.gamma * c.lam)
             self._check = check_dense
         else:
-            self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, c.init, c.traces == "replacing")
+            self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
             self._check = check_features
         self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
         #: Each feature's part (sparse features only) and each part's step

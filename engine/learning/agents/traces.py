@@ -37,8 +37,7 @@ class TracedWeights:
     produces distinct indices).
     """
 
-    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0,
-                 replacing: bool = False) -> None:
+    def __init__(self, n_features: int, n_outputs: int, decay: float, replacing: bool = False) -> None:
         if not 0.0 <= decay <= 1.0:
             raise ValueError(f"trace decay γλ must be in [0, 1], got {decay}")
         #: Replacing traces (e ← max(γλe, x), Eq. 2.5 of the thesis) instead of
@@ -49,7 +48,6 @@ class TracedWeights:
         self.n_outputs = n_outputs
         self.decay = float(decay)
         self._uz = np.zeros((n_features, 2, n_outputs))
-        self._uz[:, 0, :] = init
         self._rows = self._uz.reshape(n_features, 2 * n_outputs)
         self._flat = self._uz.reshape(-1)  # u of (i, k) at i·2n + k, z n further
         self._ones: dict[int, np.ndarray] = {}
@@ -216,13 +214,13 @@ class DenseTracedWeights:
     (features × actions), so dense updates cost less than sparse bookkeeping.
     """
 
-    def __init__(self, n_features: int, n_outputs: int, decay: float, init: float = 0.0) -> None:
+    def __init__(self, n_features: int, n_outputs: int, decay: float) -> None:
         if not 0.0 <= decay <= 1.0:
             raise ValueError(f"trace decay γλ must be in [0, 1], got {decay}")
         self.n_features = n_features
         self.n_outputs = n_outputs
         self.decay = float(decay)
-        self._w = np.full((n_features, n_outputs), float(init))
+        self._w = np.zeros((n_features, n_outputs))
         self._e = np.zeros((n_features, n_outputs))
 
     def positions(self, x: np.ndarray, output: int = 0):

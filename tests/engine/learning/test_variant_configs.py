@@ -23,6 +23,7 @@ AGENTS = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
 #: Fields removed with the options they held, and the default each had.
 RETIRED: dict[str, object] = {
     "wait_ends_on_press": False,
+    "sarsa.init": 0.0,
 }
 
 
