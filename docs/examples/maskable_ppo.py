@@ -29,6 +29,7 @@ import numpy as np
 import facevalue.engine.envs  # noqa: F401  (registers facevalue/FaceValuing-v0)
 from facevalue.engine.experiments.catalog import Setting
 from facevalue.engine.experiments.jobs import Job
+from facevalue.engine.experiments.json_form import json_ready
 from facevalue.engine.experiments.results import FORMAT
 from facevalue.engine.experiments.statistics import mean_std, paired_t_test
 
@@ -91,7 +92,7 @@ def summarise(runs: list[dict]) -> dict:
         "steps_per_episode": [r["steps"] for r in runs], "presses_per_episode": [r["presses"] for r in runs],
         "turned_back_before_press": [sum(r["turned_back_before_press"]) for r in runs],
         "wrong_trips": [sum(r["wrong_trips"]) for r in runs], "truncated": [sum(r["truncated"]) for r in runs],
-        "summary": {"total_steps": mean_std(total), "presses": mean_std(presses),
+        "summary": {"total_steps": json_ready(mean_std(total)), "presses": json_ready(mean_std(presses)),
                     "truncated_episodes": int(sum(sum(r["truncated"]) for r in runs))},
     }
 
@@ -110,7 +111,8 @@ def compare(agent: dict, results_path: str, grips: int) -> dict:
                          "pair them with as many --users")
     tests = {}
     for other, summary in setting["agents"].items():
-        tests[other] = {m: paired_t_test(agent[m], summary[m], m, (AGENT, other)) for m in ("total_steps", "presses")}
+        tests[other] = {m: json_ready(paired_t_test(agent[m], summary[m], m, (AGENT, other)))
+                        for m in ("total_steps", "presses")}
         tests[other]["mean"] = {m: summary["summary"][m] for m in ("total_steps", "presses")}
     return tests
 

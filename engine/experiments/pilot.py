@@ -18,7 +18,8 @@ from ..errors import ConfigError
 from .catalog import EXPERIMENTS, experiment
 from .executors import Executor, SerialExecutor
 from .jobs import Job, JobResult
-from .results import FORMAT, POOLED, PilotResults, summarise_setting
+from .json_form import json_ready
+from .results import FORMAT, POOLED, PilotResults, UserModel, summarise_setting
 
 
 @dataclass
@@ -157,22 +158,22 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         description=exp.description,
         seed=config.seed,
         population=config.population,
-        populations=list(populations),
+        populations=tuple(populations),
         variant=config.variant,
         sensor=config.sensor,
-        agent_configs={agent: dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes))
+        agent_configs={agent: json_ready(dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes)))
                        for agent in config.agents},
-        changes=list(config.changes),
-        pair=list(exp.pair),
-        calibration=[agent for agent in exp.calibration if agent in config.agents],
+        changes=tuple(config.changes),
+        pair=tuple(exp.pair),
+        calibration=tuple(agent for agent in exp.calibration if agent in config.agents),
         users=config.users,
-        user_models=[{"population": p, "index": i, "name": u.name, "config": dataclasses.asdict(u.config)}
-                     for p in populations for i, u in ((i, make_user(p, i, config.seed)) for i in range(config.users))],
+        user_models=tuple(UserModel(p, i, u.name, json_ready(dataclasses.asdict(u.config)))
+                          for p in populations for i, u in ((i, make_user(p, i, config.seed)) for i in range(config.users))),
         episodes=config.episodes,
         max_steps=config.max_steps,
         workers=None if workers is None else min(workers, len(jobs)),  # the processes the run had
         elapsed_seconds=round(elapsed, 3),
         cpu_seconds=round(sum(r.cpu_seconds for r in results.values()), 3),
-        records=sorted(r.record for r in results.values() if r.record) if config.record_dir else None,
-        settings=settings,
+        records=tuple(sorted(r.record for r in results.values() if r.record)) if config.record_dir else None,
+        settings=tuple(settings),
     ).to_json()

@@ -6,10 +6,13 @@ code's agent is added beside it (read from the allocation)."""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
+from dataclasses import dataclass
 from itertools import combinations
 
-from ..experiments.statistics import mean_std, paired_comparison
+from ..experiments.json_form import json_ready
+from ..experiments.statistics import NAN, PairedComparison, mean_std, paired_comparison
 from .config import CODES
 from .folder import Study
 
@@ -33,10 +36,20 @@ def session_measures(episodes: list[dict]) -> dict:
             "first_five_steps": sum(steps[:5]), "last_five_steps": sum(steps[-5:])}
 
 
-def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str]) -> dict:
+@dataclass(frozen=True, eq=False)
+class Comparison(PairedComparison):
+    """``paired_comparison``, with each side's mean (NaN with no pairs)."""
+
+    mean_a: float = NAN
+    mean_b: float = NAN
+
+
+def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str]) -> Comparison:
     """``paired_comparison`` of ``measure`` over ``pairs``, with each side's mean."""
     a, b = [p[0][measure] for p in pairs], [p[1][measure] for p in pairs]
-    return {**paired_comparison(a, b, measure, names), "mean_a": mean_std(a)["mean"], "mean_b": mean_std(b)["mean"]}
+    tests = paired_comparison(a, b, measure, names)
+    return Comparison(**{f.name: getattr(tests, f.name) for f in dataclasses.fields(tests)},
+                      mean_a=mean_std(a).mean, mean_b=mean_std(b).mean)
 
 
 def _read(path):
@@ -51,7 +64,8 @@ def _read(path):
 
 
 def study_report(study: Study, unblind: bool = False) -> dict:
-    """The report's JSON form, and its tidy rows under ``_rows`` (left out of the JSON)."""
+    """The report's JSON form (``json_ready``: an undefined statistic is
+    null), and its tidy rows under ``_rows`` (left out of the JSON)."""
     config = study.config
     agents = {}
     if unblind:
@@ -94,7 +108,7 @@ def study_report(study: Study, unblind: bool = False) -> dict:
     for person in people:
         key = "".join(person["order"])
         orders[key] = orders.get(key, 0) + 1
-    report = {
+    return json_ready({
         "format": REPORT_FORMAT, "title": config.title, "unblinded": unblind, "conditions": codes,
         **({"agents": agents} if unblind else {}),
         "episodes": config.episodes, "measures": MEASURES,
@@ -105,8 +119,7 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         "order_effect": {"n": len(ordered), "orders": dict(sorted(orders.items())), "measures": {
             m: _compare(ordered, m, ("first session", "second session")) for m in MEASURES}},
         "_rows": {"episodes": episode_rows, "sessions": session_rows},
-    }
-    return report
+    })
 
 
 def write_tables(report: dict, folder) -> list:

@@ -21,7 +21,8 @@ from facevalue.engine.experiments.jobs import Job, JobResult
 from facevalue.engine.experiments.outputs import write_outputs
 from facevalue.engine.experiments.pilot import PilotConfig, plan, run_pilot
 from facevalue.engine.experiments.results import summarise_agent
-from facevalue.engine.experiments.statistics import mean_std, paired_t_test
+from facevalue.engine.experiments.json_form import json_ready
+from facevalue.engine.experiments.statistics import MeanStd, mean_std, paired_t_test
 from facevalue.engine.run.record import read_session
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
@@ -35,32 +36,50 @@ def test_paired_t_test_matches_a_hand_computation_and_scipy():
     t = -1.5 / (math.sqrt(11 / 3) / 2)
     p = 2 * stats.t.sf(abs(t), df=3)
     result = paired_t_test(a, b, names=("face-sarsa", "task-sarsa"))
-    assert result["statistic"] == pytest.approx(t) and result["statistic"] == pytest.approx(-1.5667, abs=1e-4)
-    assert result["p_value"] == pytest.approx(p)
+    assert result.statistic == pytest.approx(t) and result.statistic == pytest.approx(-1.5667, abs=1e-4)
+    assert result.p_value == pytest.approx(p)
     reference = stats.ttest_rel(a, b)
-    assert result["statistic"] == pytest.approx(reference.statistic) and result["p_value"] == pytest.approx(reference.pvalue)
-    assert result["mean_difference"] == -1.5 and result["n"] == 4
-    assert (result["a"], result["b"]) == ("face-sarsa", "task-sarsa")
+    assert result.statistic == pytest.approx(reference.statistic) and result.p_value == pytest.approx(reference.pvalue)
+    assert result.mean_difference == -1.5 and result.n == 4 and result.note is None
+    assert (result.a, result.b) == ("face-sarsa", "task-sarsa")
+    assert all(type(x) is float for x in (result.statistic, result.p_value, result.mean_difference))
     # a - b: swapping the groups flips the sign, not the p-value
     swapped = paired_t_test(b, a)
-    assert swapped["statistic"] == pytest.approx(-t) and swapped["p_value"] == pytest.approx(p)
+    assert swapped.statistic == pytest.approx(-t) and swapped.p_value == pytest.approx(p)
 
 
-def test_undefined_t_tests_are_null_not_nan():
-    assert paired_t_test([5], [3])["p_value"] is None  # one pair
+def test_undefined_t_tests_are_nan_and_null_in_json():
+    assert math.isnan(paired_t_test([5], [3]).p_value)  # one pair
     same = paired_t_test([100, 200, 300], [90, 190, 290])  # every difference the same: zero variance
-    assert same["statistic"] is None and same["p_value"] is None and same["mean_difference"] == 10
-    assert "undefined" in same["note"]
+    assert math.isnan(same.statistic) and math.isnan(same.p_value) and same.mean_difference == 10
+    assert "undefined" in same.note
     both_cut_off = paired_t_test([7500, 7500], [7500, 7500])
-    assert both_cut_off["p_value"] is None and both_cut_off["mean_difference"] == 0
-    json.dumps(same, allow_nan=False)
+    assert math.isnan(both_cut_off.p_value) and both_cut_off.mean_difference == 0
+    assert json_ready(same) == {"measure": "total_steps", "a": "a", "b": "b", "n": 3, "mean_difference": 10.0,
+                                "statistic": None, "p_value": None, "note": same.note}
+    assert list(json_ready(paired_t_test([1, 2], [2, 4]))) == ["measure", "a", "b", "n", "mean_difference",
+                                                              "statistic", "p_value"]  # no note: none
+    json.dumps(json_ready(same), allow_nan=False)
+    assert math.isnan(paired_t_test([], []).mean_difference)
     with pytest.raises(ValueError, match="as many values"):
         paired_t_test([1, 2, 3], [1, 2])
 
 
+def test_statistics_are_frozen_and_equal_nan_to_nan():
+    one = paired_t_test([5], [3])
+    assert one == paired_t_test([5], [3]) and hash(one) == hash(paired_t_test([5], [3]))
+    assert one != paired_t_test([5], [4])
+    assert mean_std([7]) == MeanStd(7.0, float("nan"))  # another NaN object: still the same result
+    with pytest.raises(AttributeError):
+        one.p_value = 0.5
+
+
 def test_mean_std_is_the_sample_std():
-    assert mean_std([1, 2, 3, 4]) == {"mean": 2.5, "std": pytest.approx(np.std([1, 2, 3, 4], ddof=1))}
-    assert mean_std([7]) == {"mean": 7.0, "std": None}
+    assert mean_std([1, 2, 3, 4]) == MeanStd(2.5, pytest.approx(np.std([1, 2, 3, 4], ddof=1)))
+    seven = mean_std([7])
+    assert seven.mean == 7.0 and math.isnan(seven.std)
+    assert json_ready(seven) == {"mean": 7.0, "std": None}
+    assert json_ready(mean_std([])) == {"mean": None, "std": None}
 
 
 def test_summarise_agent_per_user_lists_and_last_five():
@@ -72,15 +91,16 @@ def test_summarise_agent_per_user_lists_and_last_five():
                   turned_back_before_press=[0, 2, 1, 0, 0, 0, 0], wrong_trips=[4, 3, 1, 0, 0, 0, 0],
                   truncated=[True] + [False] * 6),
     ]
-    s = asdict(summarise_agent(runs, 11))
-    assert s["total_steps"] == [106, 606] and s["presses"] == [5, 12]
-    assert s["steps_per_episode"][1] == [500, 40, 22, 11, 11, 11, 11]
-    assert s["turned_back_before_press"] == [1, 3] and s["wrong_trips"] == [3, 8] and s["truncated"] == [0, 1]
-    assert s["last_five_steps_per_episode"] == [pytest.approx(56 / 5), pytest.approx(66 / 5)]
-    assert s["first_five_steps"] == [83, 584]
-    assert s["summary"]["truncated_episodes"] == 1
-    assert s["summary"]["last_five_over_perfect"] == pytest.approx((56 / 5 + 66 / 5) / 2 / 11)
-    assert s["cumulative_steps"]["mean"][:2] == [265.0, 295.0]
+    s = summarise_agent(runs, 11)
+    assert s.total_steps == (106, 606) and s.presses == (5, 12)
+    assert s.steps_per_episode[1] == (500, 40, 22, 11, 11, 11, 11)
+    assert s.turned_back_before_press == (1, 3) and s.wrong_trips == (3, 8) and s.truncated == (0, 1)
+    assert s.last_five_steps_per_episode == (pytest.approx(56 / 5), pytest.approx(66 / 5))
+    assert s.first_five_steps == (83, 584)
+    assert s.summary.truncated_episodes == 1
+    assert s.summary.last_five_over_perfect == pytest.approx((56 / 5 + 66 / 5) / 2 / 11)
+    assert s.cumulative_steps.mean[:2] == (265.0, 295.0)
+    assert s.summary.presses == MeanStd(8.5, pytest.approx(np.std([5, 12], ddof=1)))
 
 
 # --- experiments, jobs and seeds -----------------------------------------------
@@ -183,7 +203,7 @@ def test_results_schema(tiny_serial):
 
     assert set(r["agent_configs"]) == {"face-sarsa", "task-sarsa", "oracle"}
     for agent, config in r["agent_configs"].items():
-        assert config == asdict(variant("tuned", agent))
+        assert config == json_ready(asdict(variant("tuned", agent)))
     (s,) = r["settings"]
     for key in ("experiment", "grips", "objects", "episodes", "users", "perfect_total_steps", "agents", "t_test"):
         assert key in s, key

@@ -1,6 +1,7 @@
 """facevalue-pilot/1 as published: a real run's results validate against
-docs/schemas/facevalue-pilot-1.schema.json, and the schema names every
-field of the dataclasses that make them."""
+docs/schemas/facevalue-pilot-1.schema.json, the schema names every field of
+the dataclasses that make them, and its experiments and sensors are the
+registries'."""
 
 from __future__ import annotations
 
@@ -13,8 +14,10 @@ import jsonschema
 import pytest
 
 from facevalue.engine.experiments import results
+from facevalue.engine.experiments.catalog import EXPERIMENTS
 from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 from facevalue.engine.experiments.statistics import MeanStd, TTest
+from facevalue.engine.sensor.sensors import SENSORS
 
 ROOT = Path(__file__).resolve().parents[3]
 SCHEMA = json.loads((ROOT / "docs/schemas/facevalue-pilot-1.schema.json").read_text(encoding="utf-8"))
@@ -24,7 +27,8 @@ VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
 @pytest.fixture(scope="module")
 def transfer_results() -> dict:
     # transfer has every kind of setting: grip tasks and Clever Hans (its "answers")
-    return run_pilot(PilotConfig("transfer", users=2, episodes=2, max_steps=60))
+    r = run_pilot(PilotConfig("transfer", users=2, episodes=2, max_steps=60))
+    return r.to_json() if isinstance(r, results.PilotResults) else r
 
 
 def test_a_runs_results_are_valid(transfer_results):
@@ -41,11 +45,19 @@ def test_a_result_missing_a_field_or_of_another_format_is_invalid(transfer_resul
 
 
 @pytest.mark.parametrize("shape", [results.PilotResults, results.SettingResult, results.AgentSummary,
-                                   results.AgentTotals, results.CumulativeSteps, MeanStd, TTest])
+                                   results.AgentTotals, results.CumulativeSteps, results.UserModel, MeanStd,
+                                   TTest])
 def test_the_schema_names_every_field(shape):
     fields = [f.name for f in dataclasses.fields(shape)] if dataclasses.is_dataclass(shape) else \
         list(typing.get_type_hints(shape))
-    definition = SCHEMA["$defs"][shape.__name__]
+    definition = SCHEMA["$defs"][shape.__name__] if shape is not results.UserModel else \
+        SCHEMA["$defs"]["PilotResults"]["properties"]["user_models"]["items"]
     assert sorted(definition["properties"]) == sorted(fields)
     optional = {"answers", "note"}  # left out when they do not apply
     assert sorted(definition["required"]) == sorted(set(fields) - optional)
+
+
+def test_the_schemas_experiments_and_sensors_are_the_registries():
+    properties = SCHEMA["$defs"]["PilotResults"]["properties"]
+    assert properties["experiment"]["enum"] == list(EXPERIMENTS)
+    assert properties["sensor"]["enum"] == list(SENSORS)
