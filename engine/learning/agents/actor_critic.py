@@ -4,7 +4,7 @@ The critic learns v(s) = w·φ(s) over the state features by TD(λ). In the
 thesis the actor is a softmax over the available actions whose only input is
 the critic's value of the current state, tile-coded in one dimension (ψ(S)):
 it learns which action to take when the user seems pleased and which when
-not. ``actor_input`` can give it the state features instead (or as well).
+not. ``actor_input`` can give it the state features instead.
 Both keep accumulating traces, as in the thesis (the critic's may be
 replacing).
 The critic's weights are what carries to another task
@@ -21,7 +21,7 @@ from .base import StepValues, available_actions, check_features, check_learner_s
 from .traces import TracedWeights
 from ..features import ValueFeatures
 
-ACTOR_INPUTS = ("value", "state", "both")
+ACTOR_INPUTS = ("value", "state")
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,8 @@ class ActorCriticConfig:
     #: over for one press). The actor's stay accumulating.
     traces: str = "accumulating"
     #: What the actor's softmax is linear in: "value" (the thesis: the
-    #: critic's value, tiled), "state" (the state features, the textbook
-    #: actor-critic) or "both".
+    #: critic's value, tiled) or "state" (the state features, the textbook
+    #: actor-critic).
     actor_input: str = "value"
 
     def __post_init__(self) -> None:
@@ -67,10 +67,8 @@ class ActorCriticAgent:
         self.rng = rng if rng is not None else np.random.default_rng()
         self.critic = TracedWeights(n_features, 1, c.gamma * c.lam, replacing=c.traces == "replacing")
         self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
-        self._sees_value = c.actor_input != "state"
-        self._sees_state = c.actor_input != "value"
-        value_size = self.value_features.size if self._sees_value else 0
-        self.theta = np.zeros((n_actions, value_size + (n_features if self._sees_state else 0)))
+        self._sees_state = c.actor_input == "state"
+        self.theta = np.zeros((n_actions, n_features if self._sees_state else self.value_features.size))
         self.theta_trace = np.zeros_like(self.theta)
         self._at: np.ndarray | None = None  # where the last state's critic weights are
         self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -82,12 +80,7 @@ class ActorCriticAgent:
         actions = available_actions(mask)
         if actions[-1] >= self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
-        if not self._sees_state:
-            psi = self.value_features(value)
-        elif not self._sees_value:
-            psi = x
-        else:
-            psi = np.concatenate([self.value_features(value), self.value_features.size + x])
+        psi = x if self._sees_state else self.value_features(value)
         prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
         prefs -= prefs.max()
         p = np.exp(prefs)

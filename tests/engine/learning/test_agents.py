@@ -96,19 +96,15 @@ def test_actor_critic_step_matches_hand_computation():
     assert np.allclose(agent.theta, expected)
 
 
-@pytest.mark.parametrize("actor_input", ["state", "both"])
-def test_an_actor_that_sees_the_state_learns_on_the_state_features(actor_input):
+def test_an_actor_that_sees_the_state_learns_on_the_state_features():
     cfg = ActorCriticConfig(alpha_v=0.2, alpha_pi=0.9, lam=0.0, value_low=-1.0, value_high=1.0,
-                            value_tiles=2, value_tilings=1, actor_input=actor_input)
+                            value_tiles=2, value_tilings=1, actor_input="state")
     agent = ActorCriticAgent(3, 2, cfg, np.random.default_rng(0))
     mask = np.array([1, 1], dtype=np.int8)
     a = agent.start(np.array([0, 2]), mask)
     agent.step(-1.0, np.array([1, 2]), mask)  # δ = -1, as above
-    value_size = agent.value_features.size if actor_input == "both" else 0
-    active = np.array([0, 2]) + value_size
-    if actor_input == "both":
-        active = np.concatenate([agent.value_features(0.0), active])
-    assert agent.theta.shape == (2, value_size + 3)
+    active = np.array([0, 2])
+    assert agent.theta.shape == (2, 3)
     expected = np.zeros_like(agent.theta)
     for b in range(2):
         expected[b, active] = 0.9 / active.size * -1.0 * ((b == a) - 0.5)
@@ -116,15 +112,11 @@ def test_an_actor_that_sees_the_state_learns_on_the_state_features(actor_input):
     # the learned preference now tells the two states apart
     _, p_seen, _ = agent.policy(0.0, mask, np.array([0, 2]))
     _, p_unseen, _ = agent.policy(0.0, mask, np.array([1]))
-    assert p_seen[a] < 0.5
-    if actor_input == "state":
-        assert p_unseen[a] == pytest.approx(0.5)
-    else:  # the shared value tile carries the preference to every state
-        assert p_unseen[a] < 0.5
+    assert p_seen[a] < 0.5 and p_unseen[a] == pytest.approx(0.5)
 
 
 def test_an_unknown_actor_input_is_refused():
-    with pytest.raises(ValueError, match="actor_input must be one of value, state, both, got 'face'"):
+    with pytest.raises(ValueError, match="actor_input must be one of value, state, got 'face'"):
         ActorCriticConfig(actor_input="face")
 
 
