@@ -71,17 +71,58 @@ def _learner_only(name: str, steps: int, grips: int, seed: int, config=None) -> 
     return steps / (time.perf_counter() - start)
 
 
+class DenseSarsaReference:
+    """The straightforward Sarsa(λ) the benchmark compares the learner with:
+    the thesis' settings (``SarsaConfig()``) over a dense feature vector,
+    with accumulating traces and weights held and updated in full every step
+    (features × actions of each). Not an agent: only ``_dense_reference``
+    runs it."""
+
+    def __init__(self, n_features: int, n_actions: int, rng: np.random.Generator) -> None:
+        from ..learning.agents.sarsa import SarsaConfig
+
+        self.config = c = SarsaConfig()
+        self.rng = rng
+        self.decay = c.gamma * c.lam
+        self.w = np.zeros((n_features, n_actions))
+        self.e = np.zeros((n_features, n_actions))
+        self._sa: tuple[np.ndarray, int] | None = None
+
+    def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
+        from ..learning.agents.base import available_actions, epsilon_greedy
+
+        if x.ndim != 1 or x.shape[0] != self.w.shape[0] or not np.isfinite(x).all():
+            raise ValueError(f"features must be a finite vector of {self.w.shape[0]}, got shape {x.shape}")
+        q = x @ self.w
+        a = epsilon_greedy(q, available_actions(mask), self.config.epsilon, self.rng)
+        return a, float(q[a])
+
+    def start(self, x: np.ndarray, mask) -> int:
+        a, _ = self._choose(x, mask)
+        self._sa = (x, a)
+        return a
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        a, q_next = self._choose(x, mask)
+        (x_last, a_last) = self._sa
+        delta = reward + self.config.gamma * q_next - float(x_last @ self.w[:, a_last])
+        self.e *= self.decay
+        self.e[:, a_last] += x_last
+        self.w += (self.config.alpha / (float(x_last @ x_last) or 1.0) * delta) * self.e
+        self._sa = (x, a)
+        return a
+
+
 def _dense_reference(steps: int, grips: int, seed: int) -> float:
     """Steps/s of the straightforward implementation, for the ratio: the same
     face features as a dense 0/1 vector, and traces and weights updated in
     full every step (10 × 9201 of each)."""
-    from ..learning.agents.sarsa import SarsaAgent
     from ..learning.features import FaceFeatures
 
     rng = np.random.default_rng(seed)
     face_features = FaceFeatures()
     task = TaskConfig(grips=grips, objects=None)
-    learner = SarsaAgent(face_features.size, task.n_actions, rng=rng, dense=True)
+    learner = DenseSarsaReference(face_features.size, task.n_actions, rng)
     faces = _noisy_faces(rng)
     mask = np.ones(task.n_actions, dtype=np.int8)
 

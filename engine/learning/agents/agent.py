@@ -109,26 +109,17 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     if config.history:
         parts.append(HistoryPart(config.history))
     perception = Perception(*parts)
-    dense = perception.dense
     blocks = None
     if config.face_alpha and kind.sees == "face" and len(parts) > 1:
-        if dense:
-            raise ValueError(f"{name}: face_alpha needs sparse face features, not face.tiling=linear")
         blocks = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
                   (config.face_alpha, config.sarsa.alpha))
     if kind.learns == "sarsa" and config.sarsa_critic != "none":
-        if dense:
-            raise ValueError(f"{name}: sarsa_critic={config.sarsa_critic} needs sparse face features, not "
-                             "face.tiling=linear (set sarsa_critic=none)")
         # the critic leaves out the task's one-hots, so that it carries to other tasks
         skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None
         learner = SarsaWithCritic(perception.size, task.n_actions, config.sarsa, config.actor_critic, rng,
                                   shaping=config.sarsa_critic == "shaping", skip=skip, parts=blocks)
     elif kind.learns == "sarsa":
-        learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, dense=dense, parts=blocks)
-    elif dense:
-        raise ValueError(f"{name}: linear (dense) face features work with Sarsa only; "
-                         "use face.tiling=points, coordinates or pca")
+        learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, parts=blocks)
     else:
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []

@@ -1,7 +1,7 @@
 """What every learner shares: the RL-Glue shape and the values it exposes.
 
-A learner sees the state's features (binary ones as their active indices,
-or a float vector for a learner built ``dense``) and an action mask, and
+A learner sees the state's features (binary, as their active indices) and
+an action mask, and
 answers with an action: ``start(x, mask)``, ``step(reward, x, mask)``,
 ``end(reward)``. After each call ``last`` holds what that step produced, for
 the UI's plots and the session record.
@@ -80,11 +80,3 @@ def check_features(x: np.ndarray, size: int) -> np.ndarray:
         raise ValueError(f"feature index out of range: expected 0..{size - 1}, got {x.min()}..{x.max()}")
     return x
 
-
-def check_dense(x: np.ndarray, size: int) -> np.ndarray:
-    x = np.asarray(x)
-    if x.shape != (size,) or x.dtype.kind != "f":
-        raise ValueError(f"features must be a float vector of {size}, got {x.dtype} of shape {x.shape}")
-    if not np.isfinite(x).all():
-        raise ValueError("features contain NaN or infinity")
-    return x

@@ -2,8 +2,7 @@
 
 Each part has a ``size`` and is called with what the step loop has (the
 task's observation and ``info``, the landmarks) and the agent's memory of
-its own recent actions; it returns its active indices (a dense face part:
-its vector). ``Perception`` joins the parts and returns a ``Percept``: the
+its own recent actions; it returns its active indices. ``Perception`` joins the parts and returns a ``Percept``: the
 learner's features and whether a face was seen.
 """
 
@@ -19,7 +18,7 @@ from ..features import ConcatFeatures, FaceEncoder, TaskFeatures
 
 @dataclass(frozen=True)
 class Percept:
-    #: The learner's state: active indices, or a float vector (dense face features).
+    #: The learner's state: its active indices.
     x: np.ndarray
     #: Whether a usable face was in view (always true for an agent without a face).
     face_present: bool = True
@@ -60,7 +59,6 @@ class FacePart:
     def __init__(self, features: FaceEncoder, evidence: FaceEvidence | None = None) -> None:
         self.features = features
         self.size = features.size
-        self.dense = features.dense
         self.evidence = evidence
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
@@ -72,8 +70,6 @@ class FacePart:
 
 class TaskPart:
     """What the reward-only agent sees: the object and the grip, one-hot."""
-
-    dense = False
 
     def __init__(self, grips: int, objects: int | None) -> None:
         self.features = TaskFeatures(grips, objects)
@@ -88,8 +84,6 @@ class HistoryPart:
     since then?): one-hot. The last is the memory the task agent gets from
     its object feature ("this grip was pressed"), but it carries to the next
     object."""
-
-    dense = False
 
     def __init__(self, cap: int) -> None:
         self.cap = cap
@@ -107,8 +101,6 @@ class OraclePart:
     (so re-selecting it can be learned to be a no-op). One feature of
     4 × grips, no bias, nothing shared between states."""
 
-    dense = False
-
     def __init__(self, grips: int) -> None:
         self.grips = grips
         self.size = 4 * grips
@@ -118,12 +110,10 @@ class OraclePart:
 
 
 class Perception:
-    """Parts side by side, each in its own block; after a dense face part
-    the sparse parts become one-hot blocks of its vector."""
+    """Parts side by side, each in its own block of indices."""
 
     def __init__(self, *parts) -> None:
         self.parts = parts
-        self.dense = parts[0].dense
         self.size = int(sum(p.size for p in parts))
         #: The face features (``None`` for an agent without a face): their
         #: per-user state is saved and handed over with the weights.
@@ -134,11 +124,6 @@ class Perception:
         parts = self.parts
         if len(parts) == 1:
             x = parts[0](obs, landmarks, info, memory)
-        elif self.dense:
-            x = np.zeros(self.size)
-            x[: parts[0].size] = parts[0](obs, landmarks, info, memory)
-            for part, offset in zip(parts[1:], self._blocks.offsets[1:]):
-                x[part(obs, landmarks, info, memory) + offset] = 1.0
         else:
             x = self._blocks.combine(*(part(obs, landmarks, info, memory) for part in parts))
         return Percept(x, True if self.face is None else self.face.last_face_present)

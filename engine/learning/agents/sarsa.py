@@ -1,6 +1,6 @@
 """Sarsa(λ) with linear function approximation and accumulating traces (the
-thesis) or replacing ones (dense features always accumulate): Algorithm 4 of
-the thesis; Algorithm 2 with face features as the state."""
+thesis) or replacing ones: Algorithm 4 of the thesis; Algorithm 2 with face
+features as the state."""
 
 from __future__ import annotations
 
@@ -8,9 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import (StepValues, available_actions, check_dense, check_features, check_learner_settings,
-                                epsilon_greedy)
-from .traces import DenseTracedWeights, TracedWeights
+from .base import StepValues, available_actions, check_features, check_learner_settings, epsilon_greedy
+from .traces import TracedWeights
 
 
 @dataclass(frozen=True)
@@ -39,30 +38,23 @@ class SarsaAgent:
     kind = "sarsa"
 
     def __init__(self, n_features: int, n_actions: int, config: SarsaConfig | None = None,
-                 rng: np.random.Generator | None = None, dense: bool = False,
+                 rng: np.random.Generator | None = None,
                  parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.config = c = config or SarsaConfig()
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
-        #: Dense: features are a real vector, not active indices.
-        self.dense = dense
-        if dense:
-            self.w = DenseTracedWeights(n_features, n_actions, c.gamma * c.lam)
-            self._check = check_dense
-        else:
-            self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
-            self._check = check_features
+        self.w = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._sa: np.ndarray | None = None  # where the last (s, a)'s weights are
-        #: Each feature's part (sparse features only) and each part's step
+        #: Each feature's part and each part's step
         #: size: a feature's step is its part's over the active features of
         #: that part, so each part learns as fast as it would alone (the
         #: task's one-hots in a face agent as fast as in the task agent).
         if parts is not None:
             parts, rates = parts
-            if dense or np.shape(parts) != (n_features,):
-                raise ValueError(f"parts: expected one part index per sparse feature ({n_features}), "
-                                 f"got shape {np.shape(parts)}{' with dense features' if dense else ''}")
+            if np.shape(parts) != (n_features,):
+                raise ValueError(f"parts: expected one part index per feature ({n_features}), "
+                                 f"got shape {np.shape(parts)}")
             self._parts, self._rates = np.asarray(parts, dtype=np.int64), np.asarray(rates, dtype=float)
         else:
             self._parts = self._rates = None
@@ -80,10 +72,10 @@ class SarsaAgent:
         return a, float(q[a])
 
     def start(self, x: np.ndarray, mask) -> int:
-        return self._start(self._check(x, self.n_features), mask)
+        return self._start(check_features(x, self.n_features), mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
-        return self._step(reward, self._check(x, self.n_features), mask)
+        return self._step(reward, check_features(x, self.n_features), mask)
 
     def _start(self, x: np.ndarray, mask) -> int:
         """``start`` for features already checked."""
@@ -161,13 +153,13 @@ class SarsaWithCritic(SarsaAgent):
         self._potential = 0.0  # v(S) of the last state
 
     def start(self, x: np.ndarray, mask) -> int:
-        x = self._check(x, self.n_features)
+        x = check_features(x, self.n_features)
         self._critic_at = self.critic.positions(self._critic_view(x))
         self._potential = self.critic.value(self._critic_at)
         return self._start(x, mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
-        x = self._check(x, self.n_features)
+        x = check_features(x, self.n_features)
         at = self.critic.positions(self._critic_view(x))
         v_next = self.critic.value(at)
         shaped = reward + self.config.gamma * v_next - self._potential if self.shaping else reward

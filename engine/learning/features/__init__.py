@@ -1,19 +1,18 @@
 """State features: the task's, the face's, and the critic value's.
 
 Calling a feature set returns its features for one state: the indices of the
-active ones (``int64``), the last of which is its bias, or for a ``dense``
-one the whole vector. ``size`` is the length of the vector either describes.
+active ones (``int64``), the last of which is its bias. ``size`` is the
+length of the binary vector they describe.
 """
 
 from .concat import ConcatFeatures
 from .face import EXPRESSIVE_POINTS, FaceEncoder, FaceFeatureConfig, FaceFeatures
-from .face_linear import DenseCoordinates
 from .face_pca import ExpressionBasis, ExpressionTiles
-from .face_points import CoordinateTiles, PointTiles
+from .face_points import PointTiles
 from .normalise import PointFilter, level_eyes, normalise
 from .task import TaskFeatures
 from .value import ValueFeatures
 
-__all__ = ["EXPRESSIVE_POINTS", "ConcatFeatures", "CoordinateTiles", "DenseCoordinates", "ExpressionBasis",
-           "ExpressionTiles", "FaceEncoder", "FaceFeatureConfig", "FaceFeatures", "PointFilter", "PointTiles",
-           "TaskFeatures", "ValueFeatures", "level_eyes", "normalise"]
+__all__ = ["EXPRESSIVE_POINTS", "ConcatFeatures", "ExpressionBasis", "ExpressionTiles", "FaceEncoder",
+           "FaceFeatureConfig", "FaceFeatures", "PointFilter", "PointTiles", "TaskFeatures", "ValueFeatures",
+           "level_eyes", "normalise"]

@@ -9,9 +9,8 @@ from typing import Protocol
 import numpy as np
 
 from ...landmarks import N_LANDMARKS
-from .face_linear import DenseCoordinates
 from .face_pca import ExpressionTiles
-from .face_points import CoordinateTiles, PointTiles
+from .face_points import PointTiles
 
 #: The 23 expressive points the face features use: the thesis' count, our
 #: choice (it lists none), no jaw. Why these: docs/features.md.
@@ -41,19 +40,11 @@ class FaceFeatureConfig:
     # --- variants beyond the thesis (off by default) ------------------------
     #: Rotate each face so its eyes are level: removes in-plane head roll.
     align_eyes: bool = False
-    #: When > 0, points are coded as their deviation from a running average
-    #: at this rate (the user's resting face), over ``±baseline_range``;
-    #: 0 codes absolute positions, as the thesis does.
-    baseline: float = 0.0
-    baseline_range: float = 0.25
-    #: The encoder: "points", each point's (x, y) tiled in 2-D (the thesis);
-    #: "coordinates", each coordinate tiled in 1-D; "linear", the coordinates
-    #: divided by ``linear_scale``, untiled (dense); "pca", the face (all 68
-    #: points) on its top ``components`` directions of movement, learned
-    #: online at ``pca_rate``, in standard deviations, tiled in 1-D over
-    #: ``±pca_range``.
+    #: The encoder: "points", each point's (x, y) tiled in 2-D over
+    #: [``low``, ``high``] (the thesis); "pca", the face (all 68 points) on
+    #: its top ``components`` directions of movement, learned online at
+    #: ``pca_rate``, in standard deviations, tiled in 1-D over ``±pca_range``.
     tiling: str = "points"
-    linear_scale: float = 0.05
     components: int = 4
     pca_range: float = 3.0
     pca_rate: float = 0.002
@@ -69,22 +60,18 @@ class FaceFeatureConfig:
     def __post_init__(self) -> None:
         # written so that NaN fails every check: ``--set`` parses "nan" as a number
         if self.tiling not in _ENCODERS:
-            raise ValueError(f"tiling must be 'points', 'coordinates', 'linear' or 'pca', got {self.tiling!r}")
+            raise ValueError(f"tiling must be 'points' or 'pca', got {self.tiling!r}")
         if not self.points or not all(0 <= p < N_LANDMARKS for p in self.points):
             raise ValueError(f"points must be landmark indices 0..{N_LANDMARKS - 1}, at least one, got {self.points}")
         for name in ("tiles", "tilings", "pca_warmup", "pca_every"):
             if not getattr(self, name) >= 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("baseline_range", "linear_scale", "pca_range"):  # widths and divisors
-            if not 0 < getattr(self, name) < math.inf:
-                raise ValueError(f"{name} must be above 0 and finite, got {getattr(self, name)}")
+        if not 0 < self.pca_range < math.inf:
+            raise ValueError(f"pca_range must be above 0 and finite, got {self.pca_range}")
         if not 0 < self.smoothing <= 1:  # 0 would keep the first frame forever; above 1 overshoots
             raise ValueError(f"smoothing must be in (0, 1] (1: each frame alone), got {self.smoothing}")
-        if not 0 <= self.baseline <= 1:
-            raise ValueError(f"baseline must be in [0, 1] (0: absolute positions), got {self.baseline}")
-        # low and high are the tile range only of points and coordinates without a baseline
-        uses_range = self.tiling in ("points", "coordinates") and self.baseline == 0
-        if uses_range and not -math.inf < self.low < self.high < math.inf:
+        # low and high are the tile range only of points
+        if self.tiling == "points" and not -math.inf < self.low < self.high < math.inf:
             raise ValueError(f"low must be below high, both finite, got low={self.low}, high={self.high}")
         if self.tiling == "pca" and not (1 <= self.components <= 2 * N_LANDMARKS and 0 < self.pca_rate <= 1):
             raise ValueError(f"pca tiling needs 1..{2 * N_LANDMARKS} components (got {self.components}) "
@@ -97,10 +84,8 @@ class FaceEncoder(Protocol):
     config: FaceFeatureConfig
     size: int
     bias: int
-    #: Features active at once (all of them when dense).
+    #: Features active at once.
     n_active: int
-    #: Returns a float vector of ``size`` rather than active indices.
-    dense: bool
     #: Whether the last frame had a usable face (without one: the bias alone).
     last_face_present: bool
 
@@ -112,7 +97,7 @@ class FaceEncoder(Protocol):
     def set_state(self, state: dict[str, np.ndarray]) -> None: ...
 
 
-_ENCODERS = {"points": PointTiles, "coordinates": CoordinateTiles, "linear": DenseCoordinates, "pca": ExpressionTiles}
+_ENCODERS = {"points": PointTiles, "pca": ExpressionTiles}
 
 
 # capitalised as the class it replaces, which every caller builds

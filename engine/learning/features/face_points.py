@@ -1,4 +1,4 @@
-"""The landmarks' positions, tile-coded: per point in 2-D (the thesis), or per coordinate in 1-D."""
+"""The landmarks' positions, tile-coded per point in 2-D (the thesis)."""
 
 from __future__ import annotations
 
@@ -14,25 +14,18 @@ if TYPE_CHECKING:
     from .face import FaceFeatureConfig
 
 
-def _tile_range(c: FaceFeatureConfig) -> tuple[np.ndarray, np.ndarray]:
-    """An (x, y) range: around the resting face with a baseline, else [low, high]."""
-    if c.baseline > 0:
-        return np.full(2, -c.baseline_range), np.full(2, c.baseline_range)
-    return np.full(2, c.low), np.full(2, c.high)
-
-
 class PointTiles(TiledFace):
     """``tiling="points"``: each point's (x, y) tiled in 2-D, as the thesis
     does: ``len(points) × tilings × tiles²`` + bias (9201)."""
 
     def __init__(self, config: FaceFeatureConfig) -> None:
         c = config
-        low, high = _tile_range(c)
+        low, high = np.full(2, c.low), np.full(2, c.high)
         super().__init__(c, TileCoder([c.tiles, c.tiles], c.tilings, low, high), len(c.points))
         self._points = np.asarray(c.points, dtype=np.int64)
-        self._filter = PointFilter(c.points, c.align_eyes, c.smoothing, c.baseline)
+        self._filter = PointFilter(c.points, c.align_eyes, c.smoothing)
         #: The thesis' features need no per-frame state: the fast path.
-        self._plain = not (c.align_eyes or c.smoothing < 1.0 or c.baseline > 0)
+        self._plain = not (c.align_eyes or c.smoothing < 1.0)
 
     def __call__(self, landmarks) -> np.ndarray:
         if self._plain:
@@ -47,21 +40,3 @@ class PointTiles(TiledFace):
         points = self._filter(landmarks)
         self.last_face_present = points is not None
         return self._bias_only if points is None else self._tile(points)
-
-
-class CoordinateTiles(TiledFace):
-    """``tiling="coordinates"``: each coordinate tiled on its own in 1-D:
-    ``2 len(points) × tilings × tiles`` + bias."""
-
-    def __init__(self, config: FaceFeatureConfig) -> None:
-        c = config
-        low, high = _tile_range(c)
-        shape = (len(c.points), 2)  # inputs are (x0, y0, x1, y1, ...)
-        low, high = np.broadcast_to(low, shape).reshape(-1, 1), np.broadcast_to(high, shape).reshape(-1, 1)
-        super().__init__(c, TileCoder([c.tiles], c.tilings, low, high), 2 * len(c.points))
-        self._filter = PointFilter(c.points, c.align_eyes, c.smoothing, c.baseline)
-
-    def __call__(self, landmarks) -> np.ndarray:
-        points = self._filter(landmarks)
-        self.last_face_present = points is not None
-        return self._bias_only if points is None else self._tile(points.reshape(-1, 1))

@@ -16,8 +16,6 @@ class TiledFace:
     """Sparse face features: ``inputs`` rows coded by ``coder``, each row into
     its own block of ``coder.size`` indices, then the bias."""
 
-    dense = False
-
     def __init__(self, config: FaceFeatureConfig, coder: TileCoder, inputs: int) -> None:
         self.config = config
         self.coder = coder

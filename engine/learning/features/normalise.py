@@ -54,17 +54,15 @@ def level_eyes(points: np.ndarray) -> np.ndarray:
 
 
 class PointFilter:
-    """A frame's chosen points, normalised, then as configured: levelled,
-    averaged over frames (``smoothing`` < 1: the newest frame's weight) and
-    taken as their deviation from a running average, the user's resting face
-    (``baseline`` > 0: its rate). ``None`` without a usable face; the array
-    returned may be the filter's own, to read before the next frame."""
+    """A frame's chosen points, normalised, then as configured: levelled and
+    averaged over frames (``smoothing`` < 1: the newest frame's weight).
+    ``None`` without a usable face; the array returned may be the filter's
+    own, to read before the next frame."""
 
-    def __init__(self, points, align_eyes: bool = False, smoothing: float = 1.0, baseline: float = 0.0) -> None:
+    def __init__(self, points, align_eyes: bool = False, smoothing: float = 1.0) -> None:
         self.points = np.asarray(points, dtype=np.int64)
-        self.align_eyes, self.smoothing, self.baseline = align_eyes, smoothing, baseline
+        self.align_eyes, self.smoothing = align_eyes, smoothing
         self._smoothed: np.ndarray | None = None
-        self._resting: np.ndarray | None = None
 
     def __call__(self, landmarks) -> np.ndarray | None:
         points = normalise(landmarks)
@@ -78,10 +76,4 @@ class PointFilter:
                 self._smoothed = points.copy()
             self._smoothed += self.smoothing * (points - self._smoothed)
             points = self._smoothed
-        if self.baseline > 0:
-            if self._resting is None:
-                self._resting = points.copy()
-            deviation = points - self._resting
-            self._resting += self.baseline * deviation
-            points = deviation
         return points

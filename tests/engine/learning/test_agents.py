@@ -11,7 +11,6 @@ from facevalue.engine.learning.agents.actor_critic import ActorCriticAgent, Acto
 from facevalue.engine.learning.agents.io import load_agent, load_critic, save_agent, save_critic
 from facevalue.engine.learning.agents.sarsa import SarsaAgent, SarsaConfig
 from facevalue.engine.learning.agents.traces import TracedWeights
-from facevalue.engine.learning.features import FaceFeatureConfig
 from facevalue.engine.world.task import GripSelectionEnv, TaskConfig
 
 ALL = np.ones(3, dtype=np.int8)
@@ -404,9 +403,6 @@ def test_a_sarsa_critic_is_an_agent_option():
     task = TaskConfig(grips=2, objects=None)
     agent = make_agent("face-sarsa", task, np.random.default_rng(0), AgentConfig(sarsa_critic="shaping"))
     assert agent.learner.critic.n_features == agent.learner.n_features
-    with pytest.raises(ValueError, match="needs sparse face features"):
-        make_agent("face-sarsa", task, np.random.default_rng(0),
-                   AgentConfig(sarsa_critic="shaping", face=FaceFeatureConfig(tiling="linear")))
 
 
 def test_face_alpha_gives_each_part_its_own_step_size():

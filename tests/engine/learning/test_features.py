@@ -154,15 +154,6 @@ def test_expression_basis_folds_frames_in_as_one_at_a_time_would():
     assert np.allclose(basis.cov, cov) and np.allclose(basis.mean, mean)
 
 
-def test_linear_face_features_are_a_dense_vector_with_a_bias_and_no_per_user_state():
-    features = FaceFeatures(FaceFeatureConfig(tiling="linear"))
-    x = features(template_face() * 200 + 100)
-    assert features.dense and x.shape == (features.size,) and x[-1] == 1.0
-    assert np.count_nonzero(x[:-1]) > 0
-    assert features.state() == {}
-    assert np.array_equal(features(None), np.eye(features.size)[-1])  # no face: the bias alone
-
-
 @pytest.mark.parametrize("changes, message", [
     ({"tiles": 0}, "tiles must be at least 1, got 0"),
     ({"tilings": 0}, "tilings must be at least 1, got 0"),
@@ -172,15 +163,13 @@ def test_linear_face_features_are_a_dense_vector_with_a_bias_and_no_per_user_sta
     ({"smoothing": 5.0}, r"smoothing must be in \(0, 1\]"),
     ({"smoothing": 0.0}, r"smoothing must be in \(0, 1\]"),  # the first frame forever
     ({"smoothing": float("nan")}, "smoothing"),
-    ({"baseline": -0.1}, r"baseline must be in \[0, 1\]"),
-    ({"baseline": 0.1, "baseline_range": 0.0}, "baseline_range must be above 0"),
-    ({"tiling": "linear", "linear_scale": 0.0}, "linear_scale must be above 0"),
     ({"tiling": "pca", "pca_range": float("inf")}, "pca_range must be above 0 and finite"),
     ({"low": 2.0}, "low must be below high"),
-    ({"tiling": "coordinates", "high": float("nan")}, "low must be below high"),
+    ({"high": float("nan")}, "low must be below high"),
     ({"points": (17, 68)}, "points must be landmark indices 0..67"),
     ({"points": ()}, "points must be landmark indices"),
-    ({"tiling": "hex"}, "tiling must be"),
+    ({"tiling": "hex"}, "tiling must be 'points' or 'pca', got 'hex'"),
+    ({"tiling": "linear"}, "tiling must be 'points' or 'pca'"),  # retired: docs/results/retired-options.md
 ])
 def test_face_settings_that_would_break_or_mislead_are_refused(changes, message):
     with pytest.raises(ValueError, match=message):
@@ -188,7 +177,6 @@ def test_face_settings_that_would_break_or_mislead_are_refused(changes, message)
 
 
 def test_face_settings_keep_their_meaningful_edges():
-    FaceFeatureConfig(baseline=0.0, smoothing=1.0, tiles=1, tilings=1, pca_every=1)  # off, each frame, coarsest
-    # low and high are the tile range only of points or coordinates without a baseline
+    FaceFeatureConfig(smoothing=1.0, tiles=1, tilings=1, pca_every=1)  # each frame, coarsest
+    # low and high are the tile range only of points
     FaceFeatureConfig(tiling="pca", low=3.0)
-    FaceFeatureConfig(baseline=0.05, low=3.0)

@@ -24,6 +24,9 @@ AGENTS = ("face-sarsa", "task-sarsa", "face-ac", "task-ac")
 RETIRED: dict[str, object] = {
     "wait_ends_on_press": False,
     "sarsa.init": 0.0,
+    "face.baseline": 0.0,
+    "face.baseline_range": 0.25,
+    "face.linear_scale": 0.05,
 }
 
 
