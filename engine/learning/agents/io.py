@@ -2,7 +2,9 @@
 metadata entry (what the agent is, its settings and sizes).
 
 Loading goes into an agent built the same way, so a file made for another
-feature or action count is refused with both sizes named.
+feature or action count is refused with both sizes named. A file whose
+settings name an option since retired (docs/results/retired-options.md)
+loads if the option had its default, and is refused naming it otherwise.
 """
 
 from __future__ import annotations
@@ -19,6 +21,17 @@ from ... import __version__
 from .sarsa import SarsaAgent
 
 FORMAT = "facevalue-agent/1"
+
+#: Settings of a learner's config (saved as the metadata's ``config``) since
+#: retired, by the learner's kind: the option as ``--set`` named it, and its
+#: default. A file saved with the default loads (the option changed nothing).
+RETIRED_SETTINGS: dict[str, dict[str, tuple[str, object]]] = {
+    "sarsa": {"init": ("sarsa.init", 0.0)},
+}
+#: Values of a setting since retired, the setting kept for its other values.
+RETIRED_VALUES: dict[str, dict[str, tuple[str, tuple]]] = {
+    "actor-critic": {"actor_input": ("actor_critic.actor_input", ("both",))},
+}
 
 
 def _metadata(learner, part: str, extra: dict | None) -> dict:
@@ -63,6 +76,20 @@ def read_metadata(path) -> tuple[dict, dict]:
     if meta.get("format") != FORMAT:
         raise ValueError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
     return meta, arrays
+
+
+def _check_retired(path, meta: dict) -> None:
+    """Refuses a file saved with a retired option at other than its default."""
+    config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+    kind = meta.get("kind")
+    for field, (option, default) in RETIRED_SETTINGS.get(kind, {}).items():
+        if field in config and config[field] != default:
+            raise ValueError(f"{path}: saved with {option}={config[field]!r}, an option since retired "
+                             f"(docs/results/retired-options.md); this facevalue has only its default, {default!r}")
+    for field, (option, values) in RETIRED_VALUES.get(kind, {}).items():
+        if config.get(field) in values:
+            raise ValueError(f"{path}: saved with {option}={config[field]!r}, a setting since retired "
+                             "(docs/results/retired-options.md)")
 
 
 def _a(word: str) -> str:
@@ -159,6 +186,7 @@ def _load_evidence(path, arrays: dict, evidence) -> None:
 
 def load_agent(path, learner, face=None, evidence=None) -> dict:
     meta, arrays = read_metadata(path)
+    _check_retired(path, meta)
     _check(path, meta, learner, "agent")
     if meta["kind"] != learner.kind:
         raise ValueError(f"{path}: holds {_a(meta['kind'])} agent, this one is {_a(learner.kind)}{_saved_with(meta)}")
@@ -183,6 +211,8 @@ def save_critic(path, learner, extra: dict | None = None, face=None) -> Path:
 
 
 def load_critic(path, learner, face=None) -> dict:
+    """A critic loads whatever retired option its learner was saved with:
+    none of them changed what a critic is (a state value over the features)."""
     meta, arrays = read_metadata(path)
     _check(path, meta, learner, "critic")
     learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
