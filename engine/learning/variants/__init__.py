@@ -1,4 +1,4 @@
-"""Named agent settings, one data file each (``variants/NAME.toml``, as
+"""Named agent settings, one data file each (``NAME.toml`` in this folder, as
 google/dopamine keeps one gin file per published agent), and
 ``set_option``, one setting changed from text (``--set KEY=VALUE``).
 
@@ -25,14 +25,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable
 
-from ..errors import ConfigError
-from ..names import sees_face
+from ...errors import ConfigError
+from ...names import sees_face
 
 if TYPE_CHECKING:
-    from .agents.config import AgentConfig
+    from ..agents.config import AgentConfig
 
-#: Where the variant files are: beside this module, one ``NAME.toml`` each.
-VARIANT_DIR = Path(__file__).with_suffix("")
+#: Where the variant files are: this package's folder, one ``NAME.toml`` each.
+VARIANT_DIR = Path(__file__).parent
 #: The parts of an ``AgentConfig`` a key can name as ``PART.FIELD``.
 PARTS = ("sarsa", "actor_critic", "face")
 #: Which agents each table of a variant file is for.
@@ -131,7 +131,7 @@ VARIANTS: dict[str, VariantSpec] = _registry()
 @functools.cache
 def _built(spec: VariantSpec, side: str) -> AgentConfig:
     """Built once a process: every key of the file is checked once."""
-    from .agents.config import AgentConfig
+    from ..agents.config import AgentConfig
 
     try:
         return _apply(AgentConfig(), [(key, value, f"{key} = {_toml(value)}") for key, value in getattr(spec, side)])
