@@ -124,7 +124,9 @@ def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
     folders = {"facevalue/" + str(init.parent.relative_to(root)) for top in ("engine", "tui")
                for init in (root / top).rglob("__init__.py")}
     assert folders == {n.rsplit("/", 1)[0] for n in names if n.endswith("/__init__.py")} - {"facevalue"}
-    assert "facevalue/tui/panels.tcss" in names
+    data = {"facevalue/" + str(f.relative_to(root)) for top in ("engine", "tui") for f in (root / top).rglob("*")
+            if f.is_file() and f.suffix not in (".py", ".pyc")}
+    assert data and data <= set(names), sorted(data - set(names))  # stylesheets, variant files, py.typed
 
 
 @pytest.mark.parametrize("command", [(), ("run",), ("pilot",), ("report",), ("replay",), ("study",), ("study", "run"),
