@@ -1,9 +1,11 @@
 """Terminal output of ``facevalue pilot`` and ``facevalue report``: rich
 tables, plotext plots and the progress bar. No Textual: these are plain
-commands whose output can be piped."""
+commands whose output can be piped. A pilot's results are a
+``PilotResults`` (``engine.experiments.results``), read by attribute."""
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -11,18 +13,23 @@ from collections import defaultdict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
+if TYPE_CHECKING:
+    from ..engine.experiments.results import PilotResults, SettingResult
+    from ..engine.experiments.statistics import MeanStd, TTest
 
-def _ms(summary: dict | None, digits: int = 0, std: bool = True) -> str:
-    """mean ± std (the mean alone without ``std``)."""
-    if not summary or summary.get("mean") is None:
+
+def _ms(summary: MeanStd, digits: int = 0, std: bool = True) -> str:
+    """mean ± std (the mean alone without ``std``, or where the std is undefined)."""
+    mean, sd = summary.mean, summary.std
+    if not math.isfinite(mean):
         return "-"
-    mean, sd = summary["mean"], summary.get("std")
-    return f"{mean:.{digits}f}" if sd is None or not std else f"{mean:.{digits}f} ± {sd:.{digits}f}"
+    return f"{mean:.{digits}f}" if not math.isfinite(sd) or not std else f"{mean:.{digits}f} ± {sd:.{digits}f}"
 
 
 
@@ -35,10 +42,10 @@ def _and(words: list[str]) -> str:
     return " and ".join(words) if len(words) < 3 else f"{', '.join(words[:-1])} and {words[-1]}"
 
 
-def _p(test: dict | None) -> str:
-    if not test or test.get("p_value") is None:
+def _p(test: TTest) -> str:
+    p = test.p_value
+    if not math.isfinite(p):
         return "-"
-    p = test["p_value"]
     return f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
 
 
@@ -63,52 +70,50 @@ def progress_bar(console: Console, description: str, enabled: bool = True) -> It
 # --- pilot -------------------------------------------------------------------
 
 
-def setting_label(setting: dict) -> str:
-    if setting.get("task", "grip-selection") == "clever-hans":
-        return f"Clever Hans, {setting.get('answers', '?')} answers"
-    objects = "" if setting["objects"] is None else f"{_count(setting['objects'], 'object')}, "
-    return f"{objects}{_count(setting['grips'], 'grip')}"
+def setting_label(setting: SettingResult) -> str:
+    if setting.task == "clever-hans":
+        return f"Clever Hans, {setting.answers} answers"
+    objects = "" if setting.objects is None else f"{_count(setting.objects, 'object')}, "
+    return f"{objects}{_count(setting.grips, 'grip')}"
 
 
-#: What the title says of a sensor other than the landmarks.
-_SENSOR_NOTES = {"tracker": "; faces read by MediaPipe from rendered images",
-                 "tracker-model": "; faces as the tracker model reports them"}
-
-
-def _users(results: dict) -> str:
-    populations = results.get("populations", [results["population"]])
+def _users(results: PilotResults) -> str:
+    populations = results.populations
     if len(populations) == 1:
-        return _count(results["users"], populations[0] + " user")
-    return f"{_count(results['users'], 'user')} of each of {', '.join(populations)} (and pooled)"
+        return _count(results.users, populations[0] + " user")
+    return f"{_count(results.users, 'user')} of each of {', '.join(populations)} (and pooled)"
 
 
-def pilot_table(results: dict, width: int = 120) -> Table:
+def pilot_table(results: PilotResults, width: int = 120) -> Table:
     """``width``: the console's; narrower than the table with every std
     (80×24 and the like), the cells hold means only, so that every column
     stays readable, and transfer's test of the presses leaves the table;
     narrower than 80, the columns are one space apart and only the test of
-    the steps stays."""
-    episodes = results["episodes"]
-    infinite = all(s["objects"] is None for s in results["settings"])
-    transfer = results["experiment"] == "transfer"
+    the steps stays. The title names a sensor other than the landmarks
+    (its ``SENSORS`` label)."""
+    from ..engine.sensor.sensors import SENSORS
+
+    episodes = results.episodes
+    infinite = all(s.objects is None for s in results.settings)
+    transfer = results.experiment == "transfer"
     std = width >= (132 if transfer else 110)  # transfer's table has a column more
     tight = width < 80
     tests = {"presses": std or not (transfer or tight), **({"the first five episodes": not tight} if transfer else {})}
     shown = ["total steps"] + [t for t, on in tests.items() if on]
     hidden = [t for t, on in tests.items() if not on]
     table = Table(
-        title=f"{results['experiment']}: {_users(results)} × "
+        title=f"{results.experiment}: {_users(results)} × "
         f"{_count(episodes, 'episode')}"
-        f"{', a new object every episode' if infinite else ''}; {results['variant']} agents, seed {results['seed']}"
-        f"{_SENSOR_NOTES.get(results.get('sensor'), '')}",
+        f"{', a new object every episode' if infinite else ''}; {results.variant} agents, seed {results.seed}"
+        f"{SENSORS[results.sensor].label if results.sensor in SENSORS else ''}",
         caption=f"{'mean ± std' if std else 'mean (± std in a wider terminal, and in --json)'} over users. "
         f"perfect agent: 11 steps an episode, {11 * episodes} in all"
-        f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.get('task') == 'clever-hans' for x in results['settings']) else ''}. "
+        f"{' (Clever Hans: (answers + 1) / 2 + 1 on average)' if any(x.task == 'clever-hans' for x in results.settings) else ''}. "
         f"{'turned back' if std else 'back'}: wrong-grip trips abandoned before any press; "
         f"{'truncated' if std else 'cut'}: episodes cut off at the step limit. "
-        f"p: paired two-tailed t-test of {' and '.join(results.get('pair', ['the first two agents']))} "
+        f"p: paired two-tailed t-test of {' and '.join(results.pair)} "
         f"on {_and(shown)}{f' ({_and(hidden)}: in a wider terminal)' if hidden else ''}"
-        f"{' (oracle: a calibration, not tested)' if results.get('calibration') else ''}",
+        f"{' (oracle: a calibration, not tested)' if results.calibration else ''}",
         header_style="bold",
         # narrow: no rules between columns, one space of padding; tight: not even that
         **({} if std else {"box": box.SIMPLE_HEAD, "padding": 0 if tight else (0, 1, 0, 0), "pad_edge": False,
@@ -123,25 +128,25 @@ def pilot_table(results: dict, width: int = 120) -> Table:
     for column, justify in columns:
         table.add_column(column, justify=justify, no_wrap=column != "setting",
                          min_width=(11 if std else 7) if column == "setting" else None)
-    several = len(results.get("populations", [])) > 1
-    for k, setting in enumerate(results["settings"]):
-        label = (f"{setting['population']}: " if several else "") + setting_label(setting)
-        for j, (agent, data) in enumerate(setting["agents"].items()):
-            s = data["summary"]
-            calibration = agent in results.get("calibration", [])
-            truncated = s["truncated_episodes"]
+    several = results.several_populations
+    for k, setting in enumerate(results.settings):
+        label = (f"{setting.population}: " if several else "") + setting_label(setting)
+        for j, (agent, data) in enumerate(setting.agents.items()):
+            s = data.summary
+            calibration = agent in results.calibration
+            truncated = s.truncated_episodes
             table.add_row(
                 label if j == 0 else "",
                 f"[dim]{agent}[/dim]" if calibration else agent,
-                _ms(s["total_steps"], std=std),
-                _ms(s["presses"], std=std),
-                _ms(s["last_five_steps_per_episode"], 1, std),
-                _ms(s["turned_back_before_press"], 1, std),
+                _ms(s.total_steps, std=std),
+                _ms(s.presses, std=std),
+                _ms(s.last_five_steps_per_episode, 1, std),
+                _ms(s.turned_back_before_press, 1, std),
                 f"[red]{truncated}[/red]" if truncated else "0",
-                _p(setting["t_test"]) if j == 0 else "",
-                *((_p(setting["t_test_presses"]) if j == 0 else "",) if tests["presses"] else ()),
-                *((_p(setting["t_test_first_five"]) if j == 0 else "",) if tests.get("the first five episodes") else ()),
-                end_section=j == len(setting["agents"]) - 1 and k < len(results["settings"]) - 1,
+                _p(setting.t_test) if j == 0 else "",
+                *((_p(setting.t_test_presses) if j == 0 else "",) if tests["presses"] else ()),
+                *((_p(setting.t_test_first_five) if j == 0 else "",) if tests.get("the first five episodes") else ()),
+                end_section=j == len(setting.agents) - 1 and k < len(results.settings) - 1,
             )
     return table
 
@@ -165,14 +170,14 @@ def _marker(i: int, color: bool) -> str:
     return "braille" if color else _MARKERS[i % len(_MARKERS)]
 
 
-def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> str:
+def pilot_plots(results: PilotResults, width: int | None = None, color: bool = True) -> str:
     """Cumulative steps per episode (mean over users), one panel per setting,
     like the thesis' Figures 5.3-5.5 and 6.1."""
     import plotext as plt
 
     from ..engine.experiments.outputs import grid_shape
 
-    settings = results["settings"]
+    settings = results.settings
     rows, cols = grid_shape(settings)
     plt.clear_figure()
     plt.subplots(rows, cols)
@@ -180,14 +185,14 @@ def pilot_plots(results: dict, width: int | None = None, color: bool = True) -> 
     for k, setting in enumerate(settings):
         plt.subplot(k // cols + 1, k % cols + 1)
         plt.theme("pro" if color else "clear")
-        episodes = list(range(1, setting["episodes"] + 1))
-        for i, (agent, data) in enumerate(setting["agents"].items()):
-            plt.plot(episodes, data["cumulative_steps"]["mean"], label=agent if k == 0 else None,
+        episodes = list(range(1, setting.episodes + 1))
+        for i, (agent, data) in enumerate(setting.agents.items()):
+            plt.plot(episodes, list(data.cumulative_steps.mean), label=agent if k == 0 else None,
                      color=colors[i % len(colors)], marker=_marker(i, color))
-        plt.plot(episodes, [e * setting["perfect_steps_per_episode"] for e in episodes],
+        plt.plot(episodes, [e * setting.perfect_steps_per_episode for e in episodes],
                  label="perfect" if k == 0 else None, color="gray", marker="dot")
-        population = f"{setting['population']}: " if len(results.get("populations", [])) > 1 else ""
-        plt.title(population + setting_label(setting) + f"  p={_p(setting['t_test'])}")
+        population = f"{setting.population}: " if results.several_populations else ""
+        plt.title(population + setting_label(setting) + f"  p={_p(setting.t_test)}")
         plt.xticks(_episode_ticks(len(episodes)))
         plt.xlabel("episode")
         if k % cols == 0:

@@ -1,23 +1,31 @@
 """Terminal output of ``facevalue sweep``: the progress display (trials,
-the current trial's sessions, the best so far) and the report's tables.
-Plain rich, no Textual."""
+the current trial's sessions, the best so far) and the report's tables,
+from a ``SweepSummary`` and its ``TrialRow``s (``engine.experiments.sweep``),
+read by attribute. Plain rich, no Textual."""
 
 from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+if TYPE_CHECKING:
+    from ..engine.experiments.sweep import SweepSummary, TrialRow
 
-def percent(x: float | None) -> str:
-    return "-" if x is None else f"{100 * x:+.1f}%"
+
+def percent(x: float) -> str:
+    """``+12.3%``; ``-`` for NaN (no score)."""
+    return "-" if math.isnan(x) else f"{100 * x:+.1f}%"
 
 
-def trial_line(row: dict) -> str:
+def trial_line(row: TrialRow) -> str:
     """One trial: its worst population in steps and presses, and its ``--set``s."""
-    return (f"#{row['number']}: steps {percent(row['worst_steps'])} ({row['worst_steps_at']}), presses "
-            f"{percent(row['worst_presses'])} ({row['worst_presses_at']}){'' if row['feasible'] else ' ✗'}  "
-            + " ".join(f"--set {c}" for c in row["changes"]))
+    return (f"#{row.number}: steps {percent(row.worst_steps)} ({row.worst_steps_at}), presses "
+            f"{percent(row.worst_presses)} ({row.worst_presses_at}){'' if row.feasible else ' ✗'}  "
+            + " ".join(f"--set {c}" for c in row.changes))
 
 
 class SweepDisplay:
@@ -52,20 +60,20 @@ class SweepDisplay:
     def sessions(self, done: int, total: int) -> None:
         self.progress.update(self._sessions, completed=done, total=total)
 
-    def finished(self, number: int, values: list[float], feasible: bool, best: dict | None) -> None:
+    def finished(self, number: int, values: list[float], feasible: bool, best: TrialRow | None) -> None:
         self._complete += 1
         self.progress.update(self._trials, completed=self._complete,
-                             best="" if best is None else f"best so far #{best['number']}: "
-                             f"{percent(best['worst_steps'])} steps{'' if best['feasible'] else ' (presses worse)'}")
+                             best="" if best is None else f"best so far #{best.number}: "
+                             f"{percent(best.worst_steps)} steps{'' if best.feasible else ' (presses worse)'}")
         self.progress.update(self._sessions, visible=False)
         self.console.print(f"trial #{number}: worst population {percent(values[0])} steps"
                            + (f", {percent(values[1])} presses" if len(values) > 1 else "")
                            + ("" if feasible else " (presses worse somewhere)"), highlight=False)
 
 
-def best_table(summary: dict) -> Table:
-    constraint = summary["spec"]["presses"] == "constraint"
-    table = Table(title=f"{summary['study']}: best trials"
+def best_table(summary: SweepSummary) -> Table:
+    constraint = summary.spec.presses == "constraint"
+    table = Table(title=f"{summary.study}: best trials"
                   + (" (presses no worse in any population first)" if constraint else " (Pareto front)"),
                   caption="steps, presses: the face agent's paired difference from the task agent in the worst "
                   "population (and grip setting), relative to the task agent's mean over every seed's users; "
@@ -73,20 +81,20 @@ def best_table(summary: dict) -> Table:
     for column, justify in (("trial", "right"), ("steps", "right"), ("worst at", "left"), ("presses", "right"),
                             ("worst at", "left"), ("", "left"), ("--set", "left")):
         table.add_column(column, justify=justify)
-    for row in summary["best"]:
-        table.add_row(f"#{row['number']}", percent(row["worst_steps"]), row["worst_steps_at"] or "",
-                      percent(row["worst_presses"]), row["worst_presses_at"] or "", "" if row["feasible"] else "✗",
-                      " ".join(row["changes"]))
+    for row in summary.best:
+        table.add_row(f"#{row.number}", percent(row.worst_steps), row.worst_steps_at or "",
+                      percent(row.worst_presses), row.worst_presses_at or "", "" if row.feasible else "✗",
+                      " ".join(row.changes))
     return table
 
 
-def importance_table(summary: dict) -> Table | str:
-    if summary["importances"] is None:
-        return f"importances: not computed ({summary['importances_note']})"
+def importance_table(summary: SweepSummary) -> Table | str:
+    if summary.importances is None:
+        return f"importances: not computed ({summary.importances_note})"
     table = Table(title="importances (PED-ANOVA)", caption="of each key to the worst population's steps",
                   header_style="bold")
     table.add_column("key")
     table.add_column("importance", justify="right")
-    for key, value in summary["importances"].items():
+    for key, value in summary.importances.items():
         table.add_row(key, f"{value:.2f}")
     return table

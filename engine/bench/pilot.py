@@ -49,9 +49,9 @@ def _executors(workers: tuple[int, ...]):
 def _timed(executor, config: PilotConfig, repeats: int, noop_rounds: int) -> dict:
     runs = [run_pilot(config, executor) for _ in range(repeats)]
     sessions = len(plan(config))
-    walls = [r["elapsed_seconds"] for r in runs]
-    cpu = statistics.median(r["cpu_seconds"] for r in runs) / sessions
-    workers = runs[0]["workers"]
+    walls = [r.elapsed_seconds for r in runs]
+    cpu = statistics.median(r.cpu_seconds for r in runs) / sessions
+    workers = runs[0].workers
     overhead = _overhead(executor, plan(config), noop_rounds)
     return {
         "workers": workers,
@@ -59,7 +59,7 @@ def _timed(executor, config: PilotConfig, repeats: int, noop_rounds: int) -> dic
         "sessions_per_second": round(sessions / statistics.median(walls), 2),
         "wall_seconds": [round(w, 2) for w in walls],
         "cpu_seconds_per_session": round(cpu, 4),
-        "efficiency": round(statistics.median(r["cpu_seconds"] / (workers * r["elapsed_seconds"]) for r in runs), 3),
+        "efficiency": round(statistics.median(r.cpu_seconds / (workers * r.elapsed_seconds) for r in runs), 3),
         "overhead_ms_per_job": round(1000 * overhead, 3),
         "overhead_share": round(overhead * workers / cpu, 4),
     }

@@ -125,7 +125,8 @@ def _words(t: Any) -> tuple[str, str]:
         many = _words(_args(t)[1])[1]
         return f"an object of {many}", f"objects of {many}"
     return {bool: ("true or false", "booleans"), int: ("an integer", "integers"),
-            float: ("a number", "numbers"), str: ("a string", "strings")}.get(t, ("an object", "objects"))
+            float: ("a number", "numbers"), str: ("a string", "strings"),
+            tuple: ("a list", "lists")}.get(t, ("an object", "objects"))
 
 
 def _kind(value: Any) -> str:
@@ -219,6 +220,10 @@ def _read_plain(t: Any, value: Any, at: str) -> Any:
         if not isinstance(value, dict):
             raise _Misfit(at, value)
         return value
+    if t is tuple:  # a list of any values, as a tuple
+        if not isinstance(value, list):
+            raise _Misfit(at, value)
+        return tuple(value)
     if t is bool:
         if not isinstance(value, bool):
             raise _Misfit(at, value)

@@ -2,7 +2,7 @@
 
 ``run_pilot`` plans every job of an experiment (``engine.experiments.catalog``),
 runs them on an executor (``executors``), and summarises them per setting
-(``results``): the JSON form of ``PilotResults``. ``outputs`` writes it.
+(``results``) in a ``PilotResults``. ``outputs`` writes it.
 """
 
 from __future__ import annotations
@@ -119,9 +119,9 @@ def plan(config: PilotConfig) -> list[Job]:
 
 
 def run_pilot(config: PilotConfig, executor: Executor | None = None,
-              progress: Callable[[int, int], None] | None = None) -> dict:
-    """Runs the experiment; returns the results in their JSON form
-    (``PilotResults.to_json``). ``progress(done, total)`` is called after each job."""
+              progress: Callable[[int, int], None] | None = None) -> PilotResults:
+    """Runs the experiment; returns its results (``to_json`` is their JSON
+    form). ``progress(done, total)`` is called after each job."""
     from ..world.users import make_user
 
     executor = executor or SerialExecutor()
@@ -176,4 +176,4 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         cpu_seconds=round(sum(r.cpu_seconds for r in results.values()), 3),
         records=tuple(sorted(r.record for r in results.values() if r.record)) if config.record_dir else None,
         settings=tuple(settings),
-    ).to_json()
+    )

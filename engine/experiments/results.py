@@ -276,7 +276,7 @@ def summarise_setting(setting, experiment, task, episodes: int, runs: dict, popu
     )
 
 
-def read_results(path: Path | str) -> dict:
+def read_results(path: Path | str) -> PilotResults:
     """A pilot's ``results.json`` (or the ``--out`` folder holding it),
     every field checked (``PilotResults.from_json``): a ``ValueError``
     naming the file and what is wrong with it."""
@@ -289,5 +289,4 @@ def read_results(path: Path | str) -> dict:
         raise ValueError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ValueError(f"{path}: not a pilot's results ({error})") from None
-    PilotResults.from_json(results, str(path))
-    return results
+    return PilotResults.from_json(results, str(path))

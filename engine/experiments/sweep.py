@@ -10,6 +10,10 @@ difference from the task agent over every seed's users, relative to the
 task agent's mean; the objective is the worst of them in steps, and presses
 are held by a constraint (no population worse) or are a second objective.
 
+``score`` is a ``Score`` and ``summarise`` a ``SweepSummary``, frozen and
+read by attribute; their ``to_json`` (``json_form.json_ready``) is what the
+trials keep in the study and what ``sweep report --json`` prints.
+
 The study is an Optuna RDB storage: ``sweep.sqlite`` in the output folder
 by default, any SQLAlchemy URL otherwise, so that sweeps on several machines
 can share one study. Trials finished before a sweep was killed stay in it;
@@ -20,14 +24,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
 from ..errors import ConfigError
+from .json_form import FormError, from_json_form, json_ready
 from .pilot import PilotConfig, plan, run_pilot
-from .results import POOLED
+from .results import POOLED, PilotResults
 
 #: What the output folder's ``sweep.json`` holds: the storage and the study.
 FORMAT = "facevalue-sweep/1"
@@ -91,7 +97,15 @@ class SweepSpec:
                            max_steps=self.max_steps, changes=changes, calibrate=False)
 
     def to_json(self) -> dict:
-        return dataclasses.asdict(self)
+        return json_ready(self)
+
+    @classmethod
+    def from_json(cls, data: Any, where: str = "spec") -> SweepSpec:
+        """The spec ``to_json`` wrote (``sweep.json``'s, a study's)."""
+        try:
+            return from_json_form(cls, data)
+        except FormError as error:
+            raise ValueError(f"{where}: {error}") from None
 
 
 _SPEC_FIELDS = {f.name for f in dataclasses.fields(SweepSpec)} - {"params"}
@@ -175,29 +189,104 @@ def _check(spec: SweepSpec, where: str) -> None:
 # --- the score --------------------------------------------------------------
 
 
-def score(results: list[dict]) -> dict:
+@dataclass(frozen=True)
+class Cell:
+    """One population and grip setting: the face agent's paired difference
+    from the task agent, relative to the task agent's mean."""
+
+    steps: float
+    presses: float
+
+
+@dataclass(frozen=True)
+class Score:
+    """A trial's score: each cell (``"POPULATION SETTING"``), and the worst
+    of them in steps and in presses (the largest: the face agent's worst showing)."""
+
+    cells: dict[str, Cell]
+    worst_steps: float
+    worst_steps_at: str
+    worst_presses: float
+    worst_presses_at: str
+
+    def to_json(self) -> dict:
+        return json_ready(self)
+
+
+def score(results: list[PilotResults]) -> Score:
     """Over the pilots of one trial (one a seed): per population and grip
     setting, the pair's (face − task) paired difference in total steps and
     in presses over every seed's users, relative to the task agent's mean;
-    and the worst of each (the largest: the face agent's worst showing)."""
+    and the worst of each."""
     sums: dict[str, dict[str, float]] = {}
     for r in results:
-        a, b = r["pair"]
-        for s in r["settings"]:
-            if s["population"] == POOLED:
+        a, b = r.pair
+        for s in r.settings:
+            if s.population == POOLED:
                 continue
-            cell = sums.setdefault(f"{s['population']} {s['name']}", dict.fromkeys(("steps", "task_steps", "presses",
-                                                                                     "task_presses"), 0.0))
-            cell["steps"] += sum(s["agents"][a]["total_steps"]) - sum(s["agents"][b]["total_steps"])
-            cell["task_steps"] += sum(s["agents"][b]["total_steps"])
-            cell["presses"] += sum(s["agents"][a]["presses"]) - sum(s["agents"][b]["presses"])
-            cell["task_presses"] += sum(s["agents"][b]["presses"])
-    cells = {name: {"steps": c["steps"] / c["task_steps"], "presses": c["presses"] / max(c["task_presses"], 1.0)}
+            cell = sums.setdefault(f"{s.population} {s.name}", dict.fromkeys(("steps", "task_steps", "presses",
+                                                                               "task_presses"), 0.0))
+            face, task = s.agents[a], s.agents[b]
+            cell["steps"] += sum(face.total_steps) - sum(task.total_steps)
+            cell["task_steps"] += sum(task.total_steps)
+            cell["presses"] += sum(face.presses) - sum(task.presses)
+            cell["task_presses"] += sum(task.presses)
+    cells = {name: Cell(steps=c["steps"] / c["task_steps"], presses=c["presses"] / max(c["task_presses"], 1.0))
              for name, c in sums.items()}
-    worst = max(cells, key=lambda name: cells[name]["steps"])
-    worst_presses = max(cells, key=lambda name: cells[name]["presses"])
-    return {"cells": cells, "worst_steps": cells[worst]["steps"], "worst_steps_at": worst,
-            "worst_presses": cells[worst_presses]["presses"], "worst_presses_at": worst_presses}
+    worst = max(cells, key=lambda name: cells[name].steps)
+    worst_presses = max(cells, key=lambda name: cells[name].presses)
+    return Score(cells=cells, worst_steps=cells[worst].steps, worst_steps_at=worst,
+                 worst_presses=cells[worst_presses].presses, worst_presses_at=worst_presses)
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """A complete trial as the summary lists it (``worst_*``: NaN and
+    ``None`` for a trial that kept no score)."""
+
+    number: int
+    values: tuple[float, ...]
+    changes: tuple[str, ...]
+    #: No population's presses worse than the task agent's.
+    feasible: bool
+    worst_steps: float
+    worst_steps_at: str | None
+    worst_presses: float
+    worst_presses_at: str | None
+    cells: dict[str, Cell]
+    folder: str | None
+    params: dict
+
+
+@dataclass(frozen=True)
+class HistoryPoint:
+    number: int
+    #: The first objective: the worst population's relative steps.
+    value: float
+    feasible: bool
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """``summarise``: the study's trials by state, the best ones, and each key's importance."""
+
+    format: str
+    study: str
+    storage: str
+    spec: SweepSpec
+    #: Trials by state (``complete``, ``running``, ``fail``, ``pruned``, ``waiting``).
+    trials: dict[str, int]
+    #: The spec's number of trials.
+    target: int
+    best: tuple[TrialRow, ...]
+    #: PED-ANOVA's importance of each key (``None``: not computed, ``importances_note`` says why).
+    importances: dict[str, float] | None
+    importances_note: str | None
+    history: tuple[HistoryPoint, ...]
+
+    def to_json(self) -> dict:
+        """What ``sweep report --json`` prints."""
+        return json_ready(self)
 
 
 # --- the sweep --------------------------------------------------------------
@@ -209,7 +298,7 @@ class SweepProgress(Protocol):
     def started(self, complete: int, total: int) -> None: ...
     def trial(self, number: int, changes: list[str]) -> None: ...
     def sessions(self, done: int, total: int) -> None: ...
-    def finished(self, number: int, values: list[float], feasible: bool, best: dict | None) -> None: ...
+    def finished(self, number: int, values: list[float], feasible: bool, best: TrialRow | None) -> None: ...
 
 
 def default_storage(out: Path) -> str:
@@ -240,7 +329,7 @@ def _quiet_optuna() -> None:
 
 
 def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | None = None,
-              progress: SweepProgress | None = None) -> dict:
+              progress: SweepProgress | None = None) -> SweepSummary:
     """Runs trials until the study has ``spec.trials`` complete ones; returns
     ``summarise`` of it. ``out`` gets ``sweep.json`` and ``trials/``."""
     import optuna
@@ -259,7 +348,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
     kept = study.user_attrs.get("spec")
     if kept is None:
         study.set_user_attr("spec", spec.to_json())
-    elif {k: v for k, v in kept.items() if k != "trials"} != {k: v for k, v in _jsonable(spec.to_json()).items()
+    elif {k: v for k, v in kept.items() if k != "trials"} != {k: v for k, v in spec.to_json().items()
                                                               if k != "trials"}:
         raise ValueError(f"the study {spec.study!r} in {url} was started from another spec; expected the same spec "
                          "(only trials may change), or another study name or --out")
@@ -286,17 +375,18 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
                           progress=(lambda n, _, before=done: progress.sessions(before + n, total)) if progress else None)
             done += len(plan(config))
             (folder / f"seed-{seed}").mkdir(parents=True, exist_ok=True)
-            (folder / f"seed-{seed}" / "results.json").write_text(json.dumps(r, indent=1) + "\n", encoding="utf-8")
+            (folder / f"seed-{seed}" / "results.json").write_text(json.dumps(r.to_json(), indent=1) + "\n",
+                                                                  encoding="utf-8")
             results.append(r)
         s = score(results)
         trial.set_user_attr("changes", changes)
-        trial.set_user_attr("score", s)
+        trial.set_user_attr("score", s.to_json())
         trial.set_user_attr("folder", str(folder))
         trial.set_user_attr("sessions", total)
-        trial.set_user_attr("constraint", s["worst_presses"])  # feasible: ≤ 0, no population presses more
+        trial.set_user_attr("constraint", s.worst_presses)  # feasible: ≤ 0, no population presses more
         if not two:
-            trial.set_constraint("presses", s["worst_presses"])
-        return (s["worst_steps"], s["worst_presses"]) if two else s["worst_steps"]
+            trial.set_constraint("presses", s.worst_presses)
+        return (s.worst_steps, s.worst_presses) if two else s.worst_steps
 
     def told(study, trial) -> None:
         if progress and trial.state == TrialState.COMPLETE:
@@ -309,27 +399,29 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
     return summarise(out)
 
 
-def _jsonable(value):
-    return json.loads(json.dumps(value))
-
-
-def _trial_row(trial) -> dict:
+def _trial_row(trial) -> TrialRow:
+    """The trial's row, from what it kept in the study (its score's JSON form)."""
     s = trial.user_attrs.get("score", {})
-    return {"number": trial.number, "values": list(trial.values), "changes": trial.user_attrs.get("changes", []),
-            "feasible": trial.user_attrs.get("constraint", 1.0) <= 0, "worst_steps": s.get("worst_steps"),
-            "worst_steps_at": s.get("worst_steps_at"), "worst_presses": s.get("worst_presses"),
-            "worst_presses_at": s.get("worst_presses_at"), "cells": s.get("cells", {}),
-            "folder": trial.user_attrs.get("folder"), "params": dict(trial.params)}
+
+    def number(key: str) -> float:
+        value = s.get(key)
+        return math.nan if value is None else value
+
+    return TrialRow(number=trial.number, values=tuple(trial.values), changes=tuple(trial.user_attrs.get("changes", [])),
+                    feasible=trial.user_attrs.get("constraint", 1.0) <= 0, worst_steps=number("worst_steps"),
+                    worst_steps_at=s.get("worst_steps_at"), worst_presses=number("worst_presses"),
+                    worst_presses_at=s.get("worst_presses_at"),
+                    cells={name: Cell(**c) for name, c in s.get("cells", {}).items()},
+                    folder=trial.user_attrs.get("folder"), params=dict(trial.params))
 
 
-def best_trials(study, spec: SweepSpec | dict, n: int = 5) -> list[dict]:
+def best_trials(study, spec: SweepSpec, n: int = 5) -> list[TrialRow]:
     """Constraint: the feasible trials by the worst population's steps, then
     the infeasible ones the same way (when none is feasible, the least bad
     still says something). Two objectives: the Pareto front, by steps."""
     from optuna.trial import TrialState
 
-    presses = spec.presses if isinstance(spec, SweepSpec) else spec["presses"]
-    two = presses == "objective"
+    two = spec.presses == "objective"
     if two:
         front = study.best_trials
         return [_trial_row(t) for t in sorted(front, key=lambda t: t.values[0])][:n]
@@ -359,7 +451,7 @@ def load_study(out: Path | str):
     return study, info
 
 
-def summarise(out: Path | str) -> dict:
+def summarise(out: Path | str) -> SweepSummary:
     """The sweep in ``out``: trials by state, the best ones, and each key's
     importance (Optuna's default evaluator, PED-ANOVA) when there are enough."""
     import warnings
@@ -368,7 +460,7 @@ def summarise(out: Path | str) -> dict:
     from optuna.trial import TrialState
 
     study, info = load_study(out)
-    spec = info["spec"]
+    spec = SweepSpec.from_json(info["spec"], f"{out}/sweep.json: spec")
     trials = study.get_trials(deepcopy=False)
     states = {state.name.lower(): sum(t.state == state for t in trials) for state in TrialState}
     importances, why = None, None
@@ -383,14 +475,14 @@ def summarise(out: Path | str) -> dict:
             why = str(error)
     else:
         why = f"{len(complete)} complete trials; importances need at least 4"
-    return {"format": FORMAT, "study": info["study"], "storage": info["storage"], "spec": spec,
-            "trials": states, "target": spec["trials"],
-            "best": best_trials(study, spec), "importances": importances, "importances_note": why,
-            "history": [{"number": t.number, "value": t.values[0], "feasible": t.user_attrs.get("constraint", 1.0) <= 0}
-                        for t in complete]}
+    return SweepSummary(format=FORMAT, study=info["study"], storage=info["storage"], spec=spec, trials=states,
+                        target=spec.trials, best=tuple(best_trials(study, spec)), importances=importances,
+                        importances_note=why,
+                        history=tuple(HistoryPoint(t.number, t.values[0], t.user_attrs.get("constraint", 1.0) <= 0)
+                                      for t in complete))
 
 
-def write_history(summary: dict, path: Path | str) -> Path:
+def write_history(summary: SweepSummary, path: Path | str) -> Path:
     """A PNG of the worst population's relative steps per trial, with the
     best so far (of the feasible trials, when presses are a constraint)."""
     import matplotlib
@@ -399,34 +491,34 @@ def write_history(summary: dict, path: Path | str) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
-    history = sorted(summary["history"], key=lambda h: h["number"])
-    constraint = summary["spec"]["presses"] == "constraint"
+    history = sorted(summary.history, key=lambda h: h.number)
+    constraint = summary.spec.presses == "constraint"
     fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
-    groups = ([("presses no worse anywhere", "o", [h for h in history if h["feasible"]]),
-               ("presses worse somewhere", "x", [h for h in history if not h["feasible"]])]
+    groups = ([("presses no worse anywhere", "o", [h for h in history if h.feasible]),
+               ("presses worse somewhere", "x", [h for h in history if not h.feasible])]
               if constraint else [("trial", "o", history)])
     for label, marker, points in groups:
         if points:
-            ax.plot([h["number"] for h in points], [100 * h["value"] for h in points], marker, linestyle="none",
+            ax.plot([h.number for h in points], [100 * h.value for h in points], marker, linestyle="none",
                     label=label, alpha=0.8)
     def best_so_far(counted) -> list[float]:
         best, line = float("nan"), []
         for h in history:
             if counted(h):
-                best = 100 * h["value"] if best != best else min(best, 100 * h["value"])
+                best = 100 * h.value if best != best else min(best, 100 * h.value)
             line.append(best)
         return line
 
-    numbers = [h["number"] for h in history]
-    if constraint and any(h["feasible"] for h in history):
-        ax.step(numbers, best_so_far(lambda h: h["feasible"]), where="post", color="black", label="best so far")
+    numbers = [h.number for h in history]
+    if constraint and any(h.feasible for h in history):
+        ax.step(numbers, best_so_far(lambda h: h.feasible), where="post", color="black", label="best so far")
     ax.step(numbers, best_so_far(lambda h: True), where="post", color="gray", linestyle=":",
             label="best so far, presses aside" if constraint else "best so far")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.axhline(0, color="gray", linewidth=0.8, linestyle="--")
     ax.set_xlabel("trial")
     ax.set_ylabel("worst population: face − task steps (%)")
-    ax.set_title(f"{summary['study']}: {len(history)} complete trials", fontsize=9)
+    ax.set_title(f"{summary.study}: {len(history)} complete trials", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()

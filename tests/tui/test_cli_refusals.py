@@ -74,7 +74,7 @@ def test_report_on_a_folder_it_may_not_read_is_one_line(tmp_path, monkeypatch, c
 def test_report_on_a_results_json_missing_keys_names_it(tmp_path):
     (tmp_path / "results.json").write_text(json.dumps({"format": "facevalue-pilot/1", "experiment": "infinite"}))
     line = one_line(run_cli("report", str(tmp_path), "--no-plot"))
-    assert f"{tmp_path / 'results.json'}: not a whole pilot's results (KeyError:" in line
+    assert line == f"facevalue: {tmp_path / 'results.json'}: version: missing; expected a string"
 
 
 def test_pilot_refuses_a_sessions_dir_it_cannot_make_before_the_run(tmp_path):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from rich.console import Console
@@ -140,7 +141,7 @@ def legend_marks(text, labels):
 
 def test_without_colour_each_line_of_a_plot_has_its_own_mark(two_settings):
     results = two_settings["infinite"]
-    agents = list(results["settings"][0]["agents"]) + ["perfect"]
+    agents = list(results.settings[0].agents) + ["perfect"]
     assert len(set(legend_marks(pilot_plots(results, width=100, color=False), agents))) == len(agents)
     summaries = [{**summary(f"{agent}.jsonl", agent), "steps": [30 + 5 * i, 20, 11]}
                  for i, agent in enumerate(("face-sarsa", "task-sarsa", "oracle"))]
@@ -153,8 +154,9 @@ def test_without_colour_each_line_of_a_plot_has_its_own_mark(two_settings):
 def test_one_of_a_thing_is_said_in_the_singular():
     from facevalue.tui.pilot_view import _short_task, _task_label, setting_label
 
-    assert setting_label({"objects": 1, "grips": 1}) == "1 object, 1 grip"
-    assert setting_label({"objects": None, "grips": 4}) == "4 grips"
+    grip_task = {"task": "grip-selection"}
+    assert setting_label(SimpleNamespace(**grip_task, objects=1, grips=1)) == "1 object, 1 grip"
+    assert setting_label(SimpleNamespace(**grip_task, objects=None, grips=4)) == "4 grips"
     assert _task_label({"task": {"grips": 1, "objects": 1}}) == "1 grip, 1 object"
     assert _short_task("1 grip, 1 object") == "1g 1o" and _short_task("4 grips, new objects") == "4g ∞"
 

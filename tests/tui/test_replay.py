@@ -206,7 +206,7 @@ async def test_a_pilots_records_replay_at_the_apps_pace():
     from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 
     config = PilotConfig(experiment="infinite", users=1, episodes=2, grips=(2,), record_dir="records")
-    records = run_pilot(config, make_executor(1))["records"]
+    records = run_pilot(config, make_executor(1)).records
     assert len(records) == 3  # face-sarsa, task-sarsa and the oracle
     for path in records:
         record = read_session(path)

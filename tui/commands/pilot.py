@@ -105,26 +105,26 @@ def _pilot(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
     if args.json:
-        print(json.dumps(results))
+        print(json.dumps(results.to_json()))
         return 0
     out = console()
     print_pilot(out, results, plot=not args.no_plot)
-    sessions = sum(s["users"] * len(s["agents"]) for s in results["settings"] if s.get("population") != "pooled")
+    sessions = sum(s.users * len(s.agents) for s in results.settings if s.population != "pooled")
     out.print(f"{sessions} "
-              f"sessions in {results['elapsed_seconds']:.1f} s on {results['workers']} "
-              f"worker{'s' if results['workers'] != 1 else ''} ({results['cpu_seconds']:.1f} s of CPU)")
+              f"sessions in {results.elapsed_seconds:.1f} s on {results.workers} "
+              f"worker{'s' if results.workers != 1 else ''} ({results.cpu_seconds:.1f} s of CPU)")
     if written:
         out.print(f"wrote {len(written)} files in {args.out}: results.json, "
                   f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")
-    if results["records"]:
-        out.print(f"recorded {len(results['records'])} sessions in {args.sessions_dir}")
+    if results.records:
+        out.print(f"recorded {len(results.records)} sessions in {args.sessions_dir}")
     elif not args.record:
         out.print("[dim]not recorded: --record writes each session to --sessions-dir for facevalue report[/dim]")
     return 0
 
 
 
-def print_pilot(out, results: dict, plot: bool) -> None:
+def print_pilot(out, results, plot: bool) -> None:
     """A pilot's table and, with ``plot``, its plots: after the run, and again in report."""
     from ..pilot_view import pilot_plots, pilot_table
 

@@ -36,19 +36,18 @@ def _report(args: argparse.Namespace) -> int:
     from ..pilot_view import episode_table, report_plot, report_table, session_summary
 
     err = Console(stderr=True, highlight=False)
-    pilots, pilot_paths, found = [], [], {}  # a path named twice (or a file and its folder) is read once
+    pilots, found = [], {}  # a path named twice (or a file and its folder) is read once
     try:
         for given in args.paths:
             if Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl")):
-                pilots.append(read_results(given))  # a pilot's --out folder
-                pilot_paths.append(Path(given, "results.json"))
+                pilots.append(read_results(given))  # a pilot's --out folder, checked whole
                 continue
             for path in find_sessions(given):
                 found.setdefault(path.resolve(), path)
     except ValueError as error:
         raise CommandError(str(error)) from None
     if pilots and not (args.json and found):  # with sessions too, the JSON holds both
-        _report_pilots(pilots, pilot_paths, json_out=args.json, plot=not args.no_plot)
+        _report_pilots(pilots, json_out=args.json, plot=not args.no_plot)
         if not found:
             return 0
     paths = list(found.values())
@@ -72,7 +71,8 @@ def _report(args: argparse.Namespace) -> int:
         err.print(f"warning: skipped {message}", markup=False, soft_wrap=True)
     summaries = [session_summary(r) for r in records]
     if args.json:
-        print(json.dumps({"sessions": summaries, "skipped": failed, **({"pilots": pilots} if pilots else {})}))
+        print(json.dumps({"sessions": summaries, "skipped": failed,
+                          **({"pilots": [p.to_json() for p in pilots]} if pilots else {})}))
         return 0
     out = console()
     if len(records) == 1:
@@ -84,19 +84,17 @@ def _report(args: argparse.Namespace) -> int:
 
 
 
-def _report_pilots(pilots: list[dict], paths: list[Path], json_out: bool, plot: bool) -> None:
+def _report_pilots(pilots: list, json_out: bool, plot: bool) -> None:
+    """``pilots``: ``PilotResults`` that ``read_results`` checked whole (a file cut short or edited by hand
+    was refused there, naming its field)."""
     import json
 
     from .pilot import print_pilot
 
     if json_out:
-        print(json.dumps(pilots[0] if len(pilots) == 1 else pilots))
+        print(json.dumps(pilots[0].to_json() if len(pilots) == 1 else [p.to_json() for p in pilots]))
         return
     out = console()
-    for results, path in zip(pilots, paths):
-        try:
-            print_pilot(out, results, plot)
-        except (KeyError, IndexError, TypeError, ValueError) as error:  # cut short or edited by hand
-            raise CommandError(f"{path}: not a whole pilot's results ({type(error).__name__}: {error}); "
-                               "expected what facevalue pilot --out writes") from None
+    for results in pilots:
+        print_pilot(out, results, plot)
 

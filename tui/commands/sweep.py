@@ -83,29 +83,29 @@ def _sweep_report(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise CommandError(str(error)) from None
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(summary.to_json()))
         return 0
     _print_sweep(summary, Path(args.folder))
     return 0
 
 
-def _print_sweep(summary: dict, out: Path) -> None:
+def _print_sweep(summary, out: Path) -> None:
     from ...engine.experiments.sweep import write_history
     from ..sweep_view import best_table, importance_table
 
     stdout = console()
-    states = summary["trials"]
-    stdout.print(f"{summary['study']}: {states['complete']} of {summary['target']} trials complete"
+    states = summary.trials
+    stdout.print(f"{summary.study}: {states['complete']} of {summary.target} trials complete"
                  + "".join(f", {states[s]} {s}" for s in ("running", "fail", "pruned") if states.get(s)))
     stdout.print(best_table(summary))
     stdout.print(importance_table(summary))
-    if summary["history"]:
+    if summary.history:
         stdout.print(f"wrote {write_history(summary, out / 'history.png')}", soft_wrap=True)  # a path, whole
-    if summary["best"]:
-        spec, best = summary["spec"], summary["best"][0]
-        grips = "" if spec["grips"] is None else f" --grips {','.join(map(str, spec['grips']))}"
+    if summary.best:
+        spec, best = summary.spec, summary.best[0]
+        grips = "" if spec.grips is None else f" --grips {','.join(map(str, spec.grips))}"
         stdout.print("check the best on seeds the sweep did not use, e.g.:\n  facevalue pilot "
-                     f"{spec['experiment']} --population {spec['population']}{grips} --users {spec['users']} "
-                     f"--episodes {spec['episodes']} --variant {spec['variant']} --seed 0 "
-                     + " ".join(f"--set {c}" for c in best["changes"]), highlight=False, soft_wrap=True)
+                     f"{spec.experiment} --population {spec.population}{grips} --users {spec.users} "
+                     f"--episodes {spec.episodes} --variant {spec.variant} --seed 0 "
+                     + " ".join(f"--set {c}" for c in best.changes), highlight=False, soft_wrap=True)
 

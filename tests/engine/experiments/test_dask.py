@@ -70,7 +70,7 @@ def test_a_worker_killed_mid_run_has_its_jobs_run_elsewhere(cluster):
     with pytest.raises(ProcessLookupError):
         os.kill(victim, 0)  # it is gone, not merely left idle
     assert victim not in client.run(os.getpid).values()
-    assert _untimed(results)["settings"] == run_pilot(config, SerialExecutor())["settings"]
+    assert results.settings == run_pilot(config, SerialExecutor()).settings
 
 
 def test_batches_cover_every_job_once_in_order():

@@ -3,8 +3,8 @@ across executors, outputs, and records written from worker processes."""
 
 from __future__ import annotations
 
-import copy
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -128,10 +128,10 @@ def test_without_the_oracle_the_pair_runs_the_same_sessions():
     full = run_pilot(PilotConfig("infinite", **config))
     pair = run_pilot(PilotConfig("infinite", calibrate=False, **config))
     assert len(plan(PilotConfig("infinite", calibrate=False, **config))) == 2 * 2
-    assert pair["calibration"] == [] and set(pair["settings"][0]["agents"]) == {"face-sarsa", "task-sarsa"}
+    assert pair.calibration == () and set(pair.settings[0].agents) == {"face-sarsa", "task-sarsa"}
     for agent in ("face-sarsa", "task-sarsa"):
-        assert pair["settings"][0]["agents"][agent] == full["settings"][0]["agents"][agent]
-    assert pair["settings"][0]["t_test"] == full["settings"][0]["t_test"]
+        assert pair.settings[0].agents[agent] == full.settings[0].agents[agent]
+    assert pair.settings[0].t_test == full.settings[0].t_test
 
 
 def test_a_user_meets_the_same_task_with_every_agent():
@@ -169,12 +169,12 @@ def test_make_executor():
 
 def test_transfer_pairs_transferred_and_fresh_in_both_tasks():
     r = run_pilot(PilotConfig("transfer", users=2, episodes=2, grips=(2,), max_steps=100))
-    assert [(s["task"], s["grips"]) for s in r["settings"]] == [("grip-selection", 2), ("clever-hans", None)]
-    assert r["pair"] == ["transferred", "fresh"] and r["calibration"] == []
-    hans = r["settings"][1]
-    assert set(hans["agents"]) == {"transferred", "fresh"} and hans["answers"] >= 1
-    assert hans["perfect_steps_per_episode"] == (hans["answers"] + 1) / 2 + 1
-    assert hans["t_test_first_five"]["a"] == "transferred"
+    assert [(s.task, s.grips) for s in r.settings] == [("grip-selection", 2), ("clever-hans", None)]
+    assert r.pair == ("transferred", "fresh") and r.calibration == ()
+    hans = r.settings[1]
+    assert set(hans.agents) == {"transferred", "fresh"} and hans.answers >= 1
+    assert hans.perfect_steps_per_episode == (hans.answers + 1) / 2 + 1
+    assert hans.t_test_first_five.a == "transferred"
     # both agents of a user meet the same questions: the task seed is shared
     jobs = plan(PilotConfig("transfer", users=2, grips=(2,)))
     for user in range(2):
@@ -197,44 +197,42 @@ def test_results_schema(tiny_serial):
     r = tiny_serial
     for key in ("version", "seed", "population", "variant", "agent_configs", "elapsed_seconds", "settings", "users",
                 "episodes", "pair", "calibration", "user_models"):
-        assert key in r, key
-    assert r["variant"] == "tuned" and r["seed"] == 3 and r["population"] == "default"
+        assert key in r.to_json(), key
+    assert r.variant == "tuned" and r.seed == 3 and r.population == "default"
     from facevalue.engine.learning.variants import variant
 
-    assert set(r["agent_configs"]) == {"face-sarsa", "task-sarsa", "oracle"}
-    for agent, config in r["agent_configs"].items():
+    assert set(r.agent_configs) == {"face-sarsa", "task-sarsa", "oracle"}
+    for agent, config in r.agent_configs.items():
         assert config == json_ready(asdict(variant("tuned", agent)))
-    (s,) = r["settings"]
-    for key in ("experiment", "grips", "objects", "episodes", "users", "perfect_total_steps", "agents", "t_test"):
-        assert key in s, key
-    assert (s["experiment"], s["grips"], s["objects"], s["episodes"], s["users"]) == ("infinite", 2, None, 2, 2)
-    assert s["perfect_total_steps"] == 22
-    assert set(s["agents"]) == {"face-sarsa", "task-sarsa", "oracle"}
-    assert set(s["t_test"]) >= {"statistic", "p_value"} and (s["t_test"]["a"], s["t_test"]["b"]) == ("face-sarsa", "task-sarsa")
-    for data in s["agents"].values():
-        assert len(data["total_steps"]) == len(data["presses"]) == len(data["turned_back_before_press"]) == 2
-        assert [len(e) for e in data["steps_per_episode"]] == [2, 2]
-        assert data["total_steps"] == [sum(e) for e in data["steps_per_episode"]]
-        assert all(n >= 10 for e in data["steps_per_episode"] for n in e)  # ten steps to the object at least
-    json.dumps(r, allow_nan=False)
+    (s,) = r.settings
+    assert (s.experiment, s.grips, s.objects, s.episodes, s.users) == ("infinite", 2, None, 2, 2)
+    assert s.perfect_total_steps == 22
+    assert set(s.agents) == {"face-sarsa", "task-sarsa", "oracle"}
+    assert (s.t_test.a, s.t_test.b) == ("face-sarsa", "task-sarsa")
+    for data in s.agents.values():
+        assert len(data.total_steps) == len(data.presses) == len(data.turned_back_before_press) == 2
+        assert [len(e) for e in data.steps_per_episode] == [2, 2]
+        assert data.total_steps == tuple(sum(e) for e in data.steps_per_episode)
+        assert all(n >= 10 for e in data.steps_per_episode for n in e)  # ten steps to the object at least
+    json.dumps(r.to_json(), allow_nan=False)
 
 
 def test_serial_and_pool_give_identical_results(tiny_serial):
     pooled = run_pilot(PilotConfig(**TINY), PoolExecutor(2))
-    assert pooled["settings"] == tiny_serial["settings"]
-    assert pooled["workers"] == 2 and tiny_serial["workers"] == 1
+    assert pooled.settings == tiny_serial.settings
+    assert pooled.workers == 2 and tiny_serial.workers == 1
     other_seed = run_pilot(PilotConfig(**{**TINY, "seed": 4}), SerialExecutor())
-    assert other_seed["settings"] != tiny_serial["settings"]
+    assert other_seed.settings != tiny_serial.settings
 
 
 def test_the_thesis_variant_runs():
     r = run_pilot(PilotConfig("actor-critic", users=2, episodes=1, grips=(2,), variant="thesis", max_steps=60))
-    assert r["variant"] == "thesis" and r["agent_configs"]["face-ac"]["relative_grips"] is False
-    agents = r["settings"][0]["agents"]
+    assert r.variant == "thesis" and r.agent_configs["face-ac"]["relative_grips"] is False
+    agents = r.settings[0].agents
     assert set(agents) == {"face-ac", "task-ac", "oracle"}
     # the step limit shows up as truncated episodes, never as a longer episode
     for data in agents.values():
-        for episodes, truncated in zip(data["steps_per_episode"], data["truncated"]):
+        for episodes, truncated in zip(data.steps_per_episode, data.truncated):
             assert all(n <= 60 for n in episodes)
             assert truncated == sum(n == 60 for n in episodes)
 
@@ -243,21 +241,21 @@ def test_outputs(tiny_serial, tmp_path):
     written = write_outputs(tiny_serial, tmp_path / "out")
     names = sorted(p.name for p in written)
     assert names == ["infinite-infinite-grips-2.csv", "infinite-infinite-grips-2.png", "infinite.png", "results.json"]
-    assert json.loads((tmp_path / "out" / "results.json").read_text()) == json.loads(json.dumps(tiny_serial))
+    assert json.loads((tmp_path / "out" / "results.json").read_text()) == tiny_serial.to_json()
     with open(tmp_path / "out" / "infinite-infinite-grips-2.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 3 * 2 * 2  # agents × users × episodes
     face = [r for r in rows if r["agent"] == "face-sarsa" and r["user"] == "1"]
-    steps = tiny_serial["settings"][0]["agents"]["face-sarsa"]["steps_per_episode"][1]
-    assert [int(r["steps"]) for r in face] == steps and int(face[-1]["cumulative_steps"]) == sum(steps)
+    steps = tiny_serial.settings[0].agents["face-sarsa"].steps_per_episode[1]
+    assert tuple(int(r["steps"]) for r in face) == steps and int(face[-1]["cumulative_steps"]) == sum(steps)
     assert all(r["objects"] == "" for r in rows)
     png = (tmp_path / "out" / "infinite.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
 
 def test_outputs_replace_an_earlier_run_whole(tiny_serial, tmp_path):
-    earlier = copy.deepcopy(tiny_serial)
-    earlier["settings"].append(dict(earlier["settings"][0], name="infinite-grips-4", grips=4))
+    earlier = dataclasses.replace(tiny_serial, settings=tiny_serial.settings + (
+        dataclasses.replace(tiny_serial.settings[0], name="infinite-grips-4", grips=4),))
     write_outputs(earlier, tmp_path, figures=False)
     (tmp_path / "notes.txt").write_text("mine")
     assert (tmp_path / "infinite-infinite-grips-4.csv").exists()
@@ -269,17 +267,17 @@ def test_records_from_worker_processes(tmp_path):
     folder = tmp_path / "sessions"
     r = run_pilot(PilotConfig(**{**TINY, "users": 1}, record_dir=str(folder)), PoolExecutor(2))
     files = sorted(folder.iterdir())
-    assert len(files) == 3 and sorted(map(str, files)) == r["records"]
+    assert len(files) == 3 and tuple(sorted(map(str, files))) == r.records
     assert stat.S_IMODE(folder.stat().st_mode) == 0o700
-    data = r["settings"][0]["agents"]
+    data = r.settings[0].agents
     for path in files:
         assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
         record = read_session(path)
         agent = record.header["agent"]
         assert record.header["app"] == "facevalue pilot" and record.header["user"]["name"] == "default-0"
-        assert [e["steps"] for e in record.episodes] == data[agent]["steps_per_episode"][0]
-        assert len(record.steps) == data[agent]["total_steps"][0] and not record.problems
-        assert sum(s["pressed"] for s in record.steps) == data[agent]["presses"][0]
+        assert tuple(e["steps"] for e in record.episodes) == data[agent].steps_per_episode[0]
+        assert len(record.steps) == data[agent].total_steps[0] and not record.problems
+        assert sum(s["pressed"] for s in record.steps) == data[agent].presses[0]
 
 
 # --- several populations --------------------------------------------------------------
@@ -287,21 +285,20 @@ def test_records_from_worker_processes(tmp_path):
 
 def test_several_populations_each_reported_then_pooled():
     r = run_pilot(PilotConfig(**{**TINY, "population": "quick,faint"}), SerialExecutor())
-    assert r["populations"] == ["quick", "faint"] and r["population"] == "quick,faint"
-    assert [s["population"] for s in r["settings"]] == ["quick", "faint", "pooled"]
-    quick, faint, pooled = r["settings"]
-    assert pooled["users"] == quick["users"] + faint["users"] == 4
-    for agent in pooled["agents"]:
-        assert pooled["agents"][agent]["total_steps"] == (quick["agents"][agent]["total_steps"]
-                                                          + faint["agents"][agent]["total_steps"])
+    assert r.populations == ("quick", "faint") and r.population == "quick,faint" and r.several_populations
+    assert [s.population for s in r.settings] == ["quick", "faint", "pooled"]
+    quick, faint, pooled = r.settings
+    assert pooled.users == quick.users + faint.users == 4
+    for agent in pooled.agents:
+        assert pooled.agents[agent].total_steps == quick.agents[agent].total_steps + faint.agents[agent].total_steps
     # the pooled test pairs the same users: face-sarsa's user i against task-sarsa's user i
-    a, b = pooled["pair"]
-    expected = stats.ttest_rel(pooled["agents"][a]["total_steps"], pooled["agents"][b]["total_steps"]).pvalue
-    assert pooled["t_test"]["p_value"] == pytest.approx(expected)
+    a, b = pooled.pair
+    expected = stats.ttest_rel(pooled.agents[a].total_steps, pooled.agents[b].total_steps).pvalue
+    assert pooled.t_test.p_value == pytest.approx(expected)
     # each population's users are its own, and the same as in a run of it alone
     alone = run_pilot(PilotConfig(**{**TINY, "population": "faint"}), SerialExecutor())
-    assert alone["settings"][0]["agents"] == faint["agents"]
-    assert {m["name"] for m in r["user_models"]} == {"quick-0", "quick-1", "faint-0", "faint-1"}
+    assert alone.settings[0].agents == faint.agents
+    assert {m.name for m in r.user_models} == {"quick-0", "quick-1", "faint-0", "faint-1"}
 
 
 def test_all_populations_are_every_one_but_clean():
@@ -324,16 +321,16 @@ def test_outputs_of_several_populations_name_the_population(tmp_path):
 
 def test_a_short_tracker_pilot_reads_each_face_agents_user_through_mediapipe(tiny_serial, bundle):  # noqa: F811
     r = run_pilot(PilotConfig(**TINY, sensor="tracker"), SerialExecutor())
-    assert r["sensor"] == "tracker" and tiny_serial["sensor"] == "landmarks"
-    (s,), (direct,) = r["settings"], tiny_serial["settings"]
-    face = s["agents"]["face-sarsa"]
-    assert face["frames_tracked"] == face["total_steps"]  # one frame a step
-    assert all(0 <= n <= f for n, f in zip(face["no_face_frames"], face["frames_tracked"]))
-    assert direct["agents"]["face-sarsa"]["frames_tracked"] is None
+    assert r.sensor == "tracker" and tiny_serial.sensor == "landmarks"
+    (s,), (direct,) = r.settings, tiny_serial.settings
+    face = s.agents["face-sarsa"]
+    assert face.frames_tracked == face.total_steps  # one frame a step
+    assert all(0 <= n <= f for n, f in zip(face.no_face_frames, face.frames_tracked))
+    assert direct.agents["face-sarsa"].frames_tracked is None
     # the agents that never read the face never render it: their sessions are the same either way
     for agent in ("task-sarsa", "oracle"):
-        assert s["agents"][agent]["frames_tracked"] is None
-        assert s["agents"][agent] == direct["agents"][agent]
+        assert s.agents[agent].frames_tracked is None
+        assert s.agents[agent] == direct.agents[agent]
 
 
 def test_the_tracker_sensor_is_refused_by_name_and_for_transfer():

@@ -10,12 +10,14 @@ import sqlite3
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import pytest
 
 from facevalue.engine.experiments.pilot import run_pilot
-from facevalue.engine.experiments.sweep import (load_study, read_spec, run_sweep, score, spec_from_dict, summarise,
-                                     write_history)
+from facevalue.engine.experiments.results import read_results
+from facevalue.engine.experiments.sweep import (Cell, load_study, read_spec, run_sweep, score, spec_from_dict,
+                                                summarise, write_history)
 
 SPEC = """\
 experiment = "infinite"
@@ -42,28 +44,30 @@ def _write_spec(folder, trials=3, episodes=3):
 
 
 def _setting(population, face_steps, task_steps, face_presses, task_presses):
-    return {"population": population, "name": "infinite-grips-4", "agents": {
-        "face-sarsa": {"total_steps": face_steps, "presses": face_presses},
-        "task-sarsa": {"total_steps": task_steps, "presses": task_presses},
-        "oracle": {"total_steps": [1] * len(face_steps), "presses": [0] * len(face_steps)}}}
+    """What ``score`` reads of a ``SettingResult``."""
+    return SimpleNamespace(population=population, name="infinite-grips-4", agents={
+        "face-sarsa": SimpleNamespace(total_steps=face_steps, presses=face_presses),
+        "task-sarsa": SimpleNamespace(total_steps=task_steps, presses=task_presses),
+        "oracle": SimpleNamespace(total_steps=[1] * len(face_steps), presses=[0] * len(face_steps))})
 
 
 def test_the_score_is_the_worst_populations_relative_paired_difference_over_seeds():
-    seed_a = {"pair": ["face-sarsa", "task-sarsa"], "settings": [
+    seed_a = SimpleNamespace(pair=("face-sarsa", "task-sarsa"), settings=[
         _setting("quick", [90, 110], [100, 100], [10, 10], [20, 20]),
         _setting("faint", [300, 300], [200, 200], [30, 30], [25, 25]),
-        _setting("pooled", [0, 0], [1, 1], [0, 0], [1, 1])]}  # pooled: the populations' own users again, not scored
-    seed_b = {"pair": ["face-sarsa", "task-sarsa"], "settings": [
+        _setting("pooled", [0, 0], [1, 1], [0, 0], [1, 1])])  # pooled: the populations' own users again, not scored
+    seed_b = SimpleNamespace(pair=("face-sarsa", "task-sarsa"), settings=[
         _setting("quick", [100, 100], [100, 100], [20, 20], [20, 20]),
-        _setting("faint", [100, 100], [200, 200], [20, 20], [25, 25])]}
+        _setting("faint", [100, 100], [200, 200], [20, 20], [25, 25])])
     s = score([seed_a, seed_b])
     # faint over both seeds: face 800 vs task 800 steps (0%), presses 100 vs 100; quick: 400 vs 400, presses 60 vs 80
-    assert s["cells"]["faint infinite-grips-4"] == {"steps": 0.0, "presses": 0.0}
-    assert s["cells"]["quick infinite-grips-4"] == {"steps": 0.0, "presses": -0.25}
-    assert set(s["cells"]) == {"faint infinite-grips-4", "quick infinite-grips-4"}
+    assert s.cells["faint infinite-grips-4"] == Cell(steps=0.0, presses=0.0)
+    assert s.cells["quick infinite-grips-4"] == Cell(steps=0.0, presses=-0.25)
+    assert set(s.cells) == {"faint infinite-grips-4", "quick infinite-grips-4"}
     worse = score([seed_a])
-    assert worse["worst_steps"] == pytest.approx(0.5) and worse["worst_steps_at"] == "faint infinite-grips-4"
-    assert worse["worst_presses"] == pytest.approx(0.2) and worse["worst_presses_at"] == "faint infinite-grips-4"
+    assert worse.worst_steps == pytest.approx(0.5) and worse.worst_steps_at == "faint infinite-grips-4"
+    assert worse.worst_presses == pytest.approx(0.2) and worse.worst_presses_at == "faint infinite-grips-4"
+    assert worse.to_json()["cells"]["faint infinite-grips-4"] == {"steps": 0.5, "presses": 0.2}
 
 
 # --- the spec -----------------------------------------------------------------
@@ -97,37 +101,38 @@ def test_bad_specs_are_refused_naming_the_key(data, message):
 def test_a_trials_results_are_kept_and_are_what_pilot_set_gives(tmp_path):
     spec = read_spec(_write_spec(tmp_path, trials=3, episodes=2))
     summary = run_sweep(spec, tmp_path / "out")
-    assert summary["trials"]["complete"] == 3 and len(summary["history"]) == 3
-    best = summary["best"][0]
-    assert best["worst_steps"] == min(h["value"] for h in summary["history"] if h["feasible"]) \
-        if any(h["feasible"] for h in summary["history"]) else best["worst_steps"] == min(
-            h["value"] for h in summary["history"])
-    kept = json.loads((tmp_path / "out" / "trials" / f"{best['number']:04d}" / "seed-7" / "results.json").read_text())
-    assert kept["changes"] == best["changes"]
-    again = run_pilot(spec.pilot_config(7, tuple(best["changes"])))
-    assert again["settings"] == kept["settings"]
-    assert score([again])["worst_steps"] == best["worst_steps"]
+    assert summary.trials["complete"] == 3 and len(summary.history) == 3 and summary.spec == spec
+    best = summary.best[0]
+    assert best.worst_steps == min(h.value for h in summary.history if h.feasible) \
+        if any(h.feasible for h in summary.history) else best.worst_steps == min(h.value for h in summary.history)
+    kept = read_results(tmp_path / "out" / "trials" / f"{best.number:04d}" / "seed-7")
+    assert kept.changes == best.changes
+    again = run_pilot(spec.pilot_config(7, best.changes))
+    assert again.settings == kept.settings
+    assert score([again]).worst_steps == best.worst_steps
     png = write_history(summary, tmp_path / "history.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # run again: the study has its trials; nothing more runs
-    assert summarise(tmp_path / "out")["history"] == run_sweep(spec, tmp_path / "out")["history"]
+    assert summarise(tmp_path / "out").history == run_sweep(spec, tmp_path / "out").history
+    # what sweep report --json prints
+    assert json.loads(json.dumps(summary.to_json(), allow_nan=False))["best"][0]["changes"] == list(best.changes)
 
 
 def test_presses_as_a_second_objective_give_a_pareto_front(tmp_path):
     spec = read_spec(_write_spec(tmp_path, trials=3, episodes=2))
     summary = run_sweep(spec_from_dict({**spec.to_json(), "presses": "objective", "params": {
         "wait_steps": {"low": 0, "high": 6}}}), tmp_path / "out")
-    front = summary["best"]
-    assert front and all(len(row["values"]) == 2 for row in front)
-    assert [row["values"][0] for row in front] == sorted(row["values"][0] for row in front)
+    front = summary.best
+    assert front and all(len(row.values) == 2 for row in front)
+    assert [row.values[0] for row in front] == sorted(row.values[0] for row in front)
     study, _ = load_study(tmp_path / "out")
-    every = [t.values for t in study.trials]
+    every = [tuple(t.values) for t in study.trials]
     for row in front:  # no trial beats one of the front on both objectives
-        assert not any(o[0] < row["values"][0] and o[1] < row["values"][1] for o in every)
-        assert row["values"] == [row["worst_steps"], row["worst_presses"]]
-    off = [v for v in every if v not in [row["values"] for row in front]]
+        assert not any(o[0] < row.values[0] and o[1] < row.values[1] for o in every)
+        assert row.values == (row.worst_steps, row.worst_presses)
+    off = [v for v in every if v not in [row.values for row in front]]
     for v in off:  # and each trial off it is beaten by one of the front
-        assert any(r["values"][0] <= v[0] and r["values"][1] <= v[1] for r in front)
+        assert any(r.values[0] <= v[0] and r.values[1] <= v[1] for r in front)
 
 
 def test_a_study_is_not_resumed_with_another_spec(tmp_path):
@@ -179,6 +184,6 @@ def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_p
     for number, _ in after:
         assert (tmp_path / "out" / "trials" / f"{number:04d}" / "seed-7" / "results.json").is_file()
     summary = summarise(tmp_path / "out")
-    assert summary["trials"]["complete"] == 4 and summary["importances"] is not None
+    assert summary.trials["complete"] == 4 and summary.importances is not None
     # a trial the kill cut short stays running until its heartbeat is stale; it is counted nowhere else
-    assert summary["trials"]["running"] <= 1 and summary["trials"]["fail"] == 0
+    assert summary.trials["running"] <= 1 and summary.trials["fail"] == 0
