@@ -16,9 +16,7 @@ from facevalue.engine.experiments.results import PilotResults, read_results
 
 
 def _run(experiment: str, **options) -> PilotResults:
-    results = run_pilot(PilotConfig(experiment, **{"users": 2, "episodes": 2, "grips": (2,), "max_steps": 60,
-                                                   **options}))
-    return results if isinstance(results, PilotResults) else PilotResults.from_json(results)
+    return run_pilot(PilotConfig(experiment, **{"users": 2, "episodes": 2, "grips": (2,), "max_steps": 60, **options}))
 
 
 @pytest.fixture(scope="module")
@@ -84,8 +82,8 @@ def _refusal(path, data) -> str:
 
 def test_a_whole_file_reads(written, pilots):
     path, _ = written
-    assert PilotResults.from_json(json.loads(path.read_text())) == pilots["infinite"]
-    read_results(path.parent)  # its folder: the same file
+    assert read_results(path) == pilots["infinite"]
+    assert read_results(path.parent) == pilots["infinite"]  # its folder: the same file
 
 
 def test_a_file_cut_short_is_refused_naming_it(written):
@@ -147,7 +145,6 @@ def test_null_reads_as_nan_and_extra_keys_are_left_aside(written, pilots):
     data["note"] = "mine"
     path.write_text(json.dumps(data))
     r = read_results(path)
-    r = r if isinstance(r, PilotResults) else PilotResults.from_json(r)
     assert math.isnan(r.settings[0].agents["face-sarsa"].summary.total_steps.std)
     assert "note" not in r.to_json() and json_ready(r)["settings"][0]["agents"]["face-sarsa"]["summary"][
         "total_steps"]["std"] is None

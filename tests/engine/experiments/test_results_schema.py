@@ -27,8 +27,7 @@ VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
 @pytest.fixture(scope="module")
 def transfer_results() -> dict:
     # transfer has every kind of setting: grip tasks and Clever Hans (its "answers")
-    r = run_pilot(PilotConfig("transfer", users=2, episodes=2, max_steps=60))
-    return r.to_json() if isinstance(r, results.PilotResults) else r
+    return run_pilot(PilotConfig("transfer", users=2, episodes=2, max_steps=60)).to_json()
 
 
 def test_a_runs_results_are_valid(transfer_results):

@@ -16,8 +16,8 @@ import pytest
 
 from facevalue.engine.experiments.pilot import run_pilot
 from facevalue.engine.experiments.results import read_results
-from facevalue.engine.experiments.sweep import (Cell, load_study, read_spec, run_sweep, score, spec_from_dict,
-                                                summarise, write_history)
+from facevalue.engine.experiments.sweep import (Cell, SweepSpec, load_study, read_spec, run_sweep, score,
+                                                spec_from_dict, summarise, write_history)
 
 SPEC = """\
 experiment = "infinite"
@@ -77,6 +77,16 @@ def test_the_example_spec_reads(tmp_path):
     spec = read_spec("docs/sweeps/robust.toml")
     assert spec.population == "all" and spec.seeds == (201, 202) and spec.trials == 20
     assert [p.key for p in spec.params] == ["face_alpha", "wait_steps", "face.tilings", "face.smoothing"]
+
+
+def test_a_spec_comes_back_from_its_json_and_a_bad_one_is_named(tmp_path):
+    spec = read_spec(_write_spec(tmp_path))
+    assert SweepSpec.from_json(json.loads(json.dumps(spec.to_json()))) == spec
+    assert isinstance(spec.params[1].low, int)  # wait_steps: still whole numbers, suggested as integers
+    with pytest.raises(ValueError, match=r"^sweep.json: spec: users: expected an integer, got a string$"):
+        SweepSpec.from_json({**spec.to_json(), "users": "2"}, "sweep.json: spec")
+    with pytest.raises(ValueError, match=r"^spec: params\[0\]\.log: expected true or false, got null$"):
+        SweepSpec.from_json({**spec.to_json(), "params": [{**spec.to_json()["params"][0], "log": None}]})
 
 
 @pytest.mark.parametrize("data, message", [
