@@ -89,7 +89,7 @@ class Job:
         }
 
 
-@dataclass
+@dataclass(frozen=True)
 class JobResult:
     """One session's episodes, as plain lists (cheap to send between processes)."""
 
