@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .json_form import ABSENT_WHEN_NONE, FormError, field_path, from_json_form, json_ready
+from .setting import CLEVER_HANS, GRIP_TASK
 from .statistics import MeanStd, NaNEqual, TTest, mean_std, paired_t_test
 
 FORMAT = "facevalue-pilot/1"
@@ -192,6 +193,10 @@ class PilotResults:
 def _check_setting(setting: SettingResult, where: str) -> None:
     """What the types cannot say: every list as long as the setting's users and episodes, the pair among the agents."""
     users, episodes = setting.users, setting.episodes
+    if setting.task not in (GRIP_TASK, CLEVER_HANS):
+        raise FormError(field_path(where, "task"), f"expected {GRIP_TASK!r} or {CLEVER_HANS!r}, got {setting.task!r}")
+    if setting.task == CLEVER_HANS and setting.answers is None:
+        raise FormError(field_path(where, "answers"), "missing; expected an integer (a Clever Hans setting's)")
     for agent in setting.pair:
         if agent not in setting.agents:
             raise FormError(field_path(where, "agents"), f"no {agent!r}, one of the pair")

@@ -124,6 +124,10 @@ def test_a_list_edited_by_hand_is_refused_naming_the_field(written):
     (lambda d: d.__setitem__("pair", ["face-sarsa"]), "pair: expected a list of 2 strings, got a list"),
     (lambda d: d["user_models"][1].pop("config"), "user_models[1].config: missing; expected an object"),
     (lambda d: d.pop("settings"), "settings: missing; expected a list of objects"),
+    (lambda d: d["settings"][0].__setitem__("task", "counting"),
+     "settings[0].task: expected 'grip-selection' or 'clever-hans', got 'counting'"),
+    (lambda d: d["settings"][0].__setitem__("task", "clever-hans"),
+     "settings[0].answers: missing; expected an integer (a Clever Hans setting's)"),
 ])
 def test_a_field_edited_or_cut_is_refused_naming_it(written, edit, message):
     path, data = written
