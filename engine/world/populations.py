@@ -187,6 +187,18 @@ def _restless(rng: np.random.Generator) -> UserConfig:
                   annoyance_memory=float(rng.uniform(0.7, 0.9)), station_patience=NEVER)
 
 
+
+@population("impatient", "late faces (1-3 steps), and a finger that presses at once at an agent dwelling at the station")
+def _impatient(rng: np.random.Generator) -> UserConfig:
+    """Faces that react 1-3 steps late, as ``default``'s, and a finger that
+    presses within a step once an agent dwelling at the station, waiting or
+    re-selecting grips, has built up their annoyance, which lingers: waiting
+    for the face costs presses with these users, so how long to wait is a
+    trade-off only their own presses can teach."""
+    return _messy(rng, press_delay=int(rng.integers(0, 2)), finger="annoyance",
+                  annoyance_threshold=float(rng.uniform(1.0, 1.4)), dwell_annoyance=float(rng.uniform(0.3, 0.6)),
+                  annoyance_memory=float(rng.uniform(0.85, 0.95)), station_patience=NEVER)
+
 def check_population(name: str) -> str:
     if name not in POPULATIONS:
         raise ValueError(f"unknown population {name!r}: expected one of {', '.join(POPULATIONS)}")

@@ -277,3 +277,15 @@ def test_restless_users_react_at_once_press_from_annoyance_and_for_an_agent_that
     sure = dict(press_chance=1.0)
     assert dwelling_presses(make_user("restless", 0, 0, **sure)) >= 2
     assert dwelling_presses(make_user("restless", 0, 0, dwell_annoyance=0.0, **sure)) == 0
+
+
+def test_impatient_users_react_late_and_press_at_once_at_an_agent_that_dwells():
+    users = make_population("impatient", 30, 0)
+    assert {u.config.face_delay for u in users} == {1, 2, 3}  # the face tells late: waiting for it pays
+    assert max(u.config.press_delay for u in users) <= 1  # the finger does not wait
+    sure = dict(press_chance=1.0)
+    dwelling = [dwelling_presses(make_user("impatient", i, 0, **sure)) for i in range(30)]
+    annoyed = [dwelling_presses(make_user("annoyed", i, 0, **sure)) for i in range(30)]
+    # a press every third step or sooner at an agent re-selecting the right grip: more than any annoyed user
+    assert min(dwelling) >= 20 > max(annoyed)
+    assert dwelling_presses(make_user("impatient", 0, 0, dwell_annoyance=0.0, **sure)) == 0
