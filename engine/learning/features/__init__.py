@@ -6,7 +6,8 @@ length of the binary vector they describe.
 """
 
 from .concat import ConcatFeatures
-from .face import EXPRESSIVE_POINTS, FaceEncoder, FaceFeatureConfig, FaceFeatures
+from .face import FaceEncoder, FaceFeatures
+from .face_config import EXPRESSIVE_POINTS, FaceFeatureConfig
 from .face_pca import ExpressionBasis, ExpressionTiles
 from .face_points import PointTiles
 from .normalise import PointFilter, level_eyes, normalise

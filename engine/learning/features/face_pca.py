@@ -12,7 +12,7 @@ from .normalise import level_eyes, normalise
 from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from .face import FaceFeatureConfig
+    from .face_config import FaceFeatureConfig
 
 
 class ExpressionTiles(TiledFace):

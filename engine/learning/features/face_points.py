@@ -11,7 +11,7 @@ from .normalise import PointFilter, centre
 from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from .face import FaceFeatureConfig
+    from .face_config import FaceFeatureConfig
 
 
 class PointTiles(TiledFace):

@@ -9,7 +9,7 @@ import numpy as np
 from ..tiles import TileCoder
 
 if TYPE_CHECKING:
-    from .face import FaceFeatureConfig
+    from .face_config import FaceFeatureConfig
 
 
 class TiledFace:

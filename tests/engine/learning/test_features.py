@@ -176,6 +176,13 @@ def test_face_settings_that_would_break_or_mislead_are_refused(changes, message)
         FaceFeatureConfig(**changes)
 
 
+def test_every_tiling_the_settings_accept_has_an_encoder():
+    from facevalue.engine.learning.features.face_config import TILINGS
+
+    for tiling in TILINGS:
+        assert FaceFeatures(FaceFeatureConfig(tiling=tiling)).config.tiling == tiling
+
+
 def test_face_settings_keep_their_meaningful_edges():
     FaceFeatureConfig(smoothing=1.0, tiles=1, tilings=1, pca_every=1)  # each frame, coarsest
     # low and high are the tile range only of points
