@@ -14,7 +14,7 @@ import numpy as np
 
 from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
 from facevalue.engine.sensor.tracker import Landmarker
-from facevalue.engine.world.users import make_user
+from facevalue.engine.world.populations import make_user
 from facevalue.engine.world.users.user import FacePose
 
 

@@ -62,7 +62,7 @@ def _session_poses(user, n: int, seed: int) -> list:
 
 def bench_render(frames: int = 500, seed: int = 0, landmarker=None) -> dict:
     from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
-    from ..world.users import make_user
+    from ..world.populations import make_user
 
     result = {}
     for index in (0, 1):  # one user per photo
@@ -100,7 +100,7 @@ def cue_transfer(landmarker, users: int = 8, amplitude: float = 0.06, repeats: i
     """The recovered share and residual of each action unit (see the module's docstring)."""
     from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
     from ..sensor.tracker_model import movements
-    from ..world.users import make_user
+    from ..world.populations import make_user
     from ..world.users.user import FacePose
 
     units = movements()
@@ -168,7 +168,7 @@ def tracker_error(landmarker, fields: dict, users: int = 8, steps: int = 250, se
     lag that explains most of it, then the main components of what is left."""
     from ..sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
     from ..sensor.tracker_model import TrackerModel
-    from ..world.users import make_user
+    from ..world.populations import make_user
 
     sessions = []
     for index in range(users):

@@ -122,7 +122,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
               progress: Callable[[int, int], None] | None = None) -> PilotResults:
     """Runs the experiment; returns its results (``to_json`` is their JSON
     form). ``progress(done, total)`` is called after each job."""
-    from ..world.users import make_user
+    from ..world.populations import make_user
 
     executor = executor or SerialExecutor()
     exp = experiment(config.experiment)

@@ -29,7 +29,7 @@ from ..learning.agents import AgentConfig, make_agent
 from ..names import AGENTS
 from ..run.session import Episode, Session
 from ..world.task import TaskConfig
-from ..world.users import make_user
+from ..world.populations import make_user
 from .jobs import JobResult
 
 SOURCE_GRIPS = 4

@@ -11,7 +11,8 @@ from pathlib import Path
 
 from .record import SessionWriter
 from .session import Episode, Session, Step
-from ..world.users import SimulatedUser, make_user
+from ..world.populations import make_user
+from ..world.users import SimulatedUser
 
 
 @dataclass(frozen=True)

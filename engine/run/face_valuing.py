@@ -28,7 +28,7 @@ from ..landmarks import N_LANDMARKS
 from .session import Session
 from ..sensor.sensors import SENSORS
 from ..world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
-from ..world.users import POPULATIONS, make_user
+from ..world.populations import POPULATIONS, make_user
 
 # SENSORS: how the agent gets the face. ``landmarks``, the simulated user's
 # points; ``tracker``, its face rendered as a webcam image and read by

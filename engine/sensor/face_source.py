@@ -181,7 +181,7 @@ def rendered_face_source(population: str, index: int, seed: int, pose: Callable)
     face it shows now, ``None`` before the session), read by the real
     camera thread and tracker as a webcam is."""
     from .simulated import RenderedCapture, camera_seed, renderer_for
-    from ..world.users import make_user
+    from ..world.populations import make_user
 
     preview = make_user(population, index, seed)  # the session's user has the same face
     renderer = renderer_for(preview, camera_seed(population, index, seed), index)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from ..errors import ConfigError
 from ..learning.variants import VARIANTS
 from ..names import AGENT_NAMES
-from ..world.users import POPULATIONS
+from ..world.populations import POPULATIONS
 
 #: The orders a config may ask for: ``balanced``, each order of a Latin
 #: square (AB/BA for two) in turn, its rows shuffled in blocks; ``random``,

@@ -19,7 +19,7 @@ def in_tmp(tmp_path, monkeypatch):
 
 
 def still_face(i: int) -> np.ndarray:
-    from facevalue.engine.world.users import make_user
+    from facevalue.engine.world.populations import make_user
     from facevalue.engine.world.users.face import head_pose
 
     return head_pose(make_user("clean", 3, 0).neutral, (320.0, 240.0), 60.0, 0.0)

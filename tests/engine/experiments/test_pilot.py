@@ -302,7 +302,7 @@ def test_several_populations_each_reported_then_pooled():
 
 
 def test_all_populations_are_every_one_but_clean():
-    from facevalue.engine.world.users import POPULATIONS
+    from facevalue.engine.world.populations import POPULATIONS
 
     assert PilotConfig("infinite", population="all").populations == tuple(p for p in POPULATIONS if p != "clean")
     with pytest.raises(ValueError, match="names a population twice"):

@@ -254,7 +254,7 @@ def test_save_and_load_roundtrip(tmp_path):
 
 def test_a_saved_tuned_face_agent_carries_its_expression_basis(tmp_path):
     from facevalue.engine.learning.variants import variant
-    from facevalue.engine.world.users import make_user
+    from facevalue.engine.world.populations import make_user
 
     task = TaskConfig(grips=4, objects=None)
     config = variant("tuned", "face-sarsa")

@@ -9,7 +9,7 @@ from facevalue.engine.learning.variants import variant
 from facevalue.engine.run.face_valuing import FaceValuingEnv
 from facevalue.engine.run.session import Session
 from facevalue.engine.world.task import TaskConfig
-from facevalue.engine.world.users import make_user
+from facevalue.engine.world.populations import make_user
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 

@@ -28,7 +28,7 @@ RECORDER = textwrap.dedent(
     from facevalue.engine.run.record import SessionWriter
     from facevalue.engine.run.session import Session
     from facevalue.engine.world.task import TaskConfig
-    from facevalue.engine.world.users import make_user
+    from facevalue.engine.world.populations import make_user
 
     folder, mode = sys.argv[1], sys.argv[2]
     task = TaskConfig(grips=2, objects=4)

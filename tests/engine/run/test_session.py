@@ -8,7 +8,7 @@ from facevalue.engine.learning.agents.io import save_critic
 from facevalue.engine.run.session import Session
 from facevalue.engine.world.task import CleverHansEnv, CountingConfig, TaskConfig
 from facevalue.engine.experiments.transfer import portable, run_transfer, train_critic
-from facevalue.engine.world.users import make_user
+from facevalue.engine.world.populations import make_user
 
 
 class ScriptedAgent:

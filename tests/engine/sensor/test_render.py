@@ -10,7 +10,7 @@ from facevalue.engine.landmarks import MOUTH_OUTER, interocular
 from facevalue.engine.sensor.render import PHOTOS, FaceRenderer, photo
 from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
 from facevalue.engine.sensor.tracker import Landmarker
-from facevalue.engine.world.users import make_user
+from facevalue.engine.world.populations import make_user
 from facevalue.engine.world.users.face import ACTION_UNITS
 from facevalue.engine.world.users.user import FacePose
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture

@@ -9,7 +9,7 @@ from facevalue.engine.bench.sensor import _session_poses
 from facevalue.engine.sensor.simulated import SimulatedWebcam, camera_seed, renderer_for
 from facevalue.engine.sensor.tracker import Landmarker
 from facevalue.engine.sensor.tracker_model import ModelledWebcam, TrackerModel
-from facevalue.engine.world.users import make_user
+from facevalue.engine.world.populations import make_user
 from facevalue.engine.world.users.face import ACTION_UNITS, head_pose
 from facevalue.engine.world.users.user import FacePose
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture

@@ -3,8 +3,9 @@ import pytest
 
 from facevalue.engine.learning.features import normalise
 from facevalue.engine.landmarks import interocular
+from facevalue.engine.world.judges import View
 from facevalue.engine.world.populations import POPULATIONS, STYLES, make_population, make_user
-from facevalue.engine.world.users.user import SimulatedUser, UserConfig, View
+from facevalue.engine.world.users.user import SimulatedUser, UserConfig
 
 
 def view(grip, pref_right=None, position=0, move="grip", obj=0, grips=4, previous=None):
