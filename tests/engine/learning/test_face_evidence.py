@@ -56,7 +56,7 @@ def test_wait_mode_keeps_a_blank_face_and_the_prior_wait():
 
 
 def test_the_learned_waits_example_counts_every_user():
-    """docs/examples/learned_waits.py, which the README's figures come from, on two users."""
+    """docs/examples/learned_waits.py, which docs/results/held-out-populations.md's waits come from, on two users."""
     example = Path(__file__).resolve().parents[3] / "docs/examples/learned_waits.py"
     out = subprocess.run([sys.executable, str(example), "--population", "restless", "--users", "2"],
                          capture_output=True, text=True, check=True, timeout=120).stdout

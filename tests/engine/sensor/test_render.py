@@ -68,7 +68,7 @@ def test_a_rendered_neutral_face_is_found_where_it_was_rendered(landmarker):
     """Within 0.05 IOD over users (two per photo), the head moved; no user
     beyond 0.06. What is missed is mostly the user's own proportions, which
     MediaPipe, like a cue, follows only in part (0.025 IOD on the photos'
-    own shapes; README, "Through the tracker")."""
+    own shapes; docs/results/tracker.md, "The path a face takes")."""
     errors = []
     for index in range(4):
         user = make_user("default", index, 0)
@@ -118,7 +118,8 @@ def test_the_cue_transfer_measure_sees_a_smile_more_than_a_brow_lowering(landmar
     assert t["frames"] == 2 * 8 * 2 * 6 and t["no_face_frames"] == 0
     units = t["units"]
     assert set(units) == {*ACTION_UNITS, "blink"} and all(u["measurements"] == 4 for u in units.values())
-    # what bench sensor measures with 8 users: smile 0.62, brow_lower 0.16 (README, "The simulated webcam")
+    # what bench sensor measures with 8 users: smile 0.62, brow_lower 0.16
+    # (docs/results/tracker.md, "What survives the tracker")
     assert units["smile"]["recovered_share"] > 0.4 > units["brow_lower"]["recovered_share"]
     assert np.asarray(t["fields"]["smile"]).shape == (68, 2)
 
