@@ -15,9 +15,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from ..names import ORACLE, sees_face
+from ..names import ORACLE
 from .setting import CLEVER_HANS, Setting
+
+if TYPE_CHECKING:
+    from ..specs import AgentSpec
 
 
 @dataclass(frozen=True)
@@ -50,18 +54,9 @@ class Experiment:
         """The named agent (``engine.names.AGENT_NAMES``) that ``agent`` runs."""
         return agent
 
-    def agent_config(self, variant_name: str, agent: str, changes: Sequence[str] = ()):
-        """The variant's settings for ``agent``, with ``changes`` (``KEY=VALUE``,
-        for the face agents)."""
-        from ..learning.variants import set_option, variant
-
-        agent = self.learner_name(agent, variant_name)
-        config = variant(variant_name, agent)
-        if sees_face(agent):
-            for change in changes:
-                key, _, value = change.partition("=")
-                config = set_option(config, key.strip(), value.strip())
-        return config
+    def agent_config(self, agents: AgentSpec, agent: str):
+        """``agents``' settings for ``agent`` (its learner's)."""
+        return agents.config(self.learner_name(agent, agents.variant))
 
     def run_job(self, job):
         """One session of ``job`` (in whichever process the executor chose)."""

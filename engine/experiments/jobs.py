@@ -13,11 +13,12 @@ from __future__ import annotations
 import dataclasses
 import time
 import zlib
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from typing import Any
 
 import numpy as np
 
+from ..specs import UserSpec
 from .setting import Setting
 
 
@@ -38,6 +39,7 @@ class Job:
     variant: str
     #: This agent's settings (``engine.learning.agents.AgentConfig``, frozen).
     config: Any
+    _: KW_ONLY
     max_steps: int = 500
     #: Folder for a session record, or ``None`` (no record).
     record_dir: str | None = None
@@ -66,9 +68,7 @@ class Job:
     def record_name(self) -> str:
         return f"{self.run_id}{self.setting.experiment}-{self.setting.name}-{self.agent}-user{self.user:03d}.jsonl"
 
-    def user_spec(self):
-        from ..run.builder import UserSpec
-
+    def user_spec(self) -> UserSpec:
         return UserSpec(self.population, self.user, self.seed)
 
     def header(self, **seeds) -> dict:

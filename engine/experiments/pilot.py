@@ -3,41 +3,55 @@
 ``run_pilot`` plans every job of an experiment (``engine.experiments.catalog``),
 runs them on an executor (``executors``), and summarises them per setting
 (``results``) in a ``PilotResults``. ``outputs`` writes it.
+
+Cheap to import (no numpy until a pilot is planned): the command line's
+options are ``PilotConfig``'s fields.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .. import __version__
 from ..errors import ConfigError
-from .catalog import EXPERIMENTS, experiment
-from .executors import Executor, SerialExecutor
-from .jobs import Job, JobResult
-from .json_form import json_ready
-from .results import FORMAT, POOLED, PilotResults, UserModel, summarise_setting
+from ..sensor.sensors import check_sensor
+from ..specs import AgentSpec
+from ..world.populations import make_user, parse_populations
+from .catalog import experiment
+
+if TYPE_CHECKING:
+    from .executors import Executor
+    from .jobs import Job, JobResult
+    from .results import PilotResults
 
 
-@dataclass
+@dataclass(frozen=True)
 class PilotConfig:
     experiment: str
+    #: Simulated users, the same for every agent.
     users: int = 20
+    #: Episodes per session.
     episodes: int = 15
+    #: Seed of every random draw.
     seed: int = 0
     #: A population (``engine.world.populations.POPULATIONS``), several separated by
     #: commas, or ``all`` (every one but ``clean``): each is reported, and with
     #: more than one, the users of all of them pooled.
     population: str = "default"
+    #: The agents' settings (``AgentSpec.variant``).
     variant: str = "tuned"
+    #: Grips per setting (``None``: the experiment's).
     grips: tuple[int, ...] | None = None
+    #: Objects per setting, grid only (``None``: the experiment's).
     objects: tuple[int, ...] | None = None
+    #: Steps after which an episode is cut off, counted as truncated.
     max_steps: int = 500
     record_dir: str | None = None
-    #: Changes to the face agents' settings, ``KEY=VALUE`` (``--set``).
+    #: Changes to the face agents' settings (``AgentSpec.changes``).
     changes: tuple[str, ...] = ()
     #: How the face agents get the face (``engine.sensor.sensors.SENSORS``).
     sensor: str = "landmarks"
@@ -46,40 +60,27 @@ class PilotConfig:
     calibrate: bool = True
 
     def __post_init__(self) -> None:
-        from ..learning.variants import VARIANTS
-
-        experiment(self.experiment)
+        exp = experiment(self.experiment)
         for name in ("users", "episodes"):
             if getattr(self, name) < 1:
                 raise ConfigError(name, f"must be at least 1, got {getattr(self, name)}")
         if self.seed < 0:
             raise ConfigError("seed", f"must be 0 or more, got {self.seed}")
-        self.populations  # refuses an unknown name
-        if len(set(self.populations)) != len(self.populations):
+        if len(set(self.populations)) != len(self.populations):  # populations refuses an unknown name
             raise ConfigError("population", f"{self.population}: names a population twice")
-        if self.variant not in VARIANTS:
-            raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
-        for g in self.grips or ():
-            if g < 1:
-                raise ConfigError("grips", f"must be at least 1, got {g}")
-        if self.objects is not None:
-            if None in EXPERIMENTS[self.experiment].objects:
-                raise ConfigError("objects", f": {self.experiment!r} has a new object every episode; "
-                                  "a number of objects applies to grid only")
-            for o in self.objects:
-                if o < 1:
-                    raise ConfigError("objects", f"must be at least 1, got {o}")
-        if self.max_steps < 1:
-            raise ConfigError("max_steps", f"must be at least 1, got {self.max_steps}")
-        for change in self.changes:
-            if "=" not in change:
-                raise ConfigError("set", f"{change}: expected KEY=VALUE, e.g. wait_steps=0")
-        EXPERIMENTS[self.experiment].agent_config(self.variant, "face-sarsa", self.changes)  # refuses bad keys now
-        from ..sensor.sensors import check_sensor
-
+        self.agent_spec  # refuses an unknown variant and a bad change
+        if self.objects is not None and None in exp.objects:
+            raise ConfigError("objects", f": {self.experiment!r} has a new object every episode; "
+                              "a number of objects applies to grid only")
+        for setting in exp.settings(self.grips, self.objects):
+            setting.task_config(self.max_steps)  # the task refuses bad grips, objects and max_steps
         check_sensor(self.sensor)
         if self.sensor != "landmarks" and self.experiment == "transfer":  # its critic is trained in a session of its own
             raise ConfigError("sensor", f"{self.sensor}: transfer runs with the landmarks only")
+
+    @property
+    def agent_spec(self) -> AgentSpec:
+        return AgentSpec(self.variant, self.changes)
 
     @property
     def agents(self) -> tuple[str, ...]:
@@ -89,8 +90,6 @@ class PilotConfig:
 
     @property
     def populations(self) -> tuple[str, ...]:
-        from ..world.populations import parse_populations
-
         return parse_populations(self.population)
 
 
@@ -102,12 +101,17 @@ def run_job(job: Job) -> JobResult:
 def plan(config: PilotConfig) -> list[Job]:
     """Every job of the run, longest settings and face agents first (so the
     pool's last jobs are short ones)."""
+    import secrets
+
+    from .jobs import Job
+
     exp = experiment(config.experiment)
-    configs = {agent: exp.agent_config(config.variant, agent, config.changes) for agent in config.agents}
+    configs = {agent: exp.agent_config(config.agent_spec, agent) for agent in config.agents}
     run_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{secrets.token_hex(2)}-" if config.record_dir else ""
     jobs = [
-        Job(setting, agent, user, config.episodes, config.seed, population, config.variant, configs[agent],
-            config.max_steps, config.record_dir, run_id, config.sensor)
+        Job(setting=setting, agent=agent, user=user, episodes=config.episodes, seed=config.seed,
+            population=population, variant=config.variant, config=configs[agent], max_steps=config.max_steps,
+            record_dir=config.record_dir, run_id=run_id, sensor=config.sensor)
         for population in config.populations
         for setting in exp.settings(config.grips, config.objects)
         for agent in config.agents
@@ -122,7 +126,9 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
               progress: Callable[[int, int], None] | None = None) -> PilotResults:
     """Runs the experiment; returns its results (``to_json`` is their JSON
     form). ``progress(done, total)`` is called after each job."""
-    from ..world.populations import make_user
+    from .executors import SerialExecutor
+    from .json_form import json_ready
+    from .results import FORMAT, POOLED, PilotResults, UserModel, summarise_setting
 
     executor = executor or SerialExecutor()
     exp = experiment(config.experiment)
@@ -161,7 +167,7 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         populations=tuple(populations),
         variant=config.variant,
         sensor=config.sensor,
-        agent_configs={agent: json_ready(dataclasses.asdict(exp.agent_config(config.variant, agent, config.changes)))
+        agent_configs={agent: json_ready(dataclasses.asdict(exp.agent_config(config.agent_spec, agent)))
                        for agent in config.agents},
         changes=tuple(config.changes),
         pair=tuple(exp.pair),

@@ -1,5 +1,6 @@
 """The one way to build a session, for the app and the pilot runner alike:
-who the user is, the record's header and writer, and the ``Session``."""
+who the user is (``engine.specs.UserSpec``), the record's header and
+writer, and the ``Session``."""
 
 from __future__ import annotations
 
@@ -9,27 +10,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..specs import UserSpec
+from ..world.users import SimulatedUser
 from .record import SessionWriter
 from .session import Episode, Session, Step
-from ..world.populations import make_user
-from ..world.users import SimulatedUser
-
-
-@dataclass(frozen=True)
-class UserSpec:
-    """Who gives the feedback: a person at the screen (``population`` is
-    ``None``), or simulated user ``index`` of ``population`` from ``seed``."""
-
-    population: str | None = None
-    index: int = 0
-    seed: int = 0
-
-    @property
-    def simulated(self) -> bool:
-        return self.population is not None
-
-    def make(self) -> SimulatedUser | None:
-        return make_user(self.population, self.index, self.seed) if self.simulated else None
 
 
 def user_header(spec: UserSpec, user: SimulatedUser | None) -> dict:

@@ -25,10 +25,10 @@ import gymnasium as gym
 import numpy as np
 
 from ..landmarks import N_LANDMARKS
-from .session import Session
-from ..sensor.sensors import SENSORS
+from ..sensor.sensors import check_sensor
+from ..specs import UserSpec
 from ..world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
-from ..world.populations import POPULATIONS, make_user
+from .session import Session
 
 # SENSORS: how the agent gets the face. ``landmarks``, the simulated user's
 # points; ``tracker``, its face rendered as a webcam image and read by
@@ -43,16 +43,6 @@ FRAME_SIZE = (640.0, 480.0)
 RESET_OPTIONS = ("population", "user", "user_seed")
 
 _SEEDS = 2**31 - 1
-
-
-def _check_user(population: str, user: int, user_seed: int | None) -> None:
-    if population not in POPULATIONS:
-        raise ValueError(f"unknown population {population!r}: expected one of {', '.join(POPULATIONS)}")
-    if isinstance(user, bool) or not isinstance(user, (int, np.integer)) or user < 0:
-        raise ValueError(f"user {user!r}: expected a user index, an integer 0 or more")
-    if user_seed is not None and (isinstance(user_seed, bool) or not isinstance(user_seed, (int, np.integer))
-                                  or user_seed < 0):
-        raise ValueError(f"user_seed {user_seed!r}: expected an integer 0 or more, or None (drawn from the reset seed)")
 
 
 class FaceValuingEnv(gym.Env):
@@ -76,14 +66,12 @@ class FaceValuingEnv(gym.Env):
     def __init__(self, population: str = "default", user: int = 0, user_seed: int | None = None,
                  grips: int = 4, objects: int | None = None, sensor: str = "landmarks", max_steps: int = 500,
                  render_mode: str | None = None) -> None:
-        _check_user(population, user, user_seed)
-        if sensor not in SENSORS:
-            raise ValueError(f"unknown sensor {sensor!r}: expected one of {', '.join(SENSORS)}")
+        self._set_user(population, user, user_seed)
+        check_sensor(sensor)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}: expected one of "
                              f"{', '.join(self.metadata['render_modes'])} or None")
         self.task = TaskConfig(grips=grips, objects=objects, max_steps=max_steps)
-        self.population, self.user_index, self.user_seed = population, int(user), user_seed
         self.sensor = sensor
         self.render_mode = render_mode
         c = self.task
@@ -102,6 +90,10 @@ class FaceValuingEnv(gym.Env):
         self._unavailable = False
         self._ended = False
         self._landmarker = None
+
+    def _set_user(self, population: str, user: int, user_seed: int | None) -> None:
+        UserSpec(population, user, 0 if user_seed is None else user_seed)  # refuses a bad one, naming it
+        self.population, self.user_index, self.user_seed = population, int(user), user_seed
 
     # --- what the agent sees ------------------------------------------------
 
@@ -137,11 +129,8 @@ class FaceValuingEnv(gym.Env):
             raise ValueError(f"unknown reset option {', '.join(map(repr, unknown))}: expected "
                              f"{', '.join(RESET_OPTIONS)} (grips, objects and sensor are chosen at gymnasium.make)")
         if options:
-            _check_user(options.get("population", self.population), options.get("user", self.user_index),
-                        options.get("user_seed", self.user_seed))
-            self.population = options.get("population", self.population)
-            self.user_index = int(options.get("user", self.user_index))
-            self.user_seed = options.get("user_seed", self.user_seed)
+            self._set_user(options.get("population", self.population), options.get("user", self.user_index),
+                           options.get("user_seed", self.user_seed))
         if seed is not None or options or self.session is None:
             self._new_session(seed)
         else:
@@ -157,7 +146,7 @@ class FaceValuingEnv(gym.Env):
         ``user_seed`` or else drawn after it."""
         task_seed = seed if seed is not None else int(self.np_random.integers(_SEEDS))
         user_seed = self.user_seed if self.user_seed is not None else int(self.np_random.integers(_SEEDS))
-        user = make_user(self.population, self.user_index, user_seed)
+        user = UserSpec(self.population, self.user_index, user_seed).make()
         # not strict: an action the mask excludes is a step in which nothing
         # moves, flagged in info (what Gymnasium's checker expects of any action)
         self.session = Session(self.task, None, user, episodes=None, seed=task_seed, strict=False)
