@@ -1,9 +1,9 @@
 """``facevalue sweep``: the face agents' ``--set`` keys chosen by an Optuna
 search, scored the way the robustness issue selects settings.
 
-A spec (TOML, ``read_spec``) names the pilot each trial runs (experiment,
-populations, users, seeds, grips) and the keys searched with their ranges
-or choices. A trial runs that pilot once per seed on the sweep's executor,
+A spec (``sweep_spec``: TOML, ``read_spec``) names the pilot each trial runs
+(experiment, populations, users, seeds, grips) and the keys searched with
+their ranges or choices. A trial runs that pilot once per seed on the sweep's executor,
 keeps each ``results.json`` under ``trials/NNNN/seed-S/``, and is scored by
 ``score``: per population (and grip setting), the face agent's paired
 difference from the task agent over every seed's users, relative to the
@@ -22,168 +22,23 @@ run again, the sweep goes on until the spec's number of trials is complete.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
-from ..errors import ConfigError
-from .json_form import FormError, from_json_form, json_ready
-from .pilot import PilotConfig, plan, run_pilot
+from .json_form import json_ready
+from .pilot import plan, run_pilot
 from .results import POOLED, PilotResults
+from .sweep_spec import Param, SweepSpec
 
 #: What the output folder's ``sweep.json`` holds: the storage and the study.
 FORMAT = "facevalue-sweep/1"
-PRESSES = ("constraint", "objective")
 #: Seconds between a running trial's heartbeats, and without one before it
 #: is failed (a sweep killed with it running): Optuna's RDB heartbeat.
 HEARTBEAT_SECONDS = 30
 GRACE_SECONDS = 120
-
-
-@dataclass(frozen=True)
-class Param:
-    """One ``--set`` key searched: a range (``low``, ``high``; whole numbers
-    when both are) or ``choices``."""
-
-    key: str
-    low: float | None = None
-    high: float | None = None
-    log: bool = False
-    step: float | None = None
-    choices: tuple | None = None
-
-    def suggest(self, trial) -> Any:
-        if self.choices is not None:
-            return trial.suggest_categorical(self.key, list(self.choices))
-        if isinstance(self.low, int) and isinstance(self.high, int) and not isinstance(self.step, float):
-            return trial.suggest_int(self.key, self.low, self.high, step=self.step or 1, log=self.log)
-        return trial.suggest_float(self.key, self.low, self.high, step=self.step, log=self.log)
-
-    @staticmethod
-    def text(value: Any) -> str:
-        """``value`` as ``--set`` reads it: a float to four significant
-        digits (what the trial runs with, and a setting one can read)."""
-        return str(value).lower() if isinstance(value, bool) else f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
-@dataclass(frozen=True)
-class SweepSpec:
-    params: tuple[Param, ...]
-    experiment: str = "infinite"
-    population: str = "all"
-    users: int = 10
-    seeds: tuple[int, ...] = (101,)
-    grips: tuple[int, ...] | None = (4,)
-    episodes: int = 15
-    variant: str = "tuned"
-    max_steps: int = 500
-    #: Trials to complete (across every machine sharing the study).
-    trials: int = 20
-    #: ``constraint``: no population's presses worse than the task agent's;
-    #: ``objective``: the worst population's presses, a second objective.
-    presses: str = "constraint"
-    #: The sampler's seed (TPE), so that a sweep can be run again.
-    sampler_seed: int = 0
-    #: The study's name in the storage.
-    study: str = "facevalue-sweep"
-
-    def pilot_config(self, seed: int, changes: tuple[str, ...] = ()) -> PilotConfig:
-        return PilotConfig(self.experiment, users=self.users, episodes=self.episodes, seed=seed,
-                           population=self.population, variant=self.variant, grips=self.grips,
-                           max_steps=self.max_steps, changes=changes, calibrate=False)
-
-    def to_json(self) -> dict:
-        return json_ready(self)
-
-    @classmethod
-    def from_json(cls, data: Any, where: str = "spec") -> SweepSpec:
-        """The spec ``to_json`` wrote (``sweep.json``'s, a study's)."""
-        try:
-            return from_json_form(cls, data)
-        except FormError as error:
-            raise ValueError(f"{where}: {error}") from None
-
-
-_SPEC_FIELDS = {f.name for f in dataclasses.fields(SweepSpec)} - {"params"}
-_PARAM_FIELDS = {f.name for f in dataclasses.fields(Param)} - {"key"}
-
-
-def read_spec(path: Path | str) -> SweepSpec:
-    """A sweep's TOML spec, every key checked (the searched ones against the
-    face agents' settings) before anything runs."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
-        raise ValueError(f"{path}: not a TOML sweep spec ({error})") from None
-    return spec_from_dict(data, str(path))
-
-
-def spec_from_dict(data: dict, where: str = "spec") -> SweepSpec:
-    unknown = set(data) - _SPEC_FIELDS - {"params"}
-    if unknown:
-        raise ValueError(f"{where}: unknown key {sorted(unknown)[0]!r}; expected {', '.join(sorted(_SPEC_FIELDS))} "
-                         "and a [params] table")
-    params = data.get("params")
-    if not isinstance(params, dict) or not params:
-        raise ValueError(f"{where}: no [params]; expected at least one key to search, e.g. "
-                         "face_alpha = {{ low = 0.01, high = 0.2, log = true }}")
-    fields = {}
-    for name in _SPEC_FIELDS & set(data):
-        value = data[name]
-        fields[name] = tuple(value) if isinstance(value, list) else value
-    if isinstance(fields.get("seeds"), int):
-        fields["seeds"] = (fields["seeds"],)
-    try:
-        spec = SweepSpec(params=tuple(_param(key, value, where) for key, value in params.items()), **fields)
-    except TypeError as error:
-        raise ValueError(f"{where}: {error}") from None
-    _check(spec, where)
-    return spec
-
-
-def _param(key: str, value: Any, where: str) -> Param:
-    example = "expected { low = L, high = H } (and log = true, step = S) or { choices = [A, B] }"
-    if not isinstance(value, dict) or set(value) - _PARAM_FIELDS:
-        raise ValueError(f"{where}: params.{key} = {value!r}: {example}")
-    if "choices" in value:
-        if set(value) != {"choices"} or not isinstance(value["choices"], list) or not value["choices"]:
-            raise ValueError(f"{where}: params.{key}: choices alone, a list of at least one value; {example}")
-        return Param(key, choices=tuple(value["choices"]))
-    low, high = value.get("low"), value.get("high")
-    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high))
-    if not numbers or not low < high:
-        raise ValueError(f"{where}: params.{key}: low {low!r} and high {high!r}: expected two numbers, low < high; "
-                         f"{example}")
-    if value.get("log") and low <= 0:
-        raise ValueError(f"{where}: params.{key}: log = true needs low > 0, got {low!r}")
-    return Param(key, low=low, high=high, log=bool(value.get("log", False)), step=value.get("step"))
-
-
-def _check(spec: SweepSpec, where: str) -> None:
-    for name in ("trials", "users", "episodes"):
-        if not isinstance(getattr(spec, name), int) or getattr(spec, name) < 1:
-            raise ValueError(f"{where}: {name} = {getattr(spec, name)!r}: expected a whole number, at least 1")
-    if not spec.seeds or not all(isinstance(s, int) and s >= 0 for s in spec.seeds):
-        raise ValueError(f"{where}: seeds = {list(spec.seeds)!r}: expected a list of whole numbers, 0 or more")
-    if spec.presses not in PRESSES:
-        raise ValueError(f"{where}: presses = {spec.presses!r}: expected one of {', '.join(PRESSES)}")
-    # every key at both ends of its range (or each choice) is one the face agents take
-    samples = [(p.key, v) for p in spec.params for v in (p.choices or (p.low, p.high))]
-    try:
-        spec.pilot_config(spec.seeds[0])
-        for key, value in samples:
-            spec.pilot_config(spec.seeds[0], (f"{key}={Param.text(value)}",))
-    except ConfigError as error:
-        raise ValueError(f"{where}: params.{error.detail}" if error.field == "set" else f"{where}: {error}") from None
-    except ValueError as error:
-        raise ValueError(f"{where}: {error}") from None
 
 
 # --- the score --------------------------------------------------------------

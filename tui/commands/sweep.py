@@ -39,7 +39,8 @@ def _sweep(args: argparse.Namespace) -> int:
     import dataclasses
     from contextlib import ExitStack
 
-    from ...engine.experiments.sweep import read_spec, run_sweep
+    from ...engine.experiments.sweep import run_sweep
+    from ...engine.experiments.sweep_spec import read_spec
     from ..sweep_view import SweepDisplay
 
     if args.spec == "report":
@@ -50,12 +51,10 @@ def _sweep(args: argparse.Namespace) -> int:
         raise CommandError("--json: is the report's; expected 'facevalue sweep report DIR --json'")
     try:
         spec = read_spec(args.spec)
+        if args.trials is not None:
+            spec = dataclasses.replace(spec, trials=args.trials)  # refused below 1 as the spec's own
     except ValueError as error:
         raise CommandError(str(error)) from None
-    if args.trials is not None:
-        if args.trials < 1:
-            raise CommandError(f"--trials {args.trials}: expected at least 1")
-        spec = dataclasses.replace(spec, trials=args.trials)
     out = writable_folder(args.out or str(Path("sweeps") / Path(args.spec).stem), "--out")
     from rich.console import Console
 

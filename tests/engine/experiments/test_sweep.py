@@ -16,8 +16,8 @@ import pytest
 
 from facevalue.engine.experiments.pilot import run_pilot
 from facevalue.engine.experiments.results import read_results
-from facevalue.engine.experiments.sweep import (Cell, SweepSpec, load_study, read_spec, run_sweep, score,
-                                                spec_from_dict, summarise, write_history)
+from facevalue.engine.experiments.sweep import Cell, load_study, run_sweep, score, summarise, write_history
+from facevalue.engine.experiments.sweep_spec import SweepSpec, read_spec, spec_from_dict
 
 SPEC = """\
 experiment = "infinite"
