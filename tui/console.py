@@ -5,6 +5,7 @@ several commands take. Cheap to import: ``--help`` reads it."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import signal
 import sys
@@ -36,6 +37,50 @@ def os_error(error: OSError) -> str:
 
 
 # --- options several commands take ---------------------------------------------
+
+
+def field_help(spec: type) -> dict[str, str]:
+    """Each field of the dataclass ``spec`` that has a ``#:`` comment above
+    it, the comment as one line of help: ``Episodes per session.`` becomes
+    ``episodes per session``. Read from the class's lines in its module's
+    file (``inspect.getsource`` would tokenize it: too slow for ``--help``)."""
+    try:
+        lines = Path(sys.modules[spec.__module__].__file__).read_text(encoding="utf-8").splitlines()
+        start = next(i for i, line in enumerate(lines) if line.lstrip().startswith((f"class {spec.__name__}:",
+                                                                                    f"class {spec.__name__}(")))
+    except (OSError, TypeError, StopIteration):  # no source: options without help
+        return {}
+    indent = len(lines[start]) - len(lines[start].lstrip())
+    found, comment = {}, []
+    for line in lines[start + 1:]:
+        if line.strip() and len(line) - len(line.lstrip()) <= indent:  # the class has ended
+            break
+        line = line.strip()
+        if line.startswith("#:"):
+            comment.append(line[2:].strip())
+            continue
+        name = line.partition(":")[0]
+        if comment and name.isidentifier():
+            text = " ".join(comment).replace("``", "").rstrip(".").replace("%", "%%")  # argparse formats help with %
+            found[name] = text[:1].lower() + text[1:]
+        comment = []
+    return found
+
+
+def add_fields(parser: argparse.ArgumentParser, spec: type, names: tuple[str, ...], **own: dict) -> None:
+    """An option for each of ``names``, fields of the dataclass ``spec``:
+    ``--max-steps`` for ``max_steps``, its default the field's, its type the
+    default's (a number) and its help the field's ``#:`` comment and the
+    default; ``own[name]``: that option's own argparse keywords (a help
+    listing a registry, which says its default itself; a type that reads a list)."""
+    helps = field_help(spec)
+    defaults = {f.name: f.default for f in dataclasses.fields(spec)}
+    for name in names:
+        default = defaults[name]
+        options = {"default": default, "help": helps.get(name, "") + ("" if default is None else f" (default {default})")}
+        if type(default) in (int, float):
+            options["type"] = type(default)
+        parser.add_argument(f"--{name.replace('_', '-')}", **{**options, **own.get(name, {})})
 
 
 def listed(registry: Mapping[str, object], about: Callable[[object], str] = lambda spec: spec.help,

@@ -5,24 +5,29 @@ app runs what this builds.
 
 Everything that can be wrong with the options is found here, before the
 app takes over the terminal, and raised as a one-line ``ValueError``.
+Cheap to import (no numpy until an agent is built): the command line's
+options are ``RunConfig``'s fields.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..learning.agents import AGENT_NAMES, Agent, make_agent
-from ..learning.variants import VARIANTS, variant
+from ..learning.variants import variant
+from ..names import AGENT_NAMES, BLIND, sees_face
 from ..names import AGENTS as KINDS
-from ..names import BLIND, sees_face
 from ..sensor.sensors import SENSORS as ALL_SENSORS
-from ..world.populations import POPULATIONS
-from ..world.task import TaskConfig
+from ..specs import AgentSpec
+from ..world.populations import check_population
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..learning.agents import Agent
+    from ..world.task import TaskConfig
 
 USERS = ("webcam", "simulated")
 #: The app's sensors for a simulated user: the registry's that ``facevalue
@@ -35,23 +40,33 @@ AGENTS = AGENT_NAMES + (BLIND,)
 class RunConfig:
     """The settings of one live session (``facevalue run``'s options)."""
 
+    #: ``webcam`` (you; a simulated user when there is no camera) or ``simulated``.
     user: str = "webcam"
     agent: str = "face-sarsa"
+    #: Grips at the station.
     grips: int = 4
     #: ``None``: a new object every episode (``--infinite``).
     objects: int | None = 4
+    #: Episodes in the session.
     episodes: int = 15
+    #: Seed of every random draw.
     seed: int = 0
+    #: Start from an agent saved with 's'.
     load_agent: str | None = None
+    #: Start a fresh agent (without --agent, of the kind that saved this
+    #: critic with 's'): face-sarsa learns from the presses shaped by it,
+    #: also with other grips or objects; an actor-critic's actor learns from
+    #: it, with the same grips and objects.
     load_critic: str | None = None
     camera: int | str = 0
-    #: The thesis' 0.3 s between agent steps.
+    #: Seconds between agent steps, as the thesis'.
     step_seconds: float = 0.3
     record: bool = True
+    #: Where records go.
     sessions_dir: str = "sessions"
     #: The simulated users' population (``engine.world.populations``).
     population: str = "default"
-    #: The agents' settings (``engine.learning.agents.VARIANTS``): ``tuned``, the
+    #: The agents' settings (``engine.learning.variants.VARIANTS``): ``tuned``, the
     #: best measured, or ``thesis``, the thesis' agents as written.
     variant: str = "tuned"
     #: A simulated user's face: its landmarks as they are, or ``tracker``
@@ -63,10 +78,8 @@ class RunConfig:
             raise ValueError(f"unknown user {self.user!r}: expected one of {', '.join(USERS)}")
         if self.agent not in AGENTS:
             raise ValueError(f"unknown agent {self.agent!r}: expected one of {', '.join(AGENTS)}")
-        if self.variant not in VARIANTS:
-            raise ValueError(f"unknown variant {self.variant!r}: expected one of {', '.join(VARIANTS)}")
-        if self.population not in POPULATIONS:
-            raise ValueError(f"unknown population {self.population!r}: expected one of {', '.join(POPULATIONS)}")
+        AgentSpec(self.variant)  # refuses an unknown variant
+        check_population(self.population)
         if self.sensor not in SENSORS:
             raise ValueError(f"unknown sensor {self.sensor!r}: expected one of {', '.join(SENSORS)}")
         if self.sensor != "landmarks" and self.user != "simulated":
@@ -101,6 +114,8 @@ class RunConfig:
 
     @property
     def task(self) -> TaskConfig:
+        from ..world.task import TaskConfig
+
         return TaskConfig(grips=self.grips, objects=self.objects)
 
 
@@ -163,6 +178,8 @@ def build_agent(config: RunConfig) -> Parts:
     from fresh entropy rather than ``--seed`` (which defaults to 0, and would
     pick the same agent every time); the person never sees which until the
     end, and the record's end line names it."""
+    import secrets
+
     name = config.agent
     if name == BLIND and config.load_agent:
         # a saved agent decides which one it is (and it stays hidden)
@@ -183,6 +200,9 @@ def build_condition(config: RunConfig, agent: str, variant_name: str, code: str)
 
 
 def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, condition: str | None = None) -> Parts:
+    import numpy as np
+
+    from ..learning.agents import make_agent
     from ..learning.agents.io import load_agent, load_critic
 
     seeds = np.random.SeedSequence(config.seed).spawn(3)
@@ -204,6 +224,10 @@ def _parts(config: RunConfig, name: str, variant_name: str, blind: bool, conditi
 def _saved_agent(meta: dict, config: RunConfig) -> str:
     """Which agent a file saved by a blind session holds (it does not say): the
     one of its kind whose features have the size the file's weights do."""
+    import numpy as np
+
+    from ..learning.agents import make_agent
+
     fits = [name for name in AGENT_NAMES if KINDS[name].learns == meta.get("kind")
             and make_agent(name, config.task, np.random.default_rng(0), variant(config.variant, name)).learner.n_features
             == meta.get("n_features")]

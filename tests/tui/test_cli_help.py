@@ -54,3 +54,38 @@ def test_a_percent_sign_in_a_registry_line_cannot_break_help():
     text = listed({"a": "50% slower", "b": "as is"}, about=str)
     assert text % {} == "a (50% slower) or b (as is)"
     assert listed({"x": "y"}, about=str) == "x (y)"
+
+
+def test_options_made_from_a_configs_fields_take_their_default_and_comment():
+    from facevalue.engine.experiments.pilot import PilotConfig
+    from facevalue.engine.run.live_config import RunConfig
+    from facevalue.tui.commands import pilot, run
+
+    assert option_help("pilot", "--max-steps") == "steps after which an episode is cut off, counted as truncated " \
+                                                  f"(default {PilotConfig.max_steps})"
+    assert option_help("run", "--step-seconds").endswith(f"(default {RunConfig.step_seconds})")
+    args = build_parser().parse_args(["pilot", "infinite"])
+    assert PilotConfig("infinite", **{name: getattr(args, name) for name in pilot.OPTIONS}) == PilotConfig("infinite")
+    args = build_parser().parse_args(["run"])
+    assert RunConfig(**{name: getattr(args, name) for name in run.OPTIONS}) == RunConfig()
+    for command, options in (("pilot", pilot.OPTIONS), ("run", run.OPTIONS)):
+        for name in options:  # every one says what it is, not only its default
+            assert not option_help(command, f"--{name.replace('_', '-')}").startswith("(default"), name
+
+
+def test_field_help_reads_each_fields_comment_as_a_line_of_help():
+    from dataclasses import dataclass
+
+    from facevalue.tui.console import field_help
+
+    @dataclass
+    class Spec:
+        #: How many ``things``, 50% of
+        #: them blue.
+        count: int = 2
+        plain: int = 0
+
+        #: Not a field's.
+        def method(self) -> None: ...
+
+    assert field_help(Spec) == {"count": "how many things, 50%% of them blue"}

@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import argparse
 
-from ..console import (CommandError, add_executor_options, console, grip_list, int_list, listed,
+from ..console import (CommandError, add_executor_options, add_fields, console, grip_list, int_list, listed,
                        open_executor, variant_help, writable_folder)
+
+#: ``PilotConfig``'s fields that are options of their own (``--max-steps`` for ``max_steps``).
+OPTIONS = ("users", "episodes", "seed", "population", "variant", "grips", "objects", "max_steps", "sensor")
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     from ...engine.experiments.catalog import EXPERIMENTS
+    from ...engine.experiments.pilot import PilotConfig
     from ...engine.sensor.sensors import SENSORS
     from ...engine.world.populations import ALL, POPULATIONS
 
@@ -28,13 +32,14 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     pilot.add_argument("experiment", metavar="EXPERIMENT", choices=list(EXPERIMENTS),
                        help=f"one of {', '.join(EXPERIMENTS)}")
-    pilot.add_argument("--users", type=int, default=20, help="simulated users, the same for every agent (default 20)")
-    pilot.add_argument("--episodes", type=int, default=15, help="episodes per session (default 15)")
-    pilot.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    pilot.add_argument("--population", default="default", metavar="NAME[,NAME]",
-                       help=f"simulated users: {listed(POPULATIONS)}; several separated by commas, or {ALL} "
-                       f"({every}): each is reported, and all of their users pooled")
-    pilot.add_argument("--variant", default="tuned", help=variant_help("tuned"))
+    add_fields(pilot, PilotConfig, OPTIONS,
+               population=dict(metavar="NAME[,NAME]", help=f"simulated users: {listed(POPULATIONS)}; several "
+                               f"separated by commas, or {ALL} ({every}): each is reported, and all of their users pooled"),
+               variant=dict(help=variant_help(PilotConfig.variant)),
+               grips=dict(type=grip_list, metavar="N,N", help="grips per setting, 1 to 9 (default 2,4,8)"),
+               objects=dict(type=int_list, metavar="N,N", help="objects per setting, grid only (default 2,4,8)"),
+               max_steps=dict(metavar="N"),
+               sensor=dict(help=f"how the face agents get the face: {listed(SENSORS)}; not for transfer"))
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")
@@ -44,17 +49,10 @@ def add(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
     pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
     pilot.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
-    pilot.add_argument("--grips", type=grip_list, metavar="N,N", help="grips per setting, 1 to 9 (default 2,4,8)")
-    pilot.add_argument("--objects", type=int_list, metavar="N,N",
-                       help="objects per setting, grid only (default 2,4,8)")
-    pilot.add_argument("--max-steps", type=int, default=500, metavar="N",
-                       help="steps after which an episode is cut off, counted as truncated (default 500)")
     pilot.add_argument("--no-plot", action="store_true", help="no plots on the terminal")
     pilot.add_argument("--no-oracle", action="store_true",
                        help="leave out the oracle (a calibration, never in the t-test): a third fewer sessions, "
                             "for runs that only compare the two agents")
-    pilot.add_argument("--sensor", default="landmarks",
-                       help=f"how the face agents get the face: {listed(SENSORS)}; not for transfer")
     pilot.set_defaults(handler=_pilot)
 
 
@@ -72,13 +70,9 @@ def _pilot(args: argparse.Namespace) -> int:
     from ..pilot_view import progress_bar
 
     try:
-        config = PilotConfig(
-            experiment=args.experiment, users=args.users, episodes=args.episodes, seed=args.seed,
-            population=args.population, variant=args.variant, grips=args.grips, objects=args.objects,
-            changes=tuple(args.changes),
-            max_steps=args.max_steps, record_dir=args.sessions_dir if args.record else None, sensor=args.sensor,
-            calibrate=not args.no_oracle,
-        )
+        config = PilotConfig(args.experiment, **{name: getattr(args, name) for name in OPTIONS},
+                             changes=tuple(args.changes), record_dir=args.sessions_dir if args.record else None,
+                             calibrate=not args.no_oracle)
     except ConfigError as error:  # the engine's field is this command's option
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
