@@ -7,6 +7,7 @@ import numpy as np
 
 from .face_evidence import FaceEvidence
 from .perception import GripMemory
+from .wait_price import WaitPrice
 
 
 class WaitForFace:
@@ -15,22 +16,34 @@ class WaitForFace:
     user's face has time to react (§5.2.3). With ``evidence``
     (``FaceEvidence``), ``steps`` holds only until it knows this user: then
     the wait is as long as this user's face takes to tell the grip, or none
-    for a face that tells nothing."""
+    for a face that tells nothing. With ``price`` (``WaitPrice``), never
+    longer than what this user's presses say it is worth."""
 
-    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None) -> None:
+    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None,
+                 price: WaitPrice | None = None, say=None) -> None:
         self.steps = steps
         self.memory = memory
         self.evidence = evidence
+        self.price = price
+        #: The face's say (``EarnedFaceSarsa.say``): a face without one is not waited for.
+        self.say = say
 
     @property
     def wait(self) -> int:
         """Steps to wait now."""
-        return self.steps if self.evidence is None else self.evidence.wait
+        wait = self.steps if self.evidence is None else self.evidence.wait
+        if self.say is not None:
+            wait = round(wait * self.say())
+        return wait if self.price is None else min(wait, self.price.affordable)
 
     def mask(self, mask: np.ndarray) -> np.ndarray:
-        memory = self.memory
+        memory, price = self.memory, self.price
         grip = memory.grip
+        if price is not None:
+            price.see(memory.at_station, memory.pressed_now)
         if memory.since_change < self.wait and mask[grip]:
+            if price is not None:
+                price.waited()
             waiting = np.zeros_like(mask)
             waiting[grip] = 1
             return waiting

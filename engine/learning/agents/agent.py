@@ -17,14 +17,15 @@ from .config import AgentConfig
 from .face_evidence import FaceEvidence
 from .perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
-from .sarsa import SarsaAgent, SarsaWithCritic
+from .sarsa import EarnedFaceSarsa, SarsaAgent, SarsaWithCritic
+from .wait_price import WaitPrice
 from ..features import FaceEncoder, FaceFeatures
 from ...names import AGENT_NAMES, AGENTS, ORACLE
 
 
 class Agent:
     def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=(),
-                 evidence: FaceEvidence | None = None) -> None:
+                 evidence: FaceEvidence | None = None, price: WaitPrice | None = None) -> None:
         self.name = name
         self.learner = learner
         self.perception = perception
@@ -33,6 +34,8 @@ class Agent:
         self.actions = tuple(actions)
         #: What this user's face tells, learned from the episodes (``adapt_to_face``).
         self.evidence = evidence
+        #: What waiting costs with this user, learned from the presses (``wait_price``).
+        self.price = price
 
     @property
     def face(self) -> FaceEncoder | None:
@@ -42,7 +45,7 @@ class Agent:
     def perceive(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> Percept:
         """``reward``: what this tick brought (a press), known before the
         features are, so the agent's memory can include it."""
-        self.memory.see(int(obs[1]), reward)
+        self.memory.see(int(obs[1]), reward, bool(obs[2] == 0))
         return self.perception(obs, landmarks, info, self.memory)
 
     def features(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> np.ndarray:
@@ -70,6 +73,8 @@ class Agent:
         self.learner.end(reward)
         if self.evidence is not None:  # won: the grip held is the one the user wanted
             self.evidence.end_episode(self.memory.grip)
+        if self.price is not None:
+            self.price.end_episode(won=True)
         self.memory.end_episode()
 
     def truncate(self, reward: float, x, mask) -> None:
@@ -77,6 +82,8 @@ class Agent:
         self.learner.truncate(reward, x, self._to_learner(mask))
         if self.evidence is not None:
             self.evidence.end_episode(None)
+        if self.price is not None:
+            self.price.end_episode(won=False)
         self.memory.end_episode()
 
     @property
@@ -113,7 +120,14 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     if config.face_alpha and kind.sees == "face" and len(parts) > 1:
         blocks = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
                   (config.face_alpha, config.sarsa.alpha))
-    if kind.learns == "sarsa" and config.sarsa_critic != "none":
+    if kind.learns == "sarsa" and kind.sees == "face" and config.face_say == "earned":
+        if config.sarsa_critic == "shaping" or len(parts) < 2:
+            raise ValueError(f"{name}: face_say=earned needs the task features beside the face, "
+                             "and no shaping critic")
+        skip = (parts[0].size, parts[1].size) if config.task_features else None
+        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, config.sarsa, config.actor_critic,
+                                  rng, skip=skip, parts=blocks)
+    elif kind.learns == "sarsa" and config.sarsa_critic != "none":
         # the critic leaves out the task's one-hots, so that it carries to other tasks
         skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None
         learner = SarsaWithCritic(perception.size, task.n_actions, config.sarsa, config.actor_critic, rng,
@@ -123,9 +137,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     else:
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
+    price = WaitPrice(task.grips) if config.wait_price and kind.sees == "face" else None
     if config.wait_steps:
-        actions.append(WaitForFace(config.wait_steps, memory, evidence))
+        say = (lambda: learner.say) if isinstance(learner, EarnedFaceSarsa) else None
+        actions.append(WaitForFace(config.wait_steps, memory, evidence, price, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
-    return Agent(name, learner, perception, memory, actions, evidence)
+    return Agent(name, learner, perception, memory, actions, evidence, price)
 

@@ -48,10 +48,22 @@ class AgentConfig:
     #: ``wait_steps``; until the face has told the grip, ``wait_steps``.
     #: "none": the wait is always ``wait_steps``. The face is used either way.
     adapt_to_face: str = "none"
+    #: Face agents with a wait: learn from this user's presses what waiting
+    #: costs (presses a step spent waiting) and what it can save (presses a
+    #: wrong trip draws), and never wait longer than that is worth
+    #: (``WaitPrice``). Off: the wait is priced at nothing.
+    wait_price: bool = False
+    #: Face Sarsa agents: "full", the face always has its say (the thesis');
+    #: "earned", the agent acts as the task agent would until the face
+    #: predicts this user's presses better than the task features alone
+    #: (``EarnedFaceSarsa``).
+    face_say: str = "full"
 
     def __post_init__(self) -> None:
         if self.adapt_to_face not in ("none", "wait"):
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
+        if self.face_say not in ("full", "earned"):
+            raise ValueError(f"face_say must be 'full' or 'earned', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha"):

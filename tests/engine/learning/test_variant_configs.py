@@ -6,7 +6,8 @@ Any change to what a variant is fails here.
 Options retired since (docs/results/retired-options.md) are no longer
 fields: for them the test checks only that every variant had them at
 their default, so their removal changed no variant; the remaining fields
-must all be equal."""
+must all be equal. Options added since are pinned in ``ADDED`` at the value
+that keeps each variant what it was."""
 
 from __future__ import annotations
 
@@ -27,6 +28,12 @@ RETIRED: dict[str, object] = {
     "face.baseline": 0.0,
     "face.baseline_range": 0.25,
     "face.linear_scale": 0.05,
+}
+#: Fields added since, each at the value that changes nothing (its default),
+#: for the variants pinned here; a new variant may set them.
+ADDED: dict[str, object] = {
+    "wait_price": False,
+    "face_say": "full",
 }
 
 
@@ -49,7 +56,7 @@ def test_the_pinned_variants_are_the_variants():
 def test_each_variant_is_what_it_was(name, agent):
     pinned, now = PINNED[name][agent], _flat(variant(name, agent))
     assert sorted(set(pinned) - set(now)) == sorted(set(pinned) & set(RETIRED)), "a field went without being retired"
-    assert not set(now) - set(pinned), "a new field: pin its value (and say why it changes no variant)"
-    assert {key: value for key, value in pinned.items() if key in now} == now
+    assert set(now) - set(pinned) == set(ADDED), "a new field: pin its value in ADDED (and say why it changes no variant)"
+    assert {key: value for key, value in pinned.items() if key in now} | ADDED == now
     # a retired option was at its default in every variant: removing it changed none
     assert {key: pinned[key] for key in RETIRED} == RETIRED
