@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING
 from .. import __version__
 from ..errors import ConfigError
 from ..sensor.sensors import check_sensor
-from ..specs import AgentSpec
 from ..world.populations import make_user, parse_populations
 from .catalog import experiment
 
 if TYPE_CHECKING:
+    from ..specs import AgentSpec
     from .executors import Executor
     from .jobs import Job, JobResult
     from .results import PilotResults
@@ -80,6 +80,8 @@ class PilotConfig:
 
     @property
     def agent_spec(self) -> AgentSpec:
+        from ..specs import AgentSpec  # not at the top: --help reads this module
+
         return AgentSpec(self.variant, self.changes)
 
     @property

@@ -20,7 +20,6 @@ from ..learning.variants import variant
 from ..names import AGENT_NAMES, BLIND, sees_face
 from ..names import AGENTS as KINDS
 from ..sensor.sensors import SENSORS as ALL_SENSORS
-from ..specs import AgentSpec
 from ..world.populations import check_population
 
 if TYPE_CHECKING:
@@ -74,6 +73,8 @@ class RunConfig:
     sensor: str = "landmarks"
 
     def __post_init__(self) -> None:
+        from ..specs import AgentSpec  # not at the top: --help reads this module
+
         if self.user not in USERS:
             raise ValueError(f"unknown user {self.user!r}: expected one of {', '.join(USERS)}")
         if self.agent not in AGENTS:
