@@ -47,7 +47,7 @@ class PoolExecutor:
         if "forkserver" in methods:
             context = multiprocessing.get_context("forkserver")
             context.set_forkserver_preload(["facevalue.engine.experiments.pilot", "facevalue.engine.run.builder", "facevalue.engine.learning.agents",
-                                            "facevalue.engine.world.users"])
+                                            "facevalue.engine.world.populations", "facevalue.engine.world.users"])
         else:
             context = multiprocessing.get_context("spawn")
         jobs = list(jobs)  # no more processes than jobs

@@ -1,5 +1,5 @@
 """``facevalue sweep``: the face agents' ``--set`` keys chosen by an Optuna
-search, scored the way the robustness issue selects settings.
+search, scored as the selection rule chooses settings: by the worst population.
 
 A spec (``sweep_spec``: TOML, ``read_spec``) names the pilot each trial runs
 (experiment, populations, users, seeds, grips) and the keys searched with

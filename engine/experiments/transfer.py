@@ -13,7 +13,7 @@ Which agent (``transfer_agent``): the thesis' is the actor-critic, whose
 actor learns from its critic's TD errors. The tuned one is Sarsa with the
 critic as the potential of its reward shaping (``SarsaWithCritic``): an
 actor-critic's actor learns too slowly from a noisy face to profit from a
-good critic (README, "Chapter 6").
+good critic (docs/results/transfer.md).
 
 Both critics see only what carries between tasks: the face and the agent's
 own history (no object or grip one-hots, whose sizes belong to one task).

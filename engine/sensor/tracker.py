@@ -20,7 +20,7 @@ from ..landmarks import N_LANDMARKS
 
 #: MediaPipe face-mesh index for each iBUG/dlib point, in iBUG order: jaw
 #: 0-16, brows 17-26, nose 27-35, eyes 36-47, outer lips 48-59, inner lips
-#: 60-67. Source: the table in issue 4, chosen among public tables (which
+#: 60-67. Source: a table chosen among public tables (which
 #: disagree on about 22 points: jaw, brow ends, nose bridge, inner lip) by
 #: comparison with dlib's 68-point predictor on a real photo. It uses only
 #: points 0-467, so the iris placeholders of the offline build never matter.

@@ -14,7 +14,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "sweep",
         help="choose the face agents' settings by an Optuna search",
         description="'facevalue sweep SPEC.toml' searches the face agents' --set keys over the ranges and "
-        "choices in SPEC.toml (README, 'Settings chosen by a sweep'); each trial runs the spec's pilot once per "
+        "choices in SPEC.toml (docs/results/sweeps-and-scaling.md); each trial runs the spec's pilot once per "
         "seed and is scored by its worst population: the face agent's paired difference from the task agent in "
         "steps, relative to the task agent's, with presses a constraint (no population worse) or a second "
         "objective. The study lives in --storage (default: sweep.sqlite in --out); a sweep killed and run "
