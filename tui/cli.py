@@ -1,25 +1,25 @@
-"""The ``facevalue`` command line: the parser of every command
+"""The ``facevalue`` command line: the parser of the command given
 (tui/commands/, one module each) and ``main``.
 
-Each command imports what it needs only when it runs, so ``--help`` is
+Only the given command's module is read (the others are listed by name),
+and each command imports what it needs only when it runs, so ``--help`` is
 instant and a headless command never loads Textual.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from ..engine import __version__
-from .commands import bench, face, pilot, replay, report, run, study, sweep
+from .commands import COMMANDS
 from .console import CommandError, os_error
 
-#: In the order ``--help`` lists them (study adds ``sessions`` too; face,
-#: ``landmarks`` and ``models``).
-COMMANDS = (run, pilot, report, replay, study, sweep, face, bench)
 
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for ``argv``: in full for the command it names (every
+    command with ``argv`` None), the others by name and line."""
     parser = argparse.ArgumentParser(
         prog="facevalue",
         description="Teach a machine with your face. An agent works at a grip-selection task; "
@@ -29,8 +29,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"facevalue {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    for command in COMMANDS:
-        command.add(sub)
+    given = next((a for a in argv if not a.startswith("-")), None) if argv is not None else None
+    modules = {c.module for c in COMMANDS.values()} if argv is None else \
+        {COMMANDS[given].module} if given in COMMANDS else set()
+    added = set()
+    for name, command in COMMANDS.items():
+        if command.module in modules:
+            if command.module not in added:  # a module adds its commands together, in this order
+                importlib.import_module(f"{__package__}.commands.{command.module}").add(sub)
+                added.add(command.module)
+        else:
+            sub.add_parser(name, help=command.help)
     return parser
 
 
@@ -50,8 +59,8 @@ def parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespac
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parse(parser, sys.argv[1:] if argv is None else list(argv))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parse(build_parser(argv), argv)
     try:
         return args.handler(args) or 0
     except CommandError as error:

@@ -89,3 +89,25 @@ def test_field_help_reads_each_fields_comment_as_a_line_of_help():
         def method(self) -> None: ...
 
     assert field_help(Spec) == {"count": "how many things, 50%% of them blue"}
+
+
+def test_a_command_reads_its_own_module_of_options_alone():
+    import subprocess
+    import sys
+
+    code = ("import contextlib, io, sys\nfrom facevalue.tui.cli import main\n"
+            "for argv in (['--help'], ['pilot', '--help']):\n"
+            "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+            "        main(argv)\n"
+            "    print(sorted(m for m in sys.modules if m.startswith('facevalue.tui.commands.')))\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == ["[]", "['facevalue.tui.commands.pilot']"]
+
+
+def test_the_top_level_help_lists_every_command_with_the_line_its_module_gives():
+    from facevalue.tui.commands import COMMANDS
+
+    for parser in (build_parser([]), build_parser()):  # listed by name alone, and built in full
+        (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        assert [(a.dest, a.help) for a in sub._choices_actions] == [(n, c.help) for n, c in COMMANDS.items()]

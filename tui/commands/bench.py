@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+from . import COMMANDS
 from ..console import CommandError, int_list
 
 
@@ -13,7 +14,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     from ...engine.names import AGENTS
     from ...engine.world.populations import ALL, POPULATIONS
 
-    bench = sub.add_parser("bench", help="measure speed (JSON on stdout)", description="Benchmarks; each prints JSON.")
+    bench = sub.add_parser("bench", help=COMMANDS["bench"].help, description="Benchmarks; each prints JSON.")
     which = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
     learner = which.add_parser(
         "learner",

@@ -8,13 +8,14 @@ import os
 import sys
 from pathlib import Path
 
+from . import COMMANDS
 from ..console import CommandError
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     landmarks = sub.add_parser(
         "landmarks",
-        help="68 face landmarks from an image or video",
+        help=COMMANDS["landmarks"].help,
         description="Per frame: whether there is a face and its 68 iBUG points in pixels; then the "
         "median and p95 detection time. Images never leave the machine.",
     )
@@ -24,7 +25,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     landmarks.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     landmarks.set_defaults(handler=_landmarks)
 
-    models = sub.add_parser("models", help="install or inspect the face-landmark model", description="The face_landmarker.task bundle in the user cache directory.")
+    models = sub.add_parser("models", help=COMMANDS["models"].help, description="The face_landmarker.task bundle in the user cache directory.")
     which = models.add_subparsers(dest="models", metavar="ACTION", required=True)
     install = which.add_parser(
         "install",

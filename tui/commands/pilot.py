@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from . import COMMANDS
 from ..console import (CommandError, add_executor_options, add_fields, console, grip_list, int_list, listed,
                        open_executor, variant_help, writable_folder)
 
@@ -23,7 +24,7 @@ def add(sub: argparse._SubParsersAction) -> None:
 
     pilot = sub.add_parser(
         "pilot",
-        help="scripted experiments with simulated users",
+        help=COMMANDS["pilot"].help,
         description="Runs one of the thesis' experiments headless: in each setting the face-valuing "
         "agent and the task-feature agent (and the oracle, a calibration that is told whether its "
         "grip is right) each work with the same simulated users, compared by a paired two-tailed "

@@ -6,13 +6,14 @@ from __future__ import annotations
 import argparse
 import sys
 
+from . import COMMANDS
 from ..console import CommandError
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     replay = sub.add_parser(
         "replay",
-        help="a recorded session, shown again in the terminal",
+        help=COMMANDS["replay"].help,
         description="Replays a session record (.jsonl) in the app's screen: the task, the plots and the face "
         "panel (the recorded landmarks), at the session's pace (its step time; a pilot's at 0.3 s) or --speed "
         "times it, with no camera and no agent: how to review a participant's session on any machine. "

@@ -6,13 +6,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import COMMANDS
 from ..console import CommandError, console
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     report = sub.add_parser(
         "report",
-        help="summarise recorded sessions",
+        help=COMMANDS["report"].help,
         description="A summary table and a plot of cumulative steps per episode for one session "
         "record (.jsonl) or every record in a folder. Torn or malformed lines are skipped with a "
         "warning that names them. A pilot's --out folder (its results.json) shows the pilot's "

@@ -7,6 +7,7 @@ import os
 import sys
 from pathlib import Path
 
+from . import COMMANDS
 from ..console import CommandError, add_fields, listed, variant_help
 
 #: ``RunConfig``'s fields that are options of their own (``--step-seconds`` for ``step_seconds``).
@@ -23,7 +24,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     APP_SENSORS = {name: sensor for name, sensor in SENSORS.items() if sensor.in_app}
     run = sub.add_parser(
         "run",
-        help="a live session in the terminal (simulated user without a camera)",
+        help=COMMANDS["run"].help,
         description="A live face-valuing session: the agent works at the grip-selection task "
         "while the camera watches your face; press space when it does something you do not "
         "want. Without a camera (or with --user simulated) a simulated user drives the face "

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ...engine.errors import ConfigError
 from ...engine.study import StudyError
+from . import COMMANDS
 from ..console import CommandError, console
 
 INCOMPLETE_CHOICES = ("repeat", "continue")
@@ -348,7 +349,7 @@ def _one_line(handler):
 
 def add_study(sub: argparse._SubParsersAction) -> None:
     study = sub.add_parser(
-        "study", help="a blind, counterbalanced study with people",
+        "study", help=COMMANDS["study"].help,
         description="A study: each participant works with every condition (an agent and its settings), one "
         "session each, in a counterbalanced order drawn from a secret seed, blind to which is which. Records, "
         "saved agents, the screen and the messages name a condition by its code (A, B, ...) only, until the "
@@ -405,7 +406,7 @@ def add_study(sub: argparse._SubParsersAction) -> None:
 
 
 def add_sessions(sub: argparse._SubParsersAction) -> None:
-    sessions = sub.add_parser("sessions", help="manage session records",
+    sessions = sub.add_parser("sessions", help=COMMANDS["sessions"].help,
                               description="Session records (facevalue run, pilot --record, study run).")
     which = sessions.add_subparsers(dest="sessions", metavar="ACTION", required=True)
     forget = which.add_parser("forget", help="delete records and their saved agents",

@@ -6,13 +6,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from . import COMMANDS
 from ..console import CommandError, add_executor_options, console, open_executor, writable_folder
 
 
 def add(sub: argparse._SubParsersAction) -> None:
     sweep = sub.add_parser(
         "sweep",
-        help="choose the face agents' settings by an Optuna search",
+        help=COMMANDS["sweep"].help,
         description="'facevalue sweep SPEC.toml' searches the face agents' --set keys over the ranges and "
         "choices in SPEC.toml (docs/results/sweeps-and-scaling.md); each trial runs the spec's pilot once per "
         "seed and is scored by its worst population: the face agent's paired difference from the task agent in "
