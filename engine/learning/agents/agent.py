@@ -15,6 +15,7 @@ from .actor_critic import ActorCriticAgent
 from .base import StepValues
 from .config import AgentConfig
 from .face_evidence import FaceEvidence
+from .face_say import FaceForecast
 from .perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
 from .sarsa import EarnedFaceSarsa, SarsaAgent, SarsaWithCritic
@@ -25,7 +26,8 @@ from ...names import AGENT_NAMES, AGENTS, ORACLE
 
 class Agent:
     def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=(),
-                 evidence: FaceEvidence | None = None, price: WaitPrice | None = None) -> None:
+                 evidence: FaceEvidence | None = None, price: WaitPrice | None = None,
+                 forecast: FaceForecast | None = None) -> None:
         self.name = name
         self.learner = learner
         self.perception = perception
@@ -36,6 +38,9 @@ class Agent:
         self.evidence = evidence
         #: What waiting costs with this user, learned from the presses (``wait_price``).
         self.price = price
+        #: Whether the face forecasts this user's presses (``face_say=earned``): fed here,
+        #: where the face's coordinates are, read by the learner.
+        self.forecast = forecast
 
     @property
     def face(self) -> FaceEncoder | None:
@@ -46,7 +51,11 @@ class Agent:
         """``reward``: what this tick brought (a press), known before the
         features are, so the agent's memory can include it."""
         self.memory.see(int(obs[1]), reward, bool(obs[2] == 0))
-        return self.perception(obs, landmarks, info, self.memory)
+        percept = self.perception(obs, landmarks, info, self.memory)
+        if self.forecast is not None:
+            face_size = self.perception.parts[0].size
+            self.forecast.see(percept.x[percept.x >= face_size], self.face.last_projection, reward < 0)
+        return percept
 
     def features(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> np.ndarray:
         """``perceive``'s features alone (for loops that need no more)."""
@@ -75,6 +84,8 @@ class Agent:
             self.evidence.end_episode(self.memory.grip)
         if self.price is not None:
             self.price.end_episode(won=True)
+        if self.forecast is not None:
+            self.forecast.end(reward < 0)
         self.memory.end_episode()
 
     def truncate(self, reward: float, x, mask) -> None:
@@ -84,6 +95,8 @@ class Agent:
             self.evidence.end_episode(None)
         if self.price is not None:
             self.price.end_episode(won=False)
+        if self.forecast is not None:
+            self.forecast.end(reward < 0)
         self.memory.end_episode()
 
     @property
@@ -125,8 +138,9 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             raise ValueError(f"{name}: face_say=earned needs the task features beside the face, "
                              "and no shaping critic")
         skip = (parts[0].size, parts[1].size) if config.task_features else None
-        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, config.sarsa, config.actor_critic,
-                                  rng, skip=skip, parts=blocks)
+        forecast = FaceForecast(perception.size, config.face.components)
+        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, forecast, config.sarsa,
+                                  config.actor_critic, rng, skip=skip, parts=blocks)
     elif kind.learns == "sarsa" and config.sarsa_critic != "none":
         # the critic leaves out the task's one-hots, so that it carries to other tasks
         skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None
@@ -143,5 +157,6 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         actions.append(WaitForFace(config.wait_steps, memory, evidence, price, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
-    return Agent(name, learner, perception, memory, actions, evidence, price)
+    return Agent(name, learner, perception, memory, actions, evidence, price,
+                 learner.forecast if isinstance(learner, EarnedFaceSarsa) else None)
 

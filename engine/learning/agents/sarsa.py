@@ -190,67 +190,18 @@ class SarsaWithCritic(SarsaAgent):
         self.critic.td_update(self._critic_at, target, self.critic_config.alpha_v / self.critic.norm(self._critic_at))
 
 
-class PressForecast:
-    """Will the user press within the next ``HORIZON`` steps? An online
-    logistic regression over active binary features, scored before it
-    learns from each step (its summed log-loss is a fair test of what the
-    features tell about the presses to come)."""
-
-    HORIZON = 3
-    RATE = 0.1
-
-    def __init__(self, n_features: int) -> None:
-        self.w = np.zeros(n_features)
-        self.bias = 0.0
-        self.loss = 0.0
-        self._pending: list[list] = []  # [features, p, pressed since] of the last HORIZON steps
-
-    def see(self, x: np.ndarray, pressed: bool) -> None:
-        """This tick's features, and whether it brought a press (for the steps before it)."""
-        if pressed:
-            for item in self._pending:
-                item[2] = True
-        if len(self._pending) == self.HORIZON:
-            self._resolve(self._pending.pop(0))
-        p = 1.0 / (1.0 + np.exp(-np.clip(self.w[x].sum() + self.bias, -30, 30)))
-        self._pending.append([x, p, False])
-
-    def end(self, pressed: bool) -> None:
-        if pressed:
-            for item in self._pending:
-                item[2] = True
-        for item in self._pending:
-            self._resolve(item)
-        self._pending = []
-
-    def _resolve(self, item) -> None:
-        x, p, y = item
-        p = min(max(p, 1e-6), 1 - 1e-6)
-        self.loss -= np.log(p) if y else np.log(1 - p)
-        error = float(y) - p
-        self.w[x] += self.RATE * error / max(x.size, 1)
-        self.bias += self.RATE * error
-
-
 class EarnedFaceSarsa(SarsaWithCritic):
     """A face agent whose face has to earn its say, for one user.
 
     Two Sarsa(λ) learners on the same steps: the agent's own, over all its
     features (the face, the task's one-hots, its history), and one over the
     features without the face (what the task agent sees). It acts on
-    ``(1 − say)·Q_task + say·Q_full``. ``say`` is how much better the
-    presses to come are forecast with the face than without it
-    (``PressForecast``, each scored before it learns): 0 until the face
-    predicts this user's presses better than the task features alone, 1
-    once its log-loss is ``MARGIN`` below theirs. Both losses start at
-    ``PRIOR`` (nats), so a few lucky steps do not decide it. With a face
-    that says nothing the agent is the task agent; with one that tells, it
-    is the face agent."""
+    ``(1 − say)·Q_task + say·Q_full``, ``say`` from ``forecast``
+    (``face_say.FaceForecast``: whether the face forecasts this user's
+    presses better than the task features alone). With a face that says
+    nothing the agent is the task agent; with one that tells, the face agent."""
 
-    PRIOR = 5.0
-    MARGIN = 0.05
-
-    def __init__(self, n_features: int, n_actions: int, face_size: int, config: SarsaConfig | None = None,
+    def __init__(self, n_features: int, n_actions: int, face_size: int, forecast, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
                  parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
@@ -259,13 +210,11 @@ class EarnedFaceSarsa(SarsaWithCritic):
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
         self._task_sa: np.ndarray | None = None
-        self.forecast_full = PressForecast(n_features)
-        self.forecast_task = PressForecast(n_features)
+        self.forecast = forecast
 
     @property
     def say(self) -> float:
-        cut = 1.0 - (self.forecast_full.loss + self.PRIOR) / (self.forecast_task.loss + self.PRIOR)
-        return float(np.clip(cut / self.MARGIN, 0.0, 1.0))
+        return self.forecast.say
 
     def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
         actions = available_actions(mask)
@@ -281,17 +230,11 @@ class EarnedFaceSarsa(SarsaWithCritic):
         return x[x >= self._face_size]
 
     def _start(self, x: np.ndarray, mask) -> int:
-        self._see(x, False)
         a = super()._start(x, mask)
         self._task_sa = self.task_view.positions(self._task_x(x), a)
         return a
 
-    def _see(self, x: np.ndarray, pressed: bool) -> None:
-        self.forecast_full.see(x, pressed)
-        self.forecast_task.see(self._task_x(x), pressed)
-
     def _step(self, reward: float, x: np.ndarray, mask) -> int:
-        self._see(x, reward < 0)
         a, q_next = self._choose(x, mask)
         task_x = self._task_x(x)
         task_at = self.task_view.positions(task_x, a)
@@ -304,15 +247,11 @@ class EarnedFaceSarsa(SarsaWithCritic):
         return a
 
     def end(self, reward: float) -> None:
-        self.forecast_full.end(reward < 0)
-        self.forecast_task.end(reward < 0)
         self._learn_critic(reward)
         self._learn_both(reward, reward)
         self._forget()
 
     def _forget(self) -> None:
-        self.forecast_full.end(False)  # a cut-off episode's last steps (after end(): nothing left)
-        self.forecast_task.end(False)
         self.task_view.clear_traces()
         self._task_sa = None
         super()._forget()

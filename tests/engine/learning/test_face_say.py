@@ -4,7 +4,7 @@ its say (``EarnedFaceSarsa``), each on steps whose answer is known."""
 import numpy as np
 import pytest
 
-from facevalue.engine.learning.agents.sarsa import EarnedFaceSarsa, SarsaConfig
+from facevalue.engine.learning.agents.face_say import FaceForecast
 from facevalue.engine.learning.agents.wait_price import WaitPrice
 
 
@@ -34,19 +34,19 @@ def test_before_any_evidence_the_wait_is_affordable():
 
 
 def learned_say(face_tells: bool, steps: int = 3000, seed: int = 0) -> float:
-    """A face feature (0 or 1) that says, or does not, whether the next step is pressed."""
+    """A face coordinate that says, or does not, whether a press comes within two steps."""
     rng = np.random.default_rng(seed)
-    agent = EarnedFaceSarsa(n_features=3, n_actions=1, face_size=2, config=SarsaConfig(epsilon=0.0, gamma=0.5), rng=rng)
-    x = lambda f: np.array([f, 2])  # the face's feature and the task's one
-    face = int(rng.integers(2))
-    agent.start(x(face), [1])
-    for _ in range(steps):
-        pressed = (face == 1) if face_tells else rng.random() < 0.5
-        face = int(rng.integers(2))
-        agent.step(-1.0 if pressed else 0.0, x(face), [1])
-    return agent.say
+    forecast = FaceForecast(n_task_features=3, components=2)
+    task_x = np.array([2])  # the task agent sees the same thing every step
+    presses = rng.random(steps) < 0.2
+    for t in range(steps):
+        soon = presses[t + 1: t + 3].any()
+        face = np.array([1.0 if (soon if face_tells else rng.random() < 0.35) else -1.0, rng.normal()])
+        forecast.see(task_x, face, bool(presses[t]))
+    forecast.end(False)
+    return forecast.say
 
 
-def test_a_face_that_predicts_the_presses_earns_its_say_and_noise_does_not():
+def test_a_face_that_forecasts_the_presses_earns_its_say_and_noise_does_not():
     assert learned_say(face_tells=True) == 1.0
-    assert learned_say(face_tells=False) < 0.1
+    assert learned_say(face_tells=False) == 0.0
