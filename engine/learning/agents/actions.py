@@ -7,7 +7,6 @@ import numpy as np
 
 from .face_evidence import FaceEvidence
 from .perception import GripMemory
-from .wait_price import WaitPrice
 
 
 class WaitForFace:
@@ -16,15 +15,13 @@ class WaitForFace:
     user's face has time to react (§5.2.3). With ``evidence``
     (``FaceEvidence``), ``steps`` holds only until it knows this user: then
     the wait is as long as this user's face takes to tell the grip, or none
-    for a face that tells nothing. With ``price`` (``WaitPrice``), never
-    longer than what this user's presses say it is worth."""
+    for a face that tells nothing. With ``say`` (``face_say=earned``), only
+    as far as the face has earned its say with this user."""
 
-    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None,
-                 price: WaitPrice | None = None, say=None) -> None:
+    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None, say=None) -> None:
         self.steps = steps
         self.memory = memory
         self.evidence = evidence
-        self.price = price
         #: The face's say (``EarnedFaceSarsa.say``): a face without one is not waited for.
         self.say = say
 
@@ -32,18 +29,12 @@ class WaitForFace:
     def wait(self) -> int:
         """Steps to wait now."""
         wait = self.steps if self.evidence is None else self.evidence.wait
-        if self.say is not None:
-            wait = round(wait * self.say())
-        return wait if self.price is None else min(wait, self.price.affordable)
+        return wait if self.say is None else round(wait * self.say())
 
     def mask(self, mask: np.ndarray) -> np.ndarray:
-        memory, price = self.memory, self.price
+        memory = self.memory
         grip = memory.grip
-        if price is not None:
-            price.see(memory.at_station, memory.pressed_now)
         if memory.since_change < self.wait and mask[grip]:
-            if price is not None:
-                price.waited()
             waiting = np.zeros_like(mask)
             waiting[grip] = 1
             return waiting

@@ -19,15 +19,13 @@ from .face_say import FaceForecast
 from .perception import (FacePart, GripMemory, HistoryPart, OraclePart, Percept, Perception,
                                                TaskPart)
 from .sarsa import EarnedFaceSarsa, SarsaAgent, SarsaWithCritic
-from .wait_price import WaitPrice
 from ..features import FaceEncoder, FaceFeatures
 from ...names import AGENT_NAMES, AGENTS, ORACLE
 
 
 class Agent:
     def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=(),
-                 evidence: FaceEvidence | None = None, price: WaitPrice | None = None,
-                 forecast: FaceForecast | None = None) -> None:
+                 evidence: FaceEvidence | None = None, forecast: FaceForecast | None = None) -> None:
         self.name = name
         self.learner = learner
         self.perception = perception
@@ -36,8 +34,6 @@ class Agent:
         self.actions = tuple(actions)
         #: What this user's face tells, learned from the episodes (``adapt_to_face``).
         self.evidence = evidence
-        #: What waiting costs with this user, learned from the presses (``wait_price``).
-        self.price = price
         #: Whether the face forecasts this user's presses (``face_say=earned``): fed here,
         #: where the face's coordinates are, read by the learner.
         self.forecast = forecast
@@ -50,7 +46,7 @@ class Agent:
     def perceive(self, obs: np.ndarray, landmarks, reward: float = 0.0, info: dict | None = None) -> Percept:
         """``reward``: what this tick brought (a press), known before the
         features are, so the agent's memory can include it."""
-        self.memory.see(int(obs[1]), reward, bool(obs[2] == 0))
+        self.memory.see(int(obs[1]), reward)
         percept = self.perception(obs, landmarks, info, self.memory)
         if self.forecast is not None:
             face_size = self.perception.parts[0].size
@@ -82,8 +78,6 @@ class Agent:
         self.learner.end(reward)
         if self.evidence is not None:  # won: the grip held is the one the user wanted
             self.evidence.end_episode(self.memory.grip)
-        if self.price is not None:
-            self.price.end_episode(won=True)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
         self.memory.end_episode()
@@ -93,8 +87,6 @@ class Agent:
         self.learner.truncate(reward, x, self._to_learner(mask))
         if self.evidence is not None:
             self.evidence.end_episode(None)
-        if self.price is not None:
-            self.price.end_episode(won=False)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
         self.memory.end_episode()
@@ -151,12 +143,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     else:
         learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
-    price = WaitPrice(task.grips) if config.wait_price and kind.sees == "face" else None
     if config.wait_steps:
         say = (lambda: learner.say) if isinstance(learner, EarnedFaceSarsa) else None
-        actions.append(WaitForFace(config.wait_steps, memory, evidence, price, say))
+        actions.append(WaitForFace(config.wait_steps, memory, evidence, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
-    return Agent(name, learner, perception, memory, actions, evidence, price,
+    return Agent(name, learner, perception, memory, actions, evidence,
                  learner.forecast if isinstance(learner, EarnedFaceSarsa) else None)
 

@@ -48,11 +48,6 @@ class AgentConfig:
     #: ``wait_steps``; until the face has told the grip, ``wait_steps``.
     #: "none": the wait is always ``wait_steps``. The face is used either way.
     adapt_to_face: str = "none"
-    #: Face agents with a wait: learn from this user's presses what waiting
-    #: costs (presses a step spent waiting) and what it can save (presses a
-    #: wrong trip draws), and never wait longer than that is worth
-    #: (``WaitPrice``). Off: the wait is priced at nothing.
-    wait_price: bool = False
     #: Face Sarsa agents: "full", the face always has its say (the thesis');
     #: "earned", the agent acts as the task agent would until the face
     #: predicts this user's presses better than the task features alone

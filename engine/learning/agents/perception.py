@@ -33,15 +33,10 @@ class GripMemory:
         self.since_change = 0
         #: Whether the user pressed since the grip last changed.
         self.pressed_since_change = False
-        #: Whether this tick brought a press, and whether the agent is at the station.
-        self.pressed_now = False
-        self.at_station = True
         self._new_episode = True
 
-    def see(self, grip: int, reward: float, at_station: bool = True) -> None:
+    def see(self, grip: int, reward: float) -> None:
         """``reward``: what this tick brought (a press), known before the features are."""
-        self.pressed_now = reward < 0
-        self.at_station = at_station
         if self._new_episode or grip != self.grip:
             self.since_change = 0
             self.pressed_since_change = False

@@ -32,7 +32,6 @@ RETIRED: dict[str, object] = {
 #: Fields added since, each at the value that changes nothing (its default),
 #: for the variants pinned here; a new variant may set them.
 ADDED: dict[str, object] = {
-    "wait_price": False,
     "face_say": "full",
 }
 
