@@ -2,7 +2,6 @@
 steps whose answer is known."""
 
 import numpy as np
-import pytest
 
 from facevalue.engine.learning.agents.face_say import FaceForecast
 
