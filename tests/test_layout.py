@@ -127,22 +127,3 @@ def test_the_wheel_installs_one_top_level_name_and_every_package(tmp_path):
     data = {"facevalue/" + str(f.relative_to(root)) for top in ("engine", "tui") for f in (root / top).rglob("*")
             if f.is_file() and f.suffix not in (".py", ".pyc")}
     assert data and data <= set(names), sorted(data - set(names))  # stylesheets, variant files, py.typed
-
-
-HELPS = [(), ("run",), ("pilot",), ("report",), ("replay",), ("study",), ("study", "run"), ("sessions",), ("sweep",),
-         ("landmarks",), ("models",), ("bench",), ("bench", "sensor")]
-
-
-def test_help_loads_neither_numpy_nor_gymnasium():
-    """Every command's --help, in one interpreter: had one loaded them, the modules would be there after."""
-    code = ("import contextlib, io, sys\nfrom facevalue.tui.cli import main\n"
-            f"for argv in {[[*c, '--help'] for c in HELPS]!r}:\n"
-            "    out = io.StringIO()\n"
-            "    with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit):\n"
-            "        main(argv)\n"
-            "    print('usage: facevalue' in out.getvalue())\n"
-            "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'gymnasium', 'textual'}))\n")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    *usages, loaded = result.stdout.strip().splitlines()
-    assert usages == ["True"] * len(HELPS) and loaded == "[]", result.stdout

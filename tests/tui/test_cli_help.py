@@ -91,18 +91,37 @@ def test_field_help_reads_each_fields_comment_as_a_line_of_help():
     assert field_help(Spec) == {"count": "how many things, 50%% of them blue"}
 
 
-def test_a_command_reads_its_own_module_of_options_alone():
+def after_help(argvs: list[list[str]], shown: str) -> list[str]:
+    """``--help`` of each ``argv`` in turn, in one fresh interpreter: whether
+    each printed a usage, and the value of ``shown`` (an expression over
+    ``sys.modules``) after each."""
     import subprocess
     import sys
 
     code = ("import contextlib, io, sys\nfrom facevalue.tui.cli import main\n"
-            "for argv in (['--help'], ['pilot', '--help']):\n"
-            "    with contextlib.redirect_stdout(io.StringIO()), contextlib.suppress(SystemExit):\n"
+            f"for argv in {[[*a, '--help'] for a in argvs]!r}:\n"
+            "    out = io.StringIO()\n"
+            "    with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit):\n"
             "        main(argv)\n"
-            "    print(sorted(m for m in sys.modules if m.startswith('facevalue.tui.commands.')))\n")
+            f"    print('usage: facevalue' in out.getvalue(), {shown})\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines() == ["[]", "['facevalue.tui.commands.pilot']"]
+    return result.stdout.splitlines()
+
+
+HELPS = [[], ["run"], ["pilot"], ["report"], ["replay"], ["study"], ["study", "run"], ["sessions"], ["sweep"],
+         ["landmarks"], ["models"], ["bench"], ["bench", "sensor"]]
+
+
+def test_no_commands_help_loads_numpy_gymnasium_or_textual():
+    """Every command's --help in one interpreter: had one loaded them, they would be there after."""
+    shown = after_help(HELPS, "sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'gymnasium', 'textual'})")
+    assert shown == ["True []"] * len(HELPS)
+
+
+def test_a_command_reads_its_own_module_of_options_alone():
+    shown = after_help([[], ["pilot"]], "sorted(m for m in sys.modules if m.startswith('facevalue.tui.commands.'))")
+    assert shown == ["True []", "True ['facevalue.tui.commands.pilot']"]
 
 
 def test_the_top_level_help_lists_every_command_with_the_line_its_module_gives():
