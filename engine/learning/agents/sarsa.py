@@ -221,8 +221,9 @@ class EarnedFaceSarsa(SarsaWithCritic):
         if actions[-1] >= self.n_actions or len(mask) != self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
         say = self.say
-        q_full = self.w.values(x)
-        q = q_full if say == 1.0 else say * q_full + (1.0 - say) * self.task_view.values(self._task_x(x))
+        self._task_x_now = task_x = self._task_x(x)
+        self._q_full, self._q_task = q_full, q_task = self.w.values(x), self.task_view.values(task_x)
+        q = say * q_full + (1.0 - say) * q_task
         a = epsilon_greedy(q, actions, self.config.epsilon, self.rng)
         return a, float(q[a])
 
@@ -231,15 +232,13 @@ class EarnedFaceSarsa(SarsaWithCritic):
 
     def _start(self, x: np.ndarray, mask) -> int:
         a = super()._start(x, mask)
-        self._task_sa = self.task_view.positions(self._task_x(x), a)
+        self._task_sa = self.task_view.positions(self._task_x_now, a)
         return a
 
     def _step(self, reward: float, x: np.ndarray, mask) -> int:
-        a, q_next = self._choose(x, mask)
-        task_x = self._task_x(x)
-        task_at = self.task_view.positions(task_x, a)
-        self._learn_both(reward + self.config.gamma * self.w.value(self.w.positions(x, a)),
-                         reward + self.config.gamma * self.task_view.value(task_at))
+        a, q_next = self._choose(x, mask)  # each learner's Q(S', ·), read once for acting and for its target
+        self._learn_both(reward + self.config.gamma * self._q_full[a], reward + self.config.gamma * self._q_task[a])
+        task_at = self.task_view.positions(self._task_x_now, a)
         self._sa = self.w.positions(x, a)
         self._alpha = self._step_size(x, self._sa)
         self._task_sa = task_at
