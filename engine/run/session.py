@@ -77,6 +77,19 @@ class Sensed:
     start_of_episode: bool
 
 
+class UsersPreference:
+    """What a simulated user wants for an object (``SimulatedUser.preferred_grip``
+    of ``choices`` answers): the task's ``preference``, a named object rather
+    than a closure, so that a session and the Gymnasium env around it pickle."""
+
+    def __init__(self, user: SimulatedUser, choices: int) -> None:
+        self.user = user
+        self.choices = choices
+
+    def __call__(self, obj: int) -> int:
+        return self.user.preferred_grip(obj, self.choices)
+
+
 @dataclass
 class _Trip:
     wrong: bool = False
@@ -117,10 +130,7 @@ class Session:
         if preference is None:
             if user is None:
                 raise ValueError("a session without a simulated user needs the person's preference")
-
-            def preference(obj: int) -> int:
-                return user.preferred_grip(obj, task.choices)
-
+            preference = UsersPreference(user, task.choices)
         self.task = task
         self.agent = agent
         self.user = user

@@ -1,5 +1,7 @@
 """The registered envs work with Gymnasium's own checker, wrappers and vector envs."""
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -102,3 +104,26 @@ def test_an_unknown_render_mode_is_refused_naming_it():
     for env_id in ENVS:
         with pytest.raises(ValueError, match="unknown render_mode 'human': expected one of ansi"):
             gym.make(env_id, render_mode="human")
+
+
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_pickles_at_any_point_and_the_copy_goes_on_as_the_original(env_id):
+    env = gym.make(env_id, **SHORT[env_id])
+    fresh = pickle.loads(pickle.dumps(env))  # before reset
+    env.action_space.seed(0)
+    steps, copies = [("reset", env.reset(seed=3))], {}
+    while len(steps) < 60:  # copies after the reset, mid-episode, and after an episode's end and the next reset
+        if len(steps) in (1, 9) or (len(copies) < 3 and steps[-1][0] == "reset" and len(steps) > 9):
+            copies[len(steps)] = pickle.loads(pickle.dumps(env))
+        action = env.action_space.sample()
+        out = env.step(action)
+        steps.append((action, out))
+        if out[2] or out[3]:
+            steps.append(("reset", env.reset()))
+    assert len(copies) == 3  # an episode ended after the mid-episode copy
+    fresh.reset(seed=3)
+    copies[1] = fresh
+    for start, copy in copies.items():
+        for action, expected in steps[start:]:
+            got = copy.reset() if action == "reset" else copy.step(action)
+            assert data_equivalence(got, expected), (start, action)
