@@ -12,16 +12,24 @@ from pathlib import Path
 
 from ..specs import UserSpec
 from ..world.users import SimulatedUser
+from ..world.users.face import ACTION_UNITS
 from .record import SessionWriter
 from .session import Episode, Session, Step
 
 
 def user_header(spec: UserSpec, user: SimulatedUser | None) -> dict:
-    """The record header's ``user``."""
+    """The record header's ``user``, of one shape in every record, so that
+    readers can stack records' tables (polars' ``pl.concat``): a person has
+    ``null`` where a simulated user has its index and config, and a config's
+    cues (``pleased``, ``annoyed``) give every action unit's weight, 0 for
+    one the user does not show."""
     if user is None:
-        return {"kind": "person", "name": None, "population": None}
+        return {"kind": "person", "name": None, "population": None, "index": None, "config": None}
+    config = dataclasses.asdict(user.config)
+    for cue in ("pleased", "annoyed"):
+        config[cue] = {unit: float(config[cue].get(unit, 0.0)) for unit in ACTION_UNITS}
     return {"kind": "simulated", "name": user.name, "population": spec.population, "index": spec.index,
-            "config": dataclasses.asdict(user.config)}
+            "config": config}
 
 
 class Recorder:
