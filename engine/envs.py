@@ -12,9 +12,13 @@ from typing import TYPE_CHECKING
 import gymnasium as gym
 
 if TYPE_CHECKING:
-    from .world.task import CleverHansEnv, GripSelectionEnv
+    from .world.observation import CleverHansTask, GripSelectionTask
 
 NAMESPACE = "facevalue"
+
+#: The step limit every id registers (``env.spec.max_episode_steps``):
+#: the envs' own ``max_steps`` default, at which they truncate an episode.
+MAX_EPISODE_STEPS = 500
 
 #: Each id and what builds it (keyword arguments as in the builders' signatures).
 ENVS = {
@@ -24,28 +28,34 @@ ENVS = {
 }
 
 
-def grip_selection(grips: int = 4, objects: int | None = 4, track_length: int = 10, max_steps: int = 500,
-                   render_mode: str | None = None) -> GripSelectionEnv:
+def grip_selection(grips: int = 4, objects: int | None = 4, track_length: int = 10,
+                   max_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None,
+                   object_encoding: str = "auto", mask_in_obs: bool = False) -> GripSelectionTask:
     """The grip task alone (its reward is always 0: the user's presses are
-    ``env.press()``); the preferred grips are drawn from the reset's seed."""
-    from .world.task import GripSelectionEnv, TaskConfig
+    ``env.press()``); the preferred grips are drawn from the reset's seed.
+    The observation: ``engine.world.observation``."""
+    from .world.observation import GripSelectionTask
+    from .world.task import TaskConfig
 
-    return GripSelectionEnv(TaskConfig(grips=grips, objects=objects, track_length=track_length, max_steps=max_steps),
-                            render_mode=render_mode)
+    return GripSelectionTask(TaskConfig(grips=grips, objects=objects, track_length=track_length, max_steps=max_steps),
+                             render_mode=render_mode, object_encoding=object_encoding, mask_in_obs=mask_in_obs)
 
 
-def clever_hans(answers: int = 5, max_steps: int = 500, render_mode: str | None = None) -> CleverHansEnv:
+def clever_hans(answers: int = 5, max_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None,
+                object_encoding: str = "auto", mask_in_obs: bool = False) -> CleverHansTask:
     """The counting task alone; the user's numbers are drawn from the reset's seed."""
-    from .world.task import CleverHansEnv, CountingConfig
+    from .world.observation import CleverHansTask
+    from .world.task import CountingConfig
 
-    return CleverHansEnv(CountingConfig(answers=answers, max_steps=max_steps), render_mode=render_mode)
+    return CleverHansTask(CountingConfig(answers=answers, max_steps=max_steps), render_mode=render_mode,
+                          object_encoding=object_encoding, mask_in_obs=mask_in_obs)
 
 
 def register_envs() -> None:
     """Registers every id once (a second import, or a reload, changes nothing)."""
     for env_id, entry_point in ENVS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point)
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=MAX_EPISODE_STEPS)
 
 
 register_envs()

@@ -67,8 +67,10 @@ def train_one_user(user: int, seed: int, grips: int, episodes: int, n_steps: int
             return len(self.done) < episodes
 
     started = time.process_time()
+    # object_encoding="index": the observation docs/results/maskable-ppo.md was measured with (the object's
+    # number, which SB3 one-hots); the env's default leaves it out, as each object is new
     venv = DummyVecEnv([lambda: gym.make("facevalue/FaceValuing-v0", population="default", user=user,
-                                         user_seed=seed, grips=grips, objects=None)])
+                                         user_seed=seed, grips=grips, objects=None, object_encoding="index")])
     venv = VecNormalize(venv, norm_obs=True, norm_obs_keys=["landmarks"], norm_reward=False)
     agent_seed = int(np.random.SeedSequence([seed, user, 0x0BB0]).generate_state(1)[0])
     model = MaskablePPO("MultiInputPolicy", venv, n_steps=n_steps, batch_size=64, seed=agent_seed, device="cpu")

@@ -27,7 +27,8 @@ import numpy as np
 from ..landmarks import N_LANDMARKS
 from ..sensor.sensors import check_sensor
 from ..specs import UserSpec
-from ..world.task import OBJECT_SLOTS, STEP_SECONDS, TaskConfig
+from ..world.observation import TaskObservation
+from ..world.task import STEP_SECONDS, TaskConfig, render_text, supported_render_mode
 from .session import Session
 
 # SENSORS: how the agent gets the face. ``landmarks``, the simulated user's
@@ -38,6 +39,8 @@ from .session import Session
 #: The webcam frame (pixels) the simulated users' faces sit in
 #: (``UserConfig.centre`` is its middle): the landmarks' bounds.
 FRAME_SIZE = (640.0, 480.0)
+#: The observation's ``landmarks`` bounds: x, y of each point in turn.
+_FRAME_HIGH = np.tile(np.array(FRAME_SIZE, dtype=np.float32), N_LANDMARKS)
 
 #: What ``reset(options=...)`` may choose (the spaces' sizes are fixed at construction).
 RESET_OPTIONS = ("population", "user", "user_seed")
@@ -48,9 +51,13 @@ _SEEDS = 2**31 - 1
 class FaceValuingEnv(gym.Env):
     """The grip task watched by simulated user ``user`` of ``population``.
 
-    Observation (a ``Dict``): ``task``, the grip task's ``[object, grip,
-    position, locked]``; ``landmarks``, the face, 68 × (x, y) pixels in the
-    frame (zeros when none is seen); ``no_face``, 1 when none is seen.
+    Observation (a ``Dict``): ``task``, the grip task's ``[grip, position,
+    locked]``, and its object as ``object_encoding`` says
+    (``engine.world.observation``: by default a one-hot ``object`` with a
+    fixed set of objects, none when each is new); ``landmarks``, the face,
+    68 points' x, y in turn in pixels of the frame (float32, 136 long;
+    ``reshape(68, 2)`` gives the points; zeros when none is seen);
+    ``no_face``, 1 when none is seen; with ``mask_in_obs``, ``action_mask``.
     Reward: −1 when the user pressed after the action, else 0. ``info``:
     ``action_mask`` (also ``action_masks()``, for sb3-contrib's
     MaskablePPO), ``pressed``, and the episode so far: ``steps``,
@@ -65,26 +72,22 @@ class FaceValuingEnv(gym.Env):
 
     def __init__(self, population: str = "default", user: int = 0, user_seed: int | None = None,
                  grips: int = 4, objects: int | None = None, sensor: str = "landmarks", max_steps: int = 500,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, object_encoding: str = "auto", mask_in_obs: bool = False) -> None:
         self._set_user(population, user, user_seed)
         check_sensor(sensor)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}: expected one of "
-                             f"{', '.join(self.metadata['render_modes'])} or None")
         self.task = TaskConfig(grips=grips, objects=objects, max_steps=max_steps)
+        self.shown = TaskObservation.of(self.task, object_encoding, mask_in_obs)
         self.sensor = sensor
-        self.render_mode = render_mode
-        c = self.task
+        self.render_mode = supported_render_mode(self, render_mode)
         self.observation_space = gym.spaces.Dict({
-            "task": gym.spaces.MultiDiscrete([OBJECT_SLOTS if c.infinite else c.objects, c.grips,
-                                              c.track_length + 1, 2]),
-            "landmarks": gym.spaces.Box(low=0.0, high=np.tile(np.array(FRAME_SIZE), (N_LANDMARKS, 1)),
-                                        shape=(N_LANDMARKS, 2), dtype=np.float64),
+            **self.shown.spaces(),
+            "landmarks": gym.spaces.Box(low=0.0, high=_FRAME_HIGH, dtype=np.float32),
             "no_face": gym.spaces.Discrete(2),
         })
-        self.action_space = gym.spaces.Discrete(c.n_actions)
+        self.action_space = gym.spaces.Discrete(self.task.n_actions)
         self.session: Session | None = None
         self._task_obs = np.zeros(4, dtype=np.int64)
+        self._mask = np.zeros(self.task.n_actions, dtype=np.int8)
         self._face: np.ndarray | None = None
         self._pressed = False
         self._unavailable = False
@@ -98,12 +101,10 @@ class FaceValuingEnv(gym.Env):
     # --- what the agent sees ------------------------------------------------
 
     def _obs(self) -> dict:
-        face = self._face
-        if face is None:
-            points = np.zeros((N_LANDMARKS, 2), dtype=np.float64)
-        else:  # a face at the frame's edge stays on it: the space is the frame
-            points = np.clip(np.asarray(face, dtype=np.float64), 0.0, np.array(FRAME_SIZE, dtype=np.float64))
-        return {"task": self._task_obs.copy(), "landmarks": points, "no_face": int(face is None)}
+        obs = self.shown.encode(self._task_obs, self._mask)
+        obs["landmarks"] = face_vector(self._face)
+        obs["no_face"] = int(self._face is None)
+        return obs
 
     def action_masks(self) -> np.ndarray:
         """The actions open now, as booleans (sb3-contrib's MaskablePPO asks for this)."""
@@ -114,7 +115,7 @@ class FaceValuingEnv(gym.Env):
     def _info(self) -> dict:
         env = self.session.env
         turned_back, wrong_trips = self.session.trips
-        return {"action_mask": env.action_mask(), "pressed": self._pressed, "episode_index": env.episode,
+        return {"action_mask": self._mask.copy(), "pressed": self._pressed, "episode_index": env.episode,
                 "unavailable_action": self._unavailable,
                 "steps": env.steps, "presses": env.presses, "wrong_trips": wrong_trips,
                 "turned_back_before_press": turned_back}
@@ -122,6 +123,11 @@ class FaceValuingEnv(gym.Env):
     # --- Gymnasium API ------------------------------------------------------------
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._start(seed, options)
+        return self._obs(), self._info()
+
+    def _start(self, seed: int | None, options: dict | None) -> None:
+        """``reset`` but for what it returns: the vector env's too."""
         super().reset(seed=seed)
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
@@ -137,8 +143,7 @@ class FaceValuingEnv(gym.Env):
             self.session.drop_episode()  # a no-op after an episode's end; else it is left unfinished
         sensed = self.session.sense()
         self._face, self._pressed, self._unavailable, self._ended = sensed.face, sensed.pressed, False, False
-        self._task_obs = self.session.env.observation()
-        return self._obs(), self._info()
+        self._task_obs, self._mask = self.session.env.observation(), sensed.mask
 
     def _new_session(self, seed: int | None) -> None:
         """A fresh user and task: the task from ``seed`` itself (so a pilot's
@@ -160,6 +165,12 @@ class FaceValuingEnv(gym.Env):
                                              self._landmarker, STEP_SECONDS)
 
     def step(self, action):
+        reward, terminated, truncated = self._advance(action)
+        return self._obs(), reward, terminated, truncated, self._info()
+
+    def _advance(self, action) -> tuple[float, bool, bool]:
+        """``step`` but for the observation and info it returns (the vector
+        env's too): the action, then the user's face and button after it."""
         if self.session is None:
             raise RuntimeError("step() before reset(): call reset() first")
         if self._ended:
@@ -170,18 +181,26 @@ class FaceValuingEnv(gym.Env):
             raise ValueError(f"unknown action {action!r}: expected an integer 0..{self.task.n_actions - 1}") from None
         if not 0 <= action < self.task.n_actions:
             raise ValueError(f"unknown action {action}: expected 0..{self.task.n_actions - 1}")
-        self._unavailable = not self.session.env.action_mask()[action]
+        self._unavailable = not self._mask[action]
         done = self.session.act(action)
         self._ended = done.terminated or done.truncated
-        self._task_obs = self.session.env.observation()
         reward = 0.0
         self._pressed = False
-        if not self._ended:
+        if self._ended:
+            self._mask = self.session.env.action_mask()
+        else:
             # the user's face and button after this action: its feedback
             sensed = self.session.sense()
-            self._face, self._pressed, reward = sensed.face, sensed.pressed, sensed.reward
-            self._task_obs = self.session.env.observation()  # a press locks the agent out of all but down
-        return self._obs(), reward, done.terminated, done.truncated, self._info()
+            self._face, self._pressed, reward, self._mask = sensed.face, sensed.pressed, sensed.reward, sensed.mask
+        self._task_obs = self.session.env.observation()  # a press locks the agent out of all but down
+        return reward, done.terminated, done.truncated
+
+    def __getstate__(self) -> dict:
+        if self._landmarker is not None:
+            raise TypeError("FaceValuing-v0 with sensor='tracker' does not pickle: MediaPipe's landmarker follows "
+                            "the face from frame to frame and cannot be copied (sensor 'landmarks' and "
+                            "'tracker-model' pickle)")
+        return self.__dict__.copy()
 
     def close(self):
         landmarker, self._landmarker = self._landmarker, None
@@ -190,7 +209,18 @@ class FaceValuingEnv(gym.Env):
         super().close()
 
     def render(self):
+        return render_text(self, self._text)
+
+    def _text(self) -> str:
         if self.session is None:
-            return None
-        return self.session.env.render() + ("  pressed" if self._pressed else "") + \
+            return "(before reset)"
+        return self.session.env.text() + ("  pressed" if self._pressed else "") + \
             ("" if self._face is not None else "  no face")
+
+
+def face_vector(face: np.ndarray | None) -> np.ndarray:
+    """The observation's ``landmarks``: the face's 68 points' x, y in turn,
+    float32, kept in the frame (a face at its edge stays on it); zeros for no face."""
+    if face is None:
+        return np.zeros(2 * N_LANDMARKS, dtype=np.float32)
+    return np.clip(np.asarray(face, dtype=np.float32).reshape(-1), 0.0, _FRAME_HIGH)

@@ -123,16 +123,37 @@ class TaskConfig:
 Preference = Callable[[int], int]
 
 
+def supported_render_mode(env: gym.Env, render_mode: str | None) -> str | None:
+    """``render_mode`` if ``env`` renders it; else ``None``, with a warning, as
+    Gymnasium's own envs do: a client that asks every env for ``rgb_array``
+    (stable-baselines3's ``make_vec_env``) gets an env that renders nothing."""
+    modes = env.metadata["render_modes"]
+    if render_mode is None or render_mode in modes:
+        return render_mode
+    gym.logger.warn(f"{type(env).__name__} has no render_mode {render_mode!r} (only {', '.join(modes)}): "
+                    "it renders nothing")
+    return None
+
+
+def render_text(env: gym.Env, text: Callable[[], str]) -> str | None:
+    """``render()``: the ``ansi`` picture, ``text()``; nothing (``None``, with
+    a warning) without that render mode, as Gymnasium's own envs do."""
+    if env.render_mode == "ansi":
+        return text()
+    gym.logger.warn(f"{type(env).__name__}.render() renders nothing without render_mode='ansi'")
+    return None
+
+
 class _TaskEnv(gym.Env):
     """The state both tasks share, under the names the step loop reads."""
 
     metadata = {"render_modes": ["ansi"], "render_fps": 1 / STEP_SECONDS}
 
     def _set_render_mode(self, render_mode: str | None) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}: expected one of "
-                             f"{', '.join(self.metadata['render_modes'])} or None")
-        self.render_mode = render_mode
+        self.render_mode = supported_render_mode(self, render_mode)
+
+    def render(self):
+        return render_text(self, self.text)
 
     def observation(self) -> np.ndarray:
         """The observation now (after a press too: it locks the agent)."""
@@ -276,7 +297,8 @@ class GripSelectionEnv(_TaskEnv):
             self.locked = True
         return -1.0
 
-    def render(self):
+    def text(self) -> str:
+        """The task now, in a line: what ``render()`` shows."""
         c = self.config
         track = ["."] * (c.track_length + 1)
         track[c.track_length] = "O"
@@ -424,5 +446,6 @@ class CleverHansEnv(_TaskEnv):
         self.grip = 0
         return -1.0
 
-    def render(self):
+    def text(self) -> str:
+        """The task now, in a line: what ``render()`` shows."""
         return f"count {self.grip} of at most {self.config.max_count} | question {self.object}"

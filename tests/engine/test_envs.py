@@ -60,7 +60,7 @@ def test_flatten_observation_gives_a_bounded_box(env_id):
     env = FlattenObservation(gym.make(env_id, **SHORT[env_id]))
     space = env.observation_space
     assert isinstance(space, gym.spaces.Box) and np.isfinite(space.high).all()
-    assert space.shape[0] < 2000  # one-hot objects: bounded, and small
+    assert space.shape[0] < 200  # small: no object one-hot 1024 wide
     random_steps(env, 50)
 
 
@@ -99,11 +99,92 @@ def test_every_draw_follows_the_reset_seed(env_id):
     assert not equal(run(7), run(8))
 
 
-@pytest.mark.filterwarnings("ignore:.*render_mode='human'")
-def test_an_unknown_render_mode_is_refused_naming_it():
-    for env_id in ENVS:
-        with pytest.raises(ValueError, match="unknown render_mode 'human': expected one of ansi"):
-            gym.make(env_id, render_mode="human")
+@pytest.mark.filterwarnings("ignore:.*not in the possible render_modes")  # gymnasium.make's own word on it
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_an_unsupported_render_mode_warns_and_renders_nothing(env_id):
+    # stable-baselines3's make_vec_env asks every id for rgb_array, as Gymnasium's own envs take it
+    with pytest.warns(UserWarning, match="has no render_mode 'rgb_array' \\(only ansi\\): it renders nothing"):
+        env = gym.make(env_id, render_mode="rgb_array", **SHORT[env_id])
+    assert env.render_mode is None
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="renders nothing without render_mode='ansi'"):
+        assert env.render() is None
+    env.step(env.action_space.sample())
+
+
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_the_step_limit_is_registered(env_id):
+    # the envs' own max_steps: Gymnasium's TimeLimit and the env end an episode at the same step
+    assert gym.make(env_id).spec.max_episode_steps == 500
+    env = gym.make(env_id, max_steps=600, max_episode_steps=600)  # a longer one: both, as for any registered id
+    env.reset(seed=0)
+    for step in range(1, 601):
+        *_, terminated, truncated, _ = env.step(env.action_space.n - 1)  # down, or stop: never done
+        assert not terminated and truncated == (step == 600)
+
+
+#: Each id with the settings that shape its observation, and the flat width expected by default.
+SHAPES = [
+    ("facevalue/FaceValuing-v0", {}, 4 + 11 + 2 + 136 + 2),  # a new object every episode: none
+    ("facevalue/FaceValuing-v0", {"objects": 4}, 4 + 4 + 11 + 2 + 136 + 2),  # a one-hot object
+    ("facevalue/FaceValuing-v0", {"grips": 1, "objects": 1}, 11 + 2 + 136 + 2),  # nothing to choose: left out
+    ("facevalue/GripSelection-v0", {}, 4 + 4 + 11 + 2),
+    ("facevalue/GripSelection-v0", {"objects": None}, 4 + 11 + 2),
+    ("facevalue/CleverHans-v0", {}, 9),  # the count alone: no constant position and lock
+]
+
+
+def leaves(space):
+    return [s for sub in space.spaces.values() for s in leaves(sub)] if isinstance(space, gym.spaces.Dict) else [space]
+
+
+@pytest.mark.parametrize("env_id, kwargs, width", SHAPES)
+def test_the_default_observation_is_small_flat_and_has_no_constant_entry(env_id, kwargs, width):
+    env = gym.make(env_id, **kwargs)
+    assert FlattenObservation(env).observation_space.shape == (width,)
+    for space in leaves(env.observation_space):
+        if isinstance(space, gym.spaces.MultiDiscrete):
+            assert space.nvec.ndim == 1 and (space.nvec > 1).all()
+        elif isinstance(space, gym.spaces.Discrete):
+            assert space.n > 1
+        else:  # boxes: float32, flat (what stable-baselines3 and torch take as they are)
+            assert isinstance(space, gym.spaces.Box) and space.dtype == np.float32 and len(space.shape) == 1
+    random_steps(env, 30)
+
+
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_each_object_encoding_says_the_same_object(env_id):
+    kwargs = {} if env_id.endswith("CleverHans-v0") else {"objects": 3}  # Clever Hans: a new question each time
+    envs = {e: gym.make(env_id, object_encoding=e, **kwargs) for e in ("none", "index", "onehot")}
+    spaces = {e: env.observation_space for e, env in envs.items()}
+    assert "object" not in spaces["none"].spaces and "object" not in spaces["index"].spaces
+    n = spaces["onehot"]["object"].shape[0]
+    assert spaces["index"]["task"].nvec[0] == n and list(spaces["index"]["task"].nvec[1:]) == \
+        list(spaces["none"]["task"].nvec) == list(spaces["onehot"]["task"].nvec)
+    seen = {e: env.reset(seed=4) for e, env in envs.items()}
+    for _ in range(30):
+        (index, info), (onehot, _), (none, _) = seen["index"], seen["onehot"], seen["none"]
+        assert onehot["object"].argmax() == index["task"][0] and onehot["object"].sum() == 1
+        assert (index["task"][1:] == none["task"]).all() and (onehot["task"] == none["task"]).all()
+        action = np.flatnonzero(info["action_mask"])[-1]
+        seen = {e: env.step(action)[::4] for e, env in envs.items()}  # (obs, info)
+    with pytest.raises(ValueError, match="object_encoding 'ids': expected one of auto, none, index, onehot"):
+        gym.make(env_id, object_encoding="ids")
+
+
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_mask_in_obs_puts_the_action_mask_in_the_observation(env_id):
+    env = gym.make(env_id, mask_in_obs=True, **SHORT[env_id])
+    space = env.observation_space["action_mask"]
+    assert space.shape == (env.action_space.n,) and space.dtype == np.int8
+    env.action_space.seed(0)
+    obs, info = env.reset(seed=0)
+    for _ in range(60):
+        assert np.array_equal(obs["action_mask"], info["action_mask"]) and env.observation_space.contains(obs)
+        obs, _, terminated, truncated, info = env.step(env.action_space.sample())
+        if terminated or truncated:
+            obs, info = env.reset()
+    assert "action_mask" not in gym.make(env_id).observation_space.spaces
 
 
 @pytest.mark.parametrize("env_id", list(ENVS))
@@ -127,3 +208,13 @@ def test_pickles_at_any_point_and_the_copy_goes_on_as_the_original(env_id):
         for action, expected in steps[start:]:
             got = copy.reset() if action == "reset" else copy.step(action)
             assert data_equivalence(got, expected), (start, action)
+
+
+def test_torchrl_sees_the_action_mask_in_the_observation_specs():
+    pytest.importorskip("torchrl", reason="TorchRL is not installed")
+    from torchrl.envs.libs.gym import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv("facevalue/FaceValuing-v0", mask_in_obs=True, max_steps=20)
+    check_env_specs(env)
+    assert {"action_mask", "landmarks", "no_face", "task"} <= set(env.observation_spec.keys())

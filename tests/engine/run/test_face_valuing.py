@@ -1,3 +1,5 @@
+import pickle
+
 import gymnasium as gym
 
 import facevalue.engine.envs  # noqa: F401  (registers the ids)
@@ -19,14 +21,15 @@ def episodes_through_the_env(agent, env, n: int, seed: int) -> list[tuple]:
     obs, info = env.reset(seed=seed)
     start, reward = True, 0.0
     while len(results) < n:
-        x = agent.perceive(obs["task"], obs["landmarks"], reward, info).x
+        x = agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), reward, info).x
         action = agent.start(x, info["action_mask"]) if start else agent.step(reward, x, info["action_mask"])
         start = False
         obs, reward, terminated, truncated, info = env.step(action)
         if terminated:
             agent.end(reward)
         elif truncated:
-            agent.truncate(reward, agent.perceive(obs["task"], obs["landmarks"], 0.0, info).x, info["action_mask"])
+            agent.truncate(reward, agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), 0.0, info).x,
+                           info["action_mask"])
         if terminated or truncated:
             results.append((info["steps"], info["presses"], info["wrong_trips"], info["turned_back_before_press"]))
             (obs, info), start, reward = env.reset(), True, 0.0
@@ -43,7 +46,8 @@ def test_an_agent_through_the_env_has_the_pilots_episodes_exactly(name):
 
     session = Session(task, agent(), make_user("default", 2, 0), episodes=3, seed=5)
     expected = [(e.steps, e.presses, e.wrong_trips, e.turned_back_before_press) for e in session.run()]
-    env = FaceValuingEnv(population="default", user=2, user_seed=0, grips=4, objects=None)
+    # object_encoding="index": the task's own [object, grip, position, locked], what the agents read
+    env = FaceValuingEnv(population="default", user=2, user_seed=0, grips=4, objects=None, object_encoding="index")
     assert episodes_through_the_env(agent(), env, 3, seed=5) == expected
 
 
@@ -58,9 +62,9 @@ def test_the_reward_is_the_press_and_it_locks_the_agent_until_the_station():
         rewards.append(reward)
         assert not (terminated or truncated)
     assert rewards[-1] == -1.0 and info["pressed"] and info["presses"] >= 1
-    assert obs["task"][3] == 1 and info["action_mask"].tolist() == [0, 0, 0, 0, 0, 1]
+    assert obs["task"][2] == 1 and info["action_mask"].tolist() == [0, 0, 0, 0, 0, 1]  # [grip, position, locked]
     assert env.action_masks().tolist() == [False] * 5 + [True]
-    assert obs["no_face"] == 0 and obs["landmarks"].shape == (68, 2) and env.observation_space.contains(obs)
+    assert obs["no_face"] == 0 and obs["landmarks"].shape == (136,) and env.observation_space.contains(obs)
 
 
 def test_a_seeded_reset_starts_a_new_session_and_an_unseeded_one_the_next_episode():
@@ -87,7 +91,8 @@ def test_without_a_user_seed_the_user_follows_the_reset_seed():
 def test_made_by_id_with_its_options():
     env = gym.make("facevalue/FaceValuing-v0", population="slow", user=3, grips=8, objects=2)
     obs, info = env.reset(seed=0)
-    assert env.action_space.n == 10 and env.observation_space["task"].nvec.tolist() == [2, 8, 11, 2]
+    assert env.action_space.n == 10 and env.observation_space["task"].nvec.tolist() == [8, 11, 2]
+    assert env.observation_space["object"].shape == (2,)  # two objects: one-hot
     assert env.unwrapped.session.user.name == "slow-3"
 
 
@@ -136,7 +141,10 @@ def test_the_env_sees_the_users_face_through_its_sensor(sensor, bundle):  # noqa
         else:  # the user's face without its landmark noise
             truth = head_pose(p.face, p.centre, user.config.face_px * p.scale, p.roll)
         # the same face, read another way: near, never the same points
-        error = np.linalg.norm(obs["landmarks"] - truth, axis=1).mean() / interocular(truth)
+        error = np.linalg.norm(obs["landmarks"].reshape(68, 2) - truth, axis=1).mean() / interocular(truth)
         assert 0 < error < 0.08
+    if sensor == "tracker":  # MediaPipe's landmarker follows the face: it cannot be copied, and says so
+        with pytest.raises(TypeError, match="sensor='tracker' does not pickle"):
+            pickle.dumps(env)
     env.close()
     assert env._landmarker is None

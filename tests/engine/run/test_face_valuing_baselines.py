@@ -1,5 +1,6 @@
 """Off-the-shelf agents train on FaceValuing-v0: stable-baselines3's checker
-and a few hundred steps of sb3-contrib's MaskablePPO. Needs the baselines
+and make_vec_env (in this process and in subprocesses) on every id, and a
+few hundred steps of sb3-contrib's MaskablePPO. Needs the baselines
 extra (``pip install -e '.[baselines]'``); skipped without it."""
 
 import importlib.util
@@ -16,15 +17,36 @@ sb3_contrib = pytest.importorskip("sb3_contrib", reason="the baselines extra is 
 from sb3_contrib import MaskablePPO  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from stable_baselines3.common.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.logger import Logger  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
+
+from facevalue.engine.envs import ENVS  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "docs/examples/maskable_ppo.py"
 
 
-# the landmarks are (68, 2), as the tracker gives them: SB3 flattens them, and says so
-@pytest.mark.filterwarnings("ignore:Your observation landmarks has an unconventional shape")
-def test_stable_baselines3_checks_the_env():
-    check_env(gym.make("facevalue/FaceValuing-v0").unwrapped, warn=True)
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_stable_baselines3_checks_every_id_without_a_warning(env_id, recwarn):
+    check_env(gym.make(env_id).unwrapped, warn=True)
+    assert not [w for w in recwarn if "stable_baselines3" in w.filename], [str(w.message) for w in recwarn]
+
+
+@pytest.mark.parametrize("vec_env_cls", [DummyVecEnv, SubprocVecEnv])
+@pytest.mark.parametrize("env_id", list(ENVS))
+def test_make_vec_env_builds_every_id_in_this_process_and_in_subprocesses(env_id, vec_env_cls):
+    # make_vec_env asks for render_mode="rgb_array" (the env warns and renders nothing); a subprocess imports
+    # the module the id names, which registers it
+    venv = make_vec_env(f"facevalue.engine.envs:{env_id}", n_envs=2, seed=0, vec_env_cls=vec_env_cls,
+                        env_kwargs={"max_steps": 20})
+    try:
+        obs = venv.reset()
+        for _ in range(30):
+            obs, rewards, dones, infos = venv.step([venv.action_space.sample() for _ in range(2)])
+        assert rewards.shape == (2,) and len(infos) == 2 and venv.observation_space.contains(
+            {k: v[0] for k, v in obs.items()})
+    finally:
+        venv.close()
 
 
 def test_maskable_ppo_learns_for_a_few_hundred_steps_and_never_takes_a_masked_action():
