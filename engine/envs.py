@@ -27,6 +27,11 @@ ENVS = {
     f"{NAMESPACE}/FaceValuing-v0": "facevalue.engine.run.face_valuing:FaceValuingEnv",
 }
 
+#: The ids with a native vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``).
+VECTOR_ENVS = {
+    f"{NAMESPACE}/FaceValuing-v0": "facevalue.engine.run.face_valuing_vector:FaceValuingVectorEnv",
+}
+
 
 def grip_selection(grips: int = 4, objects: int | None = 4, track_length: int = 10,
                    max_steps: int = MAX_EPISODE_STEPS, render_mode: str | None = None,
@@ -55,7 +60,8 @@ def register_envs() -> None:
     """Registers every id once (a second import, or a reload, changes nothing)."""
     for env_id, entry_point in ENVS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=MAX_EPISODE_STEPS)
+            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=MAX_EPISODE_STEPS,
+                         vector_entry_point=VECTOR_ENVS.get(env_id))
 
 
 register_envs()

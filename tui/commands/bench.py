@@ -1,4 +1,4 @@
-"""``facevalue bench``: learner, tracker, sensor, tui and pilot; each prints
+"""``facevalue bench``: learner, tracker, sensor, tui, pilot and env; each prints
 what it measured (JSON, or the sensor's table)."""
 
 from __future__ import annotations
@@ -93,6 +93,20 @@ def add(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")
     pilot.add_argument("--workers", type=int_list, default=(1, 2), metavar="N,N", help="worker counts (default 1,2)")
     pilot.set_defaults(handler=_bench_pilot)
+    env = which.add_parser(
+        "env",
+        help="env-steps/s of FaceValuing-v0: one env, and N in SyncVectorEnv and in the native vector env",
+        description="Steps facevalue/FaceValuing-v0 (the task and its simulated user, no agent) with the same "
+        "random actions: one env made by gymnasium.make, then --envs of them in SyncVectorEnv and in the native "
+        "vector env (make_vec(..., vectorization_mode='vector_entry_point')); prints each one's env-steps per "
+        "second (the median of --repeats runs) and the native vector env's ratio to the others.",
+    )
+    env.add_argument("--steps", type=int, default=10000, help="env-steps timed in each run (default 10000)")
+    env.add_argument("--envs", type=int, default=64, help="envs in each vector env (default 64)")
+    env.add_argument("--repeats", type=int, default=3, help="runs of each (default 3)")
+    env.add_argument("--seed", type=int, default=0, help="seed of the users, tasks and actions (default 0)")
+    env.add_argument("--json", action="store_true", help="print JSON (as every bench does; for the issue's command)")
+    env.set_defaults(handler=_bench_env)
 
 
 
@@ -122,6 +136,15 @@ def _bench_learner(args: argparse.Namespace) -> int:
     _at_least("--steps", args.steps, 100, " (the default, 20000, times well)")
     _at_least("--grips", args.grips, 1)
     return _measured(lambda: bench_learner(steps=args.steps, grips=args.grips, seed=args.seed))
+
+
+def _bench_env(args: argparse.Namespace) -> int:
+    from ...engine.bench.env import bench_env
+
+    _at_least("--envs", args.envs, 1)
+    _at_least("--repeats", args.repeats, 1)
+    _at_least("--steps", args.steps, args.envs, " (--envs: a vector step's worth)")
+    return _measured(lambda: bench_env(steps=args.steps, envs=args.envs, repeats=args.repeats, seed=args.seed))
 
 
 def _bench_pilot(args: argparse.Namespace) -> int:
