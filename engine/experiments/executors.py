@@ -9,6 +9,7 @@ import logging
 import multiprocessing
 import math
 import os
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
@@ -37,7 +38,11 @@ class PoolExecutor:
 
     Workers come from a fork server that has imported the engine once, so
     each starts in milliseconds and none inherits the parent's threads (the
-    progress bar's)."""
+    progress bar's). Each worker ends when this process dies, even by
+    ``kill -9`` (``_exit_with_parent``); the fork server, which lives while
+    any worker does, and multiprocessing's resource tracker then end too.
+    Before this, a killed pilot left them all idle for good: each worker
+    waits on a queue whose write end the workers themselves hold."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or available_cores()
@@ -51,17 +56,39 @@ class PoolExecutor:
         else:
             context = multiprocessing.get_context("spawn")
         jobs = list(jobs)  # no more processes than jobs
-        with cf.ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(jobs))), mp_context=context) as pool:
-            futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
-            try:
-                for future in cf.as_completed(futures):
-                    yield futures[future], future.result()
-            except BaseException:  # a job failed, or the run was interrupted or stopped (SIGTERM)
-                # every worker stops now, running jobs too, and the pool fails the jobs not run (no
-                # public API for this before Python 3.14; cancelling them first trips a bug in 3.11's pool)
-                for process in list(pool._processes.values()):
-                    process.terminate()
-                raise
+        # this process holds the only write end: the workers' read ends see EOF when it dies
+        alive, holder = context.Pipe(duplex=False)
+        try:
+            with cf.ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(jobs))), mp_context=context,
+                                        initializer=_exit_with_parent, initargs=(alive,)) as pool:
+                futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
+                try:
+                    for future in cf.as_completed(futures):
+                        yield futures[future], future.result()
+                except BaseException:  # a job failed, or the run was interrupted or stopped (SIGTERM)
+                    # every worker stops now, running jobs too, and the pool fails the jobs not run (no
+                    # public API for this before Python 3.14; cancelling them first trips a bug in 3.11's pool)
+                    for process in list(pool._processes.values()):
+                        process.terminate()
+                    raise
+        finally:  # after the pool's workers have ended
+            holder.close()
+            alive.close()
+
+
+def _exit_with_parent(alive) -> None:
+    """A pool worker's initializer: a thread that ends the worker at once
+    when the process that made the pool dies, however it died. ``alive`` is
+    the read end of a pipe whose one write end that process holds, and
+    nothing is ever written: the read returns (EOF) only when it is gone."""
+    def watch() -> None:
+        try:
+            alive.recv_bytes()
+        except (EOFError, OSError):
+            pass
+        os._exit(1)  # its parent is gone: no one is left to take its results
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 class DaskExecutor:
