@@ -107,6 +107,10 @@ class DaskExecutor:
     #: worker or a lost one leaves the others work to take.
     BATCHES_PER_WORKER = 8
 
+    #: Workers the cluster lost (removed unexpectedly: killed, crashed,
+    #: cut off) during the last ``imap``; their batches ran again elsewhere.
+    workers_lost = 0
+
     def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
         if workers is not None and scheduler:
             raise ConfigError("workers", f"{workers}: the cluster at {scheduler} has its own workers; "
@@ -128,10 +132,11 @@ class DaskExecutor:
             self._check_same_engine()
             self.workers = max(1, sum(self._client.nthreads().values()))
         else:
-            # any free port: 8787 may be another cluster's; errors only: an interrupted run's workers
-            # are stopped mid-batch, which Dask would report at length
+            # the dashboard (or, without bokeh, the scheduler's bare HTTP routes) on this machine only,
+            # on any free port: 8787 may be another cluster's (":0" listened on every interface); errors
+            # only: an interrupted run's workers are stopped mid-batch, which Dask would report at length
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=":0", silence_logs=logging.ERROR)
+                                         dashboard_address=LOCAL_DASHBOARD, silence_logs=logging.ERROR)
             self._client = Client(self._cluster)
         return self
 
@@ -176,6 +181,8 @@ class DaskExecutor:
         jobs = list(jobs)
         size = self.batch_size(len(jobs))
         starts = range(0, len(jobs), size)
+        self.workers_lost = 0
+        since = max((when for when, _ in self._removals()), default=float("-inf"))
         futures = {self._client.submit(_run_batch, fn, jobs[i:i + size], pure=False): i for i in starts}
         try:
             # on this client's loop: as_completed's default is the process's default client, which with
@@ -186,6 +193,21 @@ class DaskExecutor:
         except BaseException:
             self._client.cancel(list(futures))
             raise
+        self.workers_lost = len({event.get("worker") for when, event in self._removals()
+                                 if when > since and not event.get("expected")})
+
+    def _removals(self) -> list[tuple[float, dict]]:
+        """The scheduler's log of workers it removed, as (its time, the event)."""
+        try:
+            events = self._client.get_events("all")
+        except Exception:  # noqa: BLE001 - a scheduler that keeps no such log: nothing to tell
+            return []
+        return [(when, event) for when, event in events
+                if isinstance(event, dict) and event.get("action") == "remove-worker"]
+
+
+#: Where a ``LocalCluster``'s dashboard listens: this machine only, any free port.
+LOCAL_DASHBOARD = "127.0.0.1:0"
 
 
 def engine_digest() -> str:

@@ -184,4 +184,5 @@ def run_pilot(config: PilotConfig, executor: Executor | None = None,
         cpu_seconds=round(sum(r.cpu_seconds for r in results.values()), 3),
         records=tuple(sorted(r.record for r in results.values() if r.record)) if config.record_dir else None,
         settings=tuple(settings),
+        workers_lost=getattr(executor, "workers_lost", 0) or None,
     )

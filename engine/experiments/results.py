@@ -162,6 +162,9 @@ class PilotResults:
     #: Session record paths (``--record``), else ``None``.
     records: tuple[str, ...] | None
     settings: tuple[SettingResult, ...]
+    #: Dask: workers the cluster lost during the run, whose sessions ran
+    #: again on others (``None``, and absent from the JSON: none lost).
+    workers_lost: int | None = field(default=None, metadata=ABSENT_WHEN_NONE)
 
     @property
     def several_populations(self) -> bool:

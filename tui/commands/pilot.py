@@ -108,6 +108,11 @@ def _pilot(args: argparse.Namespace) -> int:
     out.print(f"{sessions} "
               f"sessions in {results.elapsed_seconds:.1f} s on {results.workers} "
               f"worker{'s' if results.workers != 1 else ''} ({results.cpu_seconds:.1f} s of CPU)")
+    if results.workers_lost:
+        lost = results.workers_lost
+        out.print(f"[bold]the Dask cluster lost {lost} worker{'s' if lost != 1 else ''} during the run[/bold]: "
+                  f"{'their' if lost != 1 else 'its'} sessions ran again on the others (every session is in the "
+                  "results, each from its own seeds)")
     if written:
         out.print(f"wrote {len(written)} files in {args.out}: results.json, "
                   f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")

@@ -46,7 +46,7 @@ def test_dask_gives_the_pools_results_from_the_command_line(tmp_path):
 def cluster():
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as client:
         yield cluster, client
 
@@ -71,6 +71,15 @@ def test_a_worker_killed_mid_run_has_its_jobs_run_elsewhere(cluster):
         os.kill(victim, 0)  # it is gone, not merely left idle
     assert victim not in client.run(os.getpid).values()
     assert results.settings == run_pilot(config, SerialExecutor()).settings
+    assert results.workers_lost == 1 and results.to_json()["workers_lost"] == 1  # the run says so
+    again = run_pilot(config, DaskExecutor(scheduler=cluster.scheduler_address))
+    assert again.workers_lost is None and "workers_lost" not in again.to_json()  # a run that lost none does not
+
+
+def test_the_local_clusters_dashboard_listens_on_this_machine_only():
+    with DaskExecutor(1) as executor:
+        hosts = {s.getsockname()[0] for s in executor._cluster.scheduler.http_server._sockets.values()}
+    assert hosts == {"127.0.0.1"}
 
 
 def test_batches_cover_every_job_once_in_order():
@@ -93,6 +102,21 @@ def test_dask_options_are_refused_where_they_do_not_apply():
 def test_a_cluster_without_workers_is_refused_before_the_run():
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=0, dashboard_address=":0") as empty:
+    with LocalCluster(n_workers=0, dashboard_address="127.0.0.1:0") as empty:
         with pytest.raises(ValueError, match="the scheduler has no workers; expected 'dask worker ADDRESS'"):
             DaskExecutor(scheduler=empty.scheduler_address).__enter__()
+
+
+def test_a_run_that_lost_a_worker_says_so_in_its_summary(monkeypatch, capsys, tmp_path):
+    import dataclasses
+
+    from facevalue.engine.experiments import pilot
+    from facevalue.tui.cli import main
+
+    real = pilot.run_pilot
+    monkeypatch.setattr(pilot, "run_pilot", lambda *a, **k: dataclasses.replace(real(*a, **k), workers_lost=2))
+    monkeypatch.chdir(tmp_path)
+    assert main(["pilot", "infinite", "--users", "1", "--episodes", "1", "--grips", "2", "--workers", "1",
+                 "--no-plot"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "the Dask cluster lost 2 workers during the run: their sessions ran again on the others" in out

@@ -55,8 +55,8 @@ def test_results_are_frozen_and_read_by_attribute(pilots):
     assert r.pair == ("transferred", "fresh") and isinstance(hans.agents["fresh"].total_steps, tuple)
     with pytest.raises(AttributeError):
         r.seed = 1
-    # the JSON keeps the fields in the dataclasses' order
-    assert list(r.to_json()) == [f for f in PilotResults.__dataclass_fields__]
+    # the JSON keeps the fields in the dataclasses' order (workers_lost: absent when no worker was lost)
+    assert list(r.to_json()) == [f for f in PilotResults.__dataclass_fields__ if f != "workers_lost"]
 
 
 # --- a file that is not whole ---------------------------------------------------------------

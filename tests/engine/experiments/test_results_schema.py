@@ -52,7 +52,7 @@ def test_the_schema_names_every_field(shape):
     definition = SCHEMA["$defs"][shape.__name__] if shape is not results.UserModel else \
         SCHEMA["$defs"]["PilotResults"]["properties"]["user_models"]["items"]
     assert sorted(definition["properties"]) == sorted(fields)
-    optional = {"answers", "note"}  # left out when they do not apply
+    optional = {"answers", "note", "workers_lost"}  # left out when they do not apply
     assert sorted(definition["required"]) == sorted(set(fields) - optional)
 
 
