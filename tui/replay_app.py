@@ -31,6 +31,34 @@ SPEEDS = (0.25, 0.5, 1, 2, 4, 8, 16, 32, 64, 128)
 MIN_INTERVAL = 0.05
 
 
+def task_state(replay: Replay, paused: bool) -> TaskState:
+    """What the task panel shows of the replay's last step shown."""
+    task, step = replay.task, replay.step
+    if step is None:
+        return TaskState(episode=0, episodes=replay.episodes, step=0, presses=0, grips=task.grips,
+                         track_length=task.track_length, grip=0, position=0, object=0,
+                         infinite=task.infinite, locked=False)
+    return TaskState(
+        episode=step["episode"] + 1, episodes=replay.episodes, step=step["step"],
+        presses=replay.presses(replay.cursor - 1), grips=task.grips, track_length=task.track_length,
+        grip=step.get("grip", 0), position=step.get("position", 0), object=step.get("object", 0),
+        infinite=task.infinite, locked=replay.locked(step), last_action=step.get("action_name"),
+        preferred=replay.preferred.get(step.get("object")), preferred_for=replay.preferred_for,
+        event=step_event(step.get("terminated"), step.get("truncated"), step.get("pressed")),
+        paused=paused)
+
+
+def face_shown(replay: Replay) -> tuple[list | None, Text]:
+    """The face panel's points and status for the replay's last step shown."""
+    step = replay.step
+    points = step.get("landmarks") if step is not None and step.get("face_present") else None
+    if step is None:
+        return None, Text("not started", style="dim")
+    if points is None:
+        return None, Text("no face this step", style="yellow")
+    return points, Text("as the agent got it", style="green")
+
+
 class ReplayApp(App[int]):
     """``timer=False`` leaves moving on to the caller (``go_to``, or ``n``);
     ``playing``: start at once (else paused); ``start``: how many steps are
@@ -133,31 +161,10 @@ class ReplayApp(App[int]):
         self.query_one(StatusBar).show(StatusState(
             running=not self.paused, agent=replay.agent_label, user=replay.user_label,
             record=f"replay ×{self.speed:g} {replay.elapsed()} {replay.shown_path}"))
-        step = replay.step
-        points = step.get("landmarks") if step is not None and step.get("face_present") else None
-        if step is None:
-            status = Text("not started", style="dim")
-        elif points is None:
-            status = Text("no face this step", style="yellow")
-        else:
-            status = Text("as the agent got it", style="green")
-        self.query_one(FaceView).show(points, status)
+        self.query_one(FaceView).show(*face_shown(replay))
 
     def _task_state(self) -> TaskState:
-        replay, task = self.replay, self.replay.task
-        step = replay.step
-        if step is None:
-            return TaskState(episode=0, episodes=replay.episodes, step=0, presses=0, grips=task.grips,
-                             track_length=task.track_length, grip=0, position=0, object=0,
-                             infinite=task.infinite, locked=False)
-        return TaskState(
-            episode=step["episode"] + 1, episodes=replay.episodes, step=step["step"],
-            presses=replay.presses(replay.cursor - 1), grips=task.grips, track_length=task.track_length,
-            grip=step.get("grip", 0), position=step.get("position", 0), object=step.get("object", 0),
-            infinite=task.infinite, locked=replay.locked(step), last_action=step.get("action_name"),
-            preferred=replay.preferred.get(step.get("object")), preferred_for=replay.preferred_for,
-            event=step_event(step.get("terminated"), step.get("truncated"), step.get("pressed")),
-            paused=self.paused)
+        return task_state(self.replay, self.paused)
 
     async def settle(self) -> None:
         """Waits until the plots have drawn every step so far: for tests and screenshots."""

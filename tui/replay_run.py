@@ -18,9 +18,13 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..engine.run.record import SessionRecord
+from ..engine.run.record import MAX_EPISODE, SessionRecord
 from ..engine.world.task import STEP_SECONDS, TaskConfig
 from .live_run import shown_path
+
+
+#: The largest task the screen draws: a digit per grip (as facevalue run), a cell per step of the track.
+DRAWN = {"grips": 9, "track_length": 100}
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,10 @@ class Replay:
         if "grips" not in task:
             raise ValueError(f"{self.path}:1: the header's task has no 'grips': expected the grip-selection "
                              "task, the one facevalue replay draws (this is another, e.g. Clever Hans)")
+        for name, most in DRAWN.items():
+            if type(task.get(name)) is int and not 1 <= task[name] <= most:
+                raise ValueError(f"{self.path}:1: the header's task.{name} is {task[name]}: expected 1 to {most}, "
+                                 "what the replay's screen draws")
         try:
             self.task = TaskConfig(grips=task["grips"], objects=task.get("objects"),
                                    track_length=task.get("track_length", 10), max_steps=task.get("max_steps", 500))
@@ -55,7 +63,9 @@ class Replay:
             raise ValueError(f"{self.path}: no step lines after the header: nothing to replay "
                              "(the session ended before its first step)")
         #: The episodes planned (at least those recorded).
-        self.episodes = max(int(header.get("episodes") or 0), self.steps[-1]["episode"] + 1)
+        planned = header.get("episodes")
+        planned = planned if type(planned) is int and 0 <= planned <= MAX_EPISODE + 1 else 0
+        self.episodes = max(planned, max(step["episode"] for step in self.steps) + 1)
         seconds = header.get("step_seconds")
         #: The session's seconds between steps (a pilot's ran as fast as it could: the app's 0.3 s).
         self.step_seconds = float(seconds) if type(seconds) in (int, float) and seconds > 0 else STEP_SECONDS

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import secrets
 import time
@@ -37,20 +38,27 @@ FIELD_TYPES = {
     "header": {"agent": "a string", "episodes": "an integer", "task": "an object", "task.grips": "an integer",
                "task.objects": "an integer or null", "task.track_length": "an integer",
                "task.max_steps": "an integer", "task.answers": "an integer"},
-    "step": {"time": "a number", "episode": "an integer", "step": "an integer", "object": "an integer",
-             "grip": "an integer", "position": "an integer", "action": "an integer", "reward": "a number",
-             "pressed": "true or false", "value": "a number", "td_error": "a number",
+    "step": {"time": "a finite number", "episode": "an integer", "step": "an integer", "object": "an integer",
+             "grip": "an integer", "position": "an integer", "action": "an integer", "action_name": "a string",
+             "available": "a list of counts", "reward": "a number", "pressed": "true or false",
+             "value": "a number", "td_error": "a number", "landmarks": "68 points or null",
              "face_present": "true or false", "terminated": "true or false", "truncated": "true or false"},
     "episode": {"episode": "an integer", "object": "an integer", "steps": "an integer", "presses": "an integer",
                 "wrong_trips": "an integer", "turned_back_before_press": "an integer",
                 "truncated": "true or false"},
+    "end": {"agent": "a string", "steps": "an integer", "episodes": "an integer", "complete": "true or false"},
 }
 #: What a step or episode line cannot do without: what every reader counts
 #: by (older records lack the fields added since, and are read all the same).
 REQUIRED = {"step": ("episode", "step"), "episode": ("episode", "steps", "presses")}
-#: Integers that count, and so are never negative.
+#: Integers that count, and so are never negative (a step's ``step`` counts from 1).
 COUNTS = {"step": ("episode", "step", "object", "grip", "position", "action"),
-          "episode": ("episode", "object", "steps", "presses", "wrong_trips", "turned_back_before_press")}
+          "episode": ("episode", "object", "steps", "presses", "wrong_trips", "turned_back_before_press"),
+          "end": ("steps", "episodes")}
+#: The face points a step's ``landmarks`` holds (iBUG 68), each ``[x, y]``.
+POINTS = 68
+#: The largest episode number a reader takes (``engine.limits``' episodes: the most a session may plan).
+MAX_EPISODE = 100_000 - 1
 # json.loads gives exact types: bool is not taken for an integer, nor NaN refused as a number
 _IS = {
     "a string": lambda v: type(v) is str,
@@ -58,8 +66,24 @@ _IS = {
     "an integer": lambda v: type(v) is int,
     "an integer or null": lambda v: v is None or type(v) is int,
     "a number": lambda v: type(v) in (int, float),
+    "a finite number": lambda v: type(v) is int or (type(v) is float and math.isfinite(v)),
     "true or false": lambda v: type(v) is bool,
+    "a list of counts": lambda v: type(v) is list and all(type(x) is int and x >= 0 for x in v),
+    "68 points or null": lambda v: v is None or _points(v),
 }
+
+
+def _points(v) -> bool:
+    """Whether ``v`` is ``POINTS`` lists of two finite numbers (a loop: this runs on every step line)."""
+    if type(v) is not list or len(v) != POINTS:
+        return False
+    for p in v:
+        if type(p) is not list or len(p) != 2:
+            return False
+        x, y = p
+        if type(x) not in (int, float) or type(y) not in (int, float) or not (x - x == 0 and y - y == 0):
+            return False  # x - x is NaN for NaN and inf
+    return True
 
 
 def _landmarks(points: np.ndarray | None):
@@ -130,10 +154,29 @@ class SessionRecord:
     problems: list[str] = field(default_factory=list)
 
 
-def _wrong_type(entry: dict) -> str | None:
-    """The first field of ``entry`` that is missing, of the wrong type or a
-    negative count, described; ``None`` if none is."""
-    kind = entry["type"] if isinstance(entry["type"], str) else None
+def task_limits(header: dict) -> dict[str, int]:
+    """The largest value each field of a step may have in the task the
+    ``header`` names (``{}``: a task it does not say)."""
+    task = header.get("task") if isinstance(header.get("task"), dict) else {}
+    if type(task.get("answers")) is int:  # Clever Hans: tap, wait, stop
+        return {"action": 2}
+    grips = task.get("grips")
+    if type(grips) is not int or grips < 1:
+        return {}
+    limits = {"grip": grips - 1, "action": grips + 1, "position": task.get("track_length", 10)}
+    if type(task.get("objects")) is int:
+        limits["object"] = task["objects"] - 1
+    return limits
+
+
+def check_line(entry: dict, header: dict | None = None) -> str | None:
+    """What is wrong with one line of a record, described (``None``: it is
+    fine): the first field of ``entry`` that is missing, of the wrong type
+    (``FIELD_TYPES``), a negative count, or, for a step after ``header``,
+    out of the task's range (an action the task has not). Every reader takes
+    a record's lines through this one check (``read_session``), and
+    tests/engine/run/test_record_fuzz.py checks it against the JSON Schema."""
+    kind = entry.get("type") if isinstance(entry.get("type"), str) else None
     for name in REQUIRED.get(kind, ()):
         if name not in entry:
             return f"{name!r} is missing, expected {FIELD_TYPES[kind][name]}"
@@ -146,11 +189,26 @@ def _wrong_type(entry: dict) -> str | None:
             value = value[key]
         else:
             if not _IS[expected](value):
-                return f"{name!r} is {json.dumps(value)[:40]}, expected {expected}"
+                return f"{name!r} is {_shown(value)}, expected {expected}"
     for name in COUNTS.get(kind, ()):
-        if type(entry.get(name)) is int and entry[name] < 0:
-            return f"{name!r} is {entry[name]}, expected 0 or more"
+        least = 1 if (kind, name) == ("step", "step") else 0
+        if type(entry.get(name)) is int and entry[name] < least:
+            return f"{name!r} is {entry[name]}, expected {least} or more"
+    if kind in ("step", "episode") and entry["episode"] > MAX_EPISODE:
+        return f"'episode' is {entry['episode']}, expected at most {MAX_EPISODE}"
+    if kind == "step" and header is not None:
+        for name, most in task_limits(header).items():
+            if type(entry.get(name)) is int and entry[name] > most:
+                return f"{name!r} is {entry[name]}, expected 0 to {most} in this record's task"
+        if "action" in (limits := task_limits(header)) and any(a > limits["action"] for a in entry.get("available", ())):
+            return f"'available' is {_shown(entry['available'])}, expected actions 0 to {limits['action']}"
     return None
+
+
+def _shown(value) -> str:
+    """A value as JSON, cut to 40 characters."""
+    text = json.dumps(value)
+    return text if len(text) <= 40 else text[:39] + "…"
 
 
 def read_session(path: Path | str) -> SessionRecord:
@@ -160,8 +218,9 @@ def read_session(path: Path | str) -> SessionRecord:
     header is refused (``ValueError``)."""
     path = Path(path)
     try:
-        # utf-8-sig: a byte-order mark (an editor's) is not part of the header
-        lines = path.read_text(encoding="utf-8-sig", errors="replace").split("\n")
+        # utf-8-sig: a byte-order mark (an editor's) is not part of the header; bytes, not read_text:
+        # its universal newlines would split a line at a stray \r and misnumber every line after it
+        lines = path.read_bytes().decode("utf-8-sig", errors="replace").split("\n")
     except FileNotFoundError:
         raise ValueError(f"{path}: no such session file") from None
     except IsADirectoryError:
@@ -185,7 +244,7 @@ def read_session(path: Path | str) -> SessionRecord:
                     if torn else f"malformed line ({error})")
             problems.append(f"{path}:{number}: skipped a {what}")
             continue
-        wrong = _wrong_type(entry)
+        wrong = check_line(entry, None if record is None else record.header)
         if record is None:
             if entry["type"] != "header" or entry.get("format") != FORMAT:
                 raise ValueError(f"{path}:{number}: expected a {FORMAT} header, got {line[:80]!r}")
@@ -198,10 +257,12 @@ def read_session(path: Path | str) -> SessionRecord:
             record.steps.append(entry)
         elif entry["type"] == "episode":
             record.episodes.append(entry)
+        elif entry["type"] == "end" and record.end is not None:
+            problems.append(f"{path}:{number}: skipped a second end line (a session ends once; the first is kept)")
         elif entry["type"] == "end":
             record.end = entry
         else:
-            problems.append(f"{path}:{number}: skipped a line of unknown type {entry['type']!r}")
+            problems.append(f"{path}:{number}: skipped a line of unknown type {_shown(entry['type'])}")
     if record is None:
         raise ValueError(f"{path}: empty; expected a {FORMAT} header on line 1")
     record.problems = problems

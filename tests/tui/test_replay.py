@@ -286,6 +286,28 @@ async def test_a_torn_record_replays_every_good_line():
     assert path.read_bytes() == before  # only read
 
 
+async def test_stepping_onto_a_malformed_face_or_action_skips_the_line_and_names_it():
+    """The issue's record: ``"landmarks": "hello"``, a ragged face and ``"action": 99``, stepped
+    onto with n (FaceView raised ValueError: could not convert string to float: 'hello')."""
+    path = recorded()
+    lines = path.read_text(encoding="utf-8").splitlines()
+    steps = [i for i, line in enumerate(lines) if json.loads(line)["type"] == "step"]
+    for index, change in zip(steps[3:6], ({"landmarks": "hello"}, {"landmarks": [[1]] * 68}, {"action": 99})):
+        lines[index] = json.dumps({**json.loads(lines[index]), **change, "face_present": True})
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        app = replay_of(path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        for _ in range(8):
+            await pilot.press("n")
+        await pilot.pause()
+        assert app.replay.cursor == 9 and len(app.replay.steps) == len(steps) - 3
+        assert said(app)[0] == (f"{path}:{steps[3] + 1}: skipped a line: the step's 'landmarks' is \"hello\", "
+                                "expected 68 points or null (and 2 more, printed when you quit)")
+    assert app.return_code is None  # no crash: still running until q
+
+
 @pytest.mark.parametrize("content, said_", [
     ('{"type":"header","format":"facevalue-session/1","task":{"grips":"four"}}\n',
      ":1: not a valid header: 'task.grips' is \"four\", expected an integer"),

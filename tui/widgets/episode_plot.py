@@ -5,7 +5,7 @@ from __future__ import annotations
 from textual_plotext import PlotextPlot
 
 from .plot_lines import PlotLines
-from .value_plot import _ticks
+from .value_plot import _ticks, nice_step
 
 
 class EpisodePlot(PlotLines, PlotextPlot):
@@ -45,7 +45,7 @@ class EpisodePlot(PlotLines, PlotextPlot):
         plt.xlim(0.4, n + 0.6)
         top = max([self.perfect * 2, *steps])
         plt.ylim(0, top * 1.05)
-        step = next(s for s in (5, 10, 20, 50, 100, 200, 500, 1000) if top / s <= 4)
+        step = round(nice_step(top, 4, least=5, mantissas=(1, 2, 5)))
         plt.yticks(list(range(0, top + 1, step)))
         plt.xticks(_ticks(1, n, max(2, min(n, (width - 6) // 4, 8))))
         plt.xlabel("episode")

@@ -104,10 +104,26 @@ def _nice(x: float) -> float:
     return 10 ** math.floor(math.log10(x)) * (1 if x < 20 else 2)
 
 
+def nice_step(span: float, n: float, least: float = 1, mantissas: tuple = (1, 2, 2.5, 5)) -> float:
+    """The smallest round step (1, 2, 2.5 or 5 times a power of ten, and no
+    less than ``least``) that ``span`` needs at most ``n`` of: there is one
+    for any span, however long the run (the fixed list of steps this
+    replaced ran out at 10**9, and a long run's plot raised StopIteration)."""
+    if not (math.isfinite(span) and span > 0):
+        return least
+    power = 10.0 ** math.floor(math.log10(span / max(n, 1)))
+    for power in (power / 10, power, power * 10):
+        for mantissa in mantissas:
+            step = mantissa * power
+            if step >= least and step == round(step, 6) and span / step <= n and (least < 1 or step % 1 == 0):
+                return step
+    return max(least, span)
+
+
 def _ticks(low: int, high: int, n: int) -> list[int]:
     """About ``n`` whole-number ticks from ``low`` to ``high`` at a round step."""
     span = max(high - low, 1)
-    step = next(s for s in (1, 2, 5, 10, 20, 25, 50, 100, 200, 250, 500, 1000, 2000, 5000, 10**9) if span / s <= n)
+    step = round(nice_step(span, n))
     first = -(-low // step) * step
     return list(range(first, high + 1, step))
 
@@ -115,6 +131,6 @@ def _ticks(low: int, high: int, n: int) -> list[int]:
 def _yticks(low: float, high: float) -> list[float]:
     """Round ticks from ``low`` to ``high``: four to eight of them."""
     span = high - low
-    step = next(s for s in (0.25, 0.5, 1, 2, 2.5, 5, 10, 20, 25, 50, 100, 200, 500, 1000, 1e9) if span / s <= 7)
+    step = nice_step(span, 7, least=0.25)
     first = math.ceil(low / step) * step
     return [round(first + i * step, 6) for i in range(int((high - first) / step + 1e-9) + 1)]

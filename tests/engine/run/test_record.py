@@ -239,7 +239,7 @@ def test_a_line_missing_what_readers_count_by_or_with_a_negative_count_is_skippe
         {**episode, "presses": -4}])
     assert warned == record.problems == [
         f"{path}:3: skipped a line: the step's 'episode' is missing, expected an integer",
-        f"{path}:4: skipped a line: the step's 'step' is -1, expected 0 or more",
+        f"{path}:4: skipped a line: the step's 'step' is -1, expected 1 or more",
         f"{path}:5: skipped a line: the episode's 'steps' is missing, expected an integer",
         f"{path}:6: skipped a line: the episode's 'presses' is -4, expected 0 or more",
     ]

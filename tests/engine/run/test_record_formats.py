@@ -24,7 +24,7 @@ SCHEMA = json.loads((ROOT / "docs/schemas/facevalue-session-1.schema.json").read
 VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
 #: The JSON Schema type of each of FIELD_TYPES' descriptions.
 JSON_TYPE = {"a string": "string", "an object": "object", "an integer": "integer", "an integer or null": ["integer", "null"],
-             "a number": "number", "true or false": "boolean"}
+             "a number": "number", "a finite number": "number", "true or false": "boolean", "a list of counts": "array"}
 
 
 class StaysAtTheStation:
@@ -96,7 +96,13 @@ def test_the_schema_says_what_the_reader_checks():
                 prop = prop[parent]["properties"]
             prop = prop[last]
             prop = SCHEMA["$defs"][prop["$ref"].split("/")[-1]] if "$ref" in prop else prop
+            if expected == "68 points or null":  # an array of 68 points, or null
+                [points, none] = prop["oneOf"]
+                assert (points["minItems"], points["maxItems"], none) == (68, 68, {"type": "null"})
+                continue
             assert prop["type"] == JSON_TYPE[expected], f"{kind} {name}"
+            if expected == "a list of counts":
+                assert prop["items"] == {"$ref": "#/$defs/count"}
 
 
 def readme_code(call: str) -> str:
@@ -112,8 +118,8 @@ def readme_code(call: str) -> str:
 
 
 #: What each of FIELD_TYPES' types reads as.
-PANDAS = {"an integer": "Int64", "a number": "Float64", "true or false": "boolean"}
-POLARS = {"an integer": pl.Int64, "a number": pl.Float64, "true or false": pl.Boolean}
+PANDAS = {"an integer": "Int64", "a number": "Float64", "a finite number": "Float64", "true or false": "boolean"}
+POLARS = {"an integer": pl.Int64, "a number": pl.Float64, "a finite number": pl.Float64, "true or false": pl.Boolean}
 
 
 def test_the_documented_pandas_call_gives_every_column_its_type(simulated):
@@ -125,6 +131,8 @@ def test_the_documented_pandas_call_gives_every_column_its_type(simulated):
         table = found[f"{kind}s"]
         assert len(table) == (240 if kind == "step" else 2)
         for name, expected in FIELD_TYPES[kind].items():
+            if expected not in PANDAS:  # lists and strings: below
+                continue
             assert str(table[name].dtype) == PANDAS[expected], f"{kind} {name}: {table[name].dtype}"
             assert not table[name].isna().any(), f"{kind} {name}"
     assert pd.api.types.is_string_dtype(found["steps"]["action_name"])
@@ -138,6 +146,8 @@ def test_the_documented_polars_call_gives_every_column_its_type(simulated):
         table = found[f"{kind}s"]
         assert table.height == (240 if kind == "step" else 2)
         for name, expected in FIELD_TYPES[kind].items():
+            if expected not in POLARS:  # lists and strings: below
+                continue
             assert table.schema[name] == POLARS[expected], f"{kind} {name}: {table.schema[name]}"
             assert table[name].null_count() == 0, f"{kind} {name}"
     assert found["steps"].schema["landmarks"] == pl.List(pl.List(pl.Float64))
