@@ -7,9 +7,13 @@ a terminal: ``tui.pilot_view`` does that."""
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
 import math
+import os
+import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +61,45 @@ def output_names(results: PilotResults) -> set[str]:
     names |= {setting_file(s, "csv", several) for s in _csv_settings(results)}
     names |= {setting_file(s, "png", several) for s in results.settings}
     return names
+
+
+#: The file in an output folder that says which process is writing there (held with ``flock``).
+LOCK_NAME = ".facevalue-lock"
+
+
+class FolderInUse(ValueError):
+    """Another process holds the output folder."""
+
+
+@contextmanager
+def hold_folder(out: Path | str, what: str) -> Iterator[Path]:
+    """Holds ``out`` for this process while the block runs: ``out/.facevalue-lock``,
+    locked with ``flock`` (released by the kernel however the process ends,
+    so a killed run leaves no stale lock) and naming this process and ``what``
+    it is. Raises ``FolderInUse`` naming the process that holds it."""
+    path = Path(out) / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 500).decode("utf-8", errors="replace").strip() or "another process"
+            os.close(fd)
+            raise FolderInUse(f"in use by {holder}; wait for it to end, or choose another folder") from None
+        try:  # the file locked must still be the one at the path (its last holder unlinks it)
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} ({what}, since {time.strftime('%H:%M:%S')})\n".encode())
+        yield Path(out)
+    finally:
+        path.unlink(missing_ok=True)  # before the lock goes: a process waiting on this file starts again
+        os.close(fd)
 
 
 def write_outputs(results: PilotResults, out: Path | str, figures: bool = True) -> list[Path]:

@@ -258,3 +258,46 @@ def _group(pgid: int) -> list[int]:
     out = subprocess.run(["ps", "-eo", "pid=,pgid=,stat="], capture_output=True, text=True, check=True).stdout
     return [int(pid) for pid, group, stat in (line.split() for line in out.splitlines())
             if int(group) == pgid and not stat.startswith("Z")]
+
+
+ONE = ("--users", "1", "--episodes", "1", "--grips", "2", "--no-oracle", "--workers", "1", "--no-plot")
+
+
+def test_a_new_pilot_into_a_folder_with_results_refuses_without_force(tmp_path):
+    """A second pilot deleted the first's CSV and PNGs and said only "wrote 4 files"."""
+    assert run_cli("pilot", "infinite", *ONE, "--out", "out", cwd=tmp_path).returncode == 0
+    before = {p.name: p.read_bytes() for p in (tmp_path / "out").iterdir()}
+    refused = run_cli("pilot", "grid", *ONE, "--objects", "2", "--out", "out", cwd=tmp_path)
+    assert refused.returncode == 2 and refused.stdout == ""
+    assert refused.stderr == ("facevalue: --out out: holds an earlier pilot infinite's results; expected a new folder, "
+                              "or --force to replace them\n")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "out").iterdir()} == before  # untouched, no lock left
+    forced = run_cli("pilot", "grid", *ONE, "--objects", "2", "--out", "out", "--force", cwd=tmp_path)
+    assert forced.returncode == 0 and "(replacing the earlier pilot infinite's results: --force)" in forced.stdout
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["experiment"] == "grid"
+
+
+def test_a_folder_another_pilot_is_writing_in_is_refused_naming_it(tmp_path):
+    """Two pilots on one --out at once both exited 0, and only one's files remained."""
+    first = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", "4", "--grips", "8",
+                              "--population", "slow", "--workers", "1", "--no-plot", "--out", "out"],
+                             cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    try:
+        lock = tmp_path / "out" / ".facevalue-lock"
+        deadline = time.monotonic() + 30
+        while not (lock.exists() and lock.read_text()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        second = run_cli("pilot", "grid", *ONE, "--out", "out", cwd=tmp_path)
+        assert second.returncode == 2 and second.stderr.startswith(
+            f"facevalue: --out out: in use by pid {first.pid} (facevalue pilot infinite, since "), second.stderr
+        assert second.stderr.endswith("); wait for it to end, or choose another folder\n")
+        assert second.stderr.count("\n") == 1
+        first.send_signal(signal.SIGTERM)
+        first.communicate(timeout=30)
+    finally:
+        if _group(first.pid):
+            os.killpg(first.pid, signal.SIGKILL)
+    # killed, it holds nothing: the kernel let its lock go
+    again = run_cli("pilot", "infinite", *ONE, "--out", "out", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr

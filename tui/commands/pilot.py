@@ -4,6 +4,7 @@ simulated users."""
 from __future__ import annotations
 
 import argparse
+import json
 
 from . import COMMANDS
 from ..console import (CommandError, add_executor_options, add_fields, console, grip_list, int_list, listed,
@@ -47,6 +48,8 @@ def add(sub: argparse._SubParsersAction) -> None:
     pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
     add_executor_options(pilot)
     pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
+    pilot.add_argument("--force", action="store_true",
+                       help="with --out: replace the results of an earlier pilot there (without it, refused)")
     pilot.add_argument("--json", action="store_true", help="print the results as JSON on stdout (and nothing else)")
     pilot.add_argument("--record", action="store_true", help="write every session as a record in --sessions-dir")
     pilot.add_argument("--sessions-dir", default="sessions", metavar="DIR", help="where records go (default ./sessions)")
@@ -59,8 +62,6 @@ def add(sub: argparse._SubParsersAction) -> None:
 
 
 def _pilot(args: argparse.Namespace) -> int:
-    import json
-
     from rich.console import Console
 
     from contextlib import ExitStack
@@ -78,27 +79,27 @@ def _pilot(args: argparse.Namespace) -> int:
         raise CommandError(error.naming(f"--{error.field.replace('_', '-')}")) from None
     except ValueError as error:
         raise CommandError(str(error)) from None
-    # before the run, not after minutes of it
-    if args.out:
-        writable_folder(args.out, "--out")
-    if args.record:
-        writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
-    err = Console(stderr=True)
-    try:
-        with ExitStack() as stack:
-            executor = open_executor(args, stack)
-            with progress_bar(err, args.experiment, enabled=True) as progress:
-                results = run_pilot(config, executor, progress=progress)
-    except NotImplementedError as error:
-        raise CommandError(f"{error}") from None
-    except OSError as error:
-        raise CommandError(f"cannot write a session record: {error}") from None
-    written = []
-    if args.out:
+    with ExitStack() as held:
+        # before the run, not after minutes of it
+        replaced = _hold_out(args, held) if args.out else None
+        if args.record:
+            writable_folder(args.sessions_dir, "--sessions-dir", mode=0o700)
+        err = Console(stderr=True)
         try:
-            written = write_outputs(results, args.out)
+            with ExitStack() as stack:
+                executor = open_executor(args, stack)
+                with progress_bar(err, args.experiment, enabled=True) as progress:
+                    results = run_pilot(config, executor, progress=progress)
+        except NotImplementedError as error:
+            raise CommandError(f"{error}") from None
         except OSError as error:
-            raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
+            raise CommandError(f"cannot write a session record: {error}") from None
+        written = []
+        if args.out:
+            try:
+                written = write_outputs(results, args.out)
+            except OSError as error:
+                raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
     if args.json:
         print(json.dumps(results.to_json()))
         return 0
@@ -115,13 +116,38 @@ def _pilot(args: argparse.Namespace) -> int:
                   "results, each from its own seeds)")
     if written:
         out.print(f"wrote {len(written)} files in {args.out}: results.json, "
-                  f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG")
+                  f"{sum(p.suffix == '.csv' for p in written)} CSV, {sum(p.suffix == '.png' for p in written)} PNG"
+                  + (f" (replacing the earlier {replaced}: --force)" if replaced else ""))
     if results.records:
         out.print(f"recorded {len(results.records)} sessions in {args.sessions_dir}")
     elif not args.record:
         out.print("[dim]not recorded: --record writes each session to --sessions-dir for facevalue report[/dim]")
     return 0
 
+
+
+def _hold_out(args: argparse.Namespace, held) -> str | None:
+    """Holds ``--out`` for this run (``held``: until the results are written),
+    refused if another process is writing there, or if an earlier pilot's
+    results are there and not ``--force``. Returns what ``--force`` replaces."""
+    from ...engine.experiments.outputs import FolderInUse, hold_folder
+
+    out = writable_folder(args.out, "--out")
+    try:
+        held.enter_context(hold_folder(out, f"facevalue pilot {args.experiment}"))
+    except FolderInUse as error:
+        raise CommandError(f"--out {args.out}: {error}") from None
+    if not (out / "results.json").exists():
+        return None
+    try:
+        earlier = json.loads((out / "results.json").read_text(encoding="utf-8"))
+        what = f"pilot {earlier['experiment']}'s results"
+    except (OSError, ValueError, TypeError, KeyError):
+        what = "results.json"
+    if not args.force:
+        raise CommandError(f"--out {args.out}: holds an earlier {what}; expected a new folder, or --force to "
+                           "replace them")
+    return what
 
 
 def print_pilot(out, results, plot: bool) -> None:
