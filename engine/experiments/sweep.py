@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import socket
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -164,17 +166,29 @@ def _storage(url: str):
     import warnings
 
     import optuna
-    from sqlalchemy.exc import ArgumentError, OperationalError
+    from sqlalchemy.exc import ArgumentError, DBAPIError
 
     kwargs = {"connect_args": {"timeout": 60}} if url.startswith("sqlite") else {}  # machines writing at once wait
+    import time
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # the heartbeat's: it is what resumes
-        try:
-            return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_SECONDS, grace_period=GRACE_SECONDS,
-                                              engine_kwargs=kwargs)
-        except (ImportError, ArgumentError, OperationalError) as error:
-            raise ValueError(f"--storage {url}: SQLAlchemy cannot open it ({error}); expected a URL such as "
-                             "sqlite:///PATH or postgresql://USER@HOST/DB") from None
+        for attempt in range(5):
+            try:
+                return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_SECONDS,
+                                                  grace_period=GRACE_SECONDS, engine_kwargs=kwargs)
+            except DBAPIError as error:
+                # two sweeps starting at once on a new storage both make its tables and version row: one of
+                # them is told they exist (or the file is locked), and finds them made a moment later
+                if attempt == 4:
+                    failed = error
+                else:
+                    time.sleep(0.2 * (attempt + 1))
+            except (ImportError, ArgumentError) as error:
+                failed = error
+                break
+        raise ValueError(f"--storage {url}: SQLAlchemy cannot open it ({failed}); expected a URL such as "
+                         "sqlite:///PATH or postgresql://USER@HOST/DB") from None
 
 
 def _quiet_optuna() -> None:
@@ -188,7 +202,6 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
     """Runs trials until the study has ``spec.trials`` complete ones; returns
     ``summarise`` of it. ``out`` gets ``sweep.json`` and ``trials/``."""
     import optuna
-    from optuna.samplers import TPESampler
     from optuna.study import MaxTrialsCallback
     from optuna.trial import TrialState
 
@@ -208,8 +221,9 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
         raise ValueError(f"the study {spec.study!r} in {url} was started from another spec; expected the same spec "
                          "(only trials may change), or another study name or --out")
     (out / "sweep.json").write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
-    # the sampler's draws go on from where the study is, not from its first trial again
-    study.sampler = TPESampler(seed=spec.sampler_seed + len(study.trials), multivariate=True)
+    # each trial's draws are seeded by its number, which the storage hands out once: two sweeps on one
+    # study draw different trials (seeded alike at their start, they drew the same ones)
+    study.sampler = _SeededByTrial(spec.sampler_seed)
 
     def complete() -> int:
         return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
@@ -218,6 +232,14 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
         progress.started(complete(), spec.trials)
 
     def objective(trial) -> float | tuple[float, float]:
+        trial.set_user_attr("process", f"{socket.gethostname()}:{os.getpid()}")
+        # the trials ahead of this one (complete, or running in a live process) may be all the study needs:
+        # another sweep on this storage took them, and this one would be a trial too many
+        ahead = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING))
+                 if t.number < trial.number and (t.state == TrialState.COMPLETE or _alive(t))]
+        if len(ahead) >= spec.trials:
+            study.stop()
+            raise optuna.TrialPruned(f"the study has its {spec.trials} trials, complete or running")
         changes = [f"{p.key}={Param.text(p.suggest(trial))}" for p in spec.params]
         if progress:
             progress.trial(trial.number, changes)
@@ -252,6 +274,61 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
         study.optimize(objective, callbacks=[MaxTrialsCallback(spec.trials, states=(TrialState.COMPLETE,)), told],
                        gc_after_trial=False)
     return summarise(out)
+
+
+def _alive(trial) -> bool:
+    """Whether a running trial's process is alive: one on this machine that is
+    not (killed before it could say so) is not; one elsewhere is taken to be."""
+    host, _, pid = str(trial.user_attrs.get("process", "")).rpartition(":")
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _seeded_by_trial_class():
+    from optuna.samplers import BaseSampler, TPESampler
+
+    class SeededByTrial(BaseSampler):
+        """Multivariate TPE whose draws for a trial are seeded by
+        ``seed + trial.number``. The RDB storage gives each trial its number
+        once, whichever process asks (Optuna's own coordination of the
+        processes sharing a study), so sweeps sharing a storage never draw
+        alike, and one sweep draws the same however it was stopped and resumed."""
+
+        def __init__(self, seed: int) -> None:
+            self.seed = seed
+            self._tpe = TPESampler(seed=seed, multivariate=True)
+
+        def before_trial(self, study, trial) -> None:
+            self._tpe = TPESampler(seed=self.seed + trial.number, multivariate=True)
+            self._tpe.before_trial(study, trial)
+
+        def infer_relative_search_space(self, study, trial):
+            return self._tpe.infer_relative_search_space(study, trial)
+
+        def sample_relative(self, study, trial, search_space):
+            return self._tpe.sample_relative(study, trial, search_space)
+
+        def sample_independent(self, study, trial, param_name, param_distribution):
+            return self._tpe.sample_independent(study, trial, param_name, param_distribution)
+
+        def after_trial(self, study, trial, state, values) -> None:
+            self._tpe.after_trial(study, trial, state, values)
+
+        def reseed_rng(self) -> None:
+            self._tpe.reseed_rng()
+
+    return SeededByTrial
+
+
+def _SeededByTrial(seed: int):  # noqa: N802 - a class, made when optuna is imported
+    return _seeded_by_trial_class()(seed)
 
 
 def _trial_row(trial) -> TrialRow:

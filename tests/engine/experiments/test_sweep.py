@@ -12,6 +12,7 @@ import sys
 import time
 from types import SimpleNamespace
 
+import optuna
 import pytest
 
 from facevalue.engine.experiments.pilot import run_pilot
@@ -197,3 +198,25 @@ def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_p
     assert summary.trials["complete"] == 4 and summary.importances is not None
     # a trial the kill cut short stays running until its heartbeat is stale; it is counted nowhere else
     assert summary.trials["running"] <= 1 and summary.trials["fail"] == 0
+
+
+def test_two_sweeps_on_one_storage_take_distinct_trials_and_no_more_than_the_spec_asks(tmp_path):
+    """Two sweeps at once on one --out proposed identical parameters (both samplers seeded alike)
+    and ended at "4 of 3 trials complete"."""
+    _write_spec(tmp_path, trials=3, episodes=2)
+    command = [sys.executable, "-m", "facevalue.tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "swc"]
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    both = [subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for _ in range(2)]
+    try:
+        outputs = [p.communicate(timeout=300) for p in both]
+    finally:
+        for p in both:
+            p.kill() if p.poll() is None else None
+    assert [p.returncode for p in both] == [0, 0], [err[-3000:] for _, err in outputs]
+    study = optuna.load_study(study_name=read_spec(tmp_path / "tiny.toml").study,
+                              storage=f"sqlite:///{tmp_path / 'swc' / 'sweep.sqlite'}")
+    complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(complete) == 3
+    drawn = [tuple(sorted(t.params.items())) for t in complete]
+    assert len(set(drawn)) == 3, drawn
