@@ -33,7 +33,8 @@ from ..engine.sensor.status import FaceStatus
 from .camera_feed import FaceUpdate, read_camera
 from .live_run import LiveRun, shown_path
 from .live_states import face_status, live_summary, status_state, task_state
-from .panels import BREAKPOINTS, compose_panels, settle_plots, terminal_hung_up, title_panels, too_small
+from .panels import (BREAKPOINTS, compose_panels, end_on_signals, settle_plots, terminal_hung_up, title_panels,
+                     too_small)
 from .screens.consent import ConsentScreen
 from .screens.help import HelpScreen
 from .screens.quit import QuitScreen
@@ -132,6 +133,7 @@ class FaceValueApp(App[int]):
             self._timer = self.set_interval(self.config.step_seconds, self._on_timer, pause=True)
         if not self.is_headless and os.isatty(0):
             self.set_interval(1.0, self._check_terminal)
+        end_on_signals(self, self.shutdown)
         self._show_idle()
         if self.show_start and self.consent is not None:
             self.push_screen(ConsentScreen(*self.consent), self._consented)
@@ -383,11 +385,11 @@ class FaceValueApp(App[int]):
         if terminal_hung_up():
             self.shutdown()
 
-    def shutdown(self) -> None:
-        """Closes the record and the camera, then exits."""
+    def shutdown(self, code: int = 0) -> None:
+        """Closes the record and the camera, then exits (``code``: 128 + a signal that ended it)."""
         self.live.close()
         self._stop_camera()
-        self.exit(0)
+        self.exit(return_code=code)
 
     def on_unmount(self) -> None:
         self.live.close()

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import asyncio
 import select
+import signal
+from collections.abc import Callable
 
 from textual.app import App, ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -77,3 +79,19 @@ def terminal_hung_up() -> bool:
     poll = select.poll()
     poll.register(0, select.POLLIN)
     return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
+
+
+#: The signals that end an app as quitting does (SIGHUP is Textual's own): the
+#: terminal restored, the record closed. Killed by Python's default SIGTERM,
+#: the terminal stayed on the alternate screen with its echo off.
+ENDING_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+
+def end_on_signals(app: App, end: Callable[[int], None]) -> None:
+    """``end(128 + signal)`` on the app's event loop when SIGTERM or SIGINT comes
+    (a terminal app only: a headless one is a test's, whose signals are its own)."""
+    if app.is_headless:
+        return
+    loop = asyncio.get_running_loop()
+    for number in ENDING_SIGNALS:
+        loop.add_signal_handler(number, end, 128 + number)

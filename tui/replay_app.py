@@ -16,7 +16,8 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 
-from .panels import BREAKPOINTS, compose_panels, settle_plots, terminal_hung_up, title_panels, too_small
+from .panels import (BREAKPOINTS, compose_panels, end_on_signals, settle_plots, terminal_hung_up, title_panels,
+                     too_small)
 from .replay_run import Replay
 from .screens.help import REPLAY_HELP, HelpScreen
 from .widgets.episode_plot import EpisodePlot
@@ -102,6 +103,7 @@ class ReplayApp(App[int]):
         self._set_timer()
         if not self.is_headless and os.isatty(0):
             self.set_interval(1.0, self._check_terminal)
+        end_on_signals(self, lambda code: self.exit(return_code=code))
         self.go_to(self._start)
         problems = self.replay.record.problems
         if problems:  # each one line; all of them are printed again when the replay ends

@@ -117,6 +117,29 @@ def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
     assert session.header["agent"] == "face-sarsa" and len(session.steps) >= 5
 
 
+@pytest.mark.parametrize("number", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_or_sigint_restores_the_terminal_and_closes_the_record(terminal, tmp_path, number):
+    """After kill -TERM the terminal stayed on the app's alternate screen with typed text invisible."""
+    t, record = _running(terminal, tmp_path, "0.05", 3)
+    t.process.send_signal(number)
+    raw = b""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([t.master], [], [], 0.1)
+        try:
+            chunk = os.read(t.master, 65536) if ready else b""
+        except OSError:  # the pty's other end closed: it has ended
+            break
+        raw += chunk
+        if not ready and t.process.poll() is not None:
+            break
+    assert t.wait() == 128 + number
+    assert b"\x1b[?1049l" in raw  # back from the alternate screen
+    assert f"facevalue: stopped ({signal.Signals(number).name})" in raw.decode("utf-8", "replace")
+    session = read_session(record)
+    assert session.end is not None and len(session.steps) >= 3  # closed in order: its end line written
+
+
 def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_path):
     # under make, or an SSH link that drops, the app is not the terminal's
     # controlling process: no SIGHUP comes, and Textual's input thread would

@@ -77,4 +77,8 @@ def _run(args: argparse.Namespace) -> int:
     app.run()
     for line in app.live.outcome().lines():
         print(line)
+    if (app.return_code or 0) > 128:  # a signal ended it: the record is closed, the terminal restored
+        import signal
+
+        print(f"facevalue: stopped ({signal.Signals(app.return_code - 128).name})", file=sys.stderr)
     return app.return_code or 0
