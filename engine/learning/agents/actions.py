@@ -15,8 +15,10 @@ class WaitForFace:
     user's face has time to react (§5.2.3). With ``evidence``
     (``FaceEvidence``), ``steps`` holds only until it knows this user: then
     the wait is as long as this user's face takes to tell the grip, or none
-    for a face that tells nothing. With ``say`` (``face_say=earned``), only
-    as far as the face has earned its say with this user."""
+    for a face that tells nothing, and each waited step is shown to it, to
+    learn whether this user presses at waiting. With ``say``
+    (``face_say=earned``), only as far as the face has earned its say with
+    this user."""
 
     def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None, say=None) -> None:
         self.steps = steps
@@ -24,6 +26,7 @@ class WaitForFace:
         self.evidence = evidence
         #: The face's say (``EarnedFaceSarsa.say``): a face without one is not waited for.
         self.say = say
+        self._waited = False  # the last step was a forced wait
 
     @property
     def wait(self) -> int:
@@ -33,8 +36,11 @@ class WaitForFace:
 
     def mask(self, mask: np.ndarray) -> np.ndarray:
         memory = self.memory
+        if self._waited and self.evidence is not None:
+            self.evidence.waited_step(memory.pressed)
         grip = memory.grip
-        if memory.since_change < self.wait and mask[grip]:
+        self._waited = bool(memory.since_change < self.wait and mask[grip])
+        if self._waited:
             waiting = np.zeros_like(mask)
             waiting[grip] = 1
             return waiting

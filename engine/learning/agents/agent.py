@@ -114,8 +114,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             if config.face.tiling != "pca":
                 raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
                                  f"it needs face.tiling=pca, not {config.face.tiling}")
-            evidence = FaceEvidence(config.face.components, config.wait_steps)
-        parts.append(FacePart(FaceFeatures(config.face), evidence))
+            evidence = FaceEvidence(config.face.components, config.wait_steps, config.wait_presses)
+        elif config.wait_presses:
+            raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
+                             "it needs adapt_to_face=wait")
+        parts.append(FacePart(FaceFeatures(config.face), evidence, config.face_since))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))
     if config.history:
@@ -141,7 +144,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     elif kind.learns == "sarsa":
         learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, parts=blocks)
     else:
-        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
+        shares = None
+        if config.ac_face_share and kind.sees == "face" and len(parts) > 1:
+            shares = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
+                      (config.ac_face_share, 1.0))
+        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng, parts=shares)
     actions = []
     if config.wait_steps:
         say = (lambda: learner.say) if isinstance(learner, EarnedFaceSarsa) else None

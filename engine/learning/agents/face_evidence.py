@@ -12,7 +12,13 @@ a change when its average log-loss there beats the base rate's by a
 margin; the agent then waits ``SETTLE`` steps more than the smallest such
 k, never longer than the wait it started with. The evidence only shortens
 the wait: the face is always used, and a face that has not told the grip
-is waited for as before. (Using the same evidence to switch the face off,
+is waited for as before (not waiting for it, once the evidence was in,
+lost: docs/results/presses.md).
+
+With ``press_limit`` (``wait_presses``), it also counts the presses this
+user gives on the tick after a step the agent was made to wait: a user who
+presses at an agent dwelling at the station more often than that is not
+waited for at all, whatever the face tells. (Using the same evidence to switch the face off,
 ``adapt_to_face=trust`` or ``earn``, lost and was retired:
 docs/results/retired-options.md.)
 """
@@ -42,9 +48,18 @@ class FaceEvidence:
     PASSES = 5
     SHRINK = 0.05
 
-    def __init__(self, dims: int, prior_wait: int) -> None:
+    #: ``press_rate``'s prior: as if this many waited steps had drawn a tenth as many presses.
+    PRIOR_WAITED = 10.0
+    PRIOR_PRESSES = 1.0
+
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
+        #: Presses a waited step may draw before waiting ends (0: no limit).
+        self.press_limit = press_limit
+        #: Steps the agent was made to wait, and presses on the tick after one.
+        self.waited = 0
+        self.waited_presses = 0
         n = self.MAX_WAIT + 1
         self.weights = np.zeros((n, dims + 1))  # face coordinates, then a bias
         self.base = np.zeros(n)  # the bias alone
@@ -59,6 +74,16 @@ class FaceEvidence:
         """One step: the face's coordinates (None: no face yet), and the agent's grip."""
         if at_station and since_change <= self.MAX_WAIT and face is not None:
             self._seen.append((since_change, np.append(np.clip(face, -4.0, 4.0), 1.0), grip))
+
+    def waited_step(self, pressed: bool) -> None:
+        """A step the agent was made to wait, and whether the next tick brought a press."""
+        self.waited += 1
+        self.waited_presses += pressed
+
+    @property
+    def press_rate(self) -> float:
+        """Presses this user gives a waited step, by the counts and the prior."""
+        return (self.waited_presses + self.PRIOR_PRESSES) / (self.waited + self.PRIOR_WAITED)
 
     def end_episode(self, right_grip: int | None) -> None:
         """``right_grip``: the grip the episode was won with (None: cut off, no labels)."""
@@ -84,13 +109,16 @@ class FaceEvidence:
         """What it has learned of this user, as arrays (saved with the agent)."""
         return {"weights": self.weights.copy(), "base": self.base.copy(), "loss": self.loss.copy(),
                 "base_loss": self.base_loss.copy(), "trials": self.trials.copy(),
-                "episodes": np.array(self.episodes)}
+                "episodes": np.array(self.episodes),
+                "waited": np.array([self.waited, self.waited_presses])}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """``state()``'s arrays back; a missing or misshapen one raises a
-        ``ValueError`` naming it. Others are ignored: ``told``, in files saved
-        while the face could be switched off, mattered only then."""
+        ``ValueError`` naming it, but for ``waited``, which files saved before
+        it was counted lack (then: none yet). Others are ignored: ``told``, in
+        files saved while the face could be switched off, mattered only then."""
         current = self.state()
+        state = {"waited": np.zeros(2, dtype=int)} | dict(state)
         for key, like in current.items():
             if key not in state or np.shape(state[key]) != like.shape:
                 got = "missing" if key not in state else f"of shape {np.shape(state[key])}"
@@ -100,6 +128,7 @@ class FaceEvidence:
         self.weights[:], self.base[:] = state["weights"], state["base"]
         self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
         self.episodes = int(state["episodes"])
+        self.waited, self.waited_presses = (int(n) for n in state["waited"])
         self._seen = []
 
     @property
@@ -118,7 +147,10 @@ class FaceEvidence:
     def wait(self) -> int:
         """Steps to wait after a grip change: the prior until there is evidence,
         or while the face has told the grip at no k; then ``SETTLE`` more than
-        the first k at which it does, never more than the prior."""
+        the first k at which it does, never more than the prior. None for a
+        user who presses at waiting."""
+        if self.press_limit and self.press_rate > self.press_limit:
+            return 0
         if not self.ready:
             return self.prior_wait
         tells = np.flatnonzero(self._tells())

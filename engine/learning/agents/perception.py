@@ -33,6 +33,8 @@ class GripMemory:
         self.since_change = 0
         #: Whether the user pressed since the grip last changed.
         self.pressed_since_change = False
+        #: Whether this tick brought a press.
+        self.pressed = False
         self._new_episode = True
 
     def see(self, grip: int, reward: float) -> None:
@@ -42,7 +44,8 @@ class GripMemory:
             self.pressed_since_change = False
         else:
             self.since_change += 1
-        if reward < 0:
+        self.pressed = reward < 0
+        if self.pressed:
             self.pressed_since_change = True
         self._new_episode = False
         self.grip = grip
@@ -56,15 +59,21 @@ class FacePart:
     (``FaceEvidence``), each face is also shown to it, to learn how soon
     this user's face tells the grip."""
 
-    def __init__(self, features: FaceEncoder, evidence: FaceEvidence | None = None) -> None:
+    def __init__(self, features: FaceEncoder, evidence: FaceEvidence | None = None, since: int = 0) -> None:
         self.features = features
-        self.size = features.size
+        #: ``face_since``: one copy of the face features for each of steps
+        #: since the grip changed at the station (0..since), and one away from it.
+        self.since = since
+        self.size = features.size * (since + 2 if since else 1)
         self.evidence = evidence
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> np.ndarray:
         x = self.features(landmarks)
         if self.evidence is not None:
             self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change)
+        if self.since:
+            block = min(memory.since_change, self.since) if obs[2] == 0 else self.since + 1
+            x = x + block * self.features.size
         return x
 
 
