@@ -14,7 +14,7 @@ import sys
 
 from ..engine import __version__
 from .commands import COMMANDS
-from .console import CommandError, os_error
+from .console import CommandError, check_counts, os_error
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
@@ -62,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parse(build_parser(argv), argv)
     try:
+        check_counts(args)
         return args.handler(args) or 0
     except CommandError as error:
         print(f"facevalue: {error}", file=sys.stderr)

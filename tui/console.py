@@ -114,6 +114,21 @@ def int_list(text: str) -> tuple[int, ...]:
     return values
 
 
+#: The range of each count option, checked as the command line is read and
+#: said in its --help: enough for any run the project makes, and small enough
+#: that a typo (--users 99999999999999999999) is refused, not run out of memory.
+COUNT_RANGES = {"users": (1, 10_000), "episodes": (1, 10_000), "workers": (1, 512), "trials": (1, 10_000)}
+
+
+def check_counts(args: argparse.Namespace) -> None:
+    """Refuses, in one line, a count option outside its ``COUNT_RANGES`` range:
+    run as the command line is read, before any command starts."""
+    for name, (low, high) in COUNT_RANGES.items():
+        value = getattr(args, name, None)
+        if type(value) is int and not low <= value <= high:
+            raise CommandError(f"--{name} {value}: expected a whole number from {low} to {high}")
+
+
 def grip_list(text: str) -> tuple[int, ...]:
     """``--grips 2,4,8``: 1 to 9 each, the grips ``facevalue run`` can show (one digit each)."""
     values = int_list(text)

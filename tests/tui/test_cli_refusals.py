@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -83,3 +84,32 @@ def test_pilot_refuses_a_sessions_dir_it_cannot_make_before_the_run(tmp_path):
                      "--sessions-dir", str(tmp_path / "file" / "records"))
     assert "--sessions-dir" in one_line(result) and "cannot make this folder" in result.stderr
     assert "sessions" not in result.stdout and "━" not in result.stderr  # no progress bar: nothing ran
+
+
+@pytest.mark.parametrize("args, option, low, high", [
+    (("pilot", "infinite", "--users", "99999999999999999999"), "--users", 1, 10_000),
+    (("pilot", "infinite", "--episodes", "99999999"), "--episodes", 1, 10_000),
+    (("pilot", "infinite", "--workers", "0"), "--workers", 1, 512),
+    (("run", "--episodes", "99999999999999999999"), "--episodes", 1, 10_000),
+    (("sweep", "spec.toml", "--trials", "0"), "--trials", 1, 10_000),
+    (("sweep", "spec.toml", "--workers", "1000"), "--workers", 1, 512),
+])
+def test_counts_out_of_their_range_are_refused_as_the_command_line_is_read(capsys, args, option, low, high):
+    """pilot --users 99999999999999999999 grew to 1.5 GB; run --episodes 99999999999999999999 crashed its plot."""
+    from facevalue.tui.cli import main
+
+    assert main(list(args)) == 2
+    err = capsys.readouterr().err
+    assert err == f"facevalue: {option} {args[-1]}: expected a whole number from {low} to {high}\n", err
+
+
+def test_each_count_option_says_its_range_in_its_help(capsys):
+    from facevalue.tui.cli import main
+
+    for command, options in ((["pilot"], ("--users", "--episodes", "--workers")), (["run"], ("--episodes",)),
+                             (["sweep"], ("--trials", "--workers"))):
+        with pytest.raises(SystemExit):
+            main([*command, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        for option in options:
+            assert re.search(rf"{option} N [^-]*?1 to \d+", text), (command, option)

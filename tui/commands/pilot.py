@@ -7,8 +7,8 @@ import argparse
 import json
 
 from . import COMMANDS
-from ..console import (CommandError, add_executor_options, add_fields, console, grip_list, int_list, listed,
-                       open_executor, variant_help, writable_folder)
+from ..console import (COUNT_RANGES, CommandError, add_executor_options, add_fields, console, field_help, grip_list,
+                       int_list, listed, open_executor, variant_help, writable_folder)
 
 #: ``PilotConfig``'s fields that are options of their own (``--max-steps`` for ``max_steps``).
 OPTIONS = ("users", "episodes", "seed", "population", "variant", "grips", "objects", "max_steps", "sensor")
@@ -41,11 +41,15 @@ def add(sub: argparse._SubParsersAction) -> None:
                grips=dict(type=grip_list, metavar="N,N", help="grips per setting, 1 to 9 (default 2,4,8)"),
                objects=dict(type=int_list, metavar="N,N", help="objects per setting, grid only (default 2,4,8)"),
                max_steps=dict(metavar="N"),
+               **{name: dict(type=int, metavar="N", help=f"{field_help(PilotConfig)[name]}, "
+                             f"{COUNT_RANGES[name][0]} to {COUNT_RANGES[name][1]} (default {getattr(PilotConfig, name)})")
+                  for name in ("users", "episodes")},
                sensor=dict(help=f"how the face agents get the face: {listed(SENSORS)}; not for transfer"))
     pilot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="changes",
                        help="change one of the face agents' settings, e.g. wait_steps=0, sarsa.lam=0.9, "
                        "face.tiling=points (repeatable; for ablations)")
-    pilot.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    pilot.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="processes, 1 to 512 (default: every core; 1: serial)")
     add_executor_options(pilot)
     pilot.add_argument("--out", metavar="DIR", help="write results.json, a CSV per setting and PNG figures here")
     pilot.add_argument("--force", action="store_true",

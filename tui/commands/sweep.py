@@ -29,8 +29,9 @@ def add(sub: argparse._SubParsersAction) -> None:
                        "sweeps/SPEC, SPEC's name without .toml)")
     sweep.add_argument("--storage", metavar="URL", help="an SQLAlchemy URL of the study's storage, shared by "
                        "sweeps on several machines (default: sqlite:///DIR/sweep.sqlite)")
-    sweep.add_argument("--trials", type=int, metavar="N", help="trials to complete (default: the spec's)")
-    sweep.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: every core; 1: serial)")
+    sweep.add_argument("--trials", type=int, metavar="N", help="trials to complete, 1 to 10000 (default: the spec's)")
+    sweep.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="processes, 1 to 512 (default: every core; 1: serial)")
     add_executor_options(sweep)
     sweep.add_argument("--json", action="store_true", help="with report: the summary as JSON on stdout")
     sweep.set_defaults(handler=_sweep)
