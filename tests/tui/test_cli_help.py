@@ -130,3 +130,21 @@ def test_the_top_level_help_lists_every_command_with_the_line_its_module_gives()
     for parser in (build_parser([]), build_parser()):  # listed by name alone, and built in full
         (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
         assert [(a.dest, a.help) for a in sub._choices_actions] == [(n, c.help) for n, c in COMMANDS.items()]
+
+
+def every_parser(parser: argparse.ArgumentParser):
+    """``parser`` and every parser under it (``study report``, ``bench sensor``...)."""
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in dict.fromkeys(action.choices.values()):
+                yield from every_parser(sub)
+
+
+def test_no_help_shows_a_doubled_percent_sign():
+    """study report --help said "95%% confidence interval": argparse formats an
+    option's help with %, but a description only when it names %(prog)."""
+    helps = {p.prog: p.format_help() for p in every_parser(build_parser())}
+    assert "facevalue study report" in helps
+    assert not [prog for prog, text in helps.items() if "%%" in text]
+    assert "95% confidence interval" in " ".join(helps["facevalue study report"].split())

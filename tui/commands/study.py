@@ -388,7 +388,7 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                               description="For each pair of conditions, paired over the participants who "
                               "completed both: total steps, presses, and steps in the first and last five "
                               "episodes, by a paired t-test and a Wilcoxon signed-rank test (scipy), the mean "
-                              "difference with its 95%% confidence interval and d_z; the order effect (first "
+                              "difference with its 95% confidence interval and d_z; the order effect (first "
                               "session against second); each participant's plot.")
     report.add_argument("folder", metavar="DIR")
     report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log)")
