@@ -142,7 +142,7 @@ def spec_from_dict(data: dict, where: str = "spec") -> SweepSpec:
     params = data.get("params")
     if not isinstance(params, dict) or not params:
         raise ValueError(f"{where}: no [params]; expected at least one key to search, e.g. "
-                         "face_alpha = {{ low = 0.01, high = 0.2, log = true }}")
+                         "face_alpha = { low = 0.01, high = 0.2, log = true }")
     fields = {}
     for name in _SPEC_FIELDS & set(data):
         value = data[name]

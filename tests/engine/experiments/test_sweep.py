@@ -106,6 +106,18 @@ def test_bad_specs_are_refused_naming_the_key(data, message):
         spec_from_dict(data, "bad.toml")
 
 
+def test_a_spec_without_params_is_shown_a_table_it_can_copy(tmp_path):
+    """It said face_alpha = {{ low = 0.01, … }}: the braces of a format string that is not one."""
+    (tmp_path / "bare.toml").write_text("users = 2\n")
+    with pytest.raises(ValueError) as refused:
+        read_spec(tmp_path / "bare.toml")
+    example = str(refused.value).rpartition("e.g. ")[2]
+    assert example == "face_alpha = { low = 0.01, high = 0.2, log = true }"
+    import tomllib
+
+    assert spec_from_dict({"params": tomllib.loads(example)}).params[0].log  # what it shows reads as a spec
+
+
 # --- a sweep --------------------------------------------------------------------
 
 
