@@ -73,6 +73,10 @@ class Allocation:
         simulated participant is one user across them, and the task's draws too)."""
         return int(np.random.SeedSequence(self.seed, spawn_key=(3, slot)).generate_state(1)[0])
 
+    def secret(self) -> bytes:
+        """The seed as bytes: the key a study's sealed files are derived from."""
+        return self.seed.to_bytes(16, "big")
+
     def to_json(self) -> dict:
         return {"format": ALLOCATION_FORMAT, "seed": f"{self.seed:032x}", "codes": self.codes}
 

@@ -10,6 +10,7 @@ loads if the option had its default, and is refused naming it otherwise.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import os
 import zipfile
@@ -60,8 +61,20 @@ def _write(path, arrays: dict, meta: dict) -> Path:
     return path
 
 
+#: How a study's sealed agent file begins (``engine.study.sealed``): it opens only with the study's key.
+SEALED_MAGIC = b"facevalue-sealed/"
+
+
 def read_metadata(path) -> tuple[dict, dict]:
     path = Path(path)
+    try:
+        with path.open("rb") as f:
+            sealed = f.read(len(SEALED_MAGIC)) == SEALED_MAGIC
+    except OSError:
+        sealed = False
+    if sealed:
+        raise ValueError(f"{path}: a study's sealed agent file (its agent stays hidden until the study is "
+                         "unblinded); 'facevalue study unseal DIR FILE --out AGENT.npz' gives the .npz")
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["metadata"]))
@@ -162,6 +175,19 @@ def save_agent(path, learner, extra: dict | None = None, face=None, evidence=Non
     """The whole learner: weights (and the actor's), settings and sizes,
     ``face``'s per-user state (``FaceFeatures``) when it has one, and
     ``evidence`` (``FaceEvidence``: the wait it learned for this user)."""
+    return _write(path, _agent_arrays(learner, face, evidence), _metadata(learner, "agent", extra))
+
+
+def agent_archive(learner, extra: dict | None = None, face=None, evidence=None) -> bytes:
+    """The bytes ``save_agent`` would write, in memory (a study seals them
+    before anything reaches the disk)."""
+    buffer = io.BytesIO()
+    np.savez(buffer, metadata=np.array(json.dumps(_metadata(learner, "agent", extra))),
+             **_agent_arrays(learner, face, evidence))
+    return buffer.getvalue()
+
+
+def _agent_arrays(learner, face, evidence) -> dict:
     if isinstance(learner, SarsaAgent):
         arrays = {"w": learner.w.weights}
         if hasattr(learner, "critic"):  # a Sarsa with a critic beside it keeps that too
@@ -170,7 +196,7 @@ def save_agent(path, learner, extra: dict | None = None, face=None, evidence=Non
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
     if evidence is not None:
         arrays |= {_EVIDENCE + k: v for k, v in evidence.state().items()}
-    return _write(path, arrays | _face_state(face), _metadata(learner, "agent", extra))
+    return arrays | _face_state(face)
 
 
 def _load_evidence(path, arrays: dict, evidence) -> None:
