@@ -60,10 +60,14 @@ def parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespac
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parse(build_parser(argv), argv)
     try:
+        args = parse(build_parser(argv), argv)
         check_counts(args)
-        return args.handler(args) or 0
+        code = args.handler(args) or 0
+        sys.stdout.flush()  # here, not at exit: a reader that left is seen below
+        return code
+    except BrokenPipeError:  # stdout's reader left (| head): quiet, as other tools are
+        return _reader_left()
     except CommandError as error:
         print(f"facevalue: {error}", file=sys.stderr)
         return 2
@@ -73,6 +77,27 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("facevalue: interrupted", file=sys.stderr)
         return 130
+    except SystemExit as done:  # argparse's --help and its errors, which flush their output here too
+        if done.code == 0:
+            try:
+                sys.stdout.flush()
+            except BrokenPipeError:
+                return _reader_left()
+        raise
+
+
+def _reader_left() -> int:
+    """What a command does when stdout's reader is gone: nothing more is
+    written to it (not even at exit, where Python would say "Exception
+    ignored"), and it ends as a process killed by SIGPIPE would, 128 + 13."""
+    import os
+    import signal
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # no file descriptor (a test's stdout)
+        pass
+    return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

@@ -18,12 +18,18 @@ class CommandError(Exception):
 
 
 def console():
-    """stdout; 120 columns when it is not a terminal (rich would use 80)."""
+    """stdout; 120 columns when it is not a terminal (rich would use 80). A
+    reader that leaves (``| head``) ends the command as ``cli.main`` has it
+    (rich's own would exit with status 1)."""
     from rich.console import Console
 
-    out = Console(highlight=False)
+    class Stdout(Console):
+        def on_broken_pipe(self) -> None:
+            raise BrokenPipeError
+
+    out = Stdout(highlight=False)
     if not out.is_terminal and "COLUMNS" not in os.environ:
-        out = Console(highlight=False, width=120)
+        out = Stdout(highlight=False, width=120)
     return out
 
 

@@ -295,6 +295,8 @@ def read_results(path: Path | str) -> PilotResults:
         results = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as error:
+    except OSError as error:  # one it may not read: why, not "[Errno 13] ..."
+        raise ValueError(f"{path}: {error.strerror or error}") from None
+    except (UnicodeDecodeError, ValueError) as error:
         raise ValueError(f"{path}: not a pilot's results ({error})") from None
     return PilotResults.from_json(results, str(path))

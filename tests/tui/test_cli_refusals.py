@@ -113,3 +113,81 @@ def test_each_count_option_says_its_range_in_its_help(capsys):
         text = " ".join(capsys.readouterr().out.split())
         for option in options:
             assert re.search(rf"{option} N [^-]*?1 to \d+", text), (command, option)
+
+
+# --- what the system refuses: files it may not read, a reader that left -----------------------
+
+
+@pytest.fixture
+def unreadable(tmp_path_factory):
+    """A folder and how to run the command line in it as a user its 0000
+    files and folders refuse: root reads any file, so as root the command
+    runs as nobody (65534), in a folder nobody may enter."""
+    import tempfile
+
+    import shutil
+
+    root = os.geteuid() == 0
+    if root and not shutil.which("setpriv"):
+        pytest.skip("root reads any file, and there is no setpriv (util-linux) to run as another user")
+    folder = Path(tempfile.mkdtemp(dir="/tmp" if root else None))  # not under pytest's 0700 folder
+    folder.chmod(0o755)
+    nobody = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"] if root else []
+
+    def run(*args):
+        return subprocess.run([*nobody, sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True,
+                              text=True, cwd=folder, env={**os.environ, "MPLCONFIGDIR": str(folder)})
+
+    yield folder, run
+    for path in folder.rglob("*"):
+        path.chmod(0o700)
+    shutil.rmtree(folder)
+
+
+def lock(path: Path) -> Path:
+    path.chmod(0)
+    return path
+
+
+@pytest.mark.parametrize("made, locked, said", [
+    ("locked.jsonl", "locked.jsonl", "locked.jsonl: Permission denied"),  # was [Errno 13] Permission denied: '…'
+    ("locked/results.json", "locked", "locked: Permission denied"),  # was locked/results.json: …
+    ("locked/a.jsonl", "locked", "locked: Permission denied"),
+    ("out/results.json", "out/results.json", "out/results.json: Permission denied"),  # in a folder it may read
+])
+def test_report_on_what_it_may_not_read_names_it_in_words(unreadable, made, locked, said):
+    folder, run = unreadable
+    (folder / made).parent.mkdir(exist_ok=True)
+    (folder / made).write_text("{}\n")
+    lock(folder / locked)
+    assert one_line(run("report", made.partition("/")[0], "--no-plot")) == f"facevalue: {said}"
+
+
+@pytest.fixture(scope="module")
+def record(tmp_path_factory) -> Path:
+    """A short simulated session's record."""
+    from facevalue.engine.run.live_config import Parts, RunConfig
+    from facevalue.tui.live_run import LiveRun
+    from tests.tui.conftest import ScriptedAgent
+
+    folder = tmp_path_factory.mktemp("record")
+    config = RunConfig(user="simulated", episodes=2, seed=0, sessions_dir=str(folder))
+    parts = Parts(agent=ScriptedAgent(config.task), agent_name="scripted", blind=False, rng=np.random.default_rng(0))
+    live = LiveRun(config, parts, record_name="run.jsonl", clock=lambda: 1_800_000_000.0)
+    live.run_headless()
+    return live.record_path
+
+
+@pytest.mark.parametrize("args", [("report", "RECORD", "--json"), ("report", "RECORD", "--no-plot"),
+                                  ("models", "info", "--json")])
+def test_a_reader_that_left_ends_the_command_quietly(record, args):
+    """report --json | head printed "facevalue: Broken pipe"; now as a tool
+    killed by SIGPIPE: nothing said, status 128 + 13."""
+    import signal
+
+    args = [str(record) if a == "RECORD" else a for a in args]
+    process = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", *args], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    process.stdout.close()  # gone before the command writes a byte
+    err = process.stderr.read()
+    assert process.wait(timeout=60) == 128 + signal.SIGPIPE and err == "", err

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from . import COMMANDS
-from ..console import CommandError, console
+from ..console import CommandError, console, os_error
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +40,11 @@ def _report(args: argparse.Namespace) -> int:
     pilots, found = [], {}  # a path named twice (or a file and its folder) is read once
     try:
         for given in args.paths:
-            if Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl")):
+            try:
+                pilot = Path(given, "results.json").is_file() and not any(Path(given).glob("*.jsonl"))
+            except PermissionError as error:  # a folder this process may not look in: named, not its results.json
+                raise CommandError(f"{given}: {error.strerror}") from None
+            if pilot:
                 pilots.append(read_results(given))  # a pilot's --out folder, checked whole
                 continue
             for path in find_sessions(given):
@@ -58,8 +62,11 @@ def _report(args: argparse.Namespace) -> int:
             warnings.simplefilter("ignore")  # the reader's problems are printed below, once each
             try:
                 record = read_session(path)
-            except (ValueError, OSError) as error:
+            except ValueError as error:
                 failed.append(str(error))
+                continue
+            except OSError as error:  # a file it may not read: its name and why, not "[Errno 13] ..."
+                failed.append(os_error(error))
                 continue
         records.append(record)
         for problem in record.problems:
