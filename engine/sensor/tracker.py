@@ -286,15 +286,13 @@ def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, pro
         raise CameraError(f"{str(path)!r} does not exist: expected {expected}")
     if not source.is_file():
         raise CameraError(f"{str(path)!r} is not a file: expected {expected}")
-    if source.suffix.lower() not in IMAGE_SUFFIXES:
+    image = None
+    if source.suffix.lower() in IMAGE_SUFFIXES:
+        image = _read_image(source)  # before the model loads: a file it cannot read is said at once
+    else:
         probe_file(source, expected=expected)
     with Landmarker(config, progress=progress) as landmarker:
-        if source.suffix.lower() in IMAGE_SUFFIXES:
-            import cv2
-
-            image = cv2.imread(str(source), cv2.IMREAD_COLOR)
-            if image is None:
-                raise CameraError(f"cannot read image {str(source)!r}: OpenCV could not decode it")
+        if image is not None:
             start = time.perf_counter()
             points = landmarker.detect(image, 0.0)
             yield FileResult(0, points, (time.perf_counter() - start) * 1000, image)
@@ -304,6 +302,26 @@ def landmarks_in_file(path: str | Path, config: TrackerConfig | None = None, pro
                 start = time.perf_counter()
                 points = landmarker.detect(frame.image, frame.media_time)
                 yield FileResult(frame.position, points, (time.perf_counter() - start) * 1000, frame.image)
+
+
+def _read_image(source: Path) -> np.ndarray:
+    """The image in ``source``, or a ``CameraError`` that says why not in
+    words: read here and decoded from memory, since ``cv2.imread`` of a file
+    it may not open prints OpenCV's ``[ WARN:0@…] … findDecoder`` line on
+    stderr and says only that nothing was decoded."""
+    from .camera import CameraError, load_cv2
+
+    try:
+        data = source.read_bytes()
+    except OSError as error:
+        raise CameraError(f"cannot read image {str(source)!r}: {error.strerror or error}") from None
+    if not data:
+        raise CameraError(f"cannot read image {str(source)!r}: the file is empty")
+    cv2 = load_cv2()
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None:
+        raise CameraError(f"cannot read image {str(source)!r}: OpenCV could not decode it")
+    return image
 
 
 def draw_points(image: np.ndarray, points: np.ndarray | None) -> np.ndarray:

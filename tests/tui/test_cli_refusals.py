@@ -191,3 +191,16 @@ def test_a_reader_that_left_ends_the_command_quietly(record, args):
     process.stdout.close()  # gone before the command writes a byte
     err = process.stderr.read()
     assert process.wait(timeout=60) == 128 + signal.SIGPIPE and err == "", err
+
+
+@pytest.mark.parametrize("content, locked, said", [
+    (b"\x89PNG", True, "Permission denied"),  # OpenCV printed "[ WARN:0@0.395] … findDecoder imread_('lock.png')"
+    (b"", False, "the file is empty"),
+    (b"not a png", False, "OpenCV could not decode it"),
+])
+def test_landmarks_on_an_image_it_cannot_read_is_one_line_before_the_model_loads(unreadable, content, locked, said):
+    folder, run = unreadable
+    (folder / "lock.png").write_bytes(content)
+    if locked:
+        lock(folder / "lock.png")
+    assert one_line(run("landmarks", "lock.png")) == f"facevalue: cannot read image 'lock.png': {said}"
