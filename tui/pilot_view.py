@@ -98,7 +98,9 @@ def pilot_table(results: PilotResults, width: int = 120) -> Table:
     transfer = results.experiment == "transfer"
     std = width >= (132 if transfer else 110)  # transfer's table has a column more
     tight = width < 80
-    tests = {"presses": std or not (transfer or tight), **({"the first five episodes": not tight} if transfer else {})}
+    # with five episodes or fewer, the first five are every episode: that test is the steps' test again
+    first_five = transfer and episodes > 5
+    tests = {"presses": std or not (transfer or tight), **({"the first five episodes": not tight} if first_five else {})}
     shown = ["total steps"] + [t for t, on in tests.items() if on]
     hidden = [t for t, on in tests.items() if not on]
     table = Table(
@@ -290,14 +292,17 @@ def report_table(summaries: list[dict], width: int = 120) -> Table:
     one_task = len(tasks) == 1  # said once, in the title
     title = f"{len(summaries)} session{'s' if len(summaries) != 1 else ''}" + \
         (f", {next(iter(tasks))}" if one_task else "") + (f" ({common}{'…' if names else ''})" if common else "")
-    caption = "eps: episodes finished / planned (+ steps of one cut off, counted in steps and presses); last 5: " \
-        "steps an episode over the last five finished (perfect: 11); back: wrong-grip trips turned back before " \
-        "a press; cut: episodes cut off at the step limit" + \
+    # as the pilot's table has it: the last five episodes, or every one of fewer
+    last = min(5, max(s["episodes"] for s in summaries)) or 5
+    caption = "eps: episodes finished / planned (+ steps of one cut off, counted in steps and presses); " \
+        f"last {last}: steps an episode over the last {_count(last, 'episode') if last > 1 else 'episode'} " \
+        "finished (perfect: 11); back: wrong-grip trips turned back before a press; cut: episodes cut off at the " \
+        "step limit" + \
         (f"; task: {_TASK_LEGEND}" if not one_task else "; new objects: a new object each episode"
          if "new objects" in title else "")
     columns = [("session", "left")] if names else []
     columns += [("agent", "left"), ("user", "left")] + ([] if one_task else [("task", "left")])
-    columns += [("eps", "right"), ("steps", "right"), ("presses", "right"), ("last 5", "right"),
+    columns += [("eps", "right"), ("steps", "right"), ("presses", "right"), (f"last {last}", "right"),
                 ("back", "right"), ("cut", "right")]
     rows = []
     for s, name in zip(summaries, names or [None] * len(summaries)):

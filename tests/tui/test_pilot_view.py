@@ -167,3 +167,27 @@ def test_a_session_quit_early_does_not_cut_its_agents_mean_short():
     text = report_plot(full + [early], width=100, color=False)
     assert "face-sarsa (mean of 9, 1 shorter left out)" in text
     assert "101" in text  # the mean reaches episode 4 (40 + 30 + 20 + 11 steps), not episode 1
+
+
+def test_transfer_tests_the_first_five_episodes_only_when_there_are_more(two_settings):
+    """pilot transfer --episodes 3 had a "p 1st 5" column that repeated "p steps": its first five are every episode."""
+    import dataclasses
+
+    results = two_settings["transfer"]  # 2 episodes
+    for episodes, shown in ((results.episodes, False), (5, False), (6, True)):
+        for width in (80, 140):
+            console = Console(width=width, record=True, color_system=None)
+            console.print(pilot_table(dataclasses.replace(results, episodes=episodes), width))
+            text = console.export_text()
+            header = next(line for line in text.splitlines() if "p steps" in line)
+            assert ("p 1st 5" in header or "p first 5" in header) == shown, (episodes, width)
+            assert ("first five episodes" in " ".join(text.split())) == shown
+
+
+def test_the_reports_last_episodes_are_named_as_the_pilots_are():
+    """report said "last 5" over three episodes where pilot said "last 3"."""
+    for finished, said in ((3, "last 3"), (15, "last 5"), (1, "last 1")):
+        text = render([{**summary("a.jsonl"), "episodes": finished, "planned": finished}], 120)
+        header = next(line for line in text.splitlines() if " eps " in line)
+        assert said in header and ("last 5" in header) == (said == "last 5")
+        assert f"{said}: steps an episode over the last " in " ".join(text.split())
