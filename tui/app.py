@@ -98,6 +98,7 @@ class FaceValueApp(App[int]):
         #: Whether the participant agreed to a study's session (a run needs no consent).
         self.consented = consent is None
         self._on_consent = on_consent
+        self.refused: str | None = None
         self.use_timer = timer
         self.show_start = show_start
         self.show_timing = show_timing
@@ -153,6 +154,12 @@ class FaceValueApp(App[int]):
         self._said_too_small = said is not None  # said once each time it becomes too small
 
     def _consented(self, agreed: bool | None) -> None:
+        #: Why a study session could not start (no camera for the person), or ``None``.
+        self.refused = self.live.refuses_start(self.reading) if agreed else None
+        if self.refused is not None:  # before anything is written: no simulated user in the person's place
+            self.consented = False
+            self.exit(0)
+            return
         self.consented = bool(agreed)
         if agreed and self._on_consent is not None:
             self._on_consent()
@@ -358,7 +365,7 @@ class FaceValueApp(App[int]):
         self.push_screen(HelpScreen(), lambda _: self.resume() if running else None)
 
     def action_quit_session(self) -> None:
-        if isinstance(self.screen, QuitScreen):
+        if isinstance(self.screen, QuitScreen):  # asked already: a second ctrl+c quits, as q there does
             return
         if self.unsaved and self.total_steps > 0:
             was_paused = self.paused

@@ -72,6 +72,8 @@ class LiveRun:
         if config.user == "webcam":
             source = face_source or fs.open_face_source(config.camera)
             if isinstance(source, fs.NoCamera):
+                if study is not None:  # a study records a person as a person, never a simulated one
+                    raise NoCameraError(source.detail)
                 self.fallback = source.detail
             else:
                 self.face_source = source
@@ -99,11 +101,22 @@ class LiveRun:
 
     def camera_missing(self, reading: fs.FaceReading | None) -> bool:
         """Before the start: a camera that says it is absent hands the session
-        to a simulated user. True if it did (the app then stops the camera)."""
-        if self.built is None and self.person and reading is not None and reading.status == FaceStatus.NO_CAMERA:
+        to a simulated user. True if it did (the app then stops the camera).
+        Never in a study (``refuses_start`` stops it before)."""
+        if self.study is None and self.built is None and self.person and reading is not None \
+                and reading.status == FaceStatus.NO_CAMERA:
             self.fallback = reading.detail or "no camera"
             return True
         return False
+
+    def refuses_start(self, reading: fs.FaceReading | None) -> str | None:
+        """Why a study session of a person cannot start (its camera says it is
+        absent), or ``None``: a study never runs a simulated user in a
+        person's place."""
+        if self.study is not None and self.config.user == "webcam" and reading is not None \
+                and reading.status == FaceStatus.NO_CAMERA:
+            return reading.detail or "no camera"
+        return None
 
     def _person_preference(self, obj: int) -> int:
         """A person's grip for each object: drawn at random from the seed, and
@@ -205,7 +218,13 @@ class LiveRun:
                  "variant": condition or self.config.variant,
                  "record": None if self.record_path is None else str(self.record_path)}
         face = self.parts.agent.face
-        path = save_agent(f"{base}-agent.npz", learner, extra, face, self.parts.agent.evidence)  # owner-only
+        if self.parts.seal is not None:  # a study's: one size and no readable member or metadata, whatever the agent
+            from ..engine.learning.agents.io import agent_archive
+
+            path = self.parts.seal(Path(f"{base}-agent.sealed"),
+                                   agent_archive(learner, extra, face, self.parts.agent.evidence))
+        else:
+            path = save_agent(f"{base}-agent.npz", learner, extra, face, self.parts.agent.evidence)  # owner-only
         message = f"agent saved to {shown_path(path)}"
         # in a study, a critic's file beside the agent's would tell which conditions have one
         if hasattr(learner, "critic") and condition is None:  # an actor-critic, or a Sarsa with a critic beside it
@@ -222,18 +241,32 @@ class LiveRun:
             self.built.close(agent=self.end_name, steps=self.total_steps,
                              episodes=len(self.session.history), complete=self.session.finished)
 
-    def run_headless(self) -> None:
+    def run_headless(self, step_floor: float | None = None) -> None:
         """A simulated user's whole session, as fast as it goes, through the
-        same step loop as the app's timer (``--headless``)."""
+        same step loop as the app's timer (``--headless``).
+
+        ``step_floor`` (a study's): no step ends before ``step_floor`` seconds
+        a step since the start (a slow step is made up by the next ones), and
+        the record's times are the start plus that many seconds a step. How
+        long an agent's steps take (0.3 ms for task-sarsa, 0.8 ms for the face
+        agents) would otherwise tell the conditions apart, in the record and
+        in the log's times alike."""
         if self.person:
             raise ValueError("--headless needs --user simulated: a person needs the screen")
 
         def refuse(message: str, seconds: float) -> None:  # no screen to say it on: the run stops
             raise OSError(message)
+        if step_floor is not None:
+            self.clock = PacedClock(self.clock(), step_floor)
         self.begin(on_record_error=refuse)
+        start = time.perf_counter()
         try:
             while not self.session.finished:
                 self.tick(None)
+                if step_floor is not None:
+                    wait = start + self.total_steps * step_floor - time.perf_counter()
+                    if wait > 0:
+                        time.sleep(wait)
         finally:
             self.close()
 
@@ -287,6 +320,22 @@ class LiveRun:
             camera = self.config.camera
             return f"you, on {camera if isinstance(camera, str) else 'camera ' + str(camera)}"
         return f"you, on {self.face_source.describe}"
+
+
+class NoCameraError(ValueError):
+    """A study session of a person with no camera to see them."""
+
+
+class PacedClock:
+    """A clock that says ``start`` plus ``step`` seconds for each time it is
+    read: a session reads it once a step."""
+
+    def __init__(self, start: float, step: float) -> None:
+        self.start, self.step, self.reads = start, step, 0
+
+    def __call__(self) -> float:
+        self.reads += 1
+        return self.start + self.reads * self.step
 
 
 def _no_face(user) -> None:

@@ -12,6 +12,7 @@ options are ``RunConfig``'s fields.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -172,6 +173,9 @@ class Parts:
     #: A study's code for the agent (A, B, …): it stands for the agent's name
     #: in the record, saved files, the screen and the exit message.
     condition: str | None = None
+    #: A study's way to save the agent: ``seal(path, archive)`` writes the
+    #: ``.npz`` bytes sealed (``engine.study.sealed``) and returns the path.
+    seal: Callable[[Path, bytes], Path] | None = None
 
 
 def build_agent(config: RunConfig) -> Parts:

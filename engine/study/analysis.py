@@ -24,10 +24,13 @@ MEASURES = {
     "first_five_steps": "steps in the first five episodes",
     "last_five_steps": "steps in the last five episodes",
 }
-EPISODE_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report", "episode",
+#: What each attempt's rows say of it: who it was, on which camera, when, and how it ended.
+ATTEMPT_FIELDS = ("user", "camera", "started", "seconds", "ended", "session_status")
+EPISODE_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report",
+                  *ATTEMPT_FIELDS, "episode",
                   "object", "steps", "presses", "wrong_trips", "turned_back_before_press", "truncated")
-SESSION_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report", "episodes",
-                  *MEASURES)
+SESSION_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report",
+                  *ATTEMPT_FIELDS, "episodes", *MEASURES, "steps_recorded", "presses_recorded")
 
 
 def session_measures(episodes: list[dict]) -> dict:
@@ -84,13 +87,20 @@ def study_report(study: Study, unblind: bool = False) -> dict:
             for attempt in s.attempts:
                 record = _read(attempt.path)
                 episodes = record.episodes if record is not None else []
+                steps = record.steps if record is not None else []
                 base = {"participant": state.participant, "session": s.number, "condition": s.code,
                         "agent": agents.get(s.code, ""), "attempt": attempt.number, "complete": attempt.complete,
-                        "in_report": attempt is used}
-                for e in episodes:
-                    episode_rows.append({**base, **{k: e.get(k) for k in EPISODE_FIELDS if k in e}})
+                        "in_report": attempt is used, "user": attempt.user or "", "camera": attempt.camera or "",
+                        "started": "" if attempt.started is None else attempt.started,
+                        "seconds": "" if attempt.seconds is None else attempt.seconds, "ended": attempt.ended,
+                        "session_status": s.status}
+                rows = [{**base, **{k: e.get(k) for k in EPISODE_FIELDS if k in e}} for e in episodes]
                 measures = session_measures(episodes)
-                session_rows.append({**base, "episodes": len(episodes), **measures})
+                # a killed or quit attempt's steps count too, finished episodes or not
+                rows.append({**base, "episodes": len(episodes), **measures, "steps_recorded": len(steps),
+                             "presses_recorded": sum(bool(x.get("pressed")) for x in steps)})
+                episode_rows.extend(rows[:-1])
+                session_rows.append(rows[-1])
                 if attempt is used:
                     sessions[-1].update(measures, steps_per_episode=[e["steps"] for e in episodes])
                     values.setdefault(state.participant, {})[s.code] = measures
@@ -98,16 +108,21 @@ def study_report(study: Study, unblind: bool = False) -> dict:
                 values.get(state.participant, {}).get(s.code) if used else None)
         people.append({"participant": state.participant, "order": state.order, "sessions": sessions})
     codes = list(CODES[: len(config.conditions)])
+    # in the report: the attempt it reads, of a participant in at least one of its pairs
+    for row in episode_rows + session_rows:
+        row["in_report"] = row["in_report"] and len(values.get(row["participant"], {})) >= 2
     comparisons = []
     for a, b in combinations(codes, 2):
         pairs = [(v[a], v[b]) for v in values.values() if a in v and b in v]
         comparisons.append({"a": a, "b": b, "n": len(pairs), "measures": {
             m: _compare(pairs, m, (a, b)) for m in MEASURES}})
-    ordered = [(v[0], v[1]) for v in by_position.values() if len(v) >= 2 and v[0] is not None and v[1] is not None]
-    orders: dict[str, int] = {}
+    in_order = [p for p, v in by_position.items() if len(v) >= 2 and v[0] is not None and v[1] is not None]
+    ordered = [(by_position[p][0], by_position[p][1]) for p in in_order]
+    orders: dict[str, int] = {}  # of the participants the order effect is over, no others
     for person in people:
-        key = "".join(person["order"])
-        orders[key] = orders.get(key, 0) + 1
+        if person["participant"] in in_order:
+            key = "".join(person["order"])
+            orders[key] = orders.get(key, 0) + 1
     return json_ready({
         "format": REPORT_FORMAT, "title": config.title, "unblinded": unblind, "conditions": codes,
         **({"agents": agents} if unblind else {}),
@@ -129,12 +144,17 @@ def write_tables(report: dict, folder) -> list:
     import csv
     from pathlib import Path
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    import os
+
+    from .folder import private_dir
+
+    folder = private_dir(Path(folder))  # 0700, the files 0600: they hold the agents' names once unblinded
     written = []
     for name, fields in (("episodes", EPISODE_FIELDS), ("sessions", SESSION_FIELDS)):
         path = folder / f"{name}.csv"
-        with path.open("w", newline="", encoding="utf-8") as f:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        os.fchmod(fd, 0o600)  # also when it was there before
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
             writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             writer.writeheader()
             for row in report["_rows"][name]:

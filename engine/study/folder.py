@@ -7,7 +7,10 @@
       allocation.json            the secret seed and which code is which condition
       log.jsonl                  who did what when, one event a line, append-only
       participants/ID/           0700, a participant's records and saved agents:
-        sessionN-CODE-attemptM.jsonl, sessionN-CODE-attemptM-agent.npz
+        sessionN-CODE-attemptM.jsonl, sessionN-CODE-attemptM-agent.sealed
+      locks/ID.lock              held (flock) while ID's session runs; gone after
+
+Everything in it is 0700 (folders) or 0600 (files) whatever the umask.
 
 Only ``allocation.json`` says which code is which agent; the run reads it
 to build the agent and says nothing of it, the report reads it with
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import re
 import shutil
@@ -50,12 +54,46 @@ def _private_file(path: Path, text: str) -> None:
         f.write(text)
 
 
+def private_dir(path: Path | str) -> Path:
+    """``path`` and every missing folder above it made 0700, whatever the
+    umask (``mkdir(parents=True)`` makes the parents by the umask alone)."""
+    path = Path(path)
+    missing = []
+    for folder in (path, *path.parents):
+        if folder.exists():
+            break
+        missing.append(folder)
+    for folder in reversed(missing):
+        try:
+            folder.mkdir(mode=0o700)
+        except FileExistsError:
+            continue  # made at the same time by another run: still checked below
+        os.chmod(folder, 0o700)
+    if not path.is_dir():
+        raise StudyError(f"{path}: is not a folder")
+    return path
+
+
+#: How an attempt ended: its episodes all done; quit (the app ended before
+#: them); killed (no end in the log, and no run holds the participant);
+#: running (a run holds the participant now).
+ENDINGS = ("done", "quit", "killed", "running")
+
+
 @dataclass
 class Attempt:
     path: Path
     number: int
     episodes: int
     complete: bool
+    #: Who it was: ``webcam`` (a person, on ``camera``) or ``simulated``;
+    #: ``None`` when the log does not say (a study from before it did).
+    user: str | None = None
+    camera: str | None = None
+    #: When the participant agreed (the log's time), and the seconds to its end.
+    started: float | None = None
+    seconds: float | None = None
+    ended: str = "killed"
 
 
 @dataclass
@@ -93,8 +131,16 @@ class ParticipantState:
 
     @property
     def next(self) -> SessionState | None:
-        """The session the next run is for (an incomplete one asks first)."""
-        return next((s for s in self.sessions if s.status in ("to do", "incomplete")), None)
+        """The session the next run is for (an incomplete one asks first):
+        the first to do or incomplete, else the first skipped (one left
+        incomplete and gone past can still be repeated at the end)."""
+        return self.next_after(set())
+
+    def next_after(self, passed: set[int]) -> SessionState | None:
+        """``next``, leaving out the sessions numbered in ``passed``."""
+        left = [s for s in self.sessions if s.number not in passed]
+        return next((s for s in left if s.status in ("to do", "incomplete")),
+                    next((s for s in left if s.status == "skipped"), None))
 
 
 class Study:
@@ -124,7 +170,7 @@ class Study:
         config = parse_config(text)
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
             raise StudyError(f"{folder}: already exists and is not empty; expected a new folder for the study")
-        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        private_dir(folder)
         os.chmod(folder, 0o700)  # records of faces: the owner's only, whatever the umask
         _private_file(folder / "study.toml", text)
         _private_file(folder / "allocation.json", json.dumps(Allocation.draw(config).to_json()) + "\n")
@@ -182,18 +228,32 @@ class Study:
         if enrolled is None:
             return None
         sessions = [SessionState(n, code) for n, code in enumerate(enrolled["order"], start=1)]
+        # skipped until repeated: a later attempt of it clears the mark
         skipped = {e["session"] for e in events if e["event"] == "skipped"}
+        consented = {e["record"]: e for e in events if e["event"] == "consented" and "record" in e}
+        ended = {e["record"]: e for e in events if e["event"] == "ended" and "record" in e}
+        running = self.running(participant)
         folder = self.participant_folder(participant)
         for path in sorted(folder.glob("session*-attempt*.jsonl")) if folder.is_dir() else []:
             match = _RECORD.fullmatch(path.name)
             if not match or not 1 <= int(match[1]) <= len(sessions):
                 continue
             episodes = _episodes_in(path)
-            sessions[int(match[1]) - 1].attempts.append(
-                Attempt(path, int(match[3]), episodes, episodes >= self.config.episodes))
+            start, end = consented.get(path.name, {}), ended.get(path.name)
+            attempt = Attempt(path, int(match[3]), episodes, episodes >= self.config.episodes,
+                              user=start.get("user"), camera=start.get("camera"), started=start.get("time"))
+            if end is not None and "time" in end and attempt.started is not None:
+                attempt.seconds = round(end["time"] - attempt.started, 3)
+            attempt.ended = "done" if attempt.complete else "quit" if end is not None else "killed"
+            sessions[int(match[1]) - 1].attempts.append(attempt)
         for s in sessions:
             s.attempts.sort(key=lambda a: a.number)
             s.skipped = s.number in skipped
+        if running is not None:  # the attempt the run holding them began (none before they agree)
+            mine = [a for x in sessions for a in x.attempts
+                    if a.ended == "killed" and a.started is not None and a.started >= running.get("since", math.inf)]
+            for a in mine:
+                a.ended = "running"
         return ParticipantState(participant, enrolled["slot"], enrolled["order"], sessions,
                                 forgotten=any(e["event"] == "forgotten" for e in events))
 
@@ -213,6 +273,95 @@ class Study:
         finally:
             os.close(fd)  # and with it the lock
 
+    # --- one run a participant at a time -------------------------------------------
+
+    def _lock_path(self, participant: str) -> Path:
+        return self.folder / "locks" / f"{check_pseudonym(participant)}.lock"
+
+    def lock(self, participant: str) -> ParticipantLock:
+        """Holds ``participant`` for this process (until ``release``, or the
+        process ends however it ends: the kernel drops a ``flock``). A second
+        run of the same participant, from another terminal or machine on the
+        same folder, is refused while it is held."""
+        path = self._lock_path(participant)
+        private_dir(path.parent)
+        while True:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = _holder(fd)
+                os.close(fd)
+                said = f" (pid {holder['pid']}, since {holder['when']})" if holder else ""
+                raise StudyError(f"{participant}'s session is running elsewhere{said}; "
+                                 "a participant has one session at a time") from None
+            try:  # the holder before may have removed the file as we opened it: take the one there now
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps({"pid": os.getpid(), "since": round(time.time(), 3),
+                                   "when": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n").encode(), 0)
+        return ParticipantLock(path, fd)
+
+    def running(self, participant: str) -> dict | None:
+        """The run holding ``participant`` now (its pid and since when), or ``None``."""
+        try:
+            fd = os.open(self._lock_path(participant), os.O_RDONLY)
+        except (OSError, StudyError):
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return None
+        except BlockingIOError:
+            return _holder(fd) or {}
+        finally:
+            os.close(fd)
+
+    # --- sealed agents ----------------------------------------------------------------
+
+    def sealed_size(self) -> int:
+        """The one size of every agent this study saves: room for the largest
+        of its conditions' agents (built fresh for the study's task)."""
+        import numpy as np
+
+        from ..learning.agents import make_agent
+        from ..learning.agents.io import agent_archive
+        from ..learning.variants import variant
+        from ..world.task import TaskConfig
+        from .sealed import padded_size
+
+        task = TaskConfig(grips=self.config.grips, objects=self.config.objects)
+        largest = 0
+        for c in self.config.conditions:
+            agent = make_agent(c.agent, task, np.random.default_rng(0), variant(c.variant, c.agent))
+            extra = {"agent": "A", "variant": "A", "steps": 0, "seed": 0, "grips": 0, "objects": None,
+                     "record": str(self.folder.resolve() / "participants" / ("P" * 24) / ("x" * 40))}
+            largest = max(largest, len(agent_archive(agent.learner, extra, agent.face, agent.evidence)))
+        return padded_size(largest)
+
+    def save_sealed(self, path: Path | str, archive: bytes) -> Path:
+        """``archive`` (an agent's ``.npz``) sealed to the study's one size, 0600."""
+        from .sealed import seal, write_private
+
+        return write_private(path, seal(archive, self.allocation().secret(), self.sealed_size()))
+
+    def unseal(self, path: Path | str) -> bytes:
+        from .sealed import unseal
+
+        try:
+            blob = Path(path).read_bytes()
+        except OSError as error:
+            raise StudyError(f"{path}: cannot read it ({error.strerror or error})") from None
+        try:
+            return unseal(blob, self.allocation().secret(), str(path))
+        except ValueError as error:
+            raise StudyError(str(error)) from None
+
     @staticmethod
     def next_attempt(session: SessionState) -> int:
         return 1 + max((a.number for a in session.attempts), default=0)
@@ -226,12 +375,41 @@ class Study:
         if state is None:
             raise StudyError(f"--participant {participant}: not in this study; "
                              f"'facevalue study status {self.folder}' lists who is")
-        folder = self.participant_folder(participant)
-        files = [p for p in folder.rglob("*") if p.is_file()] if folder.is_dir() else []
-        if folder.is_dir():
-            shutil.rmtree(folder)
-        self.log("forgotten", participant=participant, files=len(files))
+        held = self.lock(participant)  # never while their session runs
+        try:
+            folder = self.participant_folder(participant)
+            files = [p for p in folder.rglob("*") if p.is_file()] if folder.is_dir() else []
+            if folder.is_dir():
+                shutil.rmtree(folder)
+            self.log("forgotten", participant=participant, files=len(files))
+        finally:
+            held.release()
         return len(files)
+
+
+@dataclass
+class ParticipantLock:
+    """A participant held by this process (``Study.lock``)."""
+
+    path: Path
+    fd: int
+
+    def release(self) -> None:
+        if self.fd < 0:
+            return
+        try:
+            self.path.unlink(missing_ok=True)  # while still held: the next run makes a new one
+        finally:
+            os.close(self.fd)
+            self.fd = -1
+
+
+def _holder(fd: int) -> dict | None:
+    try:
+        holder = json.loads(os.pread(fd, 400, 0).decode("utf-8"))
+        return holder if isinstance(holder, dict) and {"pid", "since", "when"} <= holder.keys() else None
+    except (OSError, ValueError):
+        return None  # written as we read it
 
 
 def _episodes_in(path: Path) -> int:

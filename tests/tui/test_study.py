@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 import tomllib
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -132,7 +133,7 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     (record,) = p01.glob("*.jsonl")
     until(lambda: has_step(record))
     t.send("s")
-    until(lambda: Path(f"{record.with_suffix('')}-agent.npz").is_file())
+    until(lambda: Path(f"{record.with_suffix('')}-agent.sealed").is_file())
     os.killpg(t.process.pid, signal.SIGKILL)
     t.wait()
     killed = read_session(record)
@@ -191,10 +192,14 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     for path in folder.rglob("*"):
         if path.is_file() and path.name != "study.toml":
             assert not names_an_agent(path.read_bytes().decode("latin-1")), path
-        if path.suffix == ".npz":
-            meta = read_metadata(path)[0]
-            code = path.name.split("-")[1]  # sessionN-CODE-attemptM-agent.npz
+        if path.suffix == ".sealed":  # opens only with the study's key, and then says the code alone
+            unsealed = folder.parent / "unsealed.npz"
+            code, _, _ = cli(capsys, "study", "unseal", str(folder), str(path), "--out", str(unsealed))
+            assert code == 0 and oct(unsealed.stat().st_mode & 0o777) == "0o600"
+            meta = read_metadata(unsealed)[0]
+            code = path.name.split("-")[1]  # sessionN-CODE-attemptM-agent.sealed
             assert meta["agent"] == code == meta["variant"] and "participants/P01" in meta["record"]
+            unsealed.unlink()
     assert not names_an_agent("".join(outputs))
     assert "A" not in tomllib.loads((folder / "study.toml").read_text())  # the config gives no codes
 
@@ -233,11 +238,23 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert unblinded["agents"] == {code: f"{conditions[i]['agent']} (tuned)" for code, i in allocation["codes"].items()}
     assert unblinded["comparisons"] == report["comparisons"]
     events = [json.loads(line)["event"] for line in (folder / "log.jsonl").read_text().splitlines()]
-    assert events.count("unblinded") == 1 and events.count("skipped") == 0
+    assert events.count("unblinded") == 1 and events.count("skipped") == 0 and events.count("unsealed") == 1
+    code, out, _ = cli(capsys, "study", "status", str(folder))
+    assert "conditions (unblinded" in out and "(blind)" not in out
     with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
         sessions = list(csv.DictReader(f))
     assert len(sessions) == 10 and sum(r["in_report"] == "1" for r in sessions) == 8  # 2 incomplete attempts
     assert {r["agent"] for r in sessions} == set(unblinded["agents"].values())
+    # every attempt says who it was and how it ended; the killed one keeps its steps and presses
+    assert {(r["user"], r["camera"]) for r in sessions} == {("simulated", "")}
+    assert all(float(r["started"]) > 0 for r in sessions)
+    first = {(r["participant"], r["session"], r["attempt"]): r for r in sessions}
+    killed_row = first[("P01", "1", "1")]
+    assert killed_row["ended"] == "killed" and killed_row["seconds"] == ""
+    assert int(killed_row["steps_recorded"]) == len(killed.steps) > 0
+    assert int(killed_row["presses_recorded"]) == sum(s["pressed"] for s in killed.steps)
+    assert first[("P02", "1", "1")]["ended"] == "quit" and first[("P02", "1", "2")]["ended"] == "done"
+    assert {r["ended"] for r in sessions if r["in_report"] == "1"} == {"done"}
     with open(folder.parent / "csv" / "episodes.csv", newline="") as f:
         episodes = list(csv.DictReader(f))
     assert sum(r["in_report"] == "1" for r in episodes) == 8 * 6
@@ -250,11 +267,15 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert code == 0 and "deleted P02's 3 files" in out and not p02.exists()
     assert json.loads((folder / "log.jsonl").read_text().splitlines()[-1])["event"] == "forgotten"
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
-    assert json.loads(out)["participants"][1]["forgotten"]
+    forgotten = json.loads(out)["participants"][1]
+    assert forgotten["forgotten"] and forgotten["next"] is None
+    assert [s["status"] for s in forgotten["sessions"]] == ["deleted", "deleted"]  # not "to do"
     code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P02", "--user", "simulated", "--headless")
     assert code == 2 and "their data were deleted" in err
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
-    assert json.loads(out)["comparisons"][0]["n"] == 3
+    after = json.loads(out)
+    assert after["comparisons"][0]["n"] == 3 == after["order_effect"]["n"]
+    assert sum(after["order_effect"]["orders"].values()) == 3  # the forgotten one is counted nowhere
 
 
 def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, capsys):
@@ -273,12 +294,27 @@ def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, c
     assert result.returncode == 0 and "session 2 of 2 complete" in result.stdout
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
     (p,) = json.loads(out)["participants"]
-    assert [s["status"] for s in p["sessions"]] == ["skipped", "complete"] and p["next"] is None
+    # the skipped session is still there to be done: the next run offers it
+    assert [s["status"] for s in p["sessions"]] == ["skipped", "complete"] and p["next"] == 1
     code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", "--user", "simulated", "--headless")
+    assert code == 2 and "session 1 is skipped: --incomplete repeat or --incomplete continue" in err
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", "--user", "simulated", "--headless",
+                       "--incomplete", "continue")
     assert code == 2 and "has had every session" in err
-    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json", "--csv", str(folder.parent / "csv"))
     report = json.loads(out)
     assert report["comparisons"][0]["n"] == 0 and report["comparisons"][0]["measures"]["presses"]["p_value"] is None
+    assert report["order_effect"]["n"] == 0 and report["order_effect"]["orders"] == {}
+    with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    # one session complete is in no pair: not in the report, though its attempt is the one it would read
+    assert [(r["session"], r["in_report"], r["session_status"]) for r in rows] == [("1", "0", "skipped"),
+                                                                                  ("2", "0", "complete")]
+    assert sum(e["event"] == "skipped" for e in map(json.loads, (folder / "log.jsonl").read_text().splitlines())) == 1
+    result = run(folder, "P01", "--incomplete", "repeat")
+    assert result.returncode == 0 and "session 1 of 2 complete" in result.stdout, result.stderr
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    assert json.loads(out)["comparisons"][0]["n"] == 1
 
 
 def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
@@ -387,3 +423,188 @@ async def test_a_study_session_names_its_condition_only(tmp_path):
     validator = jsonschema.Draft202012Validator(schema)
     for line in record.read_text().splitlines():
         assert not [e.message for e in validator.iter_errors(json.loads(line))]
+
+
+# --- issue 26: no fake people, no leaks, owner-only, one run a participant ----------------------------
+
+
+def four_condition_study(tmp_path, camera: str = "0"):
+    from facevalue.engine.study.folder import Study
+
+    conditions = "".join(f'\n[[conditions]]\nagent = "{a}"\nvariant = "tuned"\n' for a in AGENT_NAMES)
+    text = CONFIG.split("[[conditions]]")[0].replace('step_seconds = 0.05', f'step_seconds = 0.05\ncamera = "{camera}"')
+    return Study.create(tmp_path / "study4", text + conditions + CONFIG.split('variant = "tuned"')[-1])
+
+
+def test_no_camera_is_refused_never_run_by_a_simulated_user(tmp_path, capsys):
+    study = four_condition_study(tmp_path, camera="63")  # no /dev/video63 here
+    before = (study.folder / "log.jsonl").read_text()
+    code, _, err = cli(capsys, "study", "run", str(study.folder), "--participant", "P10")
+    assert code == 2 and err.count("\n") == 1
+    assert "no camera for P10's session (no camera at /dev/video63; study.camera is '63')" in err
+    assert "--user simulated" in err
+    assert (study.folder / "log.jsonl").read_text() == before and not (study.folder / "participants").exists()
+
+
+async def test_a_camera_lost_before_consent_stops_the_study_session(tmp_path):
+    """The camera was there when the run began and says it is absent at consent:
+    the session stops with nothing written (outside a study a simulated user takes over)."""
+    from facevalue.engine.sensor.face_source import FaceReading, FaceSource, NoCamera
+    from facevalue.engine.sensor.status import FaceStatus
+    from facevalue.tui.app import FaceValueApp
+    from facevalue.tui.live_run import LiveRun, NoCameraError
+    from facevalue.engine.run.live_config import RunConfig, build_condition
+
+    class Gone(FaceSource):
+        describe = "camera 0"
+
+        def read(self, timeout: float = 0.5) -> FaceReading:
+            time.sleep(0.02)
+            return FaceReading(None, FaceStatus.NO_CAMERA, "camera 0 could not be opened")
+
+    config = RunConfig(user="webcam", agent="blind", grips=1, objects=1, episodes=1, sessions_dir=str(tmp_path / "P01"))
+    parts = build_condition(config, "task-sarsa", "tuned", "A")
+    with pytest.raises(NoCameraError):
+        LiveRun(config, parts, NoCamera("no camera at /dev/video0"), study={"participant": "P01"})
+    agreed = []
+    app = FaceValueApp(config, parts=parts, face_source=Gone(), timer=False, record_name="session1-A-attempt1.jsonl",
+                       study={"participant": "P01"}, on_consent=lambda: agreed.append(1),
+                       consent=("t", "participant P01", "Press space.", "The camera watches."))
+    async with app.run_test(size=(80, 24)) as pilot:
+        for _ in range(100):
+            if app.reading is not None:
+                break
+            await pilot.pause(0.02)
+        await pilot.press("enter")
+    assert app.refused == "camera 0 could not be opened" and not app.consented and agreed == []
+    assert app.live.user is None and not (tmp_path / "P01").exists()
+
+
+def test_saved_agents_of_every_condition_look_alike(tmp_path, capsys):
+    """Sealed: one size, no zip members, no metadata strings, whatever the
+    agent; the study's key gives back the very agent (and under umask 000 the
+    file is still 0600)."""
+    from facevalue.engine.learning.agents import make_agent
+    from facevalue.engine.learning.agents.io import load_agent
+    from facevalue.engine.learning.variants import variant
+    from facevalue.engine.run.live_config import RunConfig, build_condition
+    from facevalue.engine.study.folder import private_dir
+    from facevalue.engine.world.task import TaskConfig
+    from facevalue.tui.live_run import LiveRun
+
+    study = four_condition_study(tmp_path)
+    allocation = study.allocation()
+    saved = {}
+    old = os.umask(0)
+    try:
+        folder = private_dir(study.participant_folder("P01"))
+        for code in sorted(allocation.codes):
+            condition = allocation.condition(study.config, code)
+            config = RunConfig(user="simulated", agent="blind", grips=4, objects=None, episodes=15, seed=3,
+                               sessions_dir=str(folder))
+            parts = build_condition(config, condition.agent, condition.variant, code)
+            parts.seal = study.save_sealed
+            live = LiveRun(config, parts, record_name=f"session1-{code}-attempt1.jsonl", study={"participant": "P01"})
+            live.begin()
+            for _ in range(120):  # past the face basis' warm-up: its vectors are saved too
+                live.tick(None)
+            live.save()
+            live.close()
+            saved[code] = (live.saved_path, condition, parts.agent.learner)
+    finally:
+        os.umask(old)
+    paths = [p for p, _, _ in saved.values()]
+    assert [p.name for p in paths] == [f"session1-{c}-attempt1-agent.sealed" for c in sorted(saved)]
+    assert len({p.stat().st_size for p in paths}) == 1 and not list(folder.glob("*.npz"))
+    for path in paths:
+        blob = path.read_bytes()
+        assert oct(path.stat().st_mode & 0o777) == "0o600"
+        assert not zipfile.is_zipfile(path)
+        for word in (b"kind", b"n_features", b"theta", b"critic", b"sarsa", b"actor", b".npy", b"metadata"):
+            assert word not in blob and word.decode().encode("utf-16-le") not in blob, (path, word)
+    for code, (path, condition, learner) in saved.items():
+        with pytest.raises(ValueError, match=f"{path}: a study's sealed agent file"):
+            read_metadata(path)
+        out = tmp_path / f"{code}.npz"
+        assert cli(capsys, "study", "unseal", str(study.folder), str(path), "--out", str(out))[0] == 0
+        fresh = make_agent(condition.agent, TaskConfig(grips=4, objects=None), np.random.default_rng(9),
+                           variant(condition.variant, condition.agent))
+        load_agent(out, fresh.learner, fresh.face, fresh.evidence)
+        mine = learner.w.weights if hasattr(learner, "w") else learner.theta
+        theirs = fresh.learner.w.weights if hasattr(fresh.learner, "w") else fresh.learner.theta
+        assert np.array_equal(mine, theirs)
+    other = four_condition_study(tmp_path / "other")
+    code, _, err = cli(capsys, "study", "unseal", str(other.folder), str(paths[0]), "--out", str(tmp_path / "x.npz"))
+    assert code == 2 and "does not match this study's key" in err and not (tmp_path / "x.npz").exists()
+
+
+def modes(*folders: Path) -> dict[str, str]:
+    """Every path below ``folders`` (and each folder) with a mode other than 0700 for folders, 0600 for files."""
+    wrong = {}
+    for top in folders:
+        for path in [top, *top.rglob("*")]:
+            want = 0o700 if path.is_dir() else 0o600
+            if path.stat().st_mode & 0o777 != want:
+                wrong[str(path)] = oct(path.stat().st_mode & 0o777)
+    return wrong
+
+
+def test_headless_sessions_under_umask_000_are_private_and_paced_alike(tmp_path):
+    """Under umask 000, everything the study writes (its folders, records,
+    log, locks and the unblinded CSVs) is 0700/0600; and a headless session's
+    record steps 2 ms apart, whatever the agent, as its log's times do."""
+    from facevalue.tui.commands.study import HEADLESS_STEP_SECONDS
+
+    config = tmp_path / "study.toml"
+    config.write_text(CONFIG, encoding="utf-8")
+    folder = tmp_path / "deep" / "er" / "study"
+
+    def facevalue(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "facevalue.tui.cli", *args], capture_output=True, text=True,
+                              cwd=tmp_path, umask=0, stdin=subprocess.DEVNULL, timeout=120)
+
+    assert facevalue("study", "new", str(folder), "--config", str(config)).returncode == 0
+    for _ in range(2):
+        result = facevalue("study", "run", str(folder), "--participant", "P01", "--user", "simulated", "--headless")
+        assert result.returncode == 0, result.stderr
+    out = tmp_path / "csv" / "out"
+    assert facevalue("study", "report", str(folder), "--unblind", "--no-plot", "--csv", str(out)).returncode == 0
+    assert modes(tmp_path / "deep", tmp_path / "csv") == {}
+    assert (folder / "participants").is_dir() and (out / "sessions.csv").is_file()
+
+    events = [json.loads(line) for line in (folder / "log.jsonl").read_text().splitlines()]
+    gaps = {}
+    for record in sorted((folder / "participants" / "P01").glob("*.jsonl")):
+        steps = read_session(record).steps
+        gaps[record.name] = np.diff([s["time"] for s in steps])
+        assert np.allclose(gaps[record.name], HEADLESS_STEP_SECONDS, atol=1.5e-4), record.name
+        began = next(e["time"] for e in events if e["event"] == "consented" and e["record"] == record.name)
+        ended = next(e["time"] for e in events if e["event"] == "ended" and e["record"] == record.name)
+        assert ended - began >= len(steps) * HEADLESS_STEP_SECONDS - 0.01
+    assert len(gaps) == 2 and len({round(float(np.median(g)), 4) for g in gaps.values()}) == 1
+
+
+def test_a_participant_runs_one_session_at_a_time(study, capsys):
+    """A second run of P42 while the first runs (a real process, in a real
+    terminal) is refused, and so is forgetting P42; status says it runs.
+    Once the first is killed, the kernel has let go and P42 runs again."""
+    t, p42 = tui_session(study, "P42")
+    until(lambda: any(has_step(r) for r in p42.glob("*.jsonl")))
+    second = run(study, "P42", "--incomplete", "repeat")
+    assert second.returncode == 2 and second.stderr.count("\n") == 1
+    assert f"facevalue: P42's session is running elsewhere (pid {t.process.pid}, since " in second.stderr
+    code, _, err = cli(capsys, "study", "forget", str(study), "--participant", "P42")
+    assert code == 2 and "P42's session is running elsewhere" in err and p42.is_dir()
+    code, out, _ = cli(capsys, "study", "status", str(study), "--json")
+    (p,) = json.loads(out)["participants"]
+    assert p["running"] and p["sessions"][0]["attempts"][-1]["ended"] == "running"
+    assert len(list(p42.glob("*.jsonl"))) == 1  # the second never began an attempt
+    assert run(study, "P43").returncode == 0  # another participant meanwhile: not held
+    os.killpg(t.process.pid, signal.SIGKILL)
+    t.wait()
+    code, out, _ = cli(capsys, "study", "status", str(study), "--json")
+    (p, _) = json.loads(out)["participants"]
+    assert not p["running"] and p["sessions"][0]["attempts"][-1]["ended"] == "killed"
+    result = run(study, "P42", "--incomplete", "repeat")
+    assert result.returncode == 0, result.stderr
+    assert not list((study / "locks").iterdir())  # released: nothing left behind

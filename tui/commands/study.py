@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from ...engine.errors import ConfigError
@@ -80,34 +81,79 @@ def _ask_incomplete(state, session) -> str:
             raise StudyError("stopped: nothing was run")
 
 
+#: A headless study session's steps take at least this long, on average
+#: from its start, and its record says exactly this much a step: how long an
+#: agent's steps take would otherwise tell the conditions apart.
+HEADLESS_STEP_SECONDS = 0.002
+
+
+def _camera_of(study):
+    from ...engine.run.live_config import parse_camera
+
+    try:
+        return parse_camera(str(study.config.camera))
+    except ValueError as error:
+        raise StudyError(f"{study.folder}/study.toml: study.camera: {error}") from None
+
+
+def _no_camera(study, participant: str, detail: str) -> StudyError:
+    return StudyError(f"no camera for {participant}'s session ({detail}; study.camera is "
+                      f"{str(study.config.camera)!r}): a study records a person on the camera, never a simulated "
+                      "user in their place; nothing was recorded. For a dry run: --user simulated (logged and "
+                      "exported as simulated)")
+
+
 def study_run(args: argparse.Namespace) -> int:
-    from ..live_run import LiveRun
-    from ...engine.run.live_config import RunConfig, build_condition, parse_camera
+    from ...engine.sensor.face_source import camera_present
+    from ...engine.study.folder import check_pseudonym
 
     study = _open(args.folder)
+    check_pseudonym(args.participant)
     if args.headless and args.user != "simulated":
         raise StudyError("--headless needs --user simulated: a person needs the screen")
+    camera = _camera_of(study)
+    if args.user == "webcam" and not camera_present(camera):
+        raise _no_camera(study, args.participant, f"no camera at /dev/video{camera}")
     if not args.headless and not sys.stdout.isatty():
         raise StudyError("'facevalue study run' needs a terminal: stdout is not one "
                          "(try it in a terminal or over ssh -t, or --user simulated --headless)")
+    held = study.lock(args.participant)  # one run of a participant at a time, until this process ends
+    unblinded = [e for e in study.events() if e["event"] in ("unblinded", "unsealed")]
+    if unblinded:
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(unblinded[0]["time"]))
+        print(f"facevalue: warning: this study was unblinded ({unblinded[0]['event']} {when}, in {study.log_path}): "
+              "whoever read it is no longer blind to the conditions", file=sys.stderr)
+    try:
+        return _run_held(args, study, camera)
+    finally:
+        held.release()
+
+
+def _run_held(args: argparse.Namespace, study, camera) -> int:
+    from ..live_run import LiveRun, NoCameraError
+    from ...engine.run.live_config import RunConfig, build_condition
+
     # enrolled now, not at consent: two terminals starting at once must not take the same order
     state = study.enroll(args.participant)
     if state.forgotten:
         raise StudyError(f"--participant {args.participant}: their data were deleted (study forget); "
                          "a participant who comes back takes a new pseudonym")
+    passed: set[int] = set()
     session = state.next
-    while session is not None and session.status == "incomplete":
+    while session is not None and session.status in ("incomplete", "skipped"):
         choice = args.incomplete
         if choice is None:
             if not sys.stdin.isatty():
-                raise StudyError(f"{args.participant}'s session {session.number} is incomplete: "
+                raise StudyError(f"{args.participant}'s session {session.number} is {session.status}: "
                                  "--incomplete repeat or --incomplete continue says what to do")
             choice = _ask_incomplete(state, session)
         if choice == "repeat":
             break
-        study.log("skipped", participant=args.participant, session=session.number)
+        if session.status == "incomplete":
+            study.log("skipped", participant=args.participant, session=session.number)
+        passed.add(session.number)
         state = study.state(args.participant)
-        session = state.next
+        session = state.next_after(passed)
     if session is None:
         raise StudyError(f"{args.participant} has had every session ({len(state.sessions)}); "
                          f"'facevalue study status {args.folder}' shows them")
@@ -117,49 +163,59 @@ def study_run(args: argparse.Namespace) -> int:
     folder = study.participant_folder(args.participant)  # made once they agree: nothing before
     try:
         config = RunConfig(user=args.user, agent="blind", grips=c.grips, objects=c.objects, episodes=c.episodes,
-                           seed=allocation.session_seed(state.slot), camera=parse_camera(str(c.camera)),
+                           seed=allocation.session_seed(state.slot), camera=camera,
                            step_seconds=c.step_seconds, sessions_dir=str(folder), population=c.population)
         parts = build_condition(config, condition.agent, condition.variant, session.code)
     except ValueError as error:
         raise StudyError(f"{study.folder}/study.toml: {error}") from None
+    parts.seal = study.save_sealed  # a saved agent tells nothing of its condition
     name, attempt = study.record_name(session), study.next_attempt(session)
+    user = {"user": args.user, "camera": str(camera) if args.user == "webcam" else None}
     header = {"title": c.title, "participant": args.participant, "session": session.number,
               "sessions": len(state.sessions), "attempt": attempt,
-              "condition": session.code, "config_sha256": study.config_hash}
+              "condition": session.code, "config_sha256": study.config_hash, **user}
     where = {"participant": args.participant, "session": session.number, "condition": session.code}
 
     def consented() -> None:
-        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        study.log("consented", record=name, user=args.user, **where)
+        from ...engine.study.folder import private_dir
+
+        private_dir(folder)
+        study.log("consented", record=name, attempt=attempt, **user, **where)
 
     if args.headless:
         live = LiveRun(config, parts, record_name=name, study=header)
         consented()  # a simulated participant agrees: the same log as a person's
         try:
-            live.run_headless()
+            live.run_headless(step_floor=HEADLESS_STEP_SECONDS)
         except OSError as error:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
         outcome, agreed = live.outcome(), True
     else:
         from ..app import FaceValueApp
 
-        app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
-                           consent=(c.title, f"participant {args.participant}, session {session.number} of "
-                                    f"{len(state.sessions)}", c.instructions, c.consent))
+        try:
+            app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
+                               consent=(c.title, f"participant {args.participant}, session {session.number} of "
+                                        f"{len(state.sessions)}", c.instructions, c.consent))
+        except NoCameraError as error:
+            raise _no_camera(study, args.participant, str(error)) from None
         app.run()
+        if app.refused is not None:
+            raise _no_camera(study, args.participant, app.refused)
         outcome, agreed = app.live.outcome(), app.consented
     if not agreed:
         study.log("declined", **where)
         print(f"{args.participant} did not agree: nothing was recorded")
         return 0
-    after = study.state(args.participant).sessions[session.number - 1]
-    done = after.attempts[-1] if after.attempts else None
-    study.log("ended", record=name, episodes=done.episodes if done else 0,
-              complete=bool(done and done.complete), **where)
+    after = study.state(args.participant)
+    done = next((a for s in after.sessions for a in s.attempts if a.path.name == name), None)
+    complete = bool(done and done.complete)
+    study.log("ended", record=name, attempt=attempt, episodes=done.episodes if done else 0, complete=complete,
+              how="done" if complete else "quit", **user, **where)
     for line in outcome.lines():
         print(line)
-    following = study.state(args.participant).next
-    status = "complete" if done and done.complete else "incomplete (the next run asks whether to repeat it)"
+    following = after.next
+    status = "complete" if complete else "incomplete (the next run asks whether to repeat it)"
     print(f"{args.participant}: session {session.number} of {len(state.sessions)} {status}"
           + (f"; next: facevalue study run {args.folder} --participant {args.participant}" if following else
              "; every session done"))
@@ -171,6 +227,8 @@ def study_run(args: argparse.Namespace) -> int:
 
 def _cell(session) -> str:
     status = session.status
+    if session.attempts and session.attempts[-1].ended == "running":
+        return f"{session.code} running now"
     if status == "complete":
         tries = f", {len(session.attempts)} attempts" if len(session.attempts) > 1 else ""
         return f"{session.code} done{tries}"
@@ -179,22 +237,39 @@ def _cell(session) -> str:
     return f"{session.code} to do"
 
 
+def _who(attempt) -> str:
+    if attempt.user == "webcam":
+        return f"a person, camera {attempt.camera}"
+    return {"simulated": "simulated (--user simulated)", None: "not logged"}.get(attempt.user, attempt.user)
+
+
+def _attempt_json(a) -> dict:
+    return {"record": a.path.name, "attempt": a.number, "episodes": a.episodes, "complete": a.complete,
+            "ended": a.ended, "user": a.user, "camera": a.camera, "started": a.started, "seconds": a.seconds}
+
+
 def study_status(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     study = _open(args.folder)
     people = study.participants()
     k = len(study.config.conditions)
+    unblinded = [e for e in study.events() if e["event"] in ("unblinded", "unsealed")]
     if args.json:
-        print(json.dumps({"title": study.config.title, "conditions": k, "participants": [
+        print(json.dumps({"title": study.config.title, "conditions": k, "unblinded": bool(unblinded),
+                          "participants": [
             {"participant": p.participant, "slot": p.slot, "order": p.order, "forgotten": p.forgotten,
+             "running": study.running(p.participant) is not None,
              "next": None if p.next is None or p.forgotten else p.next.number,
-             "sessions": [{"session": s.number, "condition": s.code, "status": s.status,
-                           "attempts": [{"record": a.path.name, "episodes": a.episodes, "complete": a.complete}
-                                        for a in s.attempts]} for s in p.sessions]} for p in people]}))
+             "sessions": [{"session": s.number, "condition": s.code,
+                           "status": "deleted" if p.forgotten else s.status,
+                           "attempts": [_attempt_json(a) for a in s.attempts]} for s in p.sessions]}
+            for p in people]}))
         return 0
     out = console()
-    table = Table(title=f"{study.config.title}: {len(people)} participants, {k} conditions (blind)")
+    blind = "blind" if not unblinded else \
+        f"unblinded {time.strftime('%Y-%m-%d %H:%M', time.localtime(unblinded[0]['time']))}"
+    table = Table(title=f"{study.config.title}: {len(people)} participants, {k} conditions ({blind})")
     for column in ("participant", "order", *(f"session {n}" for n in range(1, k + 1)), "next"):
         table.add_column(column)
     for p in people:
@@ -202,6 +277,18 @@ def study_status(args: argparse.Namespace) -> int:
         nxt = "—" if p.forgotten or p.next is None else f"session {p.next.number}"
         table.add_row(p.participant, "".join(p.order), *cells, nxt)
     out.print(table)
+    attempts = Table(title="attempts")
+    for column in ("participant", "session", "attempt", "started", "minutes", "ended", "episodes", "who"):
+        attempts.add_column(column)
+    for p in people:
+        for s in [] if p.forgotten else p.sessions:
+            for a in s.attempts:
+                when = "—" if a.started is None else time.strftime("%Y-%m-%d %H:%M", time.localtime(a.started))
+                attempts.add_row(p.participant, f"{s.number} ({s.code})", str(a.number), when,
+                                 "—" if a.seconds is None else f"{a.seconds / 60:.1f}", a.ended, str(a.episodes),
+                                 _who(a))
+    if attempts.row_count:
+        out.print(attempts)
     done = sum(all(s.status == "complete" for s in p.sessions) for p in people if not p.forgotten)
     incomplete = [f"{p.participant} session {s.number}" for p in people if not p.forgotten
                   for s in p.sessions if s.status in ("incomplete", "skipped")]
@@ -300,8 +387,30 @@ def study_forget(args: argparse.Namespace) -> int:
     return 0
 
 
+def study_unseal(args: argparse.Namespace) -> int:
+    """A sealed agent back as the ``.npz`` it was: that names its agent, so it is logged as unblinding is."""
+    from ...engine.study.sealed import write_private
+
+    study = _open(args.folder)
+    archive = study.unseal(args.file)
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        raise StudyError(f"--out {args.out}: expected a file name ending in .npz")
+    if out.exists():
+        raise StudyError(f"--out {args.out}: already exists; expected a new file")
+    try:
+        write_private(out, archive)
+    except OSError as error:
+        raise StudyError(f"--out {args.out}: cannot write it ({error.strerror or error})") from None
+    study.log("unsealed", file=Path(args.file).name, participant=Path(args.file).parent.name)
+    print(f"wrote {out} (owner-only; it names its agent: logged in {study.log_path}); "
+          f"facevalue run --load-agent {out} starts from it")
+    return 0
+
+
 def sessions_forget(args: argparse.Namespace) -> int:
-    """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``)."""
+    """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``,
+    a study's ``-agent.sealed``)."""
     import warnings
 
     from ...engine.run.record import read_session
@@ -319,7 +428,8 @@ def sessions_forget(args: argparse.Namespace) -> int:
         paths.append(path)
     for path in paths:
         base = path.with_suffix("")
-        gone = [p for p in (path, Path(f"{base}-agent.npz"), Path(f"{base}-critic.npz")) if p.exists()]
+        gone = [p for p in (path, Path(f"{base}-agent.npz"), Path(f"{base}-critic.npz"), Path(f"{base}-agent.sealed"))
+                if p.exists()]
         study = study_of(path)
         for p in gone:
             p.unlink()
@@ -370,7 +480,8 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     run.add_argument("folder", metavar="DIR")
     run.add_argument("--participant", required=True, metavar="ID", help="a pseudonym such as P07, never a name")
     run.add_argument("--user", default="webcam", choices=("webcam", "simulated"),
-                     help="webcam (a person; a simulated user when there is no camera) or simulated")
+                     help="webcam (a person on the study's camera; refused without one) or simulated (a dry run, "
+                     "logged and exported as simulated)")
     run.add_argument("--headless", action="store_true",
                      help="no screen: a simulated participant's session as fast as it goes (scripted pilots)")
     run.add_argument("--incomplete", choices=INCOMPLETE_CHOICES,
@@ -396,6 +507,15 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv and OUT/sessions.csv (tidy)")
     report.add_argument("--no-plot", action="store_true", help="no per-participant plots")
     report.set_defaults(handler=_one_line(study_report))
+
+    unseal = which.add_parser("unseal", help="a saved agent back as its .npz (unblinds it; logged)",
+                              description="A study saves agents sealed (one size, encrypted with the study's "
+                              "secret) so that no file tells the conditions apart. This writes FILE's agent as "
+                              "the .npz facevalue run --load-agent reads; it names the agent, so it is logged.")
+    unseal.add_argument("folder", metavar="DIR")
+    unseal.add_argument("file", metavar="FILE", help="a participant's sessionN-CODE-attemptM-agent.sealed")
+    unseal.add_argument("--out", required=True, metavar="AGENT.npz", help="the new file to write")
+    unseal.set_defaults(handler=_one_line(study_unseal))
 
     forget = which.add_parser("forget", help="delete a participant's data",
                               description="Deletes the participant's records and saved agents (biometric data) "
