@@ -366,6 +366,7 @@ class FaceValueApp(App[int]):
 
     def action_quit_session(self) -> None:
         if isinstance(self.screen, QuitScreen):  # asked already: a second ctrl+c quits, as q there does
+            self.screen.dismiss("quit")
             return
         if self.unsaved and self.total_steps > 0:
             was_paused = self.paused

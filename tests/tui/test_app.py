@@ -121,6 +121,22 @@ async def test_quit_writes_the_record_after_asking():
     assert record.problems == []
 
 
+async def test_a_second_ctrl_c_in_the_question_quits():
+    """It did nothing: the dialog took only s, y, q, n and esc."""
+    for second in ("ctrl+c", "ctrl+q"):
+        app = make_app()
+        async with app.run_test() as pilot:
+            await start_paused(pilot)
+            await pilot.press("n", "n")
+            await pilot.press("ctrl+c")
+            assert isinstance(app.screen, QuitScreen)
+            await pilot.press(second)
+            await until(pilot, lambda: not app.is_running)
+        assert app.return_code == 0 and len(read_session(RECORD).steps) == 2  # quit without saving, record kept
+        assert app.live.outcome().saved_path is None
+        RECORD.unlink()
+
+
 async def test_every_quit_asks_while_the_agent_is_unsaved():
     """The palette once offered Textual's own Quit too, which exited at
     once and lost the agent."""
