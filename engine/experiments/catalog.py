@@ -64,6 +64,16 @@ class Experiment:
 
         return session_job(job)
 
+    def test_agent(self, agents: AgentSpec, agent: str, setting: Setting, max_steps: int) -> None:
+        """Builds ``agent`` for ``setting`` as its jobs will, and drops it:
+        settings it refuses together (``make_agent``'s checks) are refused
+        here, before any worker starts, not in a worker's traceback."""
+        import numpy as np
+
+        from ..learning.agents import make_agent
+
+        make_agent(agent, setting.task_config(max_steps), np.random.default_rng(0), self.agent_config(agents, agent))
+
 
 @dataclass(frozen=True)
 class TransferExperiment(Experiment):
@@ -79,6 +89,21 @@ class TransferExperiment(Experiment):
         from .transfer import transfer_job
 
         return transfer_job(job)
+
+    def test_agent(self, agents: AgentSpec, agent: str, setting: Setting, max_steps: int) -> None:
+        """As ``Experiment.test_agent``, for both tasks the agent meets: the
+        source task, where its critic is learned, and ``setting``."""
+        import numpy as np
+
+        from ..learning.agents import make_agent
+        from ..world.task import TaskConfig
+        from .transfer import SOURCE_GRIPS, portable, transfer_agent
+
+        name, config = transfer_agent(agents.variant), self.agent_config(agents, agent)
+        source = TaskConfig(grips=SOURCE_GRIPS, objects=None, max_steps=max_steps)
+        make_agent(name, source, np.random.default_rng(0), portable(config, source, name, learning_critic=True))
+        task = setting.task_config(max_steps)
+        make_agent(name, task, np.random.default_rng(0), portable(config, task, name))
 
 
 EXPERIMENTS: dict[str, Experiment] = {

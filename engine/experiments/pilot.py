@@ -77,6 +77,21 @@ class PilotConfig:
         check_sensor(self.sensor)
         if self.sensor != "landmarks" and self.experiment == "transfer":  # its critic is trained in a session of its own
             raise ConfigError("sensor", f"{self.sensor}: transfer runs with the landmarks only")
+        self._test_agents(exp)
+
+    def _test_agents(self, exp) -> None:
+        """Each agent built for each setting, as its jobs will build it: a
+        variant and changes it refuses together (face.tiling=points with
+        adapt_to_face) are one line here, not a worker's traceback later."""
+        for setting in exp.settings(self.grips, self.objects):
+            for agent in self.agents:
+                try:
+                    exp.test_agent(self.agent_spec, agent, setting, self.max_steps)
+                except ValueError as error:
+                    if self.changes:
+                        raise ConfigError("set", f"{' --set '.join(self.changes)}: {error} (with --variant "
+                                          f"{self.variant})") from None
+                    raise ConfigError("variant", f"{self.variant}: {error}") from None
 
     @property
     def agent_spec(self) -> AgentSpec:

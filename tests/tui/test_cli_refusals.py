@@ -86,6 +86,15 @@ def test_pilot_refuses_a_sessions_dir_it_cannot_make_before_the_run(tmp_path):
     assert "sessions" not in result.stdout and "━" not in result.stderr  # no progress bar: nothing ran
 
 
+def test_a_set_the_agent_refuses_is_one_line_before_any_worker_starts(tmp_path):
+    """pilot infinite --set face.tiling=points (tuned reads the face's expression coordinates) ended in a
+    worker's traceback after the pool had started."""
+    result = run_cli("pilot", "infinite", "--set", "face.tiling=points", "--workers", "2", cwd=tmp_path)
+    assert one_line(result).startswith("facevalue: --set face.tiling=points: face-sarsa: adapt_to_face reads the "
+                                       "face's expression coordinates: it needs face.tiling=pca")
+    assert "━" not in result.stderr and result.stdout == ""  # no progress bar: nothing ran
+
+
 @pytest.mark.parametrize("args, option, low, high", [
     (("pilot", "infinite", "--users", "99999999999999999999"), "--users", 1, 10_000),
     (("pilot", "infinite", "--episodes", "99999999"), "--episodes", 1, 10_000),

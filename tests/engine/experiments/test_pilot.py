@@ -160,6 +160,21 @@ def test_bad_configs_name_the_value(bad, match):
         PilotConfig(**options)
 
 
+@pytest.mark.parametrize("experiment", ["infinite", "transfer"])
+def test_settings_an_agent_refuses_together_are_refused_before_any_job(experiment):
+    """--set face.tiling=points with tuned's adapt_to_face ended in a worker's
+    ValueError traceback: each agent is now built once in the parent, as its jobs build it."""
+    from facevalue.engine.errors import ConfigError
+
+    with pytest.raises(ConfigError) as refused:
+        PilotConfig(experiment, changes=("face.tiling=points",))
+    assert refused.value.field == "set"
+    assert refused.value.naming("--set") == ("--set face.tiling=points: face-sarsa: adapt_to_face reads the face's "
+                                             "expression coordinates: it needs face.tiling=pca, not points "
+                                             "(with --variant tuned)")
+    PilotConfig(experiment, changes=("face.tiling=points", "adapt_to_face=none", "wait_presses=0"))  # together, fine
+
+
 def test_make_executor():
     assert isinstance(make_executor(1), SerialExecutor)
     assert make_executor(3).workers == 3
