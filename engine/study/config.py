@@ -159,6 +159,12 @@ def _camera(study: dict) -> int | str:
     return int(value) if value.isdigit() else value
 
 
+def _default_text(key: str) -> str:
+    """The default study's words: a config without ``[text]`` still tells
+    the participant of the camera and of what is kept."""
+    return tomllib.loads(DEFAULT_CONFIG)["text"][key].strip()
+
+
 def parse_config(text: str, source: str = "the config") -> StudyConfig:
     """The study ``text`` (TOML) says, checked. ``source`` names it in a syntax error."""
     try:
@@ -187,8 +193,8 @@ def parse_config(text: str, source: str = "the config") -> StudyConfig:
         camera=_camera(study),
         order=_choice(study, "study", "order", "balanced", ORDERS),
         population=_choice(simulated, "simulated", "population", "default", tuple(POPULATIONS)),
-        instructions=_text(words, "text", "instructions", "Press space when the agent does something you do not want."),
-        consent=_text(words, "text", "consent", "Press enter if you agree to take part, or q if you do not."),
+        instructions=_text(words, "text", "instructions", _default_text("instructions")),
+        consent=_text(words, "text", "consent", _default_text("consent")),
     )
 
 

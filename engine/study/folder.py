@@ -168,6 +168,13 @@ class Study:
         """Writes a new study folder for the config ``text`` (checked first)."""
         folder = Path(folder)
         config = parse_config(text)
+        if isinstance(config.camera, str):  # a video or image folder is checked now, not at the first session
+            from ..run.live_config import parse_camera
+
+            try:
+                parse_camera(config.camera)
+            except ValueError as error:
+                raise ConfigError("study.camera", f"is {config.camera!r}: {str(error).split(': ', 1)[-1]}") from None
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
             raise StudyError(f"{folder}: already exists and is not empty; expected a new folder for the study")
         private_dir(folder)
@@ -266,6 +273,12 @@ class Study:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
             if self.state(participant) is None:
+                twin = next((e["participant"] for e in self.events() if e["event"] == "enrolled"
+                             and e["participant"].casefold() == participant.casefold()), None)
+                if twin is not None:
+                    raise StudyError(f"--participant {participant}: too like {twin}, who is enrolled (the two would "
+                                     f"share a folder where case is not told apart); expected {twin} or another "
+                                     "pseudonym")
                 slot = sum(e["event"] == "enrolled" for e in self.events())
                 self.log("enrolled", participant=participant, slot=slot,
                          order=self.allocation().order(self.config, slot))
@@ -375,6 +388,8 @@ class Study:
         if state is None:
             raise StudyError(f"--participant {participant}: not in this study; "
                              f"'facevalue study status {self.folder}' lists who is")
+        if state.forgotten:
+            raise StudyError(f"--participant {participant}: already forgotten; nothing is left to delete")
         held = self.lock(participant)  # never while their session runs
         try:
             folder = self.participant_folder(participant)

@@ -263,8 +263,10 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
         sum(int(r["total_steps"]) for r in used)
 
     # forgotten: P02's records and saved agents gone, the log says so, no run for them again
-    code, out, _ = cli(capsys, "study", "forget", str(folder), "--participant", "P02")
-    assert code == 0 and "deleted P02's 3 files" in out and not p02.exists()
+    code, _, err = cli(capsys, "study", "forget", str(folder), "--participant", "P02")
+    assert code == 2 and "--yes says it is meant" in err and p02.exists()
+    code, out, _ = cli(capsys, "study", "forget", str(folder), "--participant", "P02", "--yes")
+    assert code == 0 and "deleted P02's 3 files" in out and not p02.exists() and "report --csv" in out
     assert json.loads((folder / "log.jsonl").read_text().splitlines()[-1])["event"] == "forgotten"
     code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
     forgotten = json.loads(out)["participants"][1]
@@ -272,6 +274,11 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert [s["status"] for s in forgotten["sessions"]] == ["deleted", "deleted"]  # not "to do"
     code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P02", "--user", "simulated", "--headless")
     assert code == 2 and "their data were deleted" in err
+    code, _, err = cli(capsys, "study", "forget", str(folder), "--participant", "P02", "--yes")
+    assert code == 2 and "already forgotten" in err
+    assert sum(e["event"] == "forgotten" for e in map(json.loads, (folder / "log.jsonl").read_text().splitlines())) == 1
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "p01", "--user", "simulated", "--headless")
+    assert code == 2 and "--participant p01: too like P01, who is enrolled" in err
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
     after = json.loads(out)
     assert after["comparisons"][0]["n"] == 3 == after["order_effect"]["n"]
@@ -325,6 +332,10 @@ def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
     assert not (tmp_path / "other").exists()
     code, _, err = cli(capsys, "study", "new", str(study))
     assert code == 2 and "already exists and is not empty" in err
+    bad.write_text(CONFIG.replace("step_seconds = 0.05", 'step_seconds = 0.05\ncamera = "nowhere.mp4"'), encoding="utf-8")
+    code, _, err = cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(bad))
+    assert code == 2 and err.startswith(f"facevalue: {bad}: study.camera is 'nowhere.mp4': ") and err.count("\n") == 1
+    assert not (tmp_path / "other").exists()
     code, _, err = cli(capsys, "study", "run", str(study), "--participant", "Jane Doe", "--headless",
                        "--user", "simulated")
     assert code == 2 and "expected a pseudonym such as P07" in err
@@ -593,7 +604,7 @@ def test_a_participant_runs_one_session_at_a_time(study, capsys):
     second = run(study, "P42", "--incomplete", "repeat")
     assert second.returncode == 2 and second.stderr.count("\n") == 1
     assert f"facevalue: P42's session is running elsewhere (pid {t.process.pid}, since " in second.stderr
-    code, _, err = cli(capsys, "study", "forget", str(study), "--participant", "P42")
+    code, _, err = cli(capsys, "study", "forget", str(study), "--participant", "P42", "--yes")
     assert code == 2 and "P42's session is running elsewhere" in err and p42.is_dir()
     code, out, _ = cli(capsys, "study", "status", str(study), "--json")
     (p,) = json.loads(out)["participants"]

@@ -381,9 +381,21 @@ def _participant_plots(out, report: dict, name) -> None:
 def study_forget(args: argparse.Namespace) -> int:
 
     study = _open(args.folder)
+    if study.state(args.participant) is not None and not args.yes:
+        if not sys.stdin.isatty():
+            raise StudyError(f"--participant {args.participant}: deleting their data cannot be undone; "
+                             "--yes says it is meant (there is no terminal to ask in)")
+        try:
+            typed = input(f"delete every record and saved agent of {args.participant}? "
+                          f"type {args.participant} to confirm: ").strip()
+        except EOFError:
+            typed = ""
+        if typed != args.participant:
+            raise StudyError(f"not confirmed ({typed!r} is not {args.participant!r}): nothing was deleted")
     deleted = study.forget(args.participant)
     print(f"deleted {args.participant}'s {deleted} files (records and saved agents); "
-          f"{study.log_path} says when, and keeps their pseudonym and order only")
+          f"{study.log_path} says when. Tables exported earlier (report --csv) still hold their rows: "
+          "delete those too")
     return 0
 
 
@@ -522,6 +534,7 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                               "and logs that it was done.")
     forget.add_argument("folder", metavar="DIR")
     forget.add_argument("--participant", required=True, metavar="ID")
+    forget.add_argument("--yes", action="store_true", help="do not ask (without a terminal it is needed)")
     forget.set_defaults(handler=_one_line(study_forget))
 
 

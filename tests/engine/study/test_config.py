@@ -26,6 +26,10 @@ def test_the_default_study_is_face_sarsa_against_task_sarsa_tuned_at_four_grips_
 def test_what_a_config_leaves_out_is_the_default_study():
     c = parse_config(SMALL)
     assert (c.grips, c.objects, c.episodes, c.step_seconds) == (4, None, 15, 0.3)
+    # without [text], the consent still says what the camera does and what is kept
+    default = parse_config(DEFAULT_CONFIG)
+    assert (c.consent, c.instructions) == (default.consent, default.instructions)
+    assert "camera watches your face" in c.consent and "never an image" in c.consent
 
 
 def test_a_number_of_objects_a_video_for_the_camera_and_three_conditions():
