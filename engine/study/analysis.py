@@ -51,8 +51,11 @@ def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str
     """``paired_comparison`` of ``measure`` over ``pairs``, with each side's mean."""
     a, b = [p[0][measure] for p in pairs], [p[1][measure] for p in pairs]
     tests = paired_comparison(a, b, measure, names)
-    return Comparison(**{f.name: getattr(tests, f.name) for f in dataclasses.fields(tests)},
-                      mean_a=mean_std(a).mean, mean_b=mean_std(b).mean)
+    fields = {f.name: getattr(tests, f.name) for f in dataclasses.fields(tests)}
+    if len(pairs) == 1 and fields["wilcoxon_note"] is None:  # scipy says p = 1 for one pair: it tests nothing
+        fields.update(wilcoxon_statistic=NAN, wilcoxon_p_value=NAN,
+                      wilcoxon_note="one pair: the signed-rank test is undefined")
+    return Comparison(**fields, mean_a=mean_std(a).mean, mean_b=mean_std(b).mean)
 
 
 def _read(path):
@@ -123,8 +126,15 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         if person["participant"] in in_order:
             key = "".join(person["order"])
             orders[key] = orders.get(key, 0) + 1
+    notes = []
+    if config.episodes < 10:
+        shared = range(max(1, config.episodes - 4), min(5, config.episodes) + 1)
+        notes.append(f"with {config.episodes} episodes a session, the first five and the last five share "
+                     f"episode{'s' if len(shared) > 1 else ''} {', '.join(map(str, shared))}: "
+                     "they are not independent measures")
     return json_ready({
         "format": REPORT_FORMAT, "title": config.title, "unblinded": unblind, "conditions": codes,
+        "notes": notes,
         **({"agents": agents} if unblind else {}),
         "episodes": config.episodes, "measures": MEASURES,
         "participants": people,

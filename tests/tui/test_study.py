@@ -321,7 +321,11 @@ def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, c
     result = run(folder, "P01", "--incomplete", "repeat")
     assert result.returncode == 0 and "session 1 of 2 complete" in result.stdout, result.stderr
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
-    assert json.loads(out)["comparisons"][0]["n"] == 1
+    report = json.loads(out)
+    assert report["comparisons"][0]["n"] == 1
+    assert report["comparisons"][0]["measures"]["presses"]["wilcoxon_p_value"] is None  # scipy's p = 1 tests nothing
+    assert report["notes"] == ["with 6 episodes a session, the first five and the last five share episodes 2, 3, 4, "
+                               "5: they are not independent measures"]
 
 
 def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):

@@ -355,6 +355,8 @@ def study_report(args: argparse.Namespace) -> int:
     orders = ", ".join(f"{k}: {v}" for k, v in order["orders"].items())
     out.print(_comparison_table(f"order effect: first session against second, over {order['n']} participants "
                                 f"(orders {orders})", ("first", "second"), order["measures"], report["measures"]))
+    for note in report["notes"]:
+        out.print(f"note: {note}")
     if not args.no_plot:
         _participant_plots(out, report, name)
     if args.csv:

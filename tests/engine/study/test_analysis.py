@@ -30,3 +30,11 @@ def test_no_pairs_is_null_in_the_json_never_nan():
     assert j["mean_a"] is None and j["mean_difference"] is None and j["ci95"] == [None, None]
     json.dumps(j, allow_nan=False)
     assert c == _compare([], "presses", ("A", "B"))
+
+
+def test_one_pair_has_no_signed_rank_p_value():
+    c = _compare(_pairs([5], [3]), "presses", ("A", "B"))
+    assert c.n == 1 and math.isnan(c.wilcoxon_p_value) and "one pair" in c.wilcoxon_note
+    assert json_ready(c)["wilcoxon_p_value"] is None
+    two = _compare(_pairs([5, 9], [3, 4]), "presses", ("A", "B"))
+    assert two.wilcoxon_p_value == paired_comparison([5, 9], [3, 4], "presses").wilcoxon_p_value
