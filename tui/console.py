@@ -126,6 +126,11 @@ def int_list(text: str) -> tuple[int, ...]:
 COUNT_RANGES = {"users": (1, 10_000), "episodes": (1, 10_000), "workers": (1, 512), "trials": (1, 10_000)}
 
 
+#: The replay's speeds, times the recorded pace: what its +/- keys step
+#: through, and what --speed may be (any number from the first to the last).
+REPLAY_SPEEDS = (0.1, 0.25, 0.5, 1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1000)
+
+
 def check_counts(args: argparse.Namespace) -> None:
     """Refuses, in one line, a count option outside its ``COUNT_RANGES`` range:
     run as the command line is read, before any command starts."""

@@ -16,6 +16,7 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 
+from .console import REPLAY_SPEEDS
 from .panels import (BREAKPOINTS, compose_panels, end_on_signals, settle_plots, terminal_hung_up, title_panels,
                      too_small)
 from .replay_run import Replay
@@ -26,8 +27,9 @@ from .widgets.status_bar import StatusBar, StatusState
 from .widgets.task_view import TaskState, TaskView, step_event
 from .widgets.value_plot import ValuePlot
 
-#: Speeds the keys step through (``--speed`` may be any of 0.1 to 1000).
-SPEEDS = (0.25, 0.5, 1, 2, 4, 8, 16, 32, 64, 128)
+#: Speeds the keys step through, from the slowest ``--speed`` to the fastest
+#: (which may be any number between).
+SPEEDS = REPLAY_SPEEDS
 #: The shortest interval of the timer: faster, and a tick moves on several steps.
 MIN_INTERVAL = 0.05
 

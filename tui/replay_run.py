@@ -174,10 +174,11 @@ class Replay:
         return "person" if kind == "person" else "simulated user"
 
     def elapsed(self) -> str:
-        """The time into the session of the last step shown, and of the whole."""
-        first = self.steps[0].get("time", 0.0)
-        now = (self.step or self.steps[0]).get("time", first)
-        return f"{_clock(now - first)}/{_clock(self.steps[-1].get('time', first) - first)}"
+        """The time into the record of the steps shown, and of the whole, at
+        the record's own pace (``step_seconds`` a step, what ×1 plays). Not the
+        steps' times: they are the recording's wall clock, in which a pilot's
+        whole session took a second and a paused one stood still for minutes."""
+        return f"{_clock(self.cursor * self.step_seconds)}/{_clock(len(self.steps) * self.step_seconds)}"
 
     @property
     def shown_path(self) -> str:

@@ -361,3 +361,33 @@ def test_in_a_real_terminal_it_replays_a_torn_record_and_leaves_its_warnings(tmp
         if t.process.poll() is None:
             t.process.kill()
             t.process.wait()
+
+
+def test_the_clock_is_the_records_own_pace_not_the_recording_machines():
+    """A pilot's record, its steps a millisecond apart on the wall clock, showed 0:00/0:00 for a replay of
+    25 s at ×1: the clock now counts the record's step time a step."""
+    options = {"user": "simulated", "episodes": 3, "seed": 0, "step_seconds": 0.3}
+    config = RunConfig(**options)
+    parts = Parts(agent=ScriptedAgent(config.task), agent_name="scripted", blind=False, rng=np.random.default_rng(0))
+    ticks = itertools.count()
+    live = LiveRun(config, parts, record_name="fast.jsonl", clock=lambda: 1_800_000_000 + 0.001 * next(ticks))
+    live.run_headless()
+    replay = Replay(read_session(live.record_path))
+    steps = len(replay.steps)
+    assert steps > 60 and replay.elapsed() == f"0:00/0:{int(steps * 0.3):02d}"
+    replay.cursor = 50
+    assert replay.elapsed() == f"0:15/0:{int(steps * 0.3):02d}"
+
+
+async def test_the_keys_reach_both_ends_of_speed_and_no_further(capsys):
+    """--speed took 0.1 to 1000 while + and - stopped at ×0.25 and ×128."""
+    app = replay_of(recorded(), speed=1)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press(*["minus"] * 20)
+        assert app.speed == 0.1 and "×0.1 " in app.query_one(StatusBar).render().plain
+        await pilot.press(*["plus"] * 20)
+        assert app.speed == 1000
+    for speed, allowed in (("0.1", True), ("1000", True), ("0.09", False), ("1001", False)):
+        main(["replay", "sessions/test.jsonl", "--speed", speed])
+        err = capsys.readouterr().err
+        assert ("expected 0.1 to 1000" in err) != allowed, (speed, err)  # allowed: only no terminal stops it

@@ -7,7 +7,9 @@ import argparse
 import sys
 
 from . import COMMANDS
-from ..console import CommandError
+from ..console import REPLAY_SPEEDS, CommandError
+
+SLOWEST, FASTEST = REPLAY_SPEEDS[0], REPLAY_SPEEDS[-1]
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -25,7 +27,8 @@ def add(sub: argparse._SubParsersAction) -> None:
     replay.add_argument("record", metavar="RECORD",
                         help="a session record from facevalue run, study run or pilot --record")
     replay.add_argument("--speed", type=float, default=1.0, metavar="X",
-                        help="times the recorded pace, 0.1 to 1000 (default 1; 10: ten times faster)")
+                        help=f"times the recorded pace, {SLOWEST:g} to {FASTEST:g}, as far as +/- go (default 1; "
+                        "10: ten times faster)")
     replay.add_argument("--episode", type=int, metavar="N", help="start at episode N (from 1)")
     replay.add_argument("--paused", action="store_true", help="start paused")
     replay.set_defaults(handler=_replay)
@@ -38,8 +41,8 @@ def _replay(args: argparse.Namespace) -> int:
     from ...engine.run.record import read_session
     from ..replay_run import Replay
 
-    if not (math.isfinite(args.speed) and 0.1 <= args.speed <= 1000):
-        raise CommandError(f"--speed {args.speed:g}: expected 0.1 to 1000 (1: the recorded pace)")
+    if not (math.isfinite(args.speed) and SLOWEST <= args.speed <= FASTEST):
+        raise CommandError(f"--speed {args.speed:g}: expected {SLOWEST:g} to {FASTEST:g} (1: the recorded pace)")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the reader's problems are said below, once each
