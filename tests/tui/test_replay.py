@@ -387,6 +387,8 @@ async def test_the_keys_reach_both_ends_of_speed_and_no_further(capsys):
         assert app.speed == 0.1 and "×0.1 " in app.query_one(StatusBar).render().plain
         await pilot.press(*["plus"] * 20)
         assert app.speed == 1000
+        await pilot.press("question_mark")
+        assert "faster / slower (×0.1 to ×1000)" in app.screen.query_one("Static").render().plain
     for speed, allowed in (("0.1", True), ("1000", True), ("0.09", False), ("1001", False)):
         main(["replay", "sessions/test.jsonl", "--speed", speed])
         err = capsys.readouterr().err

@@ -8,6 +8,8 @@ from textual.containers import VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Static
 
+from ..console import REPLAY_SPEEDS
+
 HELP = """\
 [b]facevalue: teach a machine with your face[/b]
 [dim]↑↓ scroll · any other key: back[/dim]
@@ -47,7 +49,7 @@ watches and no agent runs; a blind record keeps its agent hidden.
   [b]p[/b], [b]space[/b]      pause / resume (at the end: again from the start)
   [b]n[/b]             one step while paused
   [b]←[/b] [b]→[/b]           the previous / next episode, at its first step
-  [b]+[/b] [b]-[/b]           faster / slower (×0.25 to ×128)
+  [b]+[/b] [b]-[/b]           faster / slower (×{slowest:g} to ×{fastest:g})
   [b]?[/b]             this help
   [b]q[/b]             quit
 
@@ -56,8 +58,9 @@ watches and no agent runs; a blind record keeps its agent hidden.
          the grip the user wanted, where a grasp shows it
   face   the points the agent got at that step, or no face
   value  its value estimate, TD error, ✖ where the user pressed
-  status the speed, the time into the session and its length\
-"""
+  status the speed, the time into the record at its own pace
+         (its step time a step) and its length\
+""".format(slowest=REPLAY_SPEEDS[0], fastest=REPLAY_SPEEDS[-1])
 
 
 SCROLL_KEYS = {"up": "scroll_up", "down": "scroll_down", "pageup": "scroll_page_up",
