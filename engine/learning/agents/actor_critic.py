@@ -60,20 +60,8 @@ class ActorCriticAgent:
     kind = "actor-critic"
 
     def __init__(self, n_features: int, n_actions: int, config: ActorCriticConfig | None = None,
-                 rng: np.random.Generator | None = None,
-                 parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                 rng: np.random.Generator | None = None) -> None:
         self.config = c = config or ActorCriticConfig()
-        #: As ``SarsaAgent``'s: each feature's part, and each part's share of
-        #: the step sizes; a feature's step is its part's over the active
-        #: features of that part (the actor's too, when it sees the state).
-        if parts is not None:
-            parts, shares = parts
-            if np.shape(parts) != (n_features,):
-                raise ValueError(f"parts: expected one part index per feature ({n_features}), "
-                                 f"got shape {np.shape(parts)}")
-            self._parts, self._shares = np.asarray(parts, dtype=np.int64), np.asarray(shares, dtype=float)
-        else:
-            self._parts = self._shares = None
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
@@ -108,7 +96,6 @@ class ActorCriticAgent:
         coeff[i] += 1.0
         self._grad = (actions, psi, coeff)
         self._at = at
-        self._x = x
         self.last.value = v
         return int(actions[i])
 
@@ -135,12 +122,6 @@ class ActorCriticAgent:
         self.step(reward, x, mask)
         self._forget()
 
-    def _feature_shares(self, x: np.ndarray) -> np.ndarray:
-        """Every feature's share of the actor's step in the state ``x``: its
-        part's share over that part's active features there."""
-        counts = np.bincount(self._parts[x], minlength=self._shares.size)
-        return self._shares[self._parts] / np.maximum(counts, 1)[self._parts]
-
     def _forget(self) -> None:
         self.critic.clear_traces()
         self.theta_trace[:] = 0.0
@@ -151,18 +132,9 @@ class ActorCriticAgent:
         if self._at is None:
             raise RuntimeError("step() or end() called before start()")
         c = self.config
-        if self._parts is None:
-            alpha_v = c.alpha_v / self.critic.norm(self._at)
-        else:
-            x = self._x
-            part = self._parts[x]
-            alpha_v = c.alpha_v * self._shares[part] / np.bincount(part)[part]
-        delta = self.critic.td_update(self._at, target, alpha_v)
+        delta = self.critic.td_update(self._at, target, c.alpha_v / self.critic.norm(self._at))
         actions, psi, coeff = self._grad
         self.theta_trace *= c.gamma * c.lam
         self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]
-        if self._parts is not None and self._sees_state:
-            self.theta += (c.alpha_pi * delta) * self._feature_shares(psi) * self.theta_trace
-        else:
-            self.theta += (c.alpha_pi / psi.size * delta) * self.theta_trace
+        self.theta += (c.alpha_pi / psi.size * delta) * self.theta_trace
         self.last.td_error = float(delta)

@@ -144,11 +144,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     elif kind.learns == "sarsa":
         learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, parts=blocks)
     else:
-        shares = None
-        if config.ac_face_share and kind.sees == "face" and len(parts) > 1:
-            shares = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
-                      (config.ac_face_share, 1.0))
-        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng, parts=shares)
+        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
     actions = []
     if config.wait_steps:
         say = (lambda: learner.say) if isinstance(learner, EarnedFaceSarsa) else None

@@ -58,11 +58,6 @@ class AgentConfig:
     #: away from it: a face that still shows the last grip is told apart
     #: from one that shows this one. 0: one set of face weights.
     face_since: int = 0
-    #: Face actor-critics with task features: above 0, the face features and
-    #: the rest (task, history) each take the critic's and the actor's steps
-    #: over their own active features, the face this share of them, as
-    #: ``face_alpha`` does for Sarsa. 0: one step over all of them.
-    ac_face_share: float = 0.0
     #: With ``adapt_to_face``, above 0: no wait (``wait_steps``) with a user
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
@@ -75,6 +70,6 @@ class AgentConfig:
             raise ValueError(f"face_say must be 'full' or 'earned', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
-        for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "ac_face_share"):
+        for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

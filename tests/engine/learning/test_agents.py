@@ -114,24 +114,6 @@ def test_an_actor_that_sees_the_state_learns_on_the_state_features():
     assert p_seen[a] < 0.5 and p_unseen[a] == pytest.approx(0.5)
 
 
-def test_an_actor_critic_with_parts_steps_each_part_over_its_own_active_features():
-    """``ac_face_share``: features 0-3 are the face (share 0.5), 4-5 the rest (share 1)."""
-    cfg = ActorCriticConfig(alpha_v=0.2, alpha_pi=0.9, lam=0.0, gamma=1.0, actor_input="state")
-    parts = (np.array([0, 0, 0, 0, 1, 1]), (0.5, 1.0))
-    agent = ActorCriticAgent(6, 2, cfg, np.random.default_rng(0), parts=parts)
-    mask = np.array([1, 1], dtype=np.int8)
-    x = np.array([0, 1, 2, 4])  # three face features, one of the rest
-    a = agent.start(x, mask)
-    agent.step(-1.0, np.array([3, 5]), mask)  # δ = -1
-    step = np.array([0.5 / 3, 0.5 / 3, 0.5 / 3, 1.0])  # each feature's share over its part's active count
-    assert np.allclose(agent.critic.weights[x, 0], 0.2 * step * -1.0)
-    assert np.allclose(np.delete(agent.critic.weights[:, 0], x), 0.0)
-    expected = np.zeros_like(agent.theta)
-    for b in range(2):
-        expected[b, x] = 0.9 * step * -1.0 * ((b == a) - 0.5)
-    assert np.allclose(agent.theta, expected)
-
-
 def test_an_unknown_actor_input_is_refused():
     with pytest.raises(ValueError, match="actor_input must be one of value, state, got 'face'"):
         ActorCriticConfig(actor_input="face")
