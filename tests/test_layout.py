@@ -83,8 +83,9 @@ def test_bench_learner_prints_json_for_every_agent():
     for name in ("face-sarsa", "face-ac", "task-sarsa", "task-ac", "face-sarsa-tuned"):
         assert data[name]["steps_per_second"] > 0 and data[name]["steps"] == 200
     assert data["face-sarsa"]["features"] == 9201 and data["face-sarsa"]["actions"] == 10
-    # the tuned agent's state: 4 components × 8 tilings × 3 tiles + bias, task and history features
-    assert data["face-sarsa-tuned"]["features"] == 97 + 1024 + 8 + 1 + 28
+    # the tuned agent's state: 4 components × 8 tilings × 3 tiles + bias, once for each of
+    # face_since + 1 steps since the grip changed and once away from the station; task and history features
+    assert data["face-sarsa-tuned"]["features"] == 97 * (3 + 2) + 1024 + 8 + 1 + 28
 
 
 def test_bench_pilot_times_the_pool_and_dask():
