@@ -89,7 +89,7 @@ class PilotConfig:
                     exp.test_agent(self.agent_spec, agent, setting, self.max_steps)
                 except ValueError as error:
                     if self.changes:
-                        raise ConfigError("set", f"{' --set '.join(self.changes)}: {error} (with --variant "
+                        raise ConfigError("set", f"{' --set '.join(self.changes)}: {error} (with variant "
                                           f"{self.variant})") from None
                     raise ConfigError("variant", f"{self.variant}: {error}") from None
 

@@ -96,7 +96,10 @@ def test_a_spec_comes_back_from_its_json_and_a_bad_one_is_named(tmp_path):
     ({"params": {"wait_step": {"low": 0, "high": 2}}}, "wait_step: no setting 'wait_step'"),
     ({"params": {"wait_steps": {"low": 3, "high": 2}}}, "low 3 and high 2: expected two numbers, low < high"),
     ({"params": {"face_alpha": {"low": 0, "high": 0.2, "log": True}}}, "log = true needs low > 0"),
-    ({"params": {"face.tiling": {"choices": ["points", "nonsense"]}}}, "face.tiling=nonsense"),
+    ({"params": {"face.tiling": {"choices": ["pca", "nonsense"]}}}, "face.tiling=nonsense"),
+    # a value the variant's agent refuses, which would end the sweep when a trial drew it
+    ({"params": {"face.tiling": {"choices": ["pca", "points"]}}},
+     "^bad.toml: params.face.tiling=points: face-sarsa: adapt_to_face reads the face's expression coordinates"),
     ({"seeds": [-1], "params": {"wait_steps": {"low": 0, "high": 2}}}, "seeds = \\[-1\\]"),
     ({"presses": "ignore", "params": {"wait_steps": {"low": 0, "high": 2}}}, "presses = 'ignore'"),
     ({"population": "nobody", "params": {"wait_steps": {"low": 0, "high": 2}}}, "unknown population 'nobody'"),
