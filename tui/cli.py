@@ -14,7 +14,7 @@ import sys
 
 from ..engine import __version__
 from .commands import COMMANDS
-from .console import CommandError, check_counts, os_error
+from .console import CommandError, check_counts, os_error, stopping_signals
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
@@ -63,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parse(build_parser(argv), argv)
         check_counts(args)
-        code = args.handler(args) or 0
+        with stopping_signals():
+            code = args.handler(args) or 0
         sys.stdout.flush()  # here, not at exit: a reader that left is seen below
         return code
     except BrokenPipeError:  # stdout's reader left (| head): quiet, as other tools are

@@ -177,14 +177,12 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
 
 def open_executor(args: argparse.Namespace, stack):
     """The executor ``--workers``, ``--executor`` and ``--scheduler`` name,
-    started (a Dask cluster connected) inside ``stack``."""
+    started (a Dask cluster connected) inside ``stack``. A signal that ends
+    the command (``stopping_signals``) ends the run through it, which stops
+    its workers."""
     from ..engine.errors import ConfigError
     from ..engine.experiments.executors import make_executor
 
-    # SIGTERM (kill, a batch scheduler) ends the run through the executor, which stops its workers;
-    # killed outright, the pool's workers and fork server were left running
-    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    stack.callback(signal.signal, signal.SIGTERM, previous)
     scheduler = args.scheduler
     if args.executor == "dask" and not scheduler:
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None  # the variable Dask's own tools read
@@ -197,6 +195,42 @@ def open_executor(args: argparse.Namespace, stack):
     return executor
 
 
-def _exit_on_sigterm(signum, frame) -> None:
-    print("facevalue: stopped (SIGTERM)", file=sys.stderr)
+# --- signals ---------------------------------------------------------------------
+
+#: The signals that end a command as an exception would: SIGTERM (kill, a batch
+#: scheduler) and SIGHUP (its terminal closed). Killed outright, a pilot left its
+#: pool's workers and fork server running, a sweep's trial stayed "running" and a
+#: headless study session's record had no end line. SIGINT is Python's own
+#: KeyboardInterrupt ("facevalue: interrupted"); the app takes SIGTERM and
+#: SIGINT on its event loop (panels.end_on_signals).
+STOPPING_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+class stopping_signals:
+    """While inside: each of ``STOPPING_SIGNALS`` says "facevalue: stopped
+    (SIGTERM)" and raises ``SystemExit(128 + signal)``, so that every
+    ``finally`` runs (the pool stops its workers, a record gets its end line,
+    a lock is let go). The handlers before are put back after; only in the
+    main thread, where Python runs signal handlers."""
+
+    def __enter__(self) -> stopping_signals:
+        import threading
+
+        self.previous = {}
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {number: signal.signal(number, _stop) for number in STOPPING_SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for number, handler in self.previous.items():
+            signal.signal(number, handler)
+
+
+def _stop(signum, frame) -> None:
+    for number in STOPPING_SIGNALS:  # a second one, while the workers stop, kills at once
+        signal.signal(number, signal.SIG_DFL)
+    try:
+        print(f"facevalue: stopped ({signal.Signals(signum).name})", file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # a terminal that hung up: nowhere to say it
+        pass
     raise SystemExit(128 + signum)

@@ -81,15 +81,18 @@ def terminal_hung_up() -> bool:
     return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
 
 
-#: The signals that end an app as quitting does (SIGHUP is Textual's own): the
-#: terminal restored, the record closed. Killed by Python's default SIGTERM,
-#: the terminal stayed on the alternate screen with its echo off.
-ENDING_SIGNALS = (signal.SIGTERM, signal.SIGINT)
+#: The signals that end an app as quitting does: the terminal restored, the
+#: record closed. Killed by Python's default SIGTERM, the terminal stayed on
+#: the alternate screen with its echo off; by SIGHUP (a dropped SSH link), the
+#: record had no end line.
+ENDING_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
 
 
 def end_on_signals(app: App, end: Callable[[int], None]) -> None:
-    """``end(128 + signal)`` on the app's event loop when SIGTERM or SIGINT comes
-    (a terminal app only: a headless one is a test's, whose signals are its own)."""
+    """``end(128 + signal)`` on the app's event loop when SIGTERM, SIGINT or
+    SIGHUP comes, in place of the command line's own handlers while the app
+    runs (a terminal app only: a headless one is a test's, whose signals are
+    its own)."""
     if app.is_headless:
         return
     loop = asyncio.get_running_loop()

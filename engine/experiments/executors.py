@@ -5,10 +5,12 @@ process pool by default, serial for tests and ``--workers 1``, and Dask
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing
 import math
 import os
+import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
@@ -56,13 +58,15 @@ class PoolExecutor:
         else:
             context = multiprocessing.get_context("spawn")
         jobs = list(jobs)  # no more processes than jobs
+        _start_resource_tracker()
         # this process holds the only write end: the workers' read ends see EOF when it dies
         alive, holder = context.Pipe(duplex=False)
         try:
             with cf.ProcessPoolExecutor(max_workers=max(1, min(self.workers, len(jobs))), mp_context=context,
                                         initializer=_exit_with_parent, initargs=(alive,)) as pool:
-                futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
                 try:
+                    with _terminal_signals_blocked():  # the pool's processes start in submit
+                        futures = {pool.submit(fn, job): i for i, job in enumerate(jobs)}
                     for future in cf.as_completed(futures):
                         yield futures[future], future.result()
                 except BaseException:  # a job failed, or the run was interrupted or stopped (SIGTERM)
@@ -74,6 +78,62 @@ class PoolExecutor:
         finally:  # after the pool's workers have ended
             holder.close()
             alive.close()
+
+
+#: What a terminal sends its whole process group: Ctrl-C, and a hang-up.
+TERMINAL_SIGNALS = {signal.SIGINT, signal.SIGHUP}
+
+
+@contextlib.contextmanager
+def _terminal_signals_blocked():
+    """While the pool's processes start (the fork server, on the pool's first
+    use, and the workers it forks), the terminal's signals are blocked, and
+    processes keep the mask they start with: Ctrl-C and a hang-up reach this
+    process alone, which stops the workers itself. Else the fork server,
+    still importing the engine, and idle workers each printed a
+    KeyboardInterrupt traceback. This process acts on one of them, or on a
+    SIGTERM, that comes meanwhile (to another of its threads, which have
+    their own masks) once they have started: one that cut into a worker's
+    start left that worker reading a pool that was gone, and printing so."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+    # SIGTERM (kill) too is held until they have started, but not blocked: they keep its default, and end by it
+    handlers = {number: signal.signal(number, lambda number, frame: came.append(number))
+                for number in (*TERMINAL_SIGNALS, signal.SIGTERM)}
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)
+    try:
+        _start_resource_tracker()
+        signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)  # again: starting it unblocks SIGINT here
+        yield
+    finally:
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)  # one still pending goes to its handler now
+        for number in came[:1]:  # as it would have been handled when it came
+            handler = handlers[number]
+            if callable(handler):
+                handler(number, None)  # Python's KeyboardInterrupt, the command line's SystemExit
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), number)
+
+
+def _start_resource_tracker() -> None:
+    """multiprocessing's resource tracker, started (if it is not) with the
+    terminal's signals blocked, which it keeps: it ignores SIGINT and SIGTERM
+    itself, but a hang-up killed it, and the one started in its place raised
+    KeyError over the names it had never been told of. Before the pool is
+    made: its queues' locks start it."""
+    from multiprocessing import resource_tracker
+
+    if not hasattr(signal, "pthread_sigmask"):
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, TERMINAL_SIGNALS)
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
 
 
 def _exit_with_parent(alive) -> None:

@@ -195,6 +195,31 @@ def _quiet_optuna() -> None:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the front end says what each trial did
+    # on its handler: a logger's own filters do not see what its children (optuna.study._optimize) log
+    for handler in optuna.logging.get_logger("optuna").handlers:
+        if not any(isinstance(f, _StoppedTrials) for f in handler.filters):
+            handler.addFilter(_StoppedTrials())
+
+
+class _StoppedTrials:
+    """Leaves out Optuna's warnings about a trial that Ctrl-C (or a signal
+    that ends the command) stopped: "Trial 13 failed with parameters: … because
+    of the following error: KeyboardInterrupt()" with its traceback, and
+    "Trial 13 failed with value None". The trial is still failed in the
+    storage; the command line says it was interrupted, in one line."""
+
+    def __init__(self) -> None:
+        self.stopped: set[str] = set()
+
+    def filter(self, record) -> bool:
+        words = record.getMessage().split(" ", 2)
+        number = words[1] if len(words) > 2 and words[0] == "Trial" and words[2].startswith("failed") else None
+        if number is None:
+            return True
+        if record.exc_info and isinstance(record.exc_info[1], (KeyboardInterrupt, SystemExit)):
+            self.stopped.add(number)
+            return False
+        return number not in self.stopped
 
 
 def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | None = None,
@@ -271,8 +296,15 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
                               (best_trials(study, spec) or [None])[0])
 
     if complete() < spec.trials:
-        study.optimize(objective, callbacks=[MaxTrialsCallback(spec.trials, states=(TrialState.COMPLETE,)), told],
-                       gc_after_trial=False)
+        try:
+            study.optimize(objective, callbacks=[MaxTrialsCallback(spec.trials, states=(TrialState.COMPLETE,)), told],
+                           gc_after_trial=False)
+        except SystemExit:  # a signal that ends the command (SIGTERM, SIGHUP): Optuna leaves its trial running
+            me = f"{socket.gethostname()}:{os.getpid()}"
+            for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+                if trial.user_attrs.get("process") == me:  # failed, as Ctrl-C's trial is
+                    study.tell(trial.number, state=TrialState.FAIL)
+            raise
     return summarise(out)
 
 

@@ -112,9 +112,10 @@ def _running(terminal, tmp_path, step_seconds: str, steps: int) -> tuple[Termina
 def test_a_dropped_connection_leaves_a_readable_record(terminal, tmp_path):
     t, record = _running(terminal, tmp_path, "0.02", 5)
     os.killpg(t.process.pid, signal.SIGHUP)  # what closing an SSH session sends
-    t.wait()
+    assert t.wait() == 128 + signal.SIGHUP
     session = read_session(record)
     assert session.header["agent"] == "face-sarsa" and len(session.steps) >= 5
+    assert session.end is not None  # closed in order, as quitting closes it (it had no end line)
 
 
 @pytest.mark.parametrize("number", [signal.SIGTERM, signal.SIGINT])

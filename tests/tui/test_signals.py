@@ -1,0 +1,152 @@
+"""SIGINT (Ctrl-C, sent to the terminal's whole process group), SIGTERM
+(kill, a batch scheduler) and SIGHUP (a closed terminal, to the group too)
+in pilot, sweep and study run: real subprocesses, each ended by a real
+signal. Each says one line, ends with status 128 + the signal and leaves no
+process of its own behind. The three signals of a command run at once."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+SAID = {signal.SIGINT: "facevalue: interrupted", signal.SIGTERM: "facevalue: stopped (SIGTERM)",
+        signal.SIGHUP: "facevalue: stopped (SIGHUP)"}
+#: How each comes: Ctrl-C and a hang-up reach the terminal's process group, kill the process alone.
+TO_THE_GROUP = {signal.SIGINT: True, signal.SIGTERM: False, signal.SIGHUP: True}
+
+
+def _group(pgid: int) -> list[int]:
+    """The live (not zombie) processes in process group ``pgid``."""
+    out = subprocess.run(["ps", "-eo", "pid=,pgid=,stat="], capture_output=True, text=True, check=True).stdout
+    return [int(pid) for pid, group, stat in (line.split() for line in out.splitlines())
+            if int(group) == pgid and not stat.startswith("Z")]
+
+
+def _default_signals() -> None:
+    # as from a login shell: a test run in the background (or under nohup) hands down ignored SIGINT and SIGHUP
+    for number in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(number, signal.SIG_DFL)
+
+
+def stop_each(args: list[str], cwd: Path, ready: Callable[[subprocess.Popen, Path], bool]) -> None:
+    """Starts ``facevalue ARGS`` once for each signal (in its own folder under
+    ``cwd``, its own process group), sends each its signal once ``ready``, and
+    checks what each said and left."""
+    runs = {}
+    for number in SAID:
+        folder = cwd / signal.Signals(number).name
+        folder.mkdir(exist_ok=True)
+        runs[number] = (folder, subprocess.Popen(
+            [sys.executable, "-m", "facevalue.tui.cli", *args], cwd=folder, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_signals))
+    try:
+        waiting = dict(runs)
+        deadline = time.monotonic() + 120  # only how long a broken command keeps the test waiting
+        while waiting and time.monotonic() < deadline:
+            for number, (folder, process) in list(waiting.items()):
+                assert process.poll() is None, f"{args} ended before its {signal.Signals(number).name}"
+                if ready(process, folder):
+                    if TO_THE_GROUP[number]:
+                        os.killpg(process.pid, number)
+                    else:
+                        process.send_signal(number)
+                    del waiting[number]
+            time.sleep(0.1)
+        assert not waiting, f"never ready: {args}"
+        for number, (folder, process) in runs.items():
+            _, err = process.communicate(timeout=60)
+            name = signal.Signals(number).name
+            assert process.returncode == 128 + number, (name, err)
+            lines = [line for line in err.splitlines() if line.startswith("facevalue:") or "Trial" in line
+                     or "Traceback" in line or "Error" in line]
+            assert lines == [SAID[number]], (name, err)
+            deadline = time.monotonic() + 10
+            while _group(process.pid) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert not _group(process.pid), f"{name} left running: {_group(process.pid)}"
+    finally:
+        for _, process in runs.values():
+            if _group(process.pid):
+                os.killpg(process.pid, signal.SIGKILL)
+
+
+def _pool_started(process: subprocess.Popen, folder: Path) -> bool:
+    return len(_group(process.pid)) >= 3  # it, the fork server and a worker
+
+
+def test_pilot_ends_in_one_line_on_each_signal(tmp_path):
+    """Ctrl-C was clean; SIGHUP left no line. (SIGTERM: tests/tui/test_pilot_cli.py too.)"""
+    stop_each(["pilot", "infinite", "--users", "4", "--grips", "8", "--population", "slow", "--workers", "2",
+               "--no-plot"], tmp_path, _pool_started)
+
+
+SPEC = """\
+experiment = "infinite"
+population = "slow"
+users = 4
+seeds = [7]
+grips = [8]
+episodes = 15
+trials = 3
+
+[params]
+face_alpha = { low = 0.01, high = 0.2, log = true }
+"""
+
+
+def test_sweep_ends_in_one_line_on_each_signal(tmp_path):
+    """Ctrl-C printed Optuna's "Trial 0 failed with parameters: … KeyboardInterrupt()", a traceback and
+    "Trial 0 failed with value None." before "facevalue: interrupted"."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC)
+    stop_each(["sweep", str(spec), "--workers", "2", "--out", "out"], tmp_path, _pool_started)
+    import optuna
+
+    from facevalue.engine.experiments.sweep import load_study
+
+    for number in SAID:  # the trial each stopped is failed in the storage, as Optuna fails Ctrl-C's
+        study, _ = load_study(tmp_path / signal.Signals(number).name / "out")
+        states = [t.state for t in study.trials]
+        assert states == [optuna.trial.TrialState.FAIL], (signal.Signals(number).name, states)
+
+
+STUDY = """\
+[study]
+episodes = 1000
+
+[[conditions]]
+agent = "face-sarsa"
+
+[[conditions]]
+agent = "task-sarsa"
+"""
+
+
+def test_a_headless_study_session_ends_in_one_line_on_each_signal(tmp_path):
+    """SIGTERM and SIGHUP killed it with nothing said and its record without an end line."""
+    (tmp_path / "study.toml").write_text(STUDY)
+    for number in SAID:
+        folder = tmp_path / signal.Signals(number).name
+        folder.mkdir()
+        made = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "study", "new", "study", "--config",
+                               str(tmp_path / "study.toml")], cwd=folder, capture_output=True, text=True)
+        assert made.returncode == 0, made.stderr
+
+    def recording(process: subprocess.Popen, folder: Path) -> bool:
+        records = list(folder.glob("study/participants/P01/*.jsonl"))
+        return bool(records) and records[0].stat().st_size > 20_000  # a few steps in
+
+    stop_each(["study", "run", "study", "--participant", "P01", "--user", "simulated", "--headless"], tmp_path,
+              recording)
+    from facevalue.engine.run.record import read_session
+
+    for number in SAID:  # closed in order: its end line written
+        [record] = (tmp_path / signal.Signals(number).name).glob("study/participants/P01/*.jsonl")
+        assert read_session(record).end is not None, signal.Signals(number).name
