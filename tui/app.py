@@ -33,8 +33,8 @@ from ..engine.sensor.status import FaceStatus
 from .camera_feed import FaceUpdate, read_camera
 from .live_run import LiveRun, shown_path
 from .live_states import face_status, live_summary, status_state, task_state
-from .panels import (BREAKPOINTS, compose_panels, end_on_signals, settle_plots, terminal_hung_up, title_panels,
-                     too_small)
+from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_hung_up,
+                     title_panels)
 from .screens.consent import ConsentScreen
 from .screens.help import HelpScreen
 from .screens.quit import QuitScreen
@@ -47,7 +47,7 @@ from .widgets.task_view import TaskView
 from .widgets.value_plot import ValuePlot
 
 
-class FaceValueApp(App[int]):
+class FaceValueApp(SizeGuard, App[int]):
     """The app. ``face_source`` replaces the camera (tests, the bench);
     ``timer=False`` leaves stepping to the caller (``advance``, or ``n``);
     ``show_start=False`` starts the session at once. A study's session
@@ -103,7 +103,6 @@ class FaceValueApp(App[int]):
         self.show_start = show_start
         self.show_timing = show_timing
         self.paused = True
-        self._said_too_small = False
         self.reading: fs.FaceReading | None = None
         self._timer = None
         self._last_face_draw = 0.0
@@ -146,12 +145,22 @@ class FaceValueApp(App[int]):
         else:
             self.begin()
             self.resume()
+        self.guard_size(self.size)  # over the first screen
 
     def on_resize(self, event: events.Resize) -> None:
-        said = too_small(event.size)
-        if said and not self._said_too_small:
-            self.notify(said, severity="warning", timeout=8)
-        self._said_too_small = said is not None  # said once each time it becomes too small
+        self.guard_size(event.size)
+
+    SIZE_WAITING = "the session waits"
+
+    def hold_for_size(self) -> bool:
+        """Below 80×24 the agent waits, as it does while the help is read: no steps the person cannot see."""
+        running = self.session is not None and not self.session.finished and not self.paused
+        if running:
+            self.pause()
+        return running
+
+    def resume_after_size(self) -> None:
+        self.resume()
 
     def _consented(self, agreed: bool | None) -> None:
         #: Why a study session could not start (no camera for the person), or ``None``.
@@ -430,6 +439,8 @@ class FaceValueApp(App[int]):
     SESSION_ACTIONS = frozenset({"feedback", "pause", "single_step", "save"})
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if not self.size_allows(action):
+            return False  # below 80×24: only quitting
         if action in self.SESSION_ACTIONS and self.session is None:
             return False  # out of the footer until the session begins
         return True

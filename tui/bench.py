@@ -30,12 +30,15 @@ import numpy as np
 
 
 def parse_size(text: str) -> tuple[int, int]:
+    from .panels import MIN_HEIGHT, MIN_WIDTH
+
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 120x40") from None
-    if width < 40 or height < 12:
-        raise ValueError(f"--size {text}: expected at least 40x12")
+    if width < MIN_WIDTH or height < MIN_HEIGHT:  # below it the app shows a notice alone and waits: no steps
+        raise ValueError(f"--size {text}: expected at least {MIN_WIDTH}x{MIN_HEIGHT}, the smallest terminal the "
+                         "app runs in")
     return width, height
 
 

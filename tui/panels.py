@@ -13,7 +13,8 @@ from collections.abc import Callable
 from textual.app import App, ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.geometry import Size
-from textual.widgets import Footer
+from textual.screen import Screen
+from textual.widgets import Footer, Static
 
 from .widgets.episode_plot import EpisodePlot
 from .widgets.face_view import FaceView
@@ -61,6 +62,84 @@ def too_small(size: Size) -> str | None:
         return (f"the terminal is {size.width}×{size.height}: facevalue needs "
                 f"{MIN_WIDTH}×{MIN_HEIGHT} to show everything")
     return None
+
+
+class TooSmallScreen(Screen[None]):
+    """All a terminal below ``MIN_WIDTH``×``MIN_HEIGHT`` shows: where the
+    panels, a dialog and the footer would overflow it or be cut (the face
+    panel ran off a 40×12 terminal's edge, the first screen lost "enter
+    start" and the footer "q Quit"), one line to resize it, its size, and
+    what waits. It goes once the terminal fits, whatever was shown under it
+    comes back. Its notices wait under it too (panels.tcss)."""
+
+    def __init__(self, waiting: str) -> None:
+        super().__init__()
+        self.waiting = waiting
+
+    def compose(self) -> ComposeResult:
+        yield Static(self._text(self.app.size), id="too-small")
+
+    def _text(self, size: Size) -> str:
+        return (f"[b]resize to {MIN_WIDTH}×{MIN_HEIGHT}[/b]\n"
+                f"this terminal is {size.width}×{size.height}\n[dim]{self.waiting}; q quits[/dim]")
+
+    def show(self, size: Size) -> None:
+        self.query_one("#too-small", Static).update(self._text(size))
+
+    def on_screen_resume(self) -> None:
+        # back on top (a quit dialog over it was answered "stay") in a terminal that fits by now
+        if too_small(self.app.size) is None:
+            self.dismiss()
+
+
+class SizeGuard:
+    """Both apps' ``TooSmallScreen``: over whatever is shown while the
+    terminal is below 80×24 (``guard_size``, at the start and at each
+    resize), with only the app's quit keys taken meanwhile. An app says what
+    waits (``SIZE_WAITING``) and holds its steps while it is shown:
+    ``hold_for_size`` pauses and says whether it was running, and
+    ``resume_after_size`` goes on where it was."""
+
+    SIZE_WAITING = "it waits"
+    #: The actions the app still takes under the screen: its ways to quit.
+    SIZE_ACTIONS = frozenset({"quit", "quit_session", "quit_replay"})
+    _too_small: TooSmallScreen | None = None
+    _held_for_size = False
+
+    _covering = False
+
+    def guard_size(self, size: Size) -> None:
+        shown = self._too_small
+        if too_small(size) is not None:
+            if shown is not None:
+                shown.show(size)
+            elif not self._covering:  # after the screens pushed meanwhile (the first one's), so over them
+                self._covering = True
+                self.call_after_refresh(self._cover)
+        elif shown is not None and self.screen is shown:  # else it goes when it is on top again
+            shown.dismiss()
+
+    def _cover(self) -> None:
+        self._covering = False
+        if self._too_small is None and too_small(self.size) is not None:
+            self._held_for_size = self.hold_for_size()
+            self._too_small = TooSmallScreen(self.SIZE_WAITING)
+            self.push_screen(self._too_small, self._fits_again)
+
+    def _fits_again(self, _=None) -> None:
+        self._too_small = None
+        if self._held_for_size:
+            self._held_for_size = False
+            self.resume_after_size()
+
+    def size_allows(self, action: str) -> bool:
+        return self._too_small is None or action in self.SIZE_ACTIONS
+
+    def hold_for_size(self) -> bool:
+        return False
+
+    def resume_after_size(self) -> None:
+        pass
 
 
 async def settle_plots(app: App) -> None:

@@ -17,8 +17,8 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 
 from .console import REPLAY_SPEEDS
-from .panels import (BREAKPOINTS, compose_panels, end_on_signals, settle_plots, terminal_hung_up, title_panels,
-                     too_small)
+from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_hung_up,
+                     title_panels)
 from .replay_run import Replay
 from .screens.help import REPLAY_HELP, HelpScreen
 from .widgets.episode_plot import EpisodePlot
@@ -62,7 +62,7 @@ def face_shown(replay: Replay) -> tuple[list | None, Text]:
     return points, Text("as the agent got it", style="green")
 
 
-class ReplayApp(App[int]):
+class ReplayApp(SizeGuard, App[int]):
     """``timer=False`` leaves moving on to the caller (``go_to``, or ``n``);
     ``playing``: start at once (else paused); ``start``: how many steps are
     shown at the start (default: the first one)."""
@@ -111,9 +111,24 @@ class ReplayApp(App[int]):
         if problems:  # each one line; all of them are printed again when the replay ends
             more = f" (and {len(problems) - 1} more, printed when you quit)" if len(problems) > 1 else ""
             self.notify(problems[0] + more, severity="warning", timeout=15)
-        said = too_small(self.size)
-        if said:
-            self.notify(said, severity="warning", timeout=8)
+        self.guard_size(self.size)
+
+    def on_resize(self, event) -> None:
+        self.guard_size(event.size)
+
+    SIZE_WAITING = "the replay waits"
+
+    def hold_for_size(self) -> bool:
+        playing = not self.paused
+        if playing:
+            self.pause()
+        return playing
+
+    def resume_after_size(self) -> None:
+        self.resume()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        return self.size_allows(action)
 
     # --- moving on ------------------------------------------------------------------
 

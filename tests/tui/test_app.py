@@ -348,9 +348,10 @@ async def test_help_from_the_start_screen_and_back():
         assert type(app.screen).__name__ == "StartScreen" and app.session is None
 
 
-async def test_the_help_scrolls_on_a_short_terminal_and_any_other_key_closes_it():
+async def test_the_help_scrolls_at_80x24_and_any_other_key_closes_it():
+    """(At 80×16, where it was tested, a terminal below 80×24 shows only the resize notice now.)"""
     app = make_app()
-    async with app.run_test(size=(80, 16)) as pilot:
+    async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("question_mark")
         box = app.screen.query_one("#help-box")
         assert box.max_scroll_y > 0  # the text is longer than the box
@@ -404,19 +405,55 @@ async def test_a_camera_that_breaks_is_reported_and_the_session_goes_on():
         assert "device unplugged" in str(face_status(app.live, app.reading, app.show_timing))
 
 
-async def test_a_terminal_below_80x24_is_told_once_each_time_it_becomes_too_small():
+def on_screen(app) -> str:
+    """The screen's text, as a terminal shows it."""
+    import html
+    import re
+
+    texts = re.findall(r"<text[^>]*>(.*?)</text>", app.export_screenshot(), flags=re.S)
+    return " ".join(html.unescape(" ".join(texts)).split())
+
+
+async def test_below_80x24_one_screen_says_to_resize_and_nothing_else():
+    """At 40×12 the face panel ran off the right edge, the first screen lost "enter start" and the footer
+    "q Quit"; a toast said facevalue needs 80×24 over it all."""
+    from facevalue.tui.panels import TooSmallScreen
+    from facevalue.tui.screens.start import StartScreen
+
     app = make_app()
-    async with app.run_test(size=(60, 20)) as pilot:
+    async with app.run_test(size=(40, 12)) as pilot:
+        await until(pilot, lambda: isinstance(app.screen, TooSmallScreen) and "resize" in on_screen(app))
+        # all of it (the screenshot's title, then the screen): no panel, dialog or footer beside it
+        assert on_screen(app) == "facevalue resize to 80×24 this terminal is 40×12 the session waits; q quits"
+        assert not app._notifications  # no toast over it
+        await pilot.press("space", "enter", "question_mark")  # nothing but quitting is taken
+        assert isinstance(app.screen, TooSmallScreen) and app.session is None
+        await pilot.resize_terminal(70, 30)
         await pilot.pause()
-        said = [n.message for n in app._notifications]
-        assert len(said) == 1 and "60×20" in said[0] and "80×24" in said[0]
-        await pilot.resize_terminal(70, 20)  # still too small: said already
-        await pilot.pause()
-        assert len(app._notifications) == 1
+        assert "this terminal is 70×30" in on_screen(app)
+        await pilot.resize_terminal(80, 24)  # fits: the first screen again, as it was
+        await until(pilot, lambda: isinstance(app.screen, StartScreen))
+        await pilot.press("enter")
+        await until(pilot, lambda: app.session is not None and not app.paused)
+        await pilot.press("p", "n", "n", "p")  # two steps (no timer here), and running: unsaved
+        await pilot.resize_terminal(79, 24)  # a session that becomes too small waits, and goes on after
+        await until(pilot, lambda: isinstance(app.screen, TooSmallScreen))
+        assert app.paused and "the session waits" in on_screen(app)
+        await pilot.resize_terminal(120, 40)
+        await until(pilot, lambda: not isinstance(app.screen, TooSmallScreen))
+        assert not app.paused
+        await pilot.resize_terminal(60, 20)
+        await until(pilot, lambda: isinstance(app.screen, TooSmallScreen))
+        await pilot.press("ctrl+c")  # quitting still asks, over it
+        await until(pilot, lambda: isinstance(app.screen, QuitScreen))
+        await pilot.resize_terminal(80, 24)
+        await pilot.press("n")  # stay: it fits by now, so the session's screen, not the notice
+        await until(pilot, lambda: not isinstance(app.screen, (QuitScreen, TooSmallScreen)))
+        await until(pilot, lambda: not app.paused)
     app = make_app()
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause()
-        assert not any("terminal" in n.message for n in app._notifications)
+        assert not isinstance(app.screen, TooSmallScreen)
 
 
 def test_the_sensor_is_named_for_what_it_reads(tmp_path):

@@ -213,3 +213,12 @@ def test_landmarks_on_an_image_it_cannot_read_is_one_line_before_the_model_loads
     if locked:
         lock(folder / "lock.png")
     assert one_line(run("landmarks", "lock.png")) == f"facevalue: cannot read image 'lock.png': {said}"
+
+
+def test_bench_tui_refuses_a_size_the_app_only_asks_to_resize(capsys):
+    """Below 80×24 the app shows the resize notice alone, and its session waits: the bench would never end."""
+    from facevalue.tui.cli import main
+
+    assert main(["bench", "tui", "--size", "60x20"]) == 2
+    assert capsys.readouterr().err == ("facevalue: --size 60x20: expected at least 80x24, the smallest terminal the app "
+                                       "runs in\n")

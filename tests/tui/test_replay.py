@@ -393,3 +393,23 @@ async def test_the_keys_reach_both_ends_of_speed_and_no_further(capsys):
         main(["replay", "sessions/test.jsonl", "--speed", speed])
         err = capsys.readouterr().err
         assert ("expected 0.1 to 1000" in err) != allowed, (speed, err)  # allowed: only no terminal stops it
+
+
+async def test_below_80x24_the_replay_waits_under_one_notice():
+    from facevalue.tui.panels import TooSmallScreen
+    from tests.tui.test_app import on_screen
+
+    app = replay_of(recorded(), playing=True)
+    async with app.run_test(size=(40, 12)) as pilot:
+        await until(pilot, lambda: isinstance(app.screen, TooSmallScreen) and "resize" in on_screen(app))
+        assert app.paused and on_screen(app) == ("facevalue replay resize to 80×24 this terminal is 40×12 the replay "
+                                                 "waits; q quits")
+        await pilot.press("right", "plus")  # not taken
+        assert app.replay.cursor == 1 and app.speed == 1
+        await pilot.resize_terminal(80, 24)
+        await until(pilot, lambda: not isinstance(app.screen, TooSmallScreen))
+        assert not app.paused  # playing again, where it was
+        await pilot.resize_terminal(30, 30)
+        await until(pilot, lambda: isinstance(app.screen, TooSmallScreen))
+        await pilot.press("q")
+        await until(pilot, lambda: not app.is_running)
