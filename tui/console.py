@@ -123,7 +123,16 @@ def int_list(text: str) -> tuple[int, ...]:
 #: The range of each count option, checked as the command line is read and
 #: said in its --help: enough for any run the project makes, and small enough
 #: that a typo (--users 99999999999999999999) is refused, not run out of memory.
-COUNT_RANGES = {"users": (1, 10_000), "episodes": (1, 10_000), "workers": (1, 512), "trials": (1, 10_000)}
+#: Grips: one digit each on the app's screen. A command may narrow a range
+#: (``parser.set_defaults(count_ranges=...)``: bench sensor needs 50 frames).
+COUNT_RANGES = {"users": (1, 10_000), "episodes": (1, 10_000), "workers": (1, 512), "trials": (1, 10_000),
+                "grips": (1, 9), "frames": (1, 100_000), "detect_frames": (1, 100_000), "repeats": (1, 1_000)}
+
+
+def count_help(name: str, what: str, default, ranges: Mapping[str, tuple[int, int]] | None = None) -> str:
+    """A count option's help: what it is, its range and its default."""
+    low, high = {**COUNT_RANGES, **(ranges or {})}[name]
+    return f"{what}, {low} to {high} (default {default})"
 
 
 #: The replay's speeds, times the recorded pace: what its +/- keys step
@@ -132,19 +141,28 @@ REPLAY_SPEEDS = (0.1, 0.25, 0.5, 1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1000)
 
 
 def check_counts(args: argparse.Namespace) -> None:
-    """Refuses, in one line, a count option outside its ``COUNT_RANGES`` range:
-    run as the command line is read, before any command starts."""
-    for name, (low, high) in COUNT_RANGES.items():
+    """Refuses, in one line, every count option outside its range
+    (``COUNT_RANGES``, or the command's own ``count_ranges``), each of a
+    list's numbers too: run as the command line is read, before any command
+    starts. All of them at once, not one a run."""
+    wrong = []
+    for name, (low, high) in {**COUNT_RANGES, **getattr(args, "count_ranges", {})}.items():
         value = getattr(args, name, None)
-        if type(value) is int and not low <= value <= high:
-            raise CommandError(f"--{name} {value}: expected a whole number from {low} to {high}")
+        several = isinstance(value, tuple)
+        if any(type(v) is int and not low <= v <= high for v in (value if several else (value,))):
+            shown = ",".join(map(str, value)) if several else value
+            wrong.append(f"--{name.replace('_', '-')} {shown}: expected {'whole numbers' if several else 'a whole number'} "
+                         f"from {low} to {high}")
+    if wrong:
+        raise CommandError("; ".join(wrong))
 
 
 def grip_list(text: str) -> tuple[int, ...]:
-    """``--grips 2,4,8``: 1 to 9 each, the grips ``facevalue run`` can show (one digit each)."""
+    """``--grips 2,4,8``: each in ``COUNT_RANGES``' range, the grips ``facevalue run`` can show (one digit each)."""
     values = int_list(text)
-    if max(values) > 9:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected 1 to 9 grips each, as facevalue run has "
+    low, high = COUNT_RANGES["grips"]
+    if max(values) > high:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected {low} to {high} grips each, as facevalue run has "
                                          "(one digit per grip on screen)")
     return values
 

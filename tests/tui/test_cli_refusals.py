@@ -102,6 +102,13 @@ def test_a_set_the_agent_refuses_is_one_line_before_any_worker_starts(tmp_path):
     (("run", "--episodes", "99999999999999999999"), "--episodes", 1, 10_000),
     (("sweep", "spec.toml", "--trials", "0"), "--trials", 1, 10_000),
     (("sweep", "spec.toml", "--workers", "1000"), "--workers", 1, 512),
+    (("run", "--grips", "12"), "--grips", 1, 9),
+    (("bench", "learner", "--grips", "0"), "--grips", 1, 9),
+    (("bench", "tracker", "--frames", "0"), "--frames", 1, 100_000),
+    (("bench", "tracker", "--detect-frames", "999999999"), "--detect-frames", 1, 100_000),
+    (("bench", "sensor", "--frames", "10"), "--frames", 50, 100_000),  # a command's own, narrower range
+    (("bench", "env", "--repeats", "0"), "--repeats", 1, 1_000),
+    (("bench", "pilot", "--repeats", "99999"), "--repeats", 1, 1_000),
 ])
 def test_counts_out_of_their_range_are_refused_as_the_command_line_is_read(capsys, args, option, low, high):
     """pilot --users 99999999999999999999 grew to 1.5 GB; run --episodes 99999999999999999999 crashed its plot."""
@@ -115,13 +122,31 @@ def test_counts_out_of_their_range_are_refused_as_the_command_line_is_read(capsy
 def test_each_count_option_says_its_range_in_its_help(capsys):
     from facevalue.tui.cli import main
 
-    for command, options in ((["pilot"], ("--users", "--episodes", "--workers")), (["run"], ("--episodes",)),
-                             (["sweep"], ("--trials", "--workers"))):
+    for command, options in ((["pilot"], ("--users", "--episodes", "--workers")), (["run"], ("--episodes", "--grips")),
+                             (["sweep"], ("--trials", "--workers")), (["bench", "learner"], ("--grips",)),
+                             (["bench", "tracker"], ("--frames", "--detect-frames")),
+                             (["bench", "sensor"], ("--frames", "--users", "--repeats")),
+                             (["bench", "pilot"], ("--users", "--grips", "--episodes", "--repeats")),
+                             (["bench", "env"], ("--repeats",))):
         with pytest.raises(SystemExit):
             main([*command, "--help"])
         text = " ".join(capsys.readouterr().out.split())
         for option in options:
-            assert re.search(rf"{option} N [^-]*?1 to \d+", text), (command, option)
+            assert re.search(rf"{option} N (?:(?! --).)*?\d+ to \d+ \(default", text), (command, option)
+        if command == ["bench", "sensor"]:  # its own ranges
+            assert "--frames N frames rendered and timed per photo, 50 to 100000 (default 500)" in text
+
+
+def test_every_count_out_of_range_is_said_at_once(capsys):
+    """bench sensor refused --frames 10, then --users 1, then --repeats 1: a run each, their minimums in no help."""
+    from facevalue.tui.cli import main
+
+    assert main(["bench", "sensor", "--frames", "10", "--users", "1", "--repeats", "1"]) == 2
+    assert capsys.readouterr().err == ("facevalue: --users 1: expected a whole number from 2 to 10000; --frames 10: "
+                                       "expected a whole number from 50 to 100000; --repeats 1: expected a whole "
+                                       "number from 2 to 1000\n")
+    assert main(["bench", "pilot", "--workers", "1,600"]) == 2  # each number of a list
+    assert capsys.readouterr().err == "facevalue: --workers 1,600: expected whole numbers from 1 to 512\n"
 
 
 # --- what the system refuses: files it may not read, a reader that left -----------------------

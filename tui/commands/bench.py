@@ -7,7 +7,10 @@ import argparse
 from collections.abc import Callable
 
 from . import COMMANDS
-from ..console import CommandError, int_list
+from ..console import CommandError, count_help, int_list
+
+#: bench sensor's counts: fewer frames, users or repeats than these measure nothing steady.
+SENSOR_COUNTS = {"frames": (50, 100_000), "users": (2, 10_000), "repeats": (2, 1_000)}
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +26,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         "including feature construction from a 68-point face.",
     )
     learner.add_argument("--steps", type=int, default=20000, help="steps timed per agent (default 20000)")
-    learner.add_argument("--grips", type=int, default=8, help="grips in the task (default 8: 10 actions)")
+    learner.add_argument("--grips", type=int, default=8, metavar="N",
+                         help=count_help("grips", "grips in the task", "8: 10 actions"))
     learner.add_argument("--seed", type=int, default=0, help="seed of the faces, presses and agents (default 0)")
     learner.set_defaults(handler=_bench_learner)
     tracker = which.add_parser(
@@ -33,8 +37,10 @@ def add(sub: argparse._SubParsersAction) -> None:
         "frame -> 68 points -> 9201 face features, memory over the run, and the camera reader "
         "thread's CPU share at 30 fps.",
     )
-    tracker.add_argument("--frames", type=int, default=10000, help="frames through the whole path (default 10000)")
-    tracker.add_argument("--detect-frames", type=int, default=2000, help="frames timed for detect_for_video alone (default 2000)")
+    tracker.add_argument("--frames", type=int, default=10000, metavar="N",
+                         help=count_help("frames", "frames through the whole path", 10000))
+    tracker.add_argument("--detect-frames", type=int, default=2000, metavar="N",
+                         help=count_help("detect_frames", "frames timed for detect_for_video alone", 2000))
     tracker.add_argument("--image", metavar="PATH", help="photo of a face (default: scikit-image's astronaut)")
     tracker.add_argument("--cpu-seconds", type=float, default=5.0, help="seconds the 30 fps reader is watched (default 5)")
     tracker.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
@@ -48,18 +54,21 @@ def add(sub: argparse._SubParsersAction) -> None:
         "way) and the residual; then the tracker's error about that in sessions with head motion, its lag "
         "and main patterns (the model --sensor tracker-model runs on). A table, or JSON with --json.",
     )
-    sensor.add_argument("--frames", type=int, default=500, help="frames rendered and timed per photo (default 500)")
-    sensor.add_argument("--users", type=int, default=8, help="default-population users whose cues are measured (default 8)")
+    sensor.add_argument("--frames", type=int, default=500, metavar="N",
+                        help=count_help("frames", "frames rendered and timed per photo", 500, SENSOR_COUNTS))
+    sensor.add_argument("--users", type=int, default=8, metavar="N",
+                        help=count_help("users", "default-population users whose cues are measured", 8, SENSOR_COUNTS))
     sensor.add_argument("--amplitude", type=float, default=0.06,
                         help="size of each cue: its main point's movement in inter-ocular distances (default 0.06)")
-    sensor.add_argument("--repeats", type=int, default=8, help="times each cue is shown to each user's webcam (default 8)")
+    sensor.add_argument("--repeats", type=int, default=8, metavar="N",
+                        help=count_help("repeats", "times each cue is shown to each user's webcam", 8, SENSOR_COUNTS))
     sensor.add_argument("--seed", type=int, default=0, help="seed of the users (default 0)")
     sensor.add_argument("--model", metavar="PATH", help="a face_landmarker.task bundle (default: the installed one)")
     sensor.add_argument("--json", action="store_true", help="print JSON (with the tracker's field per unit) instead of the table")
     sensor.add_argument("--write-model", metavar="FILE",
                         help="also write the measured tracker model as a Python module (what --sensor tracker-model "
                              "runs on: engine/sensor/tracker_fields.py)")
-    sensor.set_defaults(handler=_bench_sensor)
+    sensor.set_defaults(handler=_bench_sensor, count_ranges=SENSOR_COUNTS)
     tui = which.add_parser(
         "tui",
         help="ms per step of the app and bytes/s to the terminal",
@@ -85,13 +94,16 @@ def add(sub: argparse._SubParsersAction) -> None:
         "and on a local Dask cluster at each of --workers; prints sessions per second, CPU seconds per session, "
         "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
     )
-    pilot.add_argument("--users", type=int, default=4, help="users a population (default 4)")
+    pilot.add_argument("--users", type=int, default=4, metavar="N", help=count_help("users", "users a population", 4))
     pilot.add_argument("--population", default=ALL, help=f"as pilot's --population (default {ALL}: "
                        f"{sum(p.in_all for p in POPULATIONS.values())} populations)")
-    pilot.add_argument("--grips", type=int, default=4, help="grips (default 4)")
-    pilot.add_argument("--episodes", type=int, default=15, help="episodes a session (default 15)")
-    pilot.add_argument("--repeats", type=int, default=2, help="runs of the pilot on each executor (default 2)")
-    pilot.add_argument("--workers", type=int_list, default=(1, 2), metavar="N,N", help="worker counts (default 1,2)")
+    pilot.add_argument("--grips", type=int, default=4, metavar="N", help=count_help("grips", "grips", 4))
+    pilot.add_argument("--episodes", type=int, default=15, metavar="N",
+                       help=count_help("episodes", "episodes a session", 15))
+    pilot.add_argument("--repeats", type=int, default=2, metavar="N",
+                       help=count_help("repeats", "runs of the pilot on each executor", 2))
+    pilot.add_argument("--workers", type=int_list, default=(1, 2), metavar="N,N",
+                       help=count_help("workers", "worker counts, each", "1,2"))
     pilot.set_defaults(handler=_bench_pilot)
     env = which.add_parser(
         "env",
@@ -103,7 +115,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     env.add_argument("--steps", type=int, default=10000, help="env-steps timed in each run (default 10000)")
     env.add_argument("--envs", type=int, default=64, help="envs in each vector env (default 64)")
-    env.add_argument("--repeats", type=int, default=3, help="runs of each (default 3)")
+    env.add_argument("--repeats", type=int, default=3, metavar="N", help=count_help("repeats", "runs of each", 3))
     env.add_argument("--seed", type=int, default=0, help="seed of the users, tasks and actions (default 0)")
     env.add_argument("--json", action="store_true", help="print JSON (as every bench does; for the issue's command)")
     env.set_defaults(handler=_bench_env)
@@ -134,7 +146,6 @@ def _bench_learner(args: argparse.Namespace) -> int:
     from ...engine.bench.learner import bench_learner
 
     _at_least("--steps", args.steps, 100, " (the default, 20000, times well)")
-    _at_least("--grips", args.grips, 1)
     return _measured(lambda: bench_learner(steps=args.steps, grips=args.grips, seed=args.seed))
 
 
@@ -142,7 +153,6 @@ def _bench_env(args: argparse.Namespace) -> int:
     from ...engine.bench.env import bench_env
 
     _at_least("--envs", args.envs, 1)
-    _at_least("--repeats", args.repeats, 1)
     _at_least("--steps", args.steps, args.envs, " (--envs: a vector step's worth)")
     return _measured(lambda: bench_env(steps=args.steps, envs=args.envs, repeats=args.repeats, seed=args.seed))
 
@@ -150,7 +160,6 @@ def _bench_env(args: argparse.Namespace) -> int:
 def _bench_pilot(args: argparse.Namespace) -> int:
     from ...engine.bench.pilot import bench_pilot
 
-    _at_least("--repeats", args.repeats, 1)
     return _measured(lambda: bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips,
                                          population=args.population, repeats=args.repeats, workers=args.workers),
                      ValueError)
@@ -178,9 +187,6 @@ def _bench_sensor(args: argparse.Namespace) -> int:
     from ...engine.bench.sensor import bench_sensor, cue_table, write_tracker_fields
     from ...engine.sensor.models import ModelError
 
-    _at_least("--frames", args.frames, 50)
-    _at_least("--users", args.users, 2)
-    _at_least("--repeats", args.repeats, 2)
     if not 0 < args.amplitude <= 0.5:
         raise CommandError(f"--amplitude {args.amplitude}: expected more than 0 and at most 0.5 (inter-ocular distances)")
 

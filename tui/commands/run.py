@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import COMMANDS
-from ..console import COUNT_RANGES, CommandError, add_fields, field_help, listed, variant_help
+from ..console import CommandError, add_fields, count_help, field_help, listed, variant_help
 
 #: ``RunConfig``'s fields that are options of their own (``--step-seconds`` for ``step_seconds``).
 OPTIONS = ("user", "grips", "episodes", "seed", "load_agent", "load_critic", "step_seconds", "sessions_dir",
@@ -35,8 +35,9 @@ def add(sub: argparse._SubParsersAction) -> None:
                step_seconds=dict(metavar="S"), sessions_dir=dict(metavar="DIR"),
                population=dict(help=f"simulated users: {listed(POPULATIONS)}"),
                variant=dict(help=variant_help(RunConfig.variant)),
-               episodes=dict(type=int, metavar="N", help=f"{field_help(RunConfig)['episodes']}, "
-                             f"{COUNT_RANGES['episodes'][0]} to {COUNT_RANGES['episodes'][1]} (default {RunConfig.episodes})"),
+               **{name: dict(type=int, metavar="N", help=count_help(name, field_help(RunConfig)[name],
+                                                                    getattr(RunConfig, name)))
+                  for name in ("episodes", "grips")},
                sensor=dict(help=f"with --user simulated: how its face is seen, {listed(APP_SENSORS)}; the face "
                            "panel shows what MediaPipe found"))
     run.add_argument("--agent", default=None,
