@@ -105,6 +105,8 @@ def check_bundle(path: Path) -> None:
     """Raises ``ModelError`` unless ``path`` is a zip MediaPipe can read as a
     face landmarker bundle: both members present and stored uncompressed."""
     path = Path(path)
+    if path.is_dir():  # it exists: "does not exist" misled
+        raise ModelError(f"model file {str(path)!r} is a folder: expected a face_landmarker.task bundle file")
     if not path.is_file():
         raise ModelError(f"model file {str(path)!r} does not exist")
     try:

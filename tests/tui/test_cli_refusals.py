@@ -47,7 +47,10 @@ def test_draw_never_writes_over_the_input(photo):
 
 @pytest.mark.parametrize("draw, said", [("out.xyz", "--draw out.xyz: .xyz is not an image format; expected one of .png"),
                                         ("out", "--draw out: no suffix is not an image format"),
-                                        (".", "--draw .: is a folder; expected an image file to write")])
+                                        (".", "--draw .: is a folder; expected an image file to write"),
+                                        # it found and printed the 68 points first, then failed to write
+                                        ("/nonexistent/x.png", "--draw /nonexistent/x.png: no folder '/nonexistent' "
+                                         "to write it in")])
 def test_draw_where_no_image_can_go_is_refused_before_the_tracker_runs(photo, draw, said):
     assert said in one_line(run_cli("landmarks", str(photo), "--draw", draw, cwd=photo.parent))
 
@@ -247,3 +250,26 @@ def test_bench_tui_refuses_a_size_the_app_only_asks_to_resize(capsys):
     assert main(["bench", "tui", "--size", "60x20"]) == 2
     assert capsys.readouterr().err == ("facevalue: --size 60x20: expected at least 80x24, the smallest terminal the app "
                                        "runs in\n")
+
+
+def test_models_install_of_a_folder_says_it_is_one(tmp_path):
+    """models install --model . --force said "'.' does not exist"."""
+    assert one_line(run_cli("models", "install", "--model", ".", "--force", cwd=tmp_path)) == (
+        "facevalue: model file '.' is a folder: expected a face_landmarker.task bundle file")
+
+
+def test_report_of_a_study_folder_points_to_study_report(tmp_path):
+    """It stopped on the study's log.jsonl, "not a session record", and said no more."""
+    assert run_cli("study", "new", "s", cwd=tmp_path).returncode == 0
+    assert one_line(run_cli("report", "s", cwd=tmp_path)) == (
+        "facevalue: s: is a study folder (its log.jsonl is not a session record); expected 'facevalue study report s', "
+        "or one of its records in s/participants/")
+
+
+def test_the_top_level_help_says_which_bench_prints_a_table(capsys):
+    """facevalue --help said bench prints JSON; bench sensor prints a table."""
+    from facevalue.tui.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "measure speed (JSON on stdout; sensor: a table, or --json)" in capsys.readouterr().out

@@ -31,5 +31,5 @@ COMMANDS = {
     "sweep": Command("sweep", "choose the face agents' settings by an Optuna search"),
     "landmarks": Command("face", "68 face landmarks from an image or video"),
     "models": Command("face", "install or inspect the face-landmark model"),
-    "bench": Command("bench", "measure speed (JSON on stdout)"),
+    "bench": Command("bench", "measure speed (JSON on stdout; sensor: a table, or --json)"),
 }

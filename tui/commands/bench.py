@@ -17,7 +17,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     from ...engine.names import AGENTS
     from ...engine.world.populations import ALL, POPULATIONS
 
-    bench = sub.add_parser("bench", help=COMMANDS["bench"].help, description="Benchmarks; each prints JSON.")
+    bench = sub.add_parser("bench", help=COMMANDS["bench"].help, description="Benchmarks; each prints JSON, but sensor, which prints a table (JSON with --json).")
     which = bench.add_subparsers(dest="bench", metavar="WHAT", required=True)
     learner = which.add_parser(
         "learner",

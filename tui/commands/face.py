@@ -96,6 +96,11 @@ def _draw_target(draw: str, source: str) -> Path:
                            f"one of {', '.join(IMAGE_WRITE_SUFFIXES)}")
     if path.exists() and Path(source).exists() and os.path.samefile(path, source):
         raise CommandError(f"--draw {draw}: is the input; expected another file, so the photo is not overwritten")
+    folder = path.parent
+    if not folder.is_dir():  # said now, not after the tracker has found and printed the points
+        raise CommandError(f"--draw {draw}: no folder {str(folder)!r} to write it in")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise CommandError(f"--draw {draw}: the folder {str(folder)!r} is not writable")
     return path
 
 

@@ -47,6 +47,9 @@ def _report(args: argparse.Namespace) -> int:
             if pilot:
                 pilots.append(read_results(given))  # a pilot's --out folder, checked whole
                 continue
+            if Path(given, "study.json").is_file() and Path(given, "log.jsonl").is_file():
+                raise CommandError(f"{given}: is a study folder (its log.jsonl is not a session record); expected "
+                                   f"'facevalue study report {given}', or one of its records in {given}/participants/")
             for path in find_sessions(given):
                 found.setdefault(path.resolve(), path)
     except ValueError as error:
