@@ -18,9 +18,9 @@ lost: docs/results/presses.md).
 With ``press_limit`` (``wait_presses``), it also counts the presses this
 user gives on the tick after a step the agent was made to wait: a user who
 presses at an agent dwelling at the station more often than that is not
-waited for at all, whatever the face tells. (Using the same evidence to switch the face off,
-``adapt_to_face=trust`` or ``earn``, lost and was retired:
-docs/results/retired-options.md.)
+waited for at all, whatever the face tells. (Using the same evidence to
+switch the face off, ``adapt_to_face=trust`` or ``earn``, lost and was
+retired: docs/results/retired-options.md.)
 """
 
 from __future__ import annotations
