@@ -301,6 +301,10 @@ async def test_a_camera_that_reports_no_camera_before_the_start_means_a_simulate
     app = person_app()
     async with app.run_test() as pilot:
         app._stop_camera()
+        # the stopped worker may still hand over the frame it was reading, which
+        # would replace this reading in the queue (a failure seen under load)
+        await until(pilot, lambda: all(worker.is_finished for worker in app.workers if worker.group == "camera"))
+        await pilot.pause()
         app.post_message(FaceUpdate(FaceReading(None, "no-camera", "camera 0 is busy")))
         await until(pilot, lambda: app.reading is not None and app.reading.status == "no-camera")
         await start_paused(pilot)
