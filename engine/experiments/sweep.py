@@ -26,6 +26,7 @@ import json
 import math
 import os
 import socket
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -261,7 +262,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
         # the trials ahead of this one (complete, or running in a live process) may be all the study needs:
         # another sweep on this storage took them, and this one would be a trial too many
         ahead = [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.RUNNING))
-                 if t.number < trial.number and (t.state == TrialState.COMPLETE or _alive(t))]
+                 if t.number < trial.number and (t.state == TrialState.COMPLETE or _alive(_claimed(study, t)))]
         if len(ahead) >= spec.trials:
             study.stop()
             raise optuna.TrialPruned(f"the study has its {spec.trials} trials, complete or running")
@@ -308,10 +309,30 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor=None, storage: str | No
     return summarise(out)
 
 
+#: Seconds a running trial may go without saying which process runs it (its
+#: first act) before it is taken to have been cut off before it could.
+UNCLAIMED_SECONDS = 2.0
+
+
+def _claimed(study, trial):
+    """``trial`` as soon as it names its process, or as it is after
+    ``UNCLAIMED_SECONDS``: a sweep killed between starting a trial and naming
+    its process left one that would otherwise count as running elsewhere, and
+    a resumed sweep then ended a trial short."""
+    deadline = time.monotonic() + UNCLAIMED_SECONDS
+    while "process" not in trial.user_attrs and time.monotonic() < deadline:
+        time.sleep(0.05)
+        trial = next(t for t in study.get_trials(deepcopy=False) if t.number == trial.number)
+    return trial
+
+
 def _alive(trial) -> bool:
     """Whether a running trial's process is alive: one on this machine that is
-    not (killed before it could say so) is not; one elsewhere is taken to be."""
-    host, _, pid = str(trial.user_attrs.get("process", "")).rpartition(":")
+    not (killed before it could say so) is not, nor one that never named its
+    process; one elsewhere is taken to be."""
+    if "process" not in trial.user_attrs:
+        return False
+    host, _, pid = str(trial.user_attrs["process"]).rpartition(":")
     if host != socket.gethostname() or not pid.isdigit():
         return True
     try:

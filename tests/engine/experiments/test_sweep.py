@@ -235,3 +235,23 @@ def test_two_sweeps_on_one_storage_take_distinct_trials_and_no_more_than_the_spe
     assert len(complete) == 3
     drawn = [tuple(sorted(t.params.items())) for t in complete]
     assert len(set(drawn)) == 3, drawn
+
+
+def test_a_running_trial_that_never_named_its_process_is_not_counted_as_running(monkeypatch):
+    """A sweep killed between starting a trial and naming its process left a
+    trial that counted as running elsewhere: the resumed sweep ended a trial
+    short (3 of 4 complete, seen under load)."""
+    import socket
+
+    import optuna
+
+    from facevalue.engine.experiments import sweep
+
+    monkeypatch.setattr(sweep, "UNCLAIMED_SECONDS", 0.1)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study()
+    orphan, mine = study.ask(), study.ask()
+    mine.set_user_attr("process", f"{socket.gethostname()}:{os.getpid()}")
+    frozen = {t.number: t for t in study.get_trials(deepcopy=False)}
+    assert not sweep._alive(sweep._claimed(study, frozen[orphan.number]))
+    assert sweep._alive(sweep._claimed(study, frozen[mine.number]))
