@@ -7,7 +7,6 @@ a terminal: ``tui.pilot_view`` does that."""
 from __future__ import annotations
 
 import csv
-import fcntl
 import json
 import math
 import os
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..locks import take_lock
 from .results import POOLED, PilotResults, SettingResult, read_results
 from .setting import CLEVER_HANS
 
@@ -78,21 +78,10 @@ def hold_folder(out: Path | str, what: str) -> Iterator[Path]:
     so a killed run leaves no stale lock) and naming this process and ``what``
     it is. Raises ``FolderInUse`` naming the process that holds it."""
     path = Path(out) / LOCK_NAME
-    while True:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.read(fd, 500).decode("utf-8", errors="replace").strip() or "another process"
-            os.close(fd)
-            raise FolderInUse(f"in use by {holder}; wait for it to end, or choose another folder") from None
-        try:  # the file locked must still be the one at the path (its last holder unlinks it)
-            same = os.fstat(fd).st_ino == os.stat(path).st_ino
-        except FileNotFoundError:
-            same = False
-        if same:
-            break
-        os.close(fd)
+    fd, held = take_lock(path)
+    if fd is None:
+        holder = held.decode("utf-8", errors="replace").strip() or "another process"
+        raise FolderInUse(f"in use by {holder}; wait for it to end, or choose another folder")
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"pid {os.getpid()} ({what}, since {time.strftime('%H:%M:%S')})\n".encode())

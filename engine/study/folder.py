@@ -31,6 +31,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import ConfigError
+from ..locks import take_lock
 from . import StudyError
 from .allocation import Allocation
 from .config import StudyConfig, config_hash, parse_config
@@ -298,23 +299,12 @@ class Study:
         same folder, is refused while it is held."""
         path = self._lock_path(participant)
         private_dir(path.parent)
-        while True:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o600)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = _holder(fd)
-                os.close(fd)
-                said = f" (pid {holder['pid']}, since {holder['when']})" if holder else ""
-                raise StudyError(f"{participant}'s session is running elsewhere{said}; "
-                                 "a participant has one session at a time") from None
-            try:  # the holder before may have removed the file as we opened it: take the one there now
-                same = os.stat(path).st_ino == os.fstat(fd).st_ino
-            except FileNotFoundError:
-                same = False
-            if same:
-                break
-            os.close(fd)
+        fd, held = take_lock(path)
+        if fd is None:
+            holder = _holder(held)
+            said = f" (pid {holder['pid']}, since {holder['when']})" if holder else ""
+            raise StudyError(f"{participant}'s session is running elsewhere{said}; "
+                             "a participant has one session at a time")
         os.ftruncate(fd, 0)
         os.pwrite(fd, (json.dumps({"pid": os.getpid(), "since": round(time.time(), 3),
                                    "when": time.strftime("%Y-%m-%d %H:%M:%S")}) + "\n").encode(), 0)
@@ -331,7 +321,7 @@ class Study:
             fcntl.flock(fd, fcntl.LOCK_UN)
             return None
         except BlockingIOError:
-            return _holder(fd) or {}
+            return _holder(os.pread(fd, 500, 0)) or {}
         finally:
             os.close(fd)
 
@@ -419,9 +409,10 @@ class ParticipantLock:
             self.fd = -1
 
 
-def _holder(fd: int) -> dict | None:
+def _holder(held: bytes) -> dict | None:
+    """Who holds a participant's lock, from what it wrote in the lock file."""
     try:
-        holder = json.loads(os.pread(fd, 400, 0).decode("utf-8"))
+        holder = json.loads(held.decode("utf-8"))
         return holder if isinstance(holder, dict) and {"pid", "since", "when"} <= holder.keys() else None
     except (OSError, ValueError):
         return None  # written as we read it
