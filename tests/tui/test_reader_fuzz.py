@@ -257,6 +257,15 @@ def read_as_every_reader_does(path: Path, known: Known = Known(), render: bool =
     _ticks(1, replay.episodes, 8)
 
 
+def fresh(path: Path) -> Path:
+    """``path`` with no file there: each example writes a new file rather than
+    truncating the last one's (tmp_path is shared by a test's examples), as
+    ext4 (auto_da_alloc) flushes a file truncated and rewritten when it is
+    closed: 1.5 ms a record or more under load, half of the fuzz's time."""
+    path.unlink(missing_ok=True)
+    return path
+
+
 #: Mutated records a hypothesis example reads (hypothesis' own cost is an example's, not a record's),
 #: and the examples: 2000 records in all (FUZZ_EXAMPLES to change it).
 RECORDS = 4
@@ -271,7 +280,7 @@ def test_mutated_records_never_crash_a_reader(base, tmp_path, records):
     assert len(base) == LINES
     for number, changes in enumerate(records):
         path = tmp_path / f"fuzzed{number}.jsonl"
-        path.write_bytes(mutated(base, changes))
+        fresh(path).write_bytes(mutated(base, changes))
         read_as_every_reader_does(path, known_lines(base))
 
 
@@ -328,7 +337,7 @@ def test_mutated_results_are_read_or_refused_in_one_line(results_json, tmp_path,
         except (KeyError, IndexError, TypeError):
             continue  # the place went with an earlier change
     path = tmp_path / "results.json"
-    path.write_text(json.dumps(results), encoding="utf-8")
+    fresh(path).write_text(json.dumps(results), encoding="utf-8")
     try:
         read = read_results(path)
     except ValueError as error:
