@@ -34,7 +34,7 @@ episodes = 6
 step_seconds = 0.05
 
 [task]
-grips = 4
+grips = 2
 objects = "infinite"
 
 [[conditions]]
@@ -330,7 +330,7 @@ def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, c
 
 def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text(CONFIG.replace("grips = 4", "grips = 12"), encoding="utf-8")
+    bad.write_text(CONFIG.replace("grips = 2", "grips = 12"), encoding="utf-8")
     code, _, err = cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(bad))
     assert code == 2 and err.strip() == f"facevalue: {bad}: task.grips is 12: expected a whole number from 1 to 9"
     assert not (tmp_path / "other").exists()
