@@ -78,8 +78,21 @@ async def test_enter_is_feedback_too():
         assert app.session.last.pressed and app.session.last.reward == -1.0
 
 
+#: The real timer's step where a test runs it. Textual's pilot waits after
+#: each key until the app is idle, at most a second, twice; a step's redraw
+#: takes some 30 ms of CPU, so at 0.01 s a step the app never idled and
+#: every key pressed while the timer ran took 2 s.
+TIMER_STEP = 0.1
+
+
+async def no_step_for_a_while(pilot) -> None:
+    """Five steps' time, in which a running timer would have stepped."""
+    for _ in range(5):
+        await pilot.pause(TIMER_STEP)
+
+
 async def test_pause_and_single_step_with_the_real_timer():
-    app = make_app(timer=True, step_seconds=0.01)
+    app = make_app(timer=True, step_seconds=TIMER_STEP)
     async with app.run_test() as pilot:
         await pilot.press("enter")
         assert not app.paused
@@ -87,8 +100,7 @@ async def test_pause_and_single_step_with_the_real_timer():
         await pilot.press("p")
         assert app.paused
         frozen = app.total_steps
-        for _ in range(5):
-            await pilot.pause(0.02)
+        await no_step_for_a_while(pilot)
         assert app.total_steps == frozen  # paused: the timer does nothing
         await pilot.press("n")
         assert app.total_steps == frozen + 1
@@ -157,15 +169,14 @@ async def test_every_quit_asks_while_the_agent_is_unsaved():
 
 
 async def test_the_help_pauses_a_running_session_and_closing_it_resumes():
-    app = make_app(timer=True, step_seconds=0.01)
+    app = make_app(timer=True, step_seconds=TIMER_STEP)
     async with app.run_test() as pilot:
         await pilot.press("enter")
         await until(pilot, lambda: app.total_steps >= 2)
         await pilot.press("question_mark")
         assert app.paused
         frozen = app.total_steps
-        for _ in range(5):
-            await pilot.pause(0.02)
+        await no_step_for_a_while(pilot)
         assert app.total_steps == frozen
         await pilot.press("x")
         assert not app.paused
