@@ -22,14 +22,19 @@ def _untimed(results: dict) -> dict:
     return {k: v for k, v in results.items() if k not in TIMING}
 
 
+#: Users of the pilot both executors run: 3 sessions a user, 18 in all, the
+#: fewest that two workers take in batches of more than one (2 a batch).
+USERS = 6
+
+
 def _pilot_json(*args: str, cwd) -> dict:
     env = {**os.environ, "COLUMNS": "120"}
     env.pop("DASK_SCHEDULER_ADDRESS", None)
-    done = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", "20", "--episodes", "2",
-                           "--grips", "2", "--seed", "5", "--workers", "2", "--json", *args],
+    done = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", str(USERS),
+                           "--episodes", "2", "--grips", "2", "--seed", "5", "--workers", "2", "--json", *args],
                           capture_output=True, text=True, cwd=cwd, env=env)
     assert done.returncode == 0, done.stderr
-    assert "60/60 sessions" in done.stderr  # the progress bar reached the end
+    assert f"{3 * USERS}/{3 * USERS} sessions" in done.stderr  # the progress bar reached the end
     return json.loads(done.stdout)
 
 
@@ -39,7 +44,8 @@ def test_dask_gives_the_pools_results_from_the_command_line(tmp_path):
     assert _untimed(dask) == _untimed(pool)
     assert dask["workers"] == 2
     (setting,) = dask["settings"]
-    assert setting["users"] == 20 and len(setting["agents"]["face-sarsa"]["total_steps"]) == 20
+    assert DaskExecutor(2).batch_size(3 * USERS) == 2  # the batches' results are put back in order
+    assert setting["users"] == USERS and len(setting["agents"]["face-sarsa"]["total_steps"]) == USERS
 
 
 @pytest.fixture
