@@ -145,7 +145,7 @@ def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_pa
     # under make, or an SSH link that drops, the app is not the terminal's
     # controlling process: no SIGHUP comes, and Textual's input thread would
     # spin on the dead terminal for ever
-    t, record = _running(terminal, tmp_path, "0.3", 8)
+    t, record = _running(terminal, tmp_path, "0.05", 8)
     os.close(t.master)  # the terminal goes, and nothing is signalled
     t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
     t.process.wait(timeout=20)  # it ends (printing where the record is fails: there is no terminal)
