@@ -131,13 +131,12 @@ agent = "task-sarsa"
 
 def test_a_headless_study_session_ends_in_one_line_on_each_signal(tmp_path):
     """SIGTERM and SIGHUP killed it with nothing said and its record without an end line."""
-    (tmp_path / "study.toml").write_text(STUDY)
-    for number in SAID:
+    from facevalue.engine.study.folder import Study
+
+    for number in SAID:  # made here, not by three more processes: it is the session that is signalled
         folder = tmp_path / signal.Signals(number).name
         folder.mkdir()
-        made = subprocess.run([sys.executable, "-m", "facevalue.tui.cli", "study", "new", "study", "--config",
-                               str(tmp_path / "study.toml")], cwd=folder, capture_output=True, text=True)
-        assert made.returncode == 0, made.stderr
+        Study.create(folder / "study", STUDY)
 
     def recording(process: subprocess.Popen, folder: Path) -> bool:
         records = list(folder.glob("study/participants/P01/*.jsonl"))
