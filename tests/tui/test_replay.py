@@ -381,11 +381,14 @@ def test_the_clock_is_the_records_own_pace_not_the_recording_machines():
 
 async def test_the_keys_reach_both_ends_of_speed_and_no_further(capsys):
     """--speed took 0.1 to 1000 while + and - stopped at ×0.25 and ×128."""
+    from facevalue.tui.replay_app import SPEEDS
+
     app = replay_of(recorded(), speed=1)
+    keys = len(SPEEDS)  # a key more than the whole ladder takes, either way (each key costs 70 ms here)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.press(*["minus"] * 20)
+        await pilot.press(*["minus"] * keys)
         assert app.speed == 0.1 and "×0.1 " in app.query_one(StatusBar).render().plain
-        await pilot.press(*["plus"] * 20)
+        await pilot.press(*["plus"] * keys)
         assert app.speed == 1000
         await pilot.press("question_mark")
         assert "faster / slower (×0.1 to ×1000)" in app.screen.query_one("Static").render().plain
