@@ -27,11 +27,15 @@ from facevalue.engine.run.record import SessionWriter, read_session
 from tests.tui.test_terminal import Terminal
 from facevalue.tui.cli import main
 
+#: The test study. 2 grips keep a headless session short (some 110 to 400
+#: steps, each paced at 2 ms); a session in the app, at 0.2 s a step, then
+#: still lasts 20 s or more, long enough to be killed or quit mid-session
+#: under load (and its redraws take little of the CPU the test shares).
 CONFIG = """
 [study]
 title = "a test study"
 episodes = 6
-step_seconds = 0.05
+step_seconds = 0.2
 
 [task]
 grips = 2
@@ -336,7 +340,7 @@ def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
     assert not (tmp_path / "other").exists()
     code, _, err = cli(capsys, "study", "new", str(study))
     assert code == 2 and "already exists and is not empty" in err
-    bad.write_text(CONFIG.replace("step_seconds = 0.05", 'step_seconds = 0.05\ncamera = "nowhere.mp4"'), encoding="utf-8")
+    bad.write_text(CONFIG.replace("step_seconds = 0.2", 'step_seconds = 0.2\ncamera = "nowhere.mp4"'), encoding="utf-8")
     code, _, err = cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(bad))
     assert code == 2 and err.startswith(f"facevalue: {bad}: study.camera is 'nowhere.mp4': ") and err.count("\n") == 1
     assert not (tmp_path / "other").exists()
@@ -447,7 +451,7 @@ def four_condition_study(tmp_path, camera: str = "0"):
     from facevalue.engine.study.folder import Study
 
     conditions = "".join(f'\n[[conditions]]\nagent = "{a}"\nvariant = "tuned"\n' for a in AGENT_NAMES)
-    text = CONFIG.split("[[conditions]]")[0].replace('step_seconds = 0.05', f'step_seconds = 0.05\ncamera = "{camera}"')
+    text = CONFIG.split("[[conditions]]")[0].replace('step_seconds = 0.2', f'step_seconds = 0.2\ncamera = "{camera}"')
     return Study.create(tmp_path / "study4", text + conditions + CONFIG.split('variant = "tuned"')[-1])
 
 
