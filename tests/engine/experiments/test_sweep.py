@@ -183,7 +183,9 @@ def _complete(db) -> list[tuple]:
             return []  # its tables not made yet
 
 
-def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_path):
+def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_path, monkeypatch, capsys):
+    from facevalue.tui.cli import main
+
     _write_spec(tmp_path, trials=4, episodes=4)
     command = [sys.executable, "-m", "facevalue.tui.cli", "sweep", "tiny.toml", "--workers", "1", "--out", "out"]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
@@ -202,9 +204,10 @@ def test_a_sweep_killed_with_sigkill_resumes_and_keeps_its_finished_trials(tmp_p
     assert first.returncode == -signal.SIGKILL
     before = _complete(db)
     assert 2 <= len(before) < 4
-    second = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
-    assert second.returncode == 0, second.stderr
-    assert f"resuming: {len(before)} of 4 trials complete" in second.stderr
+    # run again in this process (the killed one is gone): a process of its own took 2-3 s more to import it all
+    monkeypatch.chdir(tmp_path)
+    assert main(command[3:]) == 0
+    assert f"resuming: {len(before)} of 4 trials complete" in capsys.readouterr().err
     after = _complete(db)
     assert len(after) == 4 and after[:len(before)] == before  # nothing finished was lost or redone
     for number, _ in after:
