@@ -14,15 +14,18 @@ from facevalue.engine.experiments.setting import Setting
 from facevalue.engine.learning.variants import variant
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "docs/examples/pooled_pilot.py"
+#: Episodes a session: fewer than the example's 15, the pairing is the same.
+EPISODES = 5
 
 
 def test_the_pooled_pilot_pairs_the_pilots_own_sessions(tmp_path):
     out = tmp_path / "pooled.json"
     command = [sys.executable, str(EXAMPLE), "--seeds", "3-4", "--users", "1", "--grips", "2",
-               "--population", "quick", "--workers", "1", "--json", str(out), "--cache", str(tmp_path / "cache")]
+               "--population", "quick", "--workers", "1", "--episodes", str(EPISODES), "--json", str(out),
+               "--cache", str(tmp_path / "cache")]
     subprocess.run(command, check=True, capture_output=True, timeout=120)
     rows = {row["population"]: row for row in json.loads(out.read_text())["rows"]}
-    totals = {agent: [session_job(Job(Setting("infinite", 2, None), agent, 0, 15, seed, "quick", "tuned",
+    totals = {agent: [session_job(Job(Setting("infinite", 2, None), agent, 0, EPISODES, seed, "quick", "tuned",
                                       variant("tuned", agent))) for seed in (3, 4)]
               for agent in ("face-sarsa", "task-sarsa")}
     steps = {agent: np.array([sum(r.steps) for r in runs], float) for agent, runs in totals.items()}
