@@ -26,6 +26,7 @@ COMMANDS = {
     "pilot": Command("pilot", "scripted experiments with simulated users"),
     "report": Command("report", "summarise recorded sessions"),
     "replay": Command("replay", "a recorded session, shown again in the terminal"),
+    "export": Command("export", "session records as datasets: typed Parquet or CSV tables"),
     "study": Command("study", "a blind, counterbalanced study with people"),
     "sessions": Command("study", "manage session records"),
     "sweep": Command("sweep", "choose the face agents' settings by an Optuna search"),
