@@ -21,6 +21,9 @@ from ..locks import take_lock
 from .results import POOLED, PilotResults, SettingResult, read_results
 from .setting import CLEVER_HANS
 
+#: The CSV's columns; their types are docs/schemas/facevalue-pilot-csv-1.tableschema.json (a Frictionless
+#: Table Schema): ``truncated`` is ``true``/``false``, ``grips`` and ``objects`` are empty where the setting
+#: has none (Clever Hans; a new object every episode).
 CSV_FIELDS = ("experiment", "population", "setting", "grips", "objects", "agent", "user", "episode", "steps", "cumulative_steps",
               "presses", "turned_back_before_press", "wrong_trips", "truncated")
 
@@ -38,7 +41,7 @@ def _episode_rows(setting: SettingResult) -> Iterator[dict]:
                     "presses": data.presses_per_episode[user][episode],
                     "turned_back_before_press": data.turned_back_per_episode[user][episode],
                     "wrong_trips": data.wrong_trips_per_episode[user][episode],
-                    "truncated": int(data.truncated_per_episode[user][episode]),
+                    "truncated": "true" if data.truncated_per_episode[user][episode] else "false",
                 }
 
 

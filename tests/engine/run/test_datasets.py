@@ -264,3 +264,25 @@ def test_the_csv_export_reads_typed_in_pandas_and_polars_through_its_types(recor
     steps = pl.read_csv(tmp_path / "steps.csv", schema=datasets.polars_schema("steps"))
     assert steps["value"].is_nan().any() and steps["landmark_0_x"].null_count() == sum(
         s["landmarks"] is None for r in records for s in r.steps)
+
+
+def test_the_readmes_parquet_calls_read_every_column_typed(records, tmp_path, monkeypatch):
+    import re
+
+    pd = pytest.importorskip("pandas")
+    pl = pytest.importorskip("polars")
+    pytest.importorskip("pyarrow")
+    export(records, tmp_path / "dataset", "parquet")
+    monkeypatch.chdir(tmp_path)
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "dataset/steps.parquet" in b]
+    assert len(blocks) == 2
+    for block in blocks:
+        found = {}
+        exec(block, found)
+        steps = found["steps"]
+        if isinstance(steps, pl.DataFrame):
+            assert pl.Null not in steps.schema.dtypes() and steps.schema["landmarks"] == pl.Array(pl.Float64, (68, 2))
+            assert "user_kind" in steps.columns  # joined to the sessions table
+        else:
+            assert all(isinstance(t, pd.ArrowDtype) for t in steps.dtypes)
