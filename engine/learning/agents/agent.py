@@ -25,7 +25,8 @@ from ...names import AGENT_NAMES, AGENTS, ORACLE
 
 class Agent:
     def __init__(self, name: str, learner, perception: Perception, memory: GripMemory, actions=(),
-                 evidence: FaceEvidence | None = None, forecast: FaceForecast | None = None) -> None:
+                 evidence: FaceEvidence | None = None, forecast: FaceForecast | None = None,
+                 wait_carry: bool = False) -> None:
         self.name = name
         self.learner = learner
         self.perception = perception
@@ -37,6 +38,13 @@ class Agent:
         #: Whether the face forecasts this user's presses (``face_say=earned``): fed here,
         #: where the face's coordinates are, read by the learner.
         self.forecast = forecast
+        #: ``wait_carry`` (relative grips, a learned wait): when the wait gets
+        #: shorter, the steps newly free take the values the first free step
+        #: has learned for every action but keep, the only one ever taken
+        #: there. Left at 0, those actions would look better than any learned
+        #: one (the rewards are presses: every learned value is below 0), and
+        #: the agent would change its grip at every step.
+        self.wait_carry = wait_carry
 
     @property
     def face(self) -> FaceEncoder | None:
@@ -80,6 +88,7 @@ class Agent:
             self.evidence.end_episode(self.memory.grip)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
+        self._carry_wait()
         self.memory.end_episode()
 
     def truncate(self, reward: float, x, mask) -> None:
@@ -89,7 +98,26 @@ class Agent:
             self.evidence.end_episode(None)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
+        self._carry_wait()
         self.memory.end_episode()
+
+    def _carry_wait(self) -> None:
+        """``wait_carry``: between episodes (the traces are clear), a wait
+        shorter than any before frees steps the agent was never free at."""
+        evidence = self.evidence
+        wait = next((w.wait for w in self.actions if isinstance(w, WaitForFace)), None)
+        if not self.wait_carry or evidence is None or wait is None or wait >= evidence.free_from:
+            return
+        free = self.perception.station_rows(evidence.free_from)
+        tables = [self.learner.w] + ([self.learner.task_view] if hasattr(self.learner, "task_view") else [])
+        for table in tables:
+            w = table.weights
+            for since in range(wait, evidence.free_from):
+                for source, target in zip(free, self.perception.station_rows(since)):
+                    if source is not None and not np.array_equal(source, target):
+                        w[target, 1:] = w[source, 1:]  # action 0 is keep (relative grips)
+            table.set_weights(w)
+        evidence.free_from = wait
 
     @property
     def last(self) -> StepValues:
@@ -118,6 +146,9 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         elif config.wait_presses:
             raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
                              "it needs adapt_to_face=wait")
+        if config.wait_carry and (evidence is None or not config.relative_grips):
+            raise ValueError(f"{name}: wait_carry copies the values of every action but keep when the "
+                             "learned wait gets shorter: it needs adapt_to_face=wait and relative_grips")
         parts.append(FacePart(FaceFeatures(config.face), evidence, config.face_since))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))
@@ -128,13 +159,17 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     if config.face_alpha and kind.sees == "face" and len(parts) > 1:
         blocks = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
                   (config.face_alpha, config.sarsa.alpha))
-    if kind.learns == "sarsa" and kind.sees == "face" and config.face_say == "earned":
+    forecast = None
+    if kind.learns == "sarsa" and kind.sees == "face" and config.face_say != "full":
         if config.sarsa_critic == "shaping" or len(parts) < 2:
-            raise ValueError(f"{name}: face_say=earned needs the task features beside the face, "
+            raise ValueError(f"{name}: face_say={config.face_say} needs the task features beside the face, "
                              "and no shaping critic")
+        if config.face_say == "told" and evidence is None:
+            raise ValueError(f"{name}: face_say=told reads the wait's evidence: it needs adapt_to_face=wait")
         skip = (parts[0].size, parts[1].size) if config.task_features else None
-        forecast = FaceForecast(perception.size, config.face.components)
-        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, forecast, config.sarsa,
+        if config.face_say == "earned":
+            forecast = FaceForecast(perception.size, config.face.components)
+        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, forecast or evidence, config.sarsa,
                                   config.actor_critic, rng, skip=skip, parts=blocks)
     elif kind.learns == "sarsa" and config.sarsa_critic != "none":
         # the critic leaves out the task's one-hots, so that it carries to other tasks
@@ -151,6 +186,6 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         actions.append(WaitForFace(config.wait_steps, memory, evidence, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
-    return Agent(name, learner, perception, memory, actions, evidence,
-                 learner.forecast if isinstance(learner, EarnedFaceSarsa) else None)
+    return Agent(name, learner, perception, memory, actions, evidence, forecast,
+                 wait_carry=config.wait_carry)
 

@@ -51,7 +51,9 @@ class AgentConfig:
     #: Face Sarsa agents: "full", the face always has its say (the thesis');
     #: "earned", the agent acts as the task agent would until the face
     #: predicts this user's presses better than the task features alone
-    #: (``EarnedFaceSarsa``).
+    #: (``EarnedFaceSarsa``, ``FaceForecast``); "told", the same but the face
+    #: has its say until the wait's evidence (``adapt_to_face=wait``) is in
+    #: and has seen it tell the grip at no step (``FaceEvidence.say``).
     face_say: str = "full"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
@@ -62,12 +64,17 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
+    #: With ``adapt_to_face`` and ``relative_grips``: when the learned wait
+    #: gets shorter, the steps it frees take the values the first step that
+    #: was free has learned for every action but keep (``Agent._carry_wait``),
+    #: instead of the untried 0 that beats every learned (negative) value.
+    wait_carry: bool = False
 
     def __post_init__(self) -> None:
         if self.adapt_to_face not in ("none", "wait"):
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
-        if self.face_say not in ("full", "earned"):
-            raise ValueError(f"face_say must be 'full' or 'earned', got {self.face_say!r}")
+        if self.face_say not in ("full", "earned", "told"):
+            raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses"):

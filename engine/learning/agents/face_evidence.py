@@ -40,8 +40,14 @@ class FaceEvidence:
     #: fuller one is read better (a 4-step wait beat waiting only as long as
     #: the face first tells, on every population but quick).
     SETTLE = 2
-    #: Log-loss (nats a trial) by which the face must beat the base rate.
+    #: Log-loss (nats a trial) by which the face must beat the base rate to
+    #: shorten the wait, and (``face_say=told``) to keep its say.
     MARGIN = 0.03
+    SAY_MARGIN = 0.03
+    #: ``face_say=told`` scores the face on recent episodes: each episode's
+    #: losses count this much less after every later one (the face's
+    #: regression, with more weights than the base rate's, starts worse).
+    SAY_DECAY = 1.0
     #: Step size of the logistic regressions, passes over each episode, and
     #: the pull of the face's weights towards 0 (against fitting noise).
     RATE = 0.1
@@ -67,7 +73,12 @@ class FaceEvidence:
         self.loss = np.zeros(n)
         self.base_loss = np.zeros(n)
         self.trials = np.zeros(n, dtype=int)
+        #: The same, each episode's counted ``SAY_DECAY`` less after each later one.
+        self.recent = np.zeros((3, n))  # face loss, base loss, trials
         self.episodes = 0
+        #: ``wait_carry``: the agent has been free to act at every step since a
+        #: grip change from this one on (below it, it was always made to wait).
+        self.free_from = prior_wait
         self._seen: list[tuple[int, np.ndarray, int]] = []  # (k, face, grip) this episode
 
     def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int) -> None:
@@ -90,6 +101,7 @@ class FaceEvidence:
         seen, self._seen = self._seen, []
         if right_grip is None:
             return
+        self.recent *= self.SAY_DECAY
         for k in range(self.MAX_WAIT + 1):
             rows = [(face, grip == right_grip) for j, face, grip in seen if j == k]
             if not rows:
@@ -97,9 +109,11 @@ class FaceEvidence:
             x = np.array([f for f, _ in rows])
             y = np.array([label for _, label in rows], dtype=float)
             w = self.weights[k]
-            self.loss[k] += _log_loss(x @ w, y)
-            self.base_loss[k] += _log_loss(np.full(y.size, self.base[k]), y)
+            scored = _log_loss(x @ w, y), _log_loss(np.full(y.size, self.base[k]), y), y.size
+            self.loss[k] += scored[0]
+            self.base_loss[k] += scored[1]
             self.trials[k] += y.size
+            self.recent[:, k] += scored
             for _ in range(self.PASSES):
                 w += self.RATE * ((y - _sigmoid(x @ w)) @ x / y.size - self.SHRINK * np.append(w[:-1], 0.0))
                 self.base[k] += self.RATE * np.mean(y - _sigmoid(self.base[k]))
@@ -110,15 +124,23 @@ class FaceEvidence:
         return {"weights": self.weights.copy(), "base": self.base.copy(), "loss": self.loss.copy(),
                 "base_loss": self.base_loss.copy(), "trials": self.trials.copy(),
                 "episodes": np.array(self.episodes),
-                "waited": np.array([self.waited, self.waited_presses])}
+                "waited": np.array([self.waited, self.waited_presses]),
+                "free_from": np.array(self.free_from), "recent": self.recent.copy()}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """``state()``'s arrays back; a missing or misshapen one raises a
-        ``ValueError`` naming it, but for ``waited``, which files saved before
-        it was counted lack (then: none yet). Others are ignored: ``told``, in
-        files saved while the face could be switched off, mattered only then."""
+        ``ValueError`` naming it, but for those that files saved before they
+        were kept lack: ``waited`` (then none counted yet), ``free_from`` (the
+        agent free from the wait it had then: nothing to carry) and ``recent``
+        (every episode's losses counted in full). Others are ignored: ``told``,
+        in files saved while the face could be switched off, mattered only then."""
         current = self.state()
-        state = {"waited": np.zeros(2, dtype=int)} | dict(state)
+        carried = "free_from" in state
+        state = dict(state)
+        state.setdefault("waited", np.zeros(2, dtype=int))
+        state.setdefault("free_from", np.array(self.prior_wait))
+        if "recent" not in state and {"loss", "base_loss", "trials"} <= state.keys():
+            state["recent"] = np.array([state["loss"], state["base_loss"], state["trials"]], dtype=float)
         for key, like in current.items():
             if key not in state or np.shape(state[key]) != like.shape:
                 got = "missing" if key not in state else f"of shape {np.shape(state[key])}"
@@ -129,6 +151,8 @@ class FaceEvidence:
         self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
         self.episodes = int(state["episodes"])
         self.waited, self.waited_presses = (int(n) for n in state["waited"])
+        self.free_from = int(state["free_from"]) if carried else self.wait
+        self.recent[:] = state["recent"]
         self._seen = []
 
     @property
@@ -138,10 +162,22 @@ class FaceEvidence:
         enough = self.trials[: min(self.prior_wait, self.MAX_WAIT) + 1].min() >= self.MIN_TRIALS
         return self.episodes >= self.MIN_EPISODES and bool(enough)
 
-    def _tells(self) -> np.ndarray:
-        """Per k: does the face tell the grip k steps after a change?"""
+    def _tells(self, margin: float | None = None) -> np.ndarray:
+        """Per k: does the face tell the grip k steps after a change (by ``margin``, default ``MARGIN``)?"""
         trials = np.maximum(self.trials, 1)
-        return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - self.MARGIN)
+        margin = self.MARGIN if margin is None else margin
+        return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - margin)
+
+    @property
+    def say(self) -> float:
+        """``face_say=told``: 0 once the evidence is in and this user's face
+        has told the grip at no k (the agent then acts as the task agent
+        would, and does not wait), else 1."""
+        if not self.ready:
+            return 1.0
+        loss, base, trials = self.recent
+        told = (trials > 0) & (loss < base - self.SAY_MARGIN * trials)
+        return 1.0 if told.any() else 0.0
 
     @property
     def wait(self) -> int:

@@ -192,6 +192,8 @@ def _agent_arrays(learner, face, evidence) -> dict:
         arrays = {"w": learner.w.weights}
         if hasattr(learner, "critic"):  # a Sarsa with a critic beside it keeps that too
             arrays["critic"] = learner.critic.weights
+        if hasattr(learner, "task_view"):  # and one whose face earns its say, its task-only learner
+            arrays["task_view"] = learner.task_view.weights
     else:
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
     if evidence is not None:
@@ -220,6 +222,11 @@ def load_agent(path, learner, face=None, evidence=None) -> dict:
         learner.w.set_weights(_weights(path, arrays, "w", learner.w.weights))
         if hasattr(learner, "critic") and "critic" in arrays:
             learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
+        if hasattr(learner, "task_view"):
+            if "task_view" not in arrays:
+                raise ValueError(f"{path}: holds no task-only learner (task_view), which this agent's "
+                                 f"face_say needs{_saved_with(meta)}")
+            learner.task_view.set_weights(_weights(path, arrays, "task_view", learner.task_view.weights))
     else:
         learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
         learner.theta[:] = _weights(path, arrays, "theta", learner.theta)

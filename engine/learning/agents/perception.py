@@ -76,6 +76,13 @@ class FacePart:
             x = x + block * self.features.size
         return x
 
+    def station_rows(self, since: int) -> np.ndarray | None:
+        """The features that are active only at the station ``since`` steps
+        after a grip change (None: no such features, without ``since``)."""
+        if not self.since:
+            return None
+        return np.arange(self.features.size) + min(since, self.since) * self.features.size
+
 
 class TaskPart:
     """What the reward-only agent sees: the object and the grip, one-hot."""
@@ -103,6 +110,10 @@ class HistoryPart:
         return np.array([(2 * int(pressed) + int(at_station)) * (self.cap + 1) + min(since, self.cap)],
                         dtype=np.int64)
 
+    def station_rows(self, since: int) -> np.ndarray:
+        """The features of being at the station ``since`` steps after a grip change (pressed or not)."""
+        return np.array([(2 * pressed + 1) * (self.cap + 1) + min(since, self.cap) for pressed in (0, 1)])
+
 
 class OraclePart:
     """The oracle's privileged sight, from the task's ``info``: whether its
@@ -128,6 +139,18 @@ class Perception:
         #: per-user state is saved and handed over with the weights.
         self.face = next((p.features for p in parts if isinstance(p, FacePart)), None)
         self._blocks = ConcatFeatures(*parts)
+
+    def station_rows(self, since: int) -> list[np.ndarray]:
+        """Per part that has them, the features active only at the station
+        ``since`` steps after a grip change (``FacePart`` and ``HistoryPart``:
+        what ``wait_carry`` copies)."""
+        rows, offset = [], 0
+        for part in self.parts:
+            own = getattr(part, "station_rows", None)
+            found = own(since) if own is not None else None
+            rows.append(None if found is None else found + offset)
+            offset += part.size
+        return rows
 
     def __call__(self, obs, landmarks, info, memory: GripMemory) -> Percept:
         parts = self.parts

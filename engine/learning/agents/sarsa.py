@@ -196,12 +196,13 @@ class EarnedFaceSarsa(SarsaWithCritic):
     Two Sarsa(λ) learners on the same steps: the agent's own, over all its
     features (the face, the task's one-hots, its history), and one over the
     features without the face (what the task agent sees). It acts on
-    ``(1 − say)·Q_task + say·Q_full``, ``say`` from ``forecast``
+    ``(1 − say)·Q_task + say·Q_full``, ``say`` from ``judge``
     (``face_say.FaceForecast``: whether the face forecasts this user's
-    presses better than the task features alone). With a face that says
+    presses better than the task features alone; or ``FaceEvidence``:
+    whether it has told the grip at all). With a face that says
     nothing the agent is the task agent; with one that tells, the face agent."""
 
-    def __init__(self, n_features: int, n_actions: int, face_size: int, forecast, config: SarsaConfig | None = None,
+    def __init__(self, n_features: int, n_actions: int, face_size: int, judge, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
                  parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
@@ -210,11 +211,11 @@ class EarnedFaceSarsa(SarsaWithCritic):
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
         self._task_sa: np.ndarray | None = None
-        self.forecast = forecast
+        self.judge = judge
 
     @property
     def say(self) -> float:
-        return self.forecast.say
+        return self.judge.say
 
     def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
         actions = available_actions(mask)

@@ -33,6 +33,7 @@ RETIRED: dict[str, object] = {
 #: for the variants pinned here; a new variant may set them.
 ADDED: dict[str, object] = {
     "face_say": "full",
+    "wait_carry": False,
 }
 
 
