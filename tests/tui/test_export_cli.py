@@ -35,7 +35,7 @@ def one_line(capsys, *args) -> str:
 def test_the_help_says_the_formats_the_tables_and_the_extra():
     (commands,) = [a.choices for a in build_parser(["export"])._actions if hasattr(a, "choices") and a.choices]
     text = " ".join(commands["export"].format_help().split())
-    for said in ("parquet or csv", "OUT/steps", "OUT/episodes", "OUT/sessions", "facevalue[datasets]",
+    for said in ("parquet, minari or csv", "facevalue[minari]", "MINARI_DATASETS_PATH=OUT", "OUT/steps", "OUT/episodes", "OUT/sessions", "facevalue[datasets]",
                  "skipped, each named in a warning", "0600"):
         assert said in text
 
@@ -97,7 +97,7 @@ def test_a_file_that_is_not_a_record_is_one_line_and_nothing_is_written(records,
 
 def test_an_unknown_format_is_one_line_naming_it(records, tmp_path, capsys):
     said = one_line(capsys, "export", str(records), "--format", "xlsx", "--out", str(tmp_path / "out"))
-    assert said == "facevalue: --format xlsx: unknown format; expected parquet or csv"
+    assert said == "facevalue: --format xlsx: unknown format; expected parquet, minari or csv"
     assert not (tmp_path / "out").exists()
 
 
@@ -113,3 +113,27 @@ def test_a_study_folder_points_to_its_participants_records(tmp_path, capsys):
     (tmp_path / "log.jsonl").write_text(json.dumps({"event": "created"}) + "\n")
     said = one_line(capsys, "export", str(tmp_path), "--format", "csv", "--out", str(tmp_path / "out"))
     assert "is a study folder" in said and f"{tmp_path}/participants/P01" in said
+
+
+def test_minari_writes_the_dataset_and_says_how_to_load_it(records, tmp_path, capsys):
+    minari = pytest.importorskip("minari")
+    out = tmp_path / "out"
+    assert main(["export", str(records), "--format", "minari", "--out", str(out), "--dataset-id", "me/grips-v1"]) == 0
+    said = capsys.readouterr()
+    steps = sum(line.startswith('{"type":"step"') for p in records.glob("*.jsonl") for line in p.open())
+    assert said.out.strip() == (f"exported 2 records (3 whole episodes of {steps} steps) to {out}/me/grips-v1: "
+                                f"minari.load_dataset('me/grips-v1') with MINARI_DATASETS_PATH={out}")
+    assert len(said.err.strip().splitlines()) == 2  # b.jsonl's two skipped lines
+    assert minari.MinariDataset(out / "me" / "grips-v1" / "data").total_episodes == 3
+    said = one_line(capsys, "export", str(records), "--format", "minari", "--out", str(out), "--dataset-id",
+                    "me/grips-v1")
+    assert said == (f"facevalue: --format minari: {out}/me/grips-v1: an earlier dataset me/grips-v1; expected "
+                    "another --out or --dataset-id, or --force to replace it")
+
+
+@pytest.mark.parametrize("dataset_id", ["../up-v0", "no-version", "a//b-v0"])
+def test_a_dataset_id_outside_out_or_without_a_version_is_refused(records, tmp_path, capsys, dataset_id):
+    said = one_line(capsys, "export", str(records), "--format", "minari", "--out", str(tmp_path / "o"),
+                    "--dataset-id", dataset_id)
+    assert said.startswith(f"facevalue: --dataset-id {dataset_id}: expected NAMESPACE/NAME-vN")
+    assert not (tmp_path / "o").exists()
