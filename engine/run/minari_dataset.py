@@ -31,6 +31,7 @@ import os
 import re
 import shutil
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -172,12 +173,13 @@ def _episode(record: SessionRecord, number: int, steps: list[dict], task: TaskCo
                    clipped=int((inside != points).sum()))
 
 
-def write(records: list[SessionRecord], out: Path | str, dataset_id: str = DATASET_ID,
-          force: bool = False) -> tuple[Path, int, list[str]]:
+def write(records: list[SessionRecord], out: Path | str, dataset_id: str = DATASET_ID, force: bool = False,
+          progress: Callable[[int, int], None] | None = None) -> tuple[Path, int, list[str]]:
     """A Minari dataset of every whole episode of ``records`` at
     ``out/dataset_id`` (``minari.load_dataset(dataset_id)`` with
     ``MINARI_DATASETS_PATH=out``): its folder, its episodes and the lines
-    that say what was left out or changed. Files owner-only (they hold landmarks)."""
+    that say what was left out or changed. Files owner-only (they hold
+    landmarks). ``progress(done, total)``: after each record's episodes are written."""
     import gymnasium as gym
     import minari
     from minari.data_collector import EpisodeBuffer
@@ -187,11 +189,12 @@ def write(records: list[SessionRecord], out: Path | str, dataset_id: str = DATAS
 
     check_dataset_id(dataset_id)
     task = one_task(records)
-    kept, said = [], []
+    kept, said, ends = [], [], []
     for record in records:
         found, left_out = episodes(record, task)
         kept += found
         said += left_out
+        ends.append(len(kept))  # the record's episodes end there
     if not kept:
         raise ValueError("no whole episode in the records: a Minari dataset needs one")
     clipped = sum(e.clipped for e in kept)
@@ -219,13 +222,20 @@ def write(records: list[SessionRecord], out: Path | str, dataset_id: str = DATAS
     try:
         with warnings.catch_warnings():  # its advice to name an author, a permalink and an evaluation env
             warnings.filterwarnings("ignore", message=r"`\w+` is set to None", category=UserWarning)
+            first = next(end for end in ends if end)  # the first record with a whole episode
             dataset = minari.create_dataset_from_buffers(
-                dataset_id, buffers, env=spec, algorithm_name=", ".join(agents),
+                dataset_id, buffers[:first], env=spec, algorithm_name=", ".join(agents),
                 description=f"{len(kept)} episodes of {len(records)} facevalue session records ({task.label}), "
                             f"exported by facevalue {__version__}. Observation 0's grip is the one the first "
                             "action chose when it chose one (a record does not hold the grip an episode started "
                             "with). The landmarks are biometric data.",
                 data_format="arrow")
+        for k, end in enumerate(ends):
+            start = ends[k - 1] if k else 0
+            if start >= first:
+                dataset.storage.update_episodes(buffers[start:end])
+            if progress is not None:
+                progress(k + 1, len(records))
         dataset.storage.update_episode_metadata([{"record": e.record, "record_episode": e.episode} for e in kept],
                                                 range(len(kept)))
     except BaseException:

@@ -124,11 +124,14 @@ def _minari(args: argparse.Namespace, paths: list[Path], out: Path) -> int:
     from rich.console import Console
 
     from ...engine.run import minari_dataset
+    from ..pilot_view import progress_bar
 
     err = Console(stderr=True, highlight=False)
     records = list(_read(paths, err, args.quiet))
     try:
-        folder, kept, said = minari_dataset.write(records, out, args.dataset_id, force=args.force)
+        with progress_bar(err, "minari", enabled=not args.quiet and len(paths) > 1 and err.is_terminal) as progress:
+            folder, kept, said = minari_dataset.write(records, out, args.dataset_id, force=args.force,
+                                                      progress=progress)
     except (ValueError, FileExistsError) as error:
         raise CommandError(f"--format minari: {error}") from None
     except OSError as error:
