@@ -91,7 +91,6 @@ def readme_block(call: str) -> str:
 
 @pytest.mark.parametrize("experiment", ["infinite", "grid"])
 def test_the_documented_pandas_and_polars_calls_type_every_column(written, experiment):
-    import pandas as pd
     import polars as pl
 
     path, _ = written[experiment]
