@@ -106,7 +106,8 @@ class Agent:
         shorter than any before frees steps the agent was never free at."""
         evidence = self.evidence
         wait = next((w.wait for w in self.actions if isinstance(w, WaitForFace)), None)
-        if not self.wait_carry or evidence is None or wait is None or wait >= evidence.free_from:
+        if not self.wait_carry or evidence is None or wait is None or wait >= evidence.free_from \
+                or not isinstance(self.learner, SarsaAgent):  # Sarsa's action values only
             return
         free = self.perception.station_rows(evidence.free_from)
         tables = [self.learner.w] + ([self.learner.task_view] if hasattr(self.learner, "task_view") else [])
@@ -146,9 +147,6 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         elif config.wait_presses:
             raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
                              "it needs adapt_to_face=wait")
-        if config.wait_carry and (evidence is None or not config.relative_grips):
-            raise ValueError(f"{name}: wait_carry copies the values of every action but keep when the "
-                             "learned wait gets shorter: it needs adapt_to_face=wait and relative_grips")
         parts.append(FacePart(FaceFeatures(config.face), evidence, config.face_since))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))
@@ -160,12 +158,14 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
         blocks = (np.repeat([0, 1], [parts[0].size, perception.size - parts[0].size]),
                   (config.face_alpha, config.sarsa.alpha))
     forecast = None
-    if kind.learns == "sarsa" and kind.sees == "face" and config.face_say != "full":
+    # told: the face keeps its say where nothing judges it (no learned wait) or
+    # nothing could take its place (no task features, or a critic handed over)
+    told = config.face_say == "told" and evidence is not None and config.task_features \
+        and config.sarsa_critic != "shaping"
+    if kind.learns == "sarsa" and kind.sees == "face" and (config.face_say == "earned" or told):
         if config.sarsa_critic == "shaping" or len(parts) < 2:
             raise ValueError(f"{name}: face_say={config.face_say} needs the task features beside the face, "
                              "and no shaping critic")
-        if config.face_say == "told" and evidence is None:
-            raise ValueError(f"{name}: face_say=told reads the wait's evidence: it needs adapt_to_face=wait")
         skip = (parts[0].size, parts[1].size) if config.task_features else None
         if config.face_say == "earned":
             forecast = FaceForecast(perception.size, config.face.components)
@@ -187,5 +187,5 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
     return Agent(name, learner, perception, memory, actions, evidence, forecast,
-                 wait_carry=config.wait_carry)
+                 wait_carry=config.wait_carry and config.relative_grips)
 

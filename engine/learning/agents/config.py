@@ -53,7 +53,8 @@ class AgentConfig:
     #: predicts this user's presses better than the task features alone
     #: (``EarnedFaceSarsa``, ``FaceForecast``); "told", the same but the face
     #: has its say until the wait's evidence (``adapt_to_face=wait``) is in
-    #: and has seen it tell the grip at no step (``FaceEvidence.say``).
+    #: and has seen it tell the grip at no step (``FaceEvidence.say``); without
+    #: that evidence, the task features or with a shaping critic, "full".
     face_say: str = "full"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
@@ -64,7 +65,7 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
-    #: With ``adapt_to_face`` and ``relative_grips``: when the learned wait
+    #: With ``adapt_to_face`` and ``relative_grips`` (else nothing), Sarsa: when the learned wait
     #: gets shorter, the steps it frees take the values the first step that
     #: was free has learned for every action but keep (``Agent._carry_wait``),
     #: instead of the untried 0 that beats every learned (negative) value.

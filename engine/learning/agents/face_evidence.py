@@ -43,11 +43,11 @@ class FaceEvidence:
     #: Log-loss (nats a trial) by which the face must beat the base rate to
     #: shorten the wait, and (``face_say=told``) to keep its say.
     MARGIN = 0.03
-    SAY_MARGIN = 0.03
+    SAY_MARGIN = 0.01
     #: ``face_say=told`` scores the face on recent episodes: each episode's
     #: losses count this much less after every later one (the face's
     #: regression, with more weights than the base rate's, starts worse).
-    SAY_DECAY = 1.0
+    SAY_DECAY = 0.7
     #: Step size of the logistic regressions, passes over each episode, and
     #: the pull of the face's weights towards 0 (against fitting noise).
     RATE = 0.1

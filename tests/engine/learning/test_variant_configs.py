@@ -56,7 +56,9 @@ def test_the_pinned_variants_are_the_variants():
 def test_each_variant_is_what_it_was(name, agent):
     pinned, now = PINNED[name][agent], _flat(variant(name, agent))
     assert sorted(set(pinned) - set(now)) == sorted(set(pinned) & set(RETIRED)), "a field went without being retired"
-    assert set(now) - set(pinned) == set(ADDED), "a new field: pin its value in ADDED (and say why it changes no variant)"
-    assert {key: value for key, value in pinned.items() if key in now} | ADDED == now
+    assert set(now) - set(pinned) == set(ADDED) - set(pinned), \
+        "a new field: pin its value in ADDED (and say why it changes no variant)"
+    # a variant that sets an added field has it pinned with its own settings
+    assert ADDED | {key: value for key, value in pinned.items() if key in now} == now
     # a retired option was at its default in every variant: removing it changed none
     assert {key: pinned[key] for key in RETIRED} == RETIRED

@@ -19,7 +19,7 @@ from facevalue.engine.learning.variants import (VARIANT_DIR, VARIANTS, VariantSp
 def test_the_registry_is_the_files():
     files = sorted(path.stem for path in VARIANT_DIR.glob("*.toml"))
     assert sorted(VARIANTS) == files
-    assert {"thesis", "tuned", "tuned-learned-wait", "tuned-fixed-wait", "tuned-on-default"} <= set(files)
+    assert {"thesis", "tuned", "tuned-face-always", "tuned-learned-wait", "tuned-fixed-wait", "tuned-on-default"} <= set(files)
 
 
 @pytest.mark.parametrize("name", sorted(VARIANTS))
