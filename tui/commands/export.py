@@ -51,15 +51,6 @@ def _export(args: argparse.Namespace) -> int:
 
     if args.format not in FORMATS:
         raise CommandError(f"--format {args.format}: unknown format; expected {CHOICES}")
-    if args.format in NEEDS:
-        import importlib
-
-        module, extra = NEEDS[args.format]
-        try:
-            importlib.import_module(module)
-        except ImportError:
-            raise CommandError(f"--format {args.format} needs {module}, which is not installed: pip install "
-                               f"'facevalue[{extra}]' (or --format csv)") from None
     if args.format == "minari":
         from ...engine.run.minari_dataset import check_dataset_id
 
@@ -80,6 +71,16 @@ def _export(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CommandError(os_error(error)) from None
     paths = list(found.values())
+    # what the user typed is checked before what the machine has
+    if args.format in NEEDS:
+        import importlib
+
+        module, extra = NEEDS[args.format]
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            raise CommandError(f"--format {args.format} needs {module}, which is not installed: pip install "
+                               f"'facevalue[{extra}]' (or --format csv)") from None
     made = not Path(args.out).exists()
     out = writable_folder(args.out, "--out", mode=0o700)
     try:
