@@ -20,7 +20,9 @@ user gives on the tick after a step the agent was made to wait: a user who
 presses at an agent dwelling at the station more often than that is not
 waited for at all, whatever the face tells. (Using the same evidence to
 switch the face off, ``adapt_to_face=trust`` or ``earn``, lost and was
-retired: docs/results/retired-options.md.)
+retired: docs/results/retired-options.md.) With ``face_say=told``, the same
+scores, on recent episodes, decide whether the face has a say at all
+(``say``): none once it has told the grip at no k.
 """
 
 from __future__ import annotations
@@ -162,11 +164,10 @@ class FaceEvidence:
         enough = self.trials[: min(self.prior_wait, self.MAX_WAIT) + 1].min() >= self.MIN_TRIALS
         return self.episodes >= self.MIN_EPISODES and bool(enough)
 
-    def _tells(self, margin: float | None = None) -> np.ndarray:
-        """Per k: does the face tell the grip k steps after a change (by ``margin``, default ``MARGIN``)?"""
+    def _tells(self) -> np.ndarray:
+        """Per k: does the face tell the grip k steps after a change?"""
         trials = np.maximum(self.trials, 1)
-        margin = self.MARGIN if margin is None else margin
-        return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - margin)
+        return (self.trials > 0) & (self.loss / trials < self.base_loss / trials - self.MARGIN)
 
     @property
     def say(self) -> float:
