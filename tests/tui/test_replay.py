@@ -146,7 +146,9 @@ async def test_it_seeks_by_episode_and_the_plots_follow():
 
 
 async def test_it_plays_at_the_recorded_pace_pauses_and_steps():
-    path = recorded(step_seconds=0.3)
+    # 12 episodes, four times the steps of 3: at 53 steps a second the record outlasts the
+    # driver's wait after a key on a loaded machine (3 episodes could end first)
+    path = recorded(step_seconds=0.3, episodes=12)
     app = replay_of(path, playing=True, timer=True, speed=16)  # 53 steps a second
     async with app.run_test(size=(80, 24)) as pilot:
         assert app._timer._interval == pytest.approx(0.3 / 16 * 3) and app._steps_a_tick == 3
@@ -168,7 +170,7 @@ async def test_it_plays_at_the_recorded_pace_pauses_and_steps():
         await pilot.press("space")  # space pauses and plays too
         # the end's notice is a message the app handles after the step that arrived
         await until(pilot, lambda: app.replay.at_end and said(app)[-1].startswith("the end of the record"), limit=1000)
-        assert app.paused and said(app)[-1].startswith("the end of the record: 3 of 3 episodes")
+        assert app.paused and said(app)[-1].startswith("the end of the record: 12 of 12 episodes")
 
 
 async def test_a_blind_run_replays_blind():
