@@ -1,18 +1,29 @@
 """A study's results: each session's measures, the paired comparison of the
 conditions across participants, the order effect, and tidy tables.
 
+With three or more conditions (or sessions, for the order effect) each
+measure also gets Friedman's omnibus test over the participants who did
+them all, and the pairwise paired tests' p-values Holm-corrected over the
+pairs (one family a measure and a test). Repeated-measures ANOVA is not
+offered: the measures are counts (steps, presses) bounded below and
+skewed by the step limit, in studies of a few participants, where its
+normality and sphericity cannot be checked; Friedman is the rank-based
+omnibus that matches the signed-rank tests, and the paired t-tests are
+still reported for each pair.
+
 Blind unless ``unblind``: the conditions are their codes; with it, each
 code's agent is added beside it (read from the allocation)."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from dataclasses import dataclass
 from itertools import combinations
 
-from ..experiments.json_form import json_ready
-from ..experiments.statistics import NAN, PairedComparison, mean_std, paired_comparison
+from ..experiments.json_form import ABSENT_WHEN_NONE, json_ready
+from ..experiments.statistics import NAN, NaNEqual, PairedComparison, mean_std, paired_comparison
 from .config import CODES
 from .folder import Study
 
@@ -45,6 +56,87 @@ class Comparison(PairedComparison):
 
     mean_a: float = NAN
     mean_b: float = NAN
+    #: The t-test's and the signed-rank test's p, Holm-corrected over the
+    #: pairs compared for the measure (the raw p with one pair of conditions).
+    p_value_holm: float = NAN
+    wilcoxon_p_value_holm: float = NAN
+
+
+@dataclass(frozen=True, eq=False)
+class Friedman(NaNEqual):
+    """Friedman's test of ``k`` related samples (scipy.stats.friedmanchisquare)
+    over the ``n`` participants with every one of them, and Kendall's W
+    (chi-square over n(k − 1)): 0 no agreement among participants on the
+    ranks, 1 all ranking alike."""
+
+    measure: str
+    n: int
+    k: int
+    #: Each sample's mean over the ``n`` participants, in the samples' order.
+    means: tuple[float, ...]
+    statistic: float = NAN
+    p_value: float = NAN
+    kendalls_w: float = NAN
+    note: str | None = dataclasses.field(default=None, metadata=ABSENT_WHEN_NONE)
+
+
+def holm(p_values: list[float]) -> list[float]:
+    """Holm's step-down adjustment of a family of p-values, in their order:
+    the i-th smallest of m is multiplied by m − i (i from 0), each kept at
+    least the one before it, at most 1. A NaN (a test that could not be
+    done) stays NaN and is not counted in the family."""
+    order = sorted((p, i) for i, p in enumerate(p_values) if not math.isnan(p))
+    adjusted, running = [NAN] * len(p_values), 0.0
+    for rank, (p, i) in enumerate(order):
+        running = max(running, min(1.0, (len(order) - rank) * p))
+        adjusted[i] = running
+    return adjusted
+
+
+def friedman(samples: list[list[float]], measure: str) -> Friedman:
+    """``samples[j][i]``: participant i's ``measure`` in sample j (a
+    condition, or a session's place in the order); NaN where undefined
+    (fewer than two participants, or every participant's values all tied)."""
+    from scipy import stats
+
+    k, n = len(samples), len(samples[0]) if samples else 0
+    means = tuple(mean_std(s).mean for s in samples)
+    if n < 2:
+        return Friedman(measure, n, k, means, note=f"{n} participant{'' if n == 1 else 's'} with every one: "
+                        "Friedman's test needs two or more")
+    if all(len(set(row)) == 1 for row in zip(*samples)):
+        return Friedman(measure, n, k, means, note="every participant's values are all tied: the test is undefined")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = stats.friedmanchisquare(*samples)
+    statistic = float(result.statistic)
+    return Friedman(measure, n, k, means, statistic, float(result.pvalue), statistic / (n * (k - 1)))
+
+
+def _pairwise(values: dict[str, dict], keys: list, names) -> list[dict]:
+    """Every pair of ``keys`` compared over the participants with both
+    (``values``: participant → key → measures), Holm-corrected a measure at a time."""
+    out = []
+    for a, b in combinations(keys, 2):
+        pairs = [(v[a], v[b]) for v in values.values() if a in v and b in v]
+        out.append({"a": names(a), "b": names(b), "n": len(pairs),
+                    "measures": {m: _compare(pairs, m, (names(a), names(b))) for m in MEASURES}})
+    for m in MEASURES:
+        tests = [c["measures"][m] for c in out]
+        for field in ("p_value", "wilcoxon_p_value"):
+            for c, adjusted in zip(out, holm([getattr(t, field) for t in tests])):
+                c["measures"][m] = dataclasses.replace(c["measures"][m], **{f"{field}_holm": adjusted})
+    return out
+
+
+def _omnibus(values: dict[str, dict], keys: list) -> dict | None:
+    """Friedman's test of each measure over ``keys`` (three or more), over the
+    participants with every one; ``None`` with two (the paired tests are the test)."""
+    if len(keys) < 3:
+        return None
+    whole = [v for v in values.values() if all(k in v for k in keys)]
+    return {"test": "friedman", "n": len(whole), "k": len(keys),
+            "measures": {m: friedman([[v[k][m] for v in whole] for k in keys], m) for m in MEASURES}}
 
 
 def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str]) -> Comparison:
@@ -79,7 +171,7 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         agents = {code: allocation.condition(config, code).label for code in sorted(allocation.codes)}
     people, episode_rows, session_rows = [], [], []
     values: dict[str, dict[str, dict[str, int]]] = {}  # participant → code → measures
-    by_position: dict[str, list[dict]] = {}
+    by_position: dict[str, dict[int, dict]] = {}  # participant → place in their order → measures
     for state in study.participants():
         sessions = []
         for s in state.sessions:
@@ -107,25 +199,24 @@ def study_report(study: Study, unblind: bool = False) -> dict:
                 if attempt is used:
                     sessions[-1].update(measures, steps_per_episode=[e["steps"] for e in episodes])
                     values.setdefault(state.participant, {})[s.code] = measures
-            by_position.setdefault(state.participant, []).append(
-                values.get(state.participant, {}).get(s.code) if used else None)
+            if used:
+                by_position.setdefault(state.participant, {})[s.number] = values[state.participant][s.code]
         people.append({"participant": state.participant, "order": state.order, "sessions": sessions})
     codes = list(CODES[: len(config.conditions)])
     # in the report: the attempt it reads, of a participant in at least one of its pairs
     for row in episode_rows + session_rows:
         row["in_report"] = row["in_report"] and len(values.get(row["participant"], {})) >= 2
-    comparisons = []
-    for a, b in combinations(codes, 2):
-        pairs = [(v[a], v[b]) for v in values.values() if a in v and b in v]
-        comparisons.append({"a": a, "b": b, "n": len(pairs), "measures": {
-            m: _compare(pairs, m, (a, b)) for m in MEASURES}})
-    in_order = [p for p, v in by_position.items() if len(v) >= 2 and v[0] is not None and v[1] is not None]
-    ordered = [(by_position[p][0], by_position[p][1]) for p in in_order]
+    comparisons = _pairwise(values, codes, str)
+    k = len(codes)
+    positions = list(range(1, k + 1))
+    # the order effect: every place in the order, over participants with at least two of them
+    in_order = [p for p, v in by_position.items() if len(v) >= 2]
     orders: dict[str, int] = {}  # of the participants the order effect is over, no others
     for person in people:
         if person["participant"] in in_order:
             key = "".join(person["order"])
             orders[key] = orders.get(key, 0) + 1
+    placed = {p: by_position[p] for p in in_order}
     notes = []
     if config.episodes < 10:
         shared = range(max(1, config.episodes - 4), min(5, config.episodes) + 1)
@@ -139,10 +230,12 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         "episodes": config.episodes, "measures": MEASURES,
         "participants": people,
         "complete_participants": sum(len(v) == len(codes) for v in values.values()),
+        "omnibus": _omnibus(values, codes),
         "comparisons": comparisons,
-        # first session minus second, whatever the condition: what practice (or tiring) does
-        "order_effect": {"n": len(ordered), "orders": dict(sorted(orders.items())), "measures": {
-            m: _compare(ordered, m, ("first session", "second session")) for m in MEASURES}},
+        # each session against each later one, whatever the condition: what practice (or tiring) does
+        "order_effect": {"n": len(in_order), "sessions": k, "orders": dict(sorted(orders.items())),
+                         "omnibus": _omnibus(placed, positions),
+                         "pairwise": _pairwise(placed, positions, lambda n: f"session {n}")},
         "_rows": {"episodes": episode_rows, "sessions": session_rows},
     })
 

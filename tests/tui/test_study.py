@@ -231,9 +231,11 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
         assert np.isclose(r["mean_a"], np.mean(a)) and r["ci95"][0] < r["mean_difference"] < r["ci95"][1]
         first = [values[(p, 1)][m] for p in people_ids]
         second = [values[(p, 2)][m] for p in people_ids]
-        order = report["order_effect"]["measures"][m]
+        (pair,) = report["order_effect"]["pairwise"]
+        order = pair["measures"][m]
         assert np.isclose(order["p_value"], stats.ttest_rel(first, second).pvalue)
-    assert report["order_effect"]["orders"] == {"AB": 2, "BA": 2}
+    assert report["order_effect"]["orders"] == {"AB": 2, "BA": 2} and (pair["a"], pair["b"]) == ("session 1", "session 2")
+    assert report["omnibus"] is None is report["order_effect"]["omnibus"]  # two: the paired tests are the test
 
     # unblinded: each code's agent, as the allocation says, and the log says when
     code, out, _ = cli(capsys, "study", "report", str(folder), "--unblind", "--json", "--csv", str(folder.parent / "csv"))
@@ -627,3 +629,75 @@ def test_a_participant_runs_one_session_at_a_time(study, capsys):
     result = run(study, "P42", "--incomplete", "repeat")
     assert result.returncode == 0, result.stderr
     assert not list((study / "locks").iterdir())  # released: nothing left behind
+
+
+# --- issue 26, 6: three conditions ----------------------------------------------------------------------
+
+#: A three-condition study beside the two-condition one: three participants, 3 episodes a session, keep
+#: its 9 sessions (run in the test's process) short.
+CONFIG3 = CONFIG.replace("episodes = 6", "episodes = 3").replace(
+    '[text]', '[[conditions]]\nagent = "face-ac"\nvariant = "tuned"\n\n[text]')
+
+
+def holm_by_hand(p: list[float]) -> list[float]:
+    """Holm's adjusted p-values, written out as the definition has them."""
+    m, ranked = len(p), sorted(range(len(p)), key=lambda i: p[i])
+    out = [0.0] * m
+    for place, i in enumerate(ranked):
+        out[i] = min(1.0, max((m - j) * p[ranked[j]] for j in range(place + 1)))
+    return out
+
+
+def test_a_three_condition_study_has_friedman_holm_and_an_order_effect_over_every_session(tmp_path, capsys):
+    from facevalue.engine.study.folder import Study
+
+    folder = Study.create(tmp_path / "study3", CONFIG3).folder
+    people = ["P01", "P02", "P03"]
+    for participant in people:
+        for _ in range(3):
+            code, _, err = cli(capsys, "study", "run", str(folder), "--participant", participant, "--user", "simulated",
+                               "--headless")
+            assert code == 0, err
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+    report = json.loads(out)
+    assert report["conditions"] == ["A", "B", "C"] and report["complete_participants"] == 3
+    by_code, by_place = {}, {}
+    for person in report["participants"]:
+        for s in person["sessions"]:
+            (record,) = (folder / "participants" / person["participant"]).glob(f"session{s['session']}-*.jsonl")
+            by_code[(person["participant"], s["condition"])] = by_place[(person["participant"], s["session"])] = \
+                measures_of(record)
+    omnibus, order = report["omnibus"], report["order_effect"]
+    assert omnibus["test"] == "friedman" and (omnibus["n"], omnibus["k"]) == (3, 3)
+    assert [(c["a"], c["b"], c["n"]) for c in report["comparisons"]] == [("A", "B", 3), ("A", "C", 3), ("B", "C", 3)]
+    assert order["n"] == 3 and order["sessions"] == 3 and sum(order["orders"].values()) == 3
+    assert [(c["a"], c["b"]) for c in order["pairwise"]] == [("session 1", "session 2"), ("session 1", "session 3"),
+                                                             ("session 2", "session 3")]
+    for m in MEASURES:
+        for result, keys, values in ((omnibus, "ABC", by_code), (order["omnibus"], (1, 2, 3), by_place)):
+            samples = [[values[(p, k)][m] for p in people] for k in keys]
+            r = result["measures"][m]
+            assert r["means"] == [np.mean(s) for s in samples]
+            if r["p_value"] is not None:
+                expected = stats.friedmanchisquare(*samples)
+                assert np.isclose(r["statistic"], expected.statistic) and np.isclose(r["p_value"], expected.pvalue)
+                assert np.isclose(r["kendalls_w"], expected.statistic / (3 * 2))
+            else:
+                assert all(len(set(row)) == 1 for row in zip(*samples)) and r["note"]
+        for pairs, values in ((report["comparisons"], by_code), (order["pairwise"], by_place)):
+            raw = []
+            for c in pairs:
+                a, b = ((c["a"], c["b"]) if pairs is report["comparisons"]
+                        else (int(c["a"].split()[1]), int(c["b"].split()[1])))
+                t = stats.ttest_rel([values[(p, a)][m] for p in people], [values[(p, b)][m] for p in people])
+                assert c["measures"][m]["p_value"] is None or np.isclose(c["measures"][m]["p_value"], t.pvalue)
+                raw.append(c["measures"][m]["p_value"])
+            defined = [i for i, p in enumerate(raw) if p is not None]
+            adjusted = holm_by_hand([raw[i] for i in defined])
+            for i, expected in zip(defined, adjusted):
+                assert np.isclose(pairs[i]["measures"][m]["p_value_holm"], expected)
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
+    out = " ".join(out.split())  # as wide as the terminal the tests run in
+    assert "the conditions: Friedman's test over the 3 participants with all 3" in out
+    assert "order effect: session 1 against session 3, over 3 participants" in out and "Holm" in out
+    assert "note: with 3 episodes a session, the first five and the last five share episodes 1, 2, 3" in out

@@ -308,17 +308,34 @@ def _p(x) -> str:
     return "—" if x is None else f"{x:.2g}"
 
 
-def _comparison_table(title: str, names: tuple[str, str], measures: dict, words: dict):
+def _comparison_table(title: str, names: tuple[str, str], measures: dict, words: dict, holm: bool = False):
+    """A pair's paired tests; ``holm``: with the p-values Holm-corrected over the pairs too."""
     from rich.table import Table
 
     table = Table(title=title)
-    for column in ("measure", names[0], names[1], "mean difference [95% CI]", "t-test p", "Wilcoxon p", "d_z", "n"):
+    columns = ("measure", names[0], names[1], "mean difference [95% CI]", "t-test p",
+               *(("Holm",) if holm else ()), "Wilcoxon p", *(("Holm",) if holm else ()), "d_z", "n")
+    for column in columns:
         table.add_column(column)
     for m, r in measures.items():
         low, high = r["ci95"]
         table.add_row(words[m], _num(r["mean_a"]), _num(r["mean_b"]),
                       f"{_num(r['mean_difference'])} [{_num(low)}, {_num(high)}]", _p(r["p_value"]),
-                      _p(r["wilcoxon_p_value"]), _num(r["effect_size"], 2), str(r["n"]))
+                      *((_p(r["p_value_holm"]),) if holm else ()), _p(r["wilcoxon_p_value"]),
+                      *((_p(r["wilcoxon_p_value_holm"]),) if holm else ()), _num(r["effect_size"], 2), str(r["n"]))
+    return table
+
+
+def _omnibus_table(title: str, names: list[str], omnibus: dict, words: dict):
+    """Friedman's test of each measure, with each sample's mean."""
+    from rich.table import Table
+
+    table = Table(title=f"{title}: Friedman's test over the {omnibus['n']} participants with all {omnibus['k']}")
+    for column in ("measure", *names, "χ²", "df", "p", "Kendall's W"):
+        table.add_column(column)
+    for m, r in omnibus["measures"].items():
+        table.add_row(words[m], *(_num(x) for x in r["means"]), _num(r["statistic"], 2), str(omnibus["k"] - 1),
+                      _p(r["p_value"]), _num(r["kendalls_w"], 2))
     return table
 
 
@@ -347,14 +364,23 @@ def study_report(args: argparse.Namespace) -> int:
     out.print(f"[b]{report['title']}[/b]: {report['complete_participants']} of {len(report['participants'])} "
               f"participants with every session complete" + ("" if args.unblind else
               " (blind: --unblind names the conditions' agents)"))
+    holm = len(report["conditions"]) >= 3  # more than one pair: each measure's p-values are a family
+    if report["omnibus"] is not None:
+        out.print(_omnibus_table("the conditions", [name(c) for c in report["conditions"]], report["omnibus"],
+                                 report["measures"]))
     for c in report["comparisons"]:
         out.print(_comparison_table(f"{name(c['a'])} against {name(c['b'])}, paired over {c['n']} participants "
-                                    f"(difference: {c['a']} − {c['b']})", (c["a"], c["b"]),
-                                    c["measures"], report["measures"]))
+                                    f"(difference: {c['a']} − {c['b']})" + (", Holm over the pairs" if holm else ""),
+                                    (c["a"], c["b"]), c["measures"], report["measures"], holm))
     order = report["order_effect"]
     orders = ", ".join(f"{k}: {v}" for k, v in order["orders"].items())
-    out.print(_comparison_table(f"order effect: first session against second, over {order['n']} participants "
-                                f"(orders {orders})", ("first", "second"), order["measures"], report["measures"]))
+    if order["omnibus"] is not None:
+        out.print(_omnibus_table(f"order effect (orders {orders})",
+                                 [f"session {n}" for n in range(1, order["sessions"] + 1)], order["omnibus"],
+                                 report["measures"]))
+    for c in order["pairwise"]:
+        out.print(_comparison_table(f"order effect: {c['a']} against {c['b']}, over {c['n']} participants "
+                                    f"(orders {orders})", (c["a"], c["b"]), c["measures"], report["measures"], holm))
     for note in report["notes"]:
         out.print(f"note: {note}")
     if not args.no_plot:
@@ -513,8 +539,10 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                               description="For each pair of conditions, paired over the participants who "
                               "completed both: total steps, presses, and steps in the first and last five "
                               "episodes, by a paired t-test and a Wilcoxon signed-rank test (scipy), the mean "
-                              "difference with its 95% confidence interval and d_z; the order effect (first "
-                              "session against second); each participant's plot.")
+                              "difference with its 95% confidence interval and d_z; with three or more "
+                              "conditions, Friedman's test of each measure and the pairs' p-values "
+                              "Holm-corrected; the order effect (each session against each other, and Friedman's "
+                              "test over three or more); each participant's plot.")
     report.add_argument("folder", metavar="DIR")
     report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log)")
     report.add_argument("--json", action="store_true", help="the report as JSON on stdout")
