@@ -4,7 +4,8 @@
     DIR/                         0700
       study.toml                 the config as given (names the conditions, not their codes)
       study.json                 the config's SHA-256, when it was made, by which facevalue
-      allocation.json            the secret seed and which code is which condition
+      allocation.json            the secret seed and which code is which condition (the key;
+                                 elsewhere with study new --key FILE), its SHA-256 in study.json
       log.jsonl                  who did what when, one event a line, append-only
       participants/ID/           0700, a participant's records and saved agents:
         sessionN-CODE-attemptM.jsonl, sessionN-CODE-attemptM-agent.sealed
@@ -12,9 +13,12 @@
 
 Everything in it is 0700 (folders) or 0600 (files) whatever the umask.
 
-Only ``allocation.json`` says which code is which agent; the run reads it
-to build the agent and says nothing of it, the report reads it with
-``--unblind``. Everything else names a condition by its code.
+Only ``allocation.json`` (the key) says which code is which agent; the run
+reads it to build the agent and says nothing of it, the report reads it
+with ``--unblind``. Everything else names a condition by its code. A key
+kept apart (``study new --key FILE``) is not in the folder at all: the
+commands that need it are given it (``--key FILE``), and it is checked
+against the SHA-256 ``study.json`` keeps, as the folder's own is.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from ..errors import ConfigError
 from ..locks import take_lock
 from . import StudyError
 from .allocation import Allocation
-from .config import StudyConfig, config_hash, parse_config
+from .config import CODES, StudyConfig, config_hash, parse_config
 
 STUDY_FORMAT = "facevalue-study/1"
 #: A participant's ID in files: a pseudonym (letters, digits, - and _, with a digit), never a name.
@@ -147,8 +151,10 @@ class ParticipantState:
 class Study:
     """An existing study folder, its config checked against the hash it was made with."""
 
-    def __init__(self, folder: Path | str) -> None:
+    def __init__(self, folder: Path | str, key: Path | str | None = None) -> None:
         self.folder = Path(folder)
+        #: Where the allocation is kept when it is not in the folder (``study new --key``).
+        self.key = None if key is None else Path(key)
         if not (self.folder / "study.json").is_file():
             raise StudyError(f"{self.folder}: not a study folder (no study.json); "
                              "'facevalue study new DIR' makes one")
@@ -161,13 +167,23 @@ class Study:
                              "study.json); a study keeps one config: put it back, or start a new study")
         self.config: StudyConfig = parse_config(self.text, f"{self.folder}/study.toml")
         self.config_hash = meta["config_sha256"]
+        self.meta = meta
 
     # --- making one ------------------------------------------------------------
 
     @classmethod
-    def create(cls, folder: Path | str, text: str) -> Study:
-        """Writes a new study folder for the config ``text`` (checked first)."""
+    def create(cls, folder: Path | str, text: str, key: Path | str | None = None) -> Study:
+        """Writes a new study folder for the config ``text`` (checked first);
+        the allocation to ``key`` instead of the folder when it is given (a
+        new file, outside the folder)."""
         folder = Path(folder)
+        if key is not None:
+            key = Path(key)
+            if key.exists():
+                raise StudyError(f"--key {key}: already exists; expected a new file for the study's key")
+            if folder.resolve() in (key.resolve(), *key.resolve().parents):
+                raise StudyError(f"--key {key}: is inside the study folder {folder}; expected a place apart from "
+                                 "it (another disk, a stick), so that the folder alone does not unblind the study")
         config = parse_config(text)
         if isinstance(config.camera, str):  # a video or image folder is checked now, not at the first session
             from ..run.live_config import parse_camera
@@ -178,15 +194,21 @@ class Study:
                 raise ConfigError("study.camera", f"is {config.camera!r}: {str(error).split(': ', 1)[-1]}") from None
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
             raise StudyError(f"{folder}: already exists and is not empty; expected a new folder for the study")
+        allocation = json.dumps(Allocation.draw(config).to_json()) + "\n"
+        if key is not None:
+            private_dir(key.parent)
+            _private_file(key, allocation)
         private_dir(folder)
         os.chmod(folder, 0o700)  # records of faces: the owner's only, whatever the umask
         _private_file(folder / "study.toml", text)
-        _private_file(folder / "allocation.json", json.dumps(Allocation.draw(config).to_json()) + "\n")
+        if key is None:
+            _private_file(folder / "allocation.json", allocation)
         _private_file(folder / "study.json", json.dumps({
             "format": STUDY_FORMAT, "config_sha256": config_hash(text), "created": time.time(),
-            "facevalue": __version__}, indent=1) + "\n")
-        study = cls(folder)
-        study.log("created", conditions=len(config.conditions))
+            "facevalue": __version__, "allocation_sha256": config_hash(allocation),
+            "key_apart": key is not None}, indent=1) + "\n")
+        study = cls(folder, key)
+        study.log("created", conditions=len(config.conditions), key_apart=key is not None)
         return study
 
     # --- the log ------------------------------------------------------------------
@@ -213,12 +235,36 @@ class Study:
 
     # --- the allocation (unblinding) ---------------------------------------------
 
+    @property
+    def key_apart(self) -> bool:
+        """Whether the allocation is kept apart from the folder (``study new --key``)."""
+        return bool(self.meta.get("key_apart"))
+
     def allocation(self) -> Allocation:
-        path = self.folder / "allocation.json"
+        """The allocation (the key), checked against the SHA-256 ``study new``
+        kept of it: a hand-edited one, or another study's, is refused."""
+        if self.key is None and self.key_apart:
+            raise StudyError(f"{self.folder}: its key (the allocation) is kept apart from the folder (study new "
+                             "--key): expected --key FILE, the file study new wrote")
+        path = self.key or self.folder / "allocation.json"
         try:
-            return Allocation.from_json(json.loads(path.read_text(encoding="utf-8")))
-        except (OSError, ValueError, KeyError) as error:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise StudyError(f"{path}: cannot read the allocation ({getattr(error, 'strerror', None) or error})") \
+                from None
+        expected = self.meta.get("allocation_sha256")
+        if expected is not None and config_hash(text) != expected:
+            raise StudyError(f"{path}: not the allocation 'study new' wrote for {self.folder} (its SHA-256 is not "
+                             "the one in study.json): a changed or another study's allocation is refused; "
+                             "expected the file as it was written")
+        try:
+            allocation = Allocation.from_json(json.loads(text))
+        except (ValueError, KeyError, TypeError) as error:
             raise StudyError(f"{path}: cannot read the allocation ({error})") from None
+        k = len(self.config.conditions)
+        if sorted(allocation.codes) != list(CODES[:k]) or sorted(allocation.codes.values()) != list(range(k)):
+            raise StudyError(f"{path}: its codes {allocation.codes} are not the study's {k} conditions, each once")
+        return allocation
 
     # --- participants ---------------------------------------------------------------
 

@@ -198,7 +198,8 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
             assert not names_an_agent(path.read_bytes().decode("latin-1")), path
         if path.suffix == ".sealed":  # opens only with the study's key, and then says the code alone
             unsealed = folder.parent / "unsealed.npz"
-            code, _, _ = cli(capsys, "study", "unseal", str(folder), str(path), "--out", str(unsealed))
+            code, _, _ = cli(capsys, "study", "unseal", str(folder), str(path), "--out", str(unsealed),
+                             "--reason", "the test checks the seal")
             assert code == 0 and oct(unsealed.stat().st_mode & 0o777) == "0o600"
             meta = read_metadata(unsealed)[0]
             code = path.name.split("-")[1]  # sessionN-CODE-attemptM-agent.sealed
@@ -238,7 +239,7 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert report["omnibus"] is None is report["order_effect"]["omnibus"]  # two: the paired tests are the test
 
     # unblinded: each code's agent, as the allocation says, and the log says when
-    code, out, _ = cli(capsys, "study", "report", str(folder), "--unblind", "--json", "--csv", str(folder.parent / "csv"))
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--unblind", "--reason", "analysis", "--json", "--csv", str(folder.parent / "csv"))
     unblinded = json.loads(out)
     conditions = tomllib.loads((folder / "study.toml").read_text())["conditions"]
     assert unblinded["agents"] == {code: f"{conditions[i]['agent']} (tuned)" for code, i in allocation["codes"].items()}
@@ -547,7 +548,7 @@ def test_saved_agents_of_every_condition_look_alike(tmp_path, capsys):
         with pytest.raises(ValueError, match=f"{path}: a study's sealed agent file"):
             read_metadata(path)
         out = tmp_path / f"{code}.npz"
-        assert cli(capsys, "study", "unseal", str(study.folder), str(path), "--out", str(out))[0] == 0
+        assert cli(capsys, "study", "unseal", str(study.folder), str(path), "--out", str(out), "--reason", "test")[0] == 0
         fresh = make_agent(condition.agent, TaskConfig(grips=4, objects=None), np.random.default_rng(9),
                            variant(condition.variant, condition.agent))
         load_agent(out, fresh.learner, fresh.face, fresh.evidence)
@@ -555,7 +556,8 @@ def test_saved_agents_of_every_condition_look_alike(tmp_path, capsys):
         theirs = fresh.learner.w.weights if hasattr(fresh.learner, "w") else fresh.learner.theta
         assert np.array_equal(mine, theirs)
     other = four_condition_study(tmp_path / "other")
-    code, _, err = cli(capsys, "study", "unseal", str(other.folder), str(paths[0]), "--out", str(tmp_path / "x.npz"))
+    code, _, err = cli(capsys, "study", "unseal", str(other.folder), str(paths[0]), "--out", str(tmp_path / "x.npz"),
+                     "--reason", "test")
     assert code == 2 and "does not match this study's key" in err and not (tmp_path / "x.npz").exists()
 
 
@@ -589,7 +591,7 @@ def test_headless_sessions_under_umask_000_are_private_and_paced_alike(tmp_path)
         result = facevalue("study", "run", str(folder), "--participant", "P01", "--user", "simulated", "--headless")
         assert result.returncode == 0, result.stderr
     out = tmp_path / "csv" / "out"
-    assert facevalue("study", "report", str(folder), "--unblind", "--no-plot", "--csv", str(out)).returncode == 0
+    assert facevalue("study", "report", str(folder), "--unblind", "--reason", "test", "--no-plot", "--csv", str(out)).returncode == 0
     assert modes(tmp_path / "deep", tmp_path / "csv") == {}
     assert (folder / "participants").is_dir() and (out / "sessions.csv").is_file()
 
@@ -701,3 +703,80 @@ def test_a_three_condition_study_has_friedman_holm_and_an_order_effect_over_ever
     assert "the conditions: Friedman's test over the 3 participants with all 3" in out
     assert "order effect: session 1 against session 3, over 3 participants" in out and "Holm" in out
     assert "note: with 3 episodes a session, the first five and the last five share episodes 1, 2, 3" in out
+
+
+# --- issue 26, 7: unblinding held -----------------------------------------------------------------------
+
+
+def test_a_key_kept_apart_is_needed_checked_and_every_unblinding_says_who_and_why(tmp_path, capsys):
+    import getpass
+
+    config = tmp_path / "study.toml"
+    config.write_text(CONFIG, encoding="utf-8")
+    folder, key = tmp_path / "study", tmp_path / "stick" / "key.json"
+    code, _, err = cli(capsys, "study", "new", str(folder), "--config", str(config), "--key", str(folder / "k.json"))
+    assert code == 2 and "is inside the study folder" in err and not folder.exists()
+    code, out, _ = cli(capsys, "study", "new", str(folder), "--config", str(config), "--key", str(key))
+    assert code == 0 and f"--key {key}" in out
+    assert not (folder / "allocation.json").exists() and oct(key.stat().st_mode & 0o777) == "0o600"
+    assert not names_an_agent("".join(p.read_text() for p in folder.rglob("*") if p.name != "study.toml"))
+    simulated = ("--participant", "P01", "--user", "simulated", "--headless")
+    code, _, err = cli(capsys, "study", "run", str(folder), *simulated)
+    assert code == 2 and "kept apart from the folder (study new --key): expected --key FILE" in err
+    assert not (folder / "participants").exists() and "enrolled" not in (folder / "log.jsonl").read_text()
+    for _ in range(2):
+        code, _, err = cli(capsys, "study", "run", str(folder), "--key", str(key), *simulated)
+        assert code == 0 and "unblinded" not in err
+    code, out, _ = cli(capsys, "study", "status", str(folder))
+    assert "(blind)" in out
+
+    # no reason, no key, another study's key, or a hand-edited one: refused, and nothing is logged
+    before = (folder / "log.jsonl").read_text()
+    code, _, err = cli(capsys, "study", "report", str(folder), "--unblind", "--key", str(key))
+    assert code == 2 and "--unblind needs --reason TEXT" in err
+    code, _, err = cli(capsys, "study", "report", str(folder), "--unblind", "--reason", "analysis")
+    assert code == 2 and "expected --key FILE" in err
+    other = tmp_path / "other-key.json"
+    assert cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(config), "--key", str(other))[0] == 0
+    edited = json.loads(key.read_text())
+    edited["codes"] = {"A": edited["codes"]["B"], "B": edited["codes"]["A"]}  # the codes swapped by hand
+    swapped = tmp_path / "swapped.json"
+    swapped.write_text(json.dumps(edited) + "\n")
+    for wrong in (other, swapped):
+        code, _, err = cli(capsys, "study", "report", str(folder), "--unblind", "--reason", "x", "--key", str(wrong))
+        assert code == 2 and f"{wrong}: not the allocation 'study new' wrote for {folder}" in err
+        assert err.count("\n") == 1
+        code, _, err = cli(capsys, "study", "run", str(folder), "--key", str(wrong), *simulated[:2],
+                           "--participant", "P02", *simulated[2:])
+        assert code == 2 and "not the allocation 'study new' wrote" in err
+    assert (folder / "log.jsonl").read_text() == before
+
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--unblind", "--reason", "the planned analysis",
+                       "--key", str(key), "--json")
+    assert code == 0 and set(json.loads(out)["agents"].values()) == {"face-sarsa (tuned)", "task-sarsa (tuned)"}
+    last = json.loads((folder / "log.jsonl").read_text().splitlines()[-1])
+    assert last["event"] == "unblinded" and last["by"] == getpass.getuser()
+    assert last["reason"] == "the planned analysis" and last["key_apart"] is True
+    code, out, _ = cli(capsys, "study", "status", str(folder))
+    out = " ".join(out.split())
+    assert "(blind)" not in out and "(unblinded " in out
+    assert f"by {getpass.getuser()}: the planned analysis" in out
+    code, out, _ = cli(capsys, "study", "status", str(folder), "--json")
+    (said,) = json.loads(out)["unblindings"]
+    assert said["by"] == getpass.getuser() and said["reason"] == "the planned analysis"
+    code, _, err = cli(capsys, "study", "run", str(folder), "--key", str(key), *simulated[:2], "--participant", "P02",
+                       *simulated[2:])
+    assert code == 0 and "warning: this study was unblinded (unblinded " in err and "the planned analysis" in err
+
+
+def test_a_hand_edited_allocation_in_the_folder_is_refused_by_name(study, capsys):
+    path = study / "allocation.json"
+    edited = json.loads(path.read_text())
+    edited["codes"] = {"A": edited["codes"]["B"], "B": edited["codes"]["A"]}
+    path.write_text(json.dumps(edited) + "\n")
+    code, _, err = cli(capsys, "study", "report", str(study), "--unblind", "--reason", "analysis")
+    assert code == 2 and err.startswith(f"facevalue: {path}: not the allocation 'study new' wrote") and \
+        err.count("\n") == 1
+    code, _, err = cli(capsys, "study", "run", str(study), "--participant", "P01", "--user", "simulated", "--headless")
+    assert code == 2 and f"{path}: not the allocation" in err and not (study / "participants").exists()
+    assert "unblinded" not in (study / "log.jsonl").read_text()

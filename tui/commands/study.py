@@ -20,11 +20,11 @@ from ..console import CommandError, console
 INCOMPLETE_CHOICES = ("repeat", "continue")
 
 
-def _open(folder: str):
+def _open(folder: str, key: str | None = None):
     from ...engine.study.folder import Study
 
     try:
-        return Study(folder)
+        return Study(folder, key)
     except ConfigError as error:
         raise StudyError(str(error)) from None
     except FileNotFoundError as error:
@@ -46,7 +46,7 @@ def study_new(args: argparse.Namespace) -> int:
         except (OSError, UnicodeDecodeError) as error:
             raise StudyError(f"--config {args.config}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
     try:
-        study = Study.create(args.folder, text)
+        study = Study.create(args.folder, text, args.key)
     except ConfigError as error:
         raise StudyError(f"{source}: {error}") from None
     c = study.config
@@ -54,10 +54,51 @@ def study_new(args: argparse.Namespace) -> int:
     print(f"made the study {study.folder} ({source}): {len(c.conditions)} conditions, coded "
           f"{', '.join(CODES[: len(c.conditions)])} in an order of their own; {c.grips} grips, {objects}, "
           f"{c.episodes} episodes a session, {c.step_seconds:g} s a step")
-    print(f"which code is which agent is in {study.folder}/allocation.json until 'facevalue study report "
-          f"{study.folder} --unblind'")
-    print(f"next: facevalue study run {study.folder} --participant P01")
+    if args.key:
+        print(f"which code is which agent is in {args.key} (the key), not in the study folder: keep it apart from "
+              f"{study.folder}; study run, unseal and report --unblind are given it with --key {args.key}")
+        print(f"next: facevalue study run {study.folder} --key {args.key} --participant P01")
+    else:
+        print(f"which code is which agent is in {study.folder}/allocation.json until 'facevalue study report "
+              f"{study.folder} --unblind --reason WHY'")
+        print(f"next: facevalue study run {study.folder} --participant P01")
     return 0
+
+
+# --- unblinding -------------------------------------------------------------------
+
+UNBLINDING = ("unblinded", "unsealed")
+
+
+def _unblinder() -> str:
+    """Who is unblinding: the login name (getpass), or the uid without one."""
+    import getpass
+    import os
+
+    try:
+        return getpass.getuser()
+    except (OSError, KeyError):
+        return f"uid {os.getuid()}"
+
+
+def _reason(args: argparse.Namespace, what: str) -> str:
+    reason = (args.reason or "").strip()
+    if not reason:
+        raise StudyError(f"{what} needs --reason TEXT: why the study is unblinded (logged with who did it); "
+                         "nothing was unblinded")
+    return reason
+
+
+def _unblindings(study) -> list[dict]:
+    return [e for e in study.events() if e["event"] in UNBLINDING]
+
+
+def _said(event: dict) -> str:
+    """An unblinding, as status and run say it: what, when, by whom, why."""
+    when = time.strftime("%Y-%m-%d %H:%M", time.localtime(event["time"]))
+    by = f" by {event['by']}" if event.get("by") else ""
+    why = f": {event['reason']}" if event.get("reason") else ""
+    return f"{event['event']} {when}{by}{why}"
 
 
 # --- run ---------------------------------------------------------------------------
@@ -107,7 +148,7 @@ def study_run(args: argparse.Namespace) -> int:
     from ...engine.sensor.face_source import camera_present
     from ...engine.study.folder import check_pseudonym
 
-    study = _open(args.folder)
+    study = _open(args.folder, args.key)
     check_pseudonym(args.participant)
     if args.headless and args.user != "simulated":
         raise StudyError("--headless needs --user simulated: a person needs the screen")
@@ -117,12 +158,12 @@ def study_run(args: argparse.Namespace) -> int:
     if not args.headless and not sys.stdout.isatty():
         raise StudyError("'facevalue study run' needs a terminal: stdout is not one "
                          "(try it in a terminal or over ssh -t, or --user simulated --headless)")
+    study.allocation()  # the key at hand and as written, before anything is held or asked
     held = study.lock(args.participant)  # one run of a participant at a time, until this process ends
-    unblinded = [e for e in study.events() if e["event"] in ("unblinded", "unsealed")]
+    unblinded = _unblindings(study)
     if unblinded:
-        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(unblinded[0]["time"]))
-        print(f"facevalue: warning: this study was unblinded ({unblinded[0]['event']} {when}, in {study.log_path}): "
-              "whoever read it is no longer blind to the conditions", file=sys.stderr)
+        print(f"facevalue: warning: this study was unblinded ({'; '.join(map(_said, unblinded))}; in "
+              f"{study.log_path}): whoever read it is no longer blind to the conditions", file=sys.stderr)
     try:
         return _run_held(args, study, camera)
     finally:
@@ -254,9 +295,11 @@ def study_status(args: argparse.Namespace) -> int:
     study = _open(args.folder)
     people = study.participants()
     k = len(study.config.conditions)
-    unblinded = [e for e in study.events() if e["event"] in ("unblinded", "unsealed")]
+    unblinded = _unblindings(study)
     if args.json:
         print(json.dumps({"title": study.config.title, "conditions": k, "unblinded": bool(unblinded),
+                          "unblindings": [{"event": e["event"], "time": e["time"], "by": e.get("by"),
+                                           "reason": e.get("reason")} for e in unblinded],
                           "participants": [
             {"participant": p.participant, "slot": p.slot, "order": p.order, "forgotten": p.forgotten,
              "running": study.running(p.participant) is not None,
@@ -294,6 +337,8 @@ def study_status(args: argparse.Namespace) -> int:
                   for s in p.sessions if s.status in ("incomplete", "skipped")]
     out.print(f"{done} of {len(people)} participants have done every session"
               + (f"; incomplete: {', '.join(incomplete)}" if incomplete else ""))
+    for event in unblinded:
+        out.print(f"unblinding: {_said(event)}")
     return 0
 
 
@@ -342,10 +387,14 @@ def _omnibus_table(title: str, names: list[str], omnibus: dict, words: dict):
 def study_report(args: argparse.Namespace) -> int:
     from ...engine.study.analysis import study_report as report_of, write_tables
 
-    study = _open(args.folder)
-    report = report_of(study, unblind=args.unblind)
+    study = _open(args.folder, args.key)
     if args.unblind:
-        study.log("unblinded")
+        reason = _reason(args, "--unblind")
+        study.allocation()  # there and as written, or nothing is logged
+        study.log("unblinded", by=_unblinder(), reason=reason, key_apart=study.key_apart)
+    elif args.reason:
+        raise StudyError("--reason: is what --unblind logs; expected --unblind with it")
+    report = report_of(study, unblind=args.unblind)
     rows = report.pop("_rows")
     if args.csv:
         try:
@@ -431,7 +480,8 @@ def study_unseal(args: argparse.Namespace) -> int:
     """A sealed agent back as the ``.npz`` it was: that names its agent, so it is logged as unblinding is."""
     from ...engine.study.sealed import write_private
 
-    study = _open(args.folder)
+    study = _open(args.folder, args.key)
+    reason = _reason(args, "unseal")
     archive = study.unseal(args.file)
     out = Path(args.out)
     if out.suffix != ".npz":
@@ -442,7 +492,8 @@ def study_unseal(args: argparse.Namespace) -> int:
         write_private(out, archive)
     except OSError as error:
         raise StudyError(f"--out {args.out}: cannot write it ({error.strerror or error})") from None
-    study.log("unsealed", file=Path(args.file).name, participant=Path(args.file).parent.name)
+    study.log("unsealed", file=Path(args.file).name, participant=Path(args.file).parent.name, by=_unblinder(),
+              reason=reason)
     print(f"wrote {out} (owner-only; it names its agent: logged in {study.log_path}); "
           f"facevalue run --load-agent {out} starts from it")
     return 0
@@ -511,6 +562,9 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                            "episode, 15 episodes, 0.3 s steps.")
     new.add_argument("folder", metavar="DIR")
     new.add_argument("--config", metavar="STUDY.toml", help="the study's config (default: the default study)")
+    new.add_argument("--key", metavar="FILE", help="keep the key (the allocation: which code is which agent) in "
+                     "FILE, a new file outside DIR, instead of DIR/allocation.json; run, unseal and report --unblind "
+                     "are then given --key FILE")
     new.set_defaults(handler=_one_line(study_new))
 
     run = which.add_parser("run", help="a participant's next session", description="Runs the participant's next "
@@ -524,6 +578,7 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                      "logged and exported as simulated)")
     run.add_argument("--headless", action="store_true",
                      help="no screen: a simulated participant's session as fast as it goes (scripted pilots)")
+    run.add_argument("--key", metavar="FILE", help="the study's key, when study new kept it apart (--key)")
     run.add_argument("--incomplete", choices=INCOMPLETE_CHOICES,
                      help="when the participant's session is incomplete: repeat it, or continue with the next "
                      "(default: ask)")
@@ -544,7 +599,10 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                               "Holm-corrected; the order effect (each session against each other, and Friedman's "
                               "test over three or more); each participant's plot.")
     report.add_argument("folder", metavar="DIR")
-    report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log)")
+    report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log, "
+                        "with who and --reason)")
+    report.add_argument("--reason", metavar="TEXT", help="why the study is unblinded (needed with --unblind)")
+    report.add_argument("--key", metavar="FILE", help="the study's key, when study new kept it apart (--key)")
     report.add_argument("--json", action="store_true", help="the report as JSON on stdout")
     report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv and OUT/sessions.csv (tidy)")
     report.add_argument("--no-plot", action="store_true", help="no per-participant plots")
@@ -557,6 +615,8 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     unseal.add_argument("folder", metavar="DIR")
     unseal.add_argument("file", metavar="FILE", help="a participant's sessionN-CODE-attemptM-agent.sealed")
     unseal.add_argument("--out", required=True, metavar="AGENT.npz", help="the new file to write")
+    unseal.add_argument("--reason", metavar="TEXT", help="why it is unsealed (needed: it unblinds; logged with who)")
+    unseal.add_argument("--key", metavar="FILE", help="the study's key, when study new kept it apart (--key)")
     unseal.set_defaults(handler=_one_line(study_unseal))
 
     forget = which.add_parser("forget", help="delete a participant's data",
