@@ -87,6 +87,8 @@ class FaceValueApp(SizeGuard, App[int]):
         study: dict | None = None,
         consent: tuple[str, str, str, str] | None = None,
         on_consent: Callable[[], None] | None = None,
+        questionnaire=None,
+        on_answers: Callable[[dict], None] | None = None,
     ) -> None:
         super().__init__(driver_class=driver_class)
         #: Build the plots' rows in a worker thread (False: on the event loop).
@@ -98,6 +100,9 @@ class FaceValueApp(SizeGuard, App[int]):
         #: Whether the participant agreed to a study's session (a run needs no consent).
         self.consented = consent is None
         self._on_consent = on_consent
+        #: A study's questions after a whole session (``engine.study.questionnaire``), and who takes the answers.
+        self.questionnaire = questionnaire
+        self._on_answers = on_answers
         self.refused: str | None = None
         self.use_timer = timer
         self.show_start = show_start
@@ -250,6 +255,19 @@ class FaceValueApp(SizeGuard, App[int]):
         self.pause()
         self.live.close()
         self.query_one(StatusBar).show(status_state(self.live, self.paused))  # "recorded in", not "recording to"
+        if self.questionnaire is not None:  # the questions first, while the session is fresh
+            from .screens.questionnaire import QuestionnaireScreen
+
+            self.push_screen(QuestionnaireScreen(self.questionnaire, self.live.agent_label), self._answered)
+            return
+        self._show_summary()
+
+    def _answered(self, answers: dict | None) -> None:
+        if answers is not None and self._on_answers is not None:
+            self._on_answers(answers)
+        self._show_summary()
+
+    def _show_summary(self) -> None:
         self._summary = SummaryScreen(live_summary(self.live))
         self.push_screen(self._summary)
 

@@ -26,6 +26,7 @@ from ..experiments.json_form import ABSENT_WHEN_NONE, json_ready
 from ..experiments.statistics import NAN, NaNEqual, PairedComparison, mean_std, paired_comparison
 from .config import CODES
 from .folder import Study
+from .questionnaire import read_answers
 
 REPORT_FORMAT = "facevalue-study-report/1"
 #: What is compared, with the words that say it.
@@ -42,6 +43,10 @@ EPISODE_FIELDS = ("participant", "session", "condition", "agent", "attempt", "co
                   "object", "steps", "presses", "wrong_trips", "turned_back_before_press", "truncated")
 SESSION_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report",
                   *ATTEMPT_FIELDS, "episodes", *MEASURES, "steps_recorded", "presses_recorded")
+#: A row per question asked after an attempt: long (tidy), ``value`` for a
+#: scale's number, ``text`` for a choice or free text (the other empty).
+ANSWER_FIELDS = ("participant", "session", "condition", "agent", "attempt", "in_report", "source",
+                 "instrument", "item", "kind", "value", "text")
 
 
 def session_measures(episodes: list[dict]) -> dict:
@@ -113,15 +118,24 @@ def friedman(samples: list[list[float]], measure: str) -> Friedman:
     return Friedman(measure, n, k, means, statistic, float(result.pvalue), statistic / (n * (k - 1)))
 
 
-def _pairwise(values: dict[str, dict], keys: list, names) -> list[dict]:
+def _has(v: dict, key, m: str) -> bool:
+    return key in v and v[key].get(m) is not None
+
+
+def _pairwise(values: dict[str, dict], keys: list, names, measures=MEASURES) -> list[dict]:
     """Every pair of ``keys`` compared over the participants with both
-    (``values``: participant → key → measures), Holm-corrected a measure at a time."""
+    (``values``: participant → key → measures; a measure that is ``None``,
+    a question left unanswered, leaves that participant out of its pairs),
+    Holm-corrected a measure at a time."""
     out = []
     for a, b in combinations(keys, 2):
-        pairs = [(v[a], v[b]) for v in values.values() if a in v and b in v]
-        out.append({"a": names(a), "b": names(b), "n": len(pairs),
-                    "measures": {m: _compare(pairs, m, (names(a), names(b))) for m in MEASURES}})
-    for m in MEASURES:
+        tests = {}
+        for m in measures:
+            pairs = [(v[a], v[b]) for v in values.values() if _has(v, a, m) and _has(v, b, m)]
+            tests[m] = _compare(pairs, m, (names(a), names(b)))
+        out.append({"a": names(a), "b": names(b), "n": sum(a in v and b in v for v in values.values()),
+                    "measures": tests})
+    for m in measures:
         tests = [c["measures"][m] for c in out]
         for field in ("p_value", "wilcoxon_p_value"):
             for c, adjusted in zip(out, holm([getattr(t, field) for t in tests])):
@@ -129,14 +143,17 @@ def _pairwise(values: dict[str, dict], keys: list, names) -> list[dict]:
     return out
 
 
-def _omnibus(values: dict[str, dict], keys: list) -> dict | None:
+def _omnibus(values: dict[str, dict], keys: list, measures=MEASURES) -> dict | None:
     """Friedman's test of each measure over ``keys`` (three or more), over the
     participants with every one; ``None`` with two (the paired tests are the test)."""
     if len(keys) < 3:
         return None
     whole = [v for v in values.values() if all(k in v for k in keys)]
-    return {"test": "friedman", "n": len(whole), "k": len(keys),
-            "measures": {m: friedman([[v[k][m] for v in whole] for k in keys], m) for m in MEASURES}}
+    tests = {}
+    for m in measures:
+        rows = [v for v in whole if all(_has(v, k, m) for k in keys)]
+        tests[m] = friedman([[v[k][m] for v in rows] for k in keys], m)
+    return {"test": "friedman", "n": len(whole), "k": len(keys), "measures": tests}
 
 
 def _compare(pairs: list[tuple[dict, dict]], measure: str, names: tuple[str, str]) -> Comparison:
@@ -169,7 +186,10 @@ def study_report(study: Study, unblind: bool = False) -> dict:
     if unblind:
         allocation = study.allocation()
         agents = {code: allocation.condition(config, code).label for code in sorted(allocation.codes)}
-    people, episode_rows, session_rows = [], [], []
+    questionnaire = config.questionnaire
+    people, episode_rows, session_rows, answer_rows = [], [], [], []
+    answered: dict[str, dict[str, dict]] = {}  # participant → code → the questionnaire's measures
+    given: dict[str, dict[str, dict]] = {}  # participant → code → the answers
     values: dict[str, dict[str, dict[str, int]]] = {}  # participant → code → measures
     by_position: dict[str, dict[int, dict]] = {}  # participant → place in their order → measures
     for state in study.participants():
@@ -199,13 +219,26 @@ def study_report(study: Study, unblind: bool = False) -> dict:
                 if attempt is used:
                     sessions[-1].update(measures, steps_per_episode=[e["steps"] for e in episodes])
                     values.setdefault(state.participant, {})[s.code] = measures
+                answers = None if questionnaire is None else read_answers(attempt.path, questionnaire)
+                if answers is not None:
+                    source = _answers_source(attempt.path)
+                    for item in questionnaire.items:
+                        value = answers[item.id]
+                        answer_rows.append({**{k: base[k] for k in ANSWER_FIELDS if k in base}, "source": source,
+                                            "instrument": item.instrument, "item": item.id, "kind": item.kind,
+                                            "value": value if item.kind == "scale" and value is not None else "",
+                                            "text": value if item.kind != "scale" and value is not None else ""})
+                    if attempt is used:
+                        answered.setdefault(state.participant, {})[s.code] = questionnaire.scores(answers)
+                        given.setdefault(state.participant, {})[s.code] = answers
             if used:
                 by_position.setdefault(state.participant, {})[s.number] = values[state.participant][s.code]
         people.append({"participant": state.participant, "order": state.order, "sessions": sessions})
     codes = list(CODES[: len(config.conditions)])
     # in the report: the attempt it reads, of a participant in at least one of its pairs
-    for row in episode_rows + session_rows:
+    for row in episode_rows + session_rows + answer_rows:
         row["in_report"] = row["in_report"] and len(values.get(row["participant"], {})) >= 2
+    answered = {p: v for p, v in answered.items() if len(values.get(p, {})) >= 2}  # as the other measures
     comparisons = _pairwise(values, codes, str)
     k = len(codes)
     positions = list(range(1, k + 1))
@@ -236,14 +269,54 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         "order_effect": {"n": len(in_order), "sessions": k, "orders": dict(sorted(orders.items())),
                          "omnibus": _omnibus(placed, positions),
                          "pairwise": _pairwise(placed, positions, lambda n: f"session {n}")},
-        "_rows": {"episodes": episode_rows, "sessions": session_rows},
+        "questionnaire": None if questionnaire is None else _questionnaire_report(
+            questionnaire, codes, answered, {p: g for p, g in given.items() if p in answered}),
+        "_rows": {"episodes": episode_rows, "sessions": session_rows, "answers": answer_rows},
     })
 
 
+def _answers_source(record) -> str:
+    import json
+
+    from .questionnaire import answers_path
+
+    try:
+        return str(json.loads(answers_path(record).read_text(encoding="utf-8")).get("source", ""))
+    except (OSError, ValueError, AttributeError):
+        return ""
+
+
+def _questionnaire_report(questionnaire, codes: list[str], answered: dict, given: dict) -> dict:
+    """Each condition's answers (a scale's n, mean and sd; a choice's counts;
+    how many wrote a comment), and the same tests as the session's measures,
+    over the participants in the report who answered both (or all)."""
+    measures = questionnaire.measures()
+    per_condition = {}
+    for code in codes:
+        scores = [v[code] for v in answered.values() if code in v]
+        answers = [g[code] for g in given.values() if code in g]
+        summary = {"answered": len(answers)}
+        for m in measures:
+            numbers = [x[m] for x in scores if x.get(m) is not None]
+            ms = mean_std(numbers)
+            summary[m] = {"n": len(numbers), "mean": ms.mean, "sd": ms.std}
+        for item in questionnaire.items:
+            if item.kind == "choice":
+                summary[item.id] = {o: sum(a[item.id] == o for a in answers) for o in item.options}
+                summary[item.id]["unanswered"] = sum(a[item.id] is None for a in answers)
+            elif item.kind == "text":
+                summary[item.id] = {"written": sum(a[item.id] is not None for a in answers)}
+        per_condition[code] = summary
+    return {"items": questionnaire.to_json(), "measures": measures, "participants": len(answered),
+            "per_condition": per_condition, "omnibus": _omnibus(answered, codes, measures),
+            "comparisons": _pairwise(answered, codes, str, measures)}
+
+
 def write_tables(report: dict, folder) -> list:
-    """``episodes.csv`` (a row per recorded episode) and ``sessions.csv`` (a
-    row per attempt), tidy, for pandas and R; the ``agent`` column is empty
-    unless unblinded."""
+    """``episodes.csv`` (a row per recorded episode), ``sessions.csv`` (a
+    row per attempt) and ``answers.csv`` (a row per question asked after an
+    attempt), tidy, for pandas and R; the ``agent`` column is empty unless
+    unblinded."""
     import csv
     from pathlib import Path
 
@@ -253,7 +326,10 @@ def write_tables(report: dict, folder) -> list:
 
     folder = private_dir(Path(folder))  # 0700, the files 0600: they hold the agents' names once unblinded
     written = []
-    for name, fields in (("episodes", EPISODE_FIELDS), ("sessions", SESSION_FIELDS)):
+    tables = [("episodes", EPISODE_FIELDS), ("sessions", SESSION_FIELDS)]
+    if "answers" in report["_rows"]:
+        tables.append(("answers", ANSWER_FIELDS))
+    for name, fields in tables:
         path = folder / f"{name}.csv"
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         os.fchmod(fd, 0o600)  # also when it was there before

@@ -13,6 +13,7 @@ from ..errors import ConfigError
 from ..learning.variants import VARIANTS
 from ..names import AGENT_NAMES
 from ..world.populations import POPULATIONS
+from .questionnaire import Questionnaire, parse_questionnaire
 
 #: The orders a config may ask for: ``balanced``, each order of a Latin
 #: square (AB/BA for two) in turn, its rows shuffled in blocks; ``random``,
@@ -51,6 +52,21 @@ variant = "tuned"
 
 [simulated]
 population = "default"  # who a simulated participant is (--user simulated)
+
+# The questions after each session (shown before the end screen). Every
+# setting may be left out; enabled = false asks nothing.
+[questionnaire]
+nasa_tlx = true        # the raw NASA-TLX: six scales, 0 to 100 in steps of 5
+blinding_check = true  # "Which condition do you think learned from your face?" yes / no / don't know
+free_text = true       # an optional comment
+
+[[questionnaire.likert]]  # 1 to points (7), strongly disagree to strongly agree
+id = "satisfaction"
+text = "I was satisfied with how this session's agent worked with me."
+
+[[questionnaire.likert]]
+id = "trust"
+text = "I trusted this session's agent to do what I wanted."
 
 [text]
 instructions = """
@@ -91,6 +107,8 @@ class StudyConfig:
     population: str
     instructions: str
     consent: str
+    #: The questions after each session; ``None``: none (``enabled = false``).
+    questionnaire: Questionnaire | None = None
 
 
 def _table(data: dict, name: str) -> dict:
@@ -171,7 +189,7 @@ def parse_config(text: str, source: str = "the config") -> StudyConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(source, f": not TOML ({error})") from None
-    _check_keys(data, "", ("study", "task", "conditions", "simulated", "text"))
+    _check_keys(data, "", ("study", "task", "conditions", "simulated", "text", "questionnaire"))
     study, task, simulated, words = (_table(data, name) for name in ("study", "task", "simulated", "text"))
     _check_keys(study, "study", ("title", "episodes", "step_seconds", "camera", "order"))
     _check_keys(task, "task", ("grips", "objects"))
@@ -195,6 +213,7 @@ def parse_config(text: str, source: str = "the config") -> StudyConfig:
         population=_choice(simulated, "simulated", "population", "default", tuple(POPULATIONS)),
         instructions=_text(words, "text", "instructions", _default_text("instructions")),
         consent=_text(words, "text", "consent", _default_text("consent")),
+        questionnaire=parse_questionnaire(data.get("questionnaire")),
     )
 
 

@@ -8,7 +8,8 @@
                                  elsewhere with study new --key FILE), its SHA-256 in study.json
       log.jsonl                  who did what when, one event a line, append-only
       participants/ID/           0700, a participant's records and saved agents:
-        sessionN-CODE-attemptM.jsonl, sessionN-CODE-attemptM-agent.sealed
+        sessionN-CODE-attemptM.jsonl, sessionN-CODE-attemptM-agent.sealed,
+        sessionN-CODE-attemptM-answers.json (the questions after the session)
       locks/ID.lock              held (flock) while ID's session runs; gone after
 
 Everything in it is 0700 (folders) or 0600 (files) whatever the umask.

@@ -91,3 +91,21 @@ def test_end_of_session(snap_compare, size):
 
     app = screenshot_app(episodes=2, grips=2, objects=2)
     assert snap_compare(app, terminal_size=size, run_before=run_before)
+
+
+def test_questions_after_a_study_session(snap_compare):
+    """The first question after a session (the raw NASA-TLX's first scale, a
+    point chosen), over the finished session, at the smallest size."""
+    from facevalue.engine.study.config import DEFAULT_CONFIG, parse_config
+
+    app = screenshot_app()
+    app.questionnaire = parse_config(DEFAULT_CONFIG).questionnaire
+
+    async def run_before(pilot):
+        await _steps(pilot, 0)
+        while not pilot.app.session.finished:
+            pilot.app.advance()
+        await pilot.press("right", "right")
+        await settle(pilot)
+
+    assert snap_compare(app, terminal_size=(80, 24), run_before=run_before)

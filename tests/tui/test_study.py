@@ -389,7 +389,7 @@ def test_forgetting_a_record_in_a_study_is_logged(study, capsys):
     assert json.loads(out)["participants"][0]["sessions"][0]["status"] == "to do"
 
 
-def study_app(tmp_path, **consent_options):
+def study_app(tmp_path, questionnaire=None, on_answers=None):
     from facevalue.tui.app import FaceValueApp
     from facevalue.engine.run.live_config import RunConfig, build_condition
 
@@ -400,7 +400,8 @@ def study_app(tmp_path, **consent_options):
     app = FaceValueApp(config, parts=parts, timer=False, record_name="session1-B-attempt1.jsonl",
                        study={"participant": "P01", "session": 1, "condition": "B"}, on_consent=lambda: agreed.append(1),
                        consent=("a test study", "participant P01, session 1 of 2", "Press space.",
-                                "Only landmarks are kept [b]here[/b]."))
+                                "Only landmarks are kept [b]here[/b]."), questionnaire=questionnaire,
+                       on_answers=on_answers)
     return app, agreed, tmp_path / "P01" / "session1-B-attempt1.jsonl"
 
 
@@ -780,3 +781,150 @@ def test_a_hand_edited_allocation_in_the_folder_is_refused_by_name(study, capsys
     code, _, err = cli(capsys, "study", "run", str(study), "--participant", "P01", "--user", "simulated", "--headless")
     assert code == 2 and f"{path}: not the allocation" in err and not (study / "participants").exists()
     assert "unblinded" not in (study / "log.jsonl").read_text()
+
+
+# --- issue 26: the questions after each session -----------------------------------------------------------
+
+ANSWERS = {"tlx_mental": 50, "tlx_physical": 10, "tlx_temporal": 35, "tlx_performance": 20, "tlx_effort": 45,
+           "tlx_frustration": 30, "satisfaction": 5, "trust": 4, "blinding_check": "don't know", "comment": "fine"}
+
+
+def answers_file(folder: Path, name: str, **changed) -> Path:
+    path = folder / name
+    answers = {**ANSWERS, **changed}
+    if path.suffix == ".json":
+        path.write_text(json.dumps(answers))
+    else:
+        path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in answers.items()))
+    return path
+
+
+def test_headless_answers_are_checked_kept_owner_only_tidy_and_reported(tmp_path, capsys):
+    from facevalue.engine.study.folder import Study
+
+    folder = Study.create(tmp_path / "study", CONFIG.replace("episodes = 6", "episodes = 3")).folder
+    simulated = ("--user", "simulated", "--headless")
+    for bad, message in (({"trust": 9}, "trust is 9: expected a whole number from 1 to 7"),
+                         ({"tlx_effort": 42}, "tlx_effort is 42: expected a whole number from 0 to 100 in steps of 5"),
+                         ({"blinding_check": "B"}, "blinding_check is 'B': expected one of 'yes', 'no', \"don't know\""),
+                         ({"truts": 3}, "'truts' is not a question of this study; expected one of tlx_mental")):
+        path = answers_file(tmp_path, "bad.json", **bad)
+        code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", *simulated,
+                           "--answers", str(path))
+        assert code == 2 and err.startswith(f"facevalue: --answers {path}: {message}") and err.count("\n") == 1
+    (tmp_path / "bad.toml").write_text("trust = \n")
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", *simulated,
+                       "--answers", str(tmp_path / "bad.toml"))
+    assert code == 2 and "bad.toml: not TOML" in err
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P01", "--user", "simulated",
+                       "--answers", str(path))
+    assert code == 2 and "is for --headless runs" in err
+    assert not (folder / "participants").exists() and "enrolled" not in (folder / "log.jsonl").read_text()
+
+    given = {}
+    for n, participant in enumerate(("P01", "P02", "P03")):
+        for session in (1, 2):
+            changed = {"trust": 1 + n + 2 * session, "tlx_effort": 5 * (n + session), "blinding_check": "yes"}
+            if participant == "P03" and session == 2:
+                changed = {"satisfaction": None}  # not answered: left out of its pairs
+            path = answers_file(tmp_path, f"{participant}-{session}.toml", **changed)
+            answers = {k: v for k, v in {**ANSWERS, **changed}.items() if v is not None}
+            if path.suffix == ".toml":
+                path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in answers.items()))
+            code, _, err = cli(capsys, "study", "run", str(folder), "--participant", participant, *simulated,
+                               "--answers", str(path))
+            assert code == 0, err
+            given[(participant, session)] = answers
+    code, _, err = cli(capsys, "study", "run", str(folder), "--participant", "P04", *simulated)  # skips them
+    assert code == 0
+    assert not list((folder / "participants" / "P04").glob("*answers*"))
+    kept = sorted((folder / "participants").rglob("*-answers.json"))
+    assert len(kept) == 6 and modes(folder) == {}
+    assert sum(e["event"] == "answered" for e in map(json.loads, (folder / "log.jsonl").read_text().splitlines())) == 6
+
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--json", "--csv", str(tmp_path / "csv"))
+    q = json.loads(out)["questionnaire"]
+    report = json.loads(out)
+    assert q["participants"] == 3 and [i["id"] for i in q["items"]][-2:] == ["blinding_check", "comment"]
+    code_of = {(p["participant"], s["session"]): s["condition"] for p in report["participants"] for s in p["sessions"]}
+    by = {(p, code_of[(p, n)]): a for (p, n), a in given.items()}
+    people = ["P01", "P02", "P03"]
+    for measure in ("trust", "tlx_effort", "tlx_raw", "satisfaction"):
+        def score(p, c):
+            a = by[(p, c)]
+            if measure == "tlx_raw":
+                return np.mean([a[k] for k in ANSWERS if k.startswith("tlx_")])
+            return a.get(measure)
+        pairs = [(score(p, "A"), score(p, "B")) for p in people if None not in (score(p, "A"), score(p, "B"))]
+        (c,) = q["comparisons"]
+        r = c["measures"][measure]
+        assert r["n"] == len(pairs) == (2 if measure == "satisfaction" else 3)
+        assert np.isclose(q["per_condition"]["A"][measure]["mean"], np.mean([score(p, "A") for p in people
+                                                                              if score(p, "A") is not None]))
+        if measure == "trust":
+            expected = stats.ttest_rel(*zip(*pairs))
+            assert np.isclose(r["p_value"], expected.pvalue) and np.isclose(r["mean_difference"],
+                                                                             np.mean(np.subtract(*zip(*pairs))))
+    assert q["per_condition"]["A"]["blinding_check"]["yes"] + q["per_condition"]["B"]["blinding_check"]["yes"] == 5
+    assert q["per_condition"]["A"]["comment"]["written"] + q["per_condition"]["B"]["comment"]["written"] == 6
+    with open(tmp_path / "csv" / "answers.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 6 * 10 and modes(tmp_path / "csv") == {}
+    one = {r["item"]: r for r in rows if r["participant"] == "P03" and r["session"] == "2"}
+    assert one["satisfaction"]["value"] == "" == one["satisfaction"]["text"]  # unanswered: both empty
+    assert one["trust"]["value"] == "4" and one["trust"]["text"] == "" and one["trust"]["kind"] == "scale"
+    assert one["blinding_check"]["text"] == "don't know" and one["comment"]["instrument"] == "free_text"
+    assert {r["source"] for r in rows} == {f"--answers {tmp_path / f'{p}-{n}.toml'}" for p in people for n in (1, 2)}
+    code, out, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
+    out = " ".join(out.split())
+    assert "the questions after each session, over the 3 participants" in out
+    assert "raw NASA-TLX" in out and "blinding_check: yes" in out
+    record = kept[0].with_name(kept[0].name.replace("-answers.json", ".jsonl"))
+    assert cli(capsys, "sessions", "forget", str(record))[0] == 0 and not kept[0].exists()  # the answers go too
+
+
+async def test_the_questions_after_a_study_session_come_before_the_end_screen(tmp_path):
+    from facevalue.engine.study.config import DEFAULT_CONFIG, parse_config
+    from facevalue.tui.screens.questionnaire import QuestionnaireScreen
+    from facevalue.tui.screens.summary import SummaryScreen
+
+    questionnaire = parse_config(DEFAULT_CONFIG).questionnaire
+    given = []
+    app, agreed, record = study_app(tmp_path, questionnaire, given.append)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("enter", "p")
+        for _ in range(600):
+            if isinstance(app.screen, QuestionnaireScreen):
+                break
+            await pilot.press("n")
+        screen = app.screen
+        assert isinstance(screen, QuestionnaireScreen) and app.session.finished and given == []
+
+        def shown() -> str:
+            return str(screen.query_one("#questionnaire-text").render())
+
+        assert "Mental demand" in shown() and "question 1 of 10" in shown() and "condition B" in shown()
+        await pilot.press("enter")  # nothing chosen: it asks, and stays
+        assert "choose an answer first" in shown() and screen.index == 0
+        await pilot.press("right", "right", "right", "left")  # from the middle: 50, 55, 60, 55
+        assert "your answer: 55" in shown()
+        await pilot.press("enter")
+        await pilot.press("left", "enter")  # physical: 50
+        await pilot.press("up")  # back to physical, kept
+        assert "Physical demand" in shown() and "your answer: 50" in shown()
+        await pilot.press("left", "enter")  # 45
+        for _ in range(4):  # temporal to frustration: left unanswered
+            await pilot.press("escape")
+        assert "satisfied" in shown()
+        await pilot.press("6", "enter", "9")  # trust: 9 is off its 1-7 scale, nothing chosen
+        assert "not chosen yet" in shown()
+        await pilot.press("2", "enter")
+        assert "learned from your face" in shown()
+        await pilot.press("right", "right", "enter")  # yes, then no
+        await pilot.press(*"ok, q and s", "enter")  # typed, not keys of the app
+        assert isinstance(app.screen, SummaryScreen)
+        await pilot.press("q")
+    assert given == [{"tlx_mental": 55, "tlx_physical": 45, "tlx_temporal": None, "tlx_performance": None,
+                      "tlx_effort": None, "tlx_frustration": None, "satisfaction": 6, "trust": 2,
+                      "blinding_check": "no", "comment": "ok, q and s"}]
+    assert questionnaire.check(given[0], "the screen") == given[0]

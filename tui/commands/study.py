@@ -152,6 +152,7 @@ def study_run(args: argparse.Namespace) -> int:
     check_pseudonym(args.participant)
     if args.headless and args.user != "simulated":
         raise StudyError("--headless needs --user simulated: a person needs the screen")
+    answers = _answers_given(args, study)
     camera = _camera_of(study)
     if args.user == "webcam" and not camera_present(camera):
         raise _no_camera(study, args.participant, f"no camera at /dev/video{camera}")
@@ -165,12 +166,37 @@ def study_run(args: argparse.Namespace) -> int:
         print(f"facevalue: warning: this study was unblinded ({'; '.join(map(_said, unblinded))}; in "
               f"{study.log_path}): whoever read it is no longer blind to the conditions", file=sys.stderr)
     try:
-        return _run_held(args, study, camera)
+        return _run_held(args, study, camera, answers)
     finally:
         held.release()
 
 
-def _run_held(args: argparse.Namespace, study, camera) -> int:
+def _answers_given(args: argparse.Namespace, study) -> dict | None:
+    """``--answers FILE``, checked now, before the session: a headless run's
+    answers to the questions after it (without it a headless run skips them)."""
+    from ...engine.study.questionnaire import read_answers_file
+
+    if args.answers is None:
+        return None
+    if not args.headless:
+        raise StudyError(f"--answers {args.answers}: is for --headless runs; on the screen the participant answers")
+    if study.config.questionnaire is None:
+        raise StudyError(f"--answers {args.answers}: this study asks no questions ([questionnaire] enabled = false)")
+    try:
+        return read_answers_file(args.answers, study.config.questionnaire)
+    except ValueError as error:
+        raise StudyError(str(error)) from None
+
+
+def _keep_answers(study, record: Path, answers: dict, source: str, where: dict) -> None:
+    from ...engine.study.questionnaire import write_answers
+
+    write_answers(record, answers, study.config.questionnaire, source)
+    study.log("answered", record=record.name, source=source,
+              answered=sum(v is not None for v in answers.values()), **where)
+
+
+def _run_held(args: argparse.Namespace, study, camera, answers: dict | None) -> int:
     from ..live_run import LiveRun, NoCameraError
     from ...engine.run.live_config import RunConfig, build_condition
 
@@ -231,13 +257,19 @@ def _run_held(args: argparse.Namespace, study, camera) -> int:
         except OSError as error:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
         outcome, agreed = live.outcome(), True
+        if answers is not None and live.session.finished:
+            _keep_answers(study, folder / name, answers, f"--answers {args.answers}", where)
     else:
         from ..app import FaceValueApp
+
+        def answered(given: dict) -> None:
+            _keep_answers(study, folder / name, given, "participant", where)
 
         try:
             app = FaceValueApp(config, parts=parts, record_name=name, study=header, on_consent=consented,
                                consent=(c.title, f"participant {args.participant}, session {session.number} of "
-                                        f"{len(state.sessions)}", c.instructions, c.consent))
+                                        f"{len(state.sessions)}", c.instructions, c.consent),
+                               questionnaire=c.questionnaire, on_answers=answered)
         except NoCameraError as error:
             raise _no_camera(study, args.participant, str(error)) from None
         app.run()
@@ -398,7 +430,7 @@ def study_report(args: argparse.Namespace) -> int:
     rows = report.pop("_rows")
     if args.csv:
         try:
-            write_tables({"_rows": rows}, args.csv)
+            written = write_tables({"_rows": rows}, args.csv)
         except OSError as error:
             raise StudyError(f"--csv {args.csv}: cannot write the tables ({error.strerror or error})") from None
     if args.json:
@@ -430,13 +462,46 @@ def study_report(args: argparse.Namespace) -> int:
     for c in order["pairwise"]:
         out.print(_comparison_table(f"order effect: {c['a']} against {c['b']}, over {c['n']} participants "
                                     f"(orders {orders})", (c["a"], c["b"]), c["measures"], report["measures"], holm))
+    if report["questionnaire"] is not None:
+        _questionnaire_tables(out, report, name, holm)
     for note in report["notes"]:
         out.print(f"note: {note}")
     if not args.no_plot:
         _participant_plots(out, report, name)
     if args.csv:
-        out.print(f"wrote {args.csv}/episodes.csv and {args.csv}/sessions.csv")
+        out.print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
+
+
+def _questionnaire_tables(out, report: dict, name, holm: bool) -> None:
+    """The answers after the sessions, by condition, and their tests as the session measures have them."""
+    from rich.table import Table
+
+    q, codes = report["questionnaire"], report["conditions"]
+    table = Table(title=f"the questions after each session, over the {q['participants']} participants in the "
+                  "report who answered: mean (sd) n, or how many answered so")
+    table.add_column("question")
+    for code in codes:
+        table.add_column(name(code))
+    per = q["per_condition"]
+    for m, words in q["measures"].items():
+        table.add_row(words, *(f"{_num(per[c][m]['mean'])} ({_num(per[c][m]['sd'])}) {per[c][m]['n']}"
+                               for c in codes))
+    for item in q["items"]:
+        if item["kind"] == "choice":
+            for option in (*item["options"], "unanswered"):
+                table.add_row(f"{item['id']}: {option}", *(str(per[c][item["id"]][option]) for c in codes))
+        elif item["kind"] == "text":
+            table.add_row(f"{item['id']}: written", *(str(per[c][item["id"]]["written"]) for c in codes))
+    out.print(table)
+    if not q["participants"]:
+        return
+    if q["omnibus"] is not None:
+        out.print(_omnibus_table("the questions", [name(c) for c in codes], q["omnibus"], q["measures"]))
+    for c in q["comparisons"]:
+        out.print(_comparison_table(f"the questions: {name(c['a'])} against {name(c['b'])} (difference: "
+                                    f"{c['a']} − {c['b']}; n: who answered both)", (c["a"], c["b"]),
+                                    c["measures"], q["measures"], holm))
 
 
 def _participant_plots(out, report: dict, name) -> None:
@@ -501,7 +566,7 @@ def study_unseal(args: argparse.Namespace) -> int:
 
 def sessions_forget(args: argparse.Namespace) -> int:
     """Deletes session records and the agents saved beside them (``-agent.npz``, ``-critic.npz``,
-    a study's ``-agent.sealed``)."""
+    a study's ``-agent.sealed``) and a study session's answers (``-answers.json``)."""
     import warnings
 
     from ...engine.run.record import read_session
@@ -519,8 +584,8 @@ def sessions_forget(args: argparse.Namespace) -> int:
         paths.append(path)
     for path in paths:
         base = path.with_suffix("")
-        gone = [p for p in (path, Path(f"{base}-agent.npz"), Path(f"{base}-critic.npz"), Path(f"{base}-agent.sealed"))
-                if p.exists()]
+        gone = [p for p in (path, Path(f"{base}-agent.npz"), Path(f"{base}-critic.npz"), Path(f"{base}-agent.sealed"),
+                            Path(f"{base}-answers.json")) if p.exists()]
         study = study_of(path)
         for p in gone:
             p.unlink()
@@ -579,6 +644,9 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--headless", action="store_true",
                      help="no screen: a simulated participant's session as fast as it goes (scripted pilots)")
     run.add_argument("--key", metavar="FILE", help="the study's key, when study new kept it apart (--key)")
+    run.add_argument("--answers", metavar="FILE", help="with --headless: the answers to the questions after the "
+                     "session (TOML, or JSON for a .json: item = value, checked); without it a headless run skips "
+                     "the questions")
     run.add_argument("--incomplete", choices=INCOMPLETE_CHOICES,
                      help="when the participant's session is incomplete: repeat it, or continue with the next "
                      "(default: ask)")

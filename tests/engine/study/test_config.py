@@ -90,3 +90,52 @@ def test_the_readmes_example_is_the_default_study():
     default = parse_config(DEFAULT_CONFIG)
     assert dataclasses.replace(example, instructions="", consent="") == \
         dataclasses.replace(default, instructions="", consent="")
+
+
+# --- issue 26: the questions after each session ----------------------------------------------------------
+
+
+def test_the_default_questionnaire_is_raw_tlx_satisfaction_trust_a_blinding_check_and_a_comment():
+    q = parse_config(SMALL).questionnaire
+    assert q == parse_config(DEFAULT_CONFIG).questionnaire  # left out: as the default study has it
+    assert q.ids == ("tlx_mental", "tlx_physical", "tlx_temporal", "tlx_performance", "tlx_effort",
+                     "tlx_frustration", "satisfaction", "trust", "blinding_check", "comment")
+    tlx = [i for i in q.items if i.instrument == "nasa_tlx"]
+    assert {(i.low, i.high, i.step) for i in tlx} == {(0, 100, 5)}
+    assert {(i.low, i.high) for i in q.items if i.instrument == "likert"} == {(1, 7)}
+    (check,) = [i for i in q.items if i.instrument == "blinding_check"]
+    assert "learned from your face" in check.prompt and check.options == ("yes", "no", "don't know")
+    assert list(q.measures())[:2] == ["tlx_raw", "tlx_mental"]
+    answers = q.check({"tlx_mental": 50, "tlx_physical": 0, "tlx_temporal": 100, "tlx_performance": 25,
+                       "tlx_effort": 5, "tlx_frustration": 60, "trust": 7}, "x")
+    assert answers["satisfaction"] is None and q.scores(answers)["tlx_raw"] == 40.0
+    assert q.scores({**answers, "tlx_effort": None})["tlx_raw"] is None  # the raw TLX needs all six
+    assert parse_config(SMALL + "[questionnaire]\nenabled = false\n").questionnaire is None
+
+
+def test_a_questionnaire_of_ones_own():
+    q = parse_config(SMALL + '[questionnaire]\nnasa_tlx = false\nfree_text = false\nblinding_prompt = "Face?"\n'
+                     '[[questionnaire.likert]]\nid = "fun"\ntext = "It was fun."\npoints = 5\nlow = "no"\n'
+                     'high = "yes"\n').questionnaire
+    assert q.ids == ("fun", "blinding_check") and q.items[0].anchors == ("no", "yes") and q.items[1].prompt == "Face?"
+    assert q.measures() == {"fun": "fun (1-5)"}
+
+
+@pytest.mark.parametrize("table, message", [
+    ("[questionnaire]\nnasa_tlx = 1\n", "questionnaire.nasa_tlx is 1: expected true or false"),
+    ("[questionnaire]\nlikert = 3\n", "questionnaire.likert is 3: expected [[questionnaire.likert]] tables"),
+    ("[[questionnaire.likert]]\nid = \"Trust me\"\ntext = \"x\"\n", "questionnaire.likert[1].id is 'Trust me': "
+     "expected a short name"),
+    ("[[questionnaire.likert]]\nid = \"tlx_effort\"\ntext = \"x\"\n", "questionnaire.likert[1].id is "
+     "'tlx_effort' again"),
+    ("[[questionnaire.likert]]\nid = \"fun\"\ntext = \"x\"\npoints = 12\n", "questionnaire.likert[1].points is 12: "
+     "expected a whole number from 2 to 11"),
+    ("[[questionnaire.likert]]\nid = \"fun\"\n", "questionnaire.likert[1].text is None: expected the statement"),
+    ("[questionnaire]\nscales = 3\n", "questionnaire.scales: not a setting"),
+    ("[questionnaire]\nnasa_tlx = false\nblinding_check = false\nfree_text = false\nlikert = []\n",
+     "questionnaire has no questions: expected one, or enabled = false"),
+])
+def test_a_bad_questionnaire_is_one_line_naming_its_field(table, message):
+    with pytest.raises(ConfigError) as error:
+        parse_config(SMALL + table)
+    assert message in str(error.value) and "\n" not in str(error.value)
