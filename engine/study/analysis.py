@@ -271,7 +271,8 @@ def study_report(study: Study, unblind: bool = False) -> dict:
                          "pairwise": _pairwise(placed, positions, lambda n: f"session {n}")},
         "questionnaire": None if questionnaire is None else _questionnaire_report(
             questionnaire, codes, answered, {p: g for p, g in given.items() if p in answered}),
-        "_rows": {"episodes": episode_rows, "sessions": session_rows, "answers": answer_rows},
+        "_rows": {"episodes": episode_rows, "sessions": session_rows,
+                  **({"answers": answer_rows} if questionnaire is not None else {})},
     })
 
 
@@ -312,31 +313,44 @@ def _questionnaire_report(questionnaire, codes: list[str], answered: dict, given
             "comparisons": _pairwise(answered, codes, str, measures)}
 
 
-def write_tables(report: dict, folder) -> list:
+def write_tables(report: dict, folder, config=None) -> list:
     """``episodes.csv`` (a row per recorded episode), ``sessions.csv`` (a
     row per attempt) and ``answers.csv`` (a row per question asked after an
-    attempt), tidy, for pandas and R; the ``agent`` column is empty unless
-    unblinded."""
+    attempt, when the study asks any), tidy, for pandas and R; the ``agent``
+    column is empty unless unblinded. With ``config`` (the study's), their
+    codebook beside them: ``codebook.json`` and ``codebook.md``."""
     import csv
     from pathlib import Path
 
     import os
 
+    from .codebook import codebook, codebook_json, codebook_markdown
     from .folder import private_dir
 
     folder = private_dir(Path(folder))  # 0700, the files 0600: they hold the agents' names once unblinded
-    written = []
-    tables = [("episodes", EPISODE_FIELDS), ("sessions", SESSION_FIELDS)]
-    if "answers" in report["_rows"]:
-        tables.append(("answers", ANSWER_FIELDS))
-    for name, fields in tables:
-        path = folder / f"{name}.csv"
+
+    def private(path):
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         os.fchmod(fd, 0o600)  # also when it was there before
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
+        return os.fdopen(fd, "w", newline="", encoding="utf-8")
+
+    tables = {"episodes": EPISODE_FIELDS, "sessions": SESSION_FIELDS}
+    if "answers" in report["_rows"]:
+        tables["answers"] = ANSWER_FIELDS
+    written = []
+    for name, fields in tables.items():
+        path = folder / f"{name}.csv"
+        with private(path) as f:
             writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             writer.writeheader()
             for row in report["_rows"][name]:
                 writer.writerow({k: int(v) if isinstance(v, bool) else v for k, v in row.items()})
         written.append(path)
+    if config is not None:
+        book = codebook(config, tables, report.get("agents"))
+        for path, text in ((folder / "codebook.json", codebook_json(book)),
+                           (folder / "codebook.md", codebook_markdown(book))):
+            with private(path) as f:
+                f.write(text)
+            written.append(path)
     return written

@@ -9,7 +9,6 @@ No Textual here: ``tui/screens/questionnaire.py`` shows the items."""
 from __future__ import annotations
 
 import json
-import math
 import re
 import time
 from dataclasses import dataclass
@@ -263,7 +262,3 @@ def read_answers(record: Path, questionnaire: Questionnaire) -> dict | None:
         return questionnaire.check(data["answers"], str(path))
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
-
-
-def finite(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

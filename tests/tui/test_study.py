@@ -248,6 +248,9 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert events.count("unblinded") == 1 and events.count("skipped") == 0 and events.count("unsealed") == 1
     code, out, _ = cli(capsys, "study", "status", str(folder))
     assert "conditions (unblinded" in out and "(blind)" not in out
+    book = check_codebook(folder.parent / "csv")
+    (agent,) = [c for c in book["tables"]["sessions"]["columns"] if c["name"] == "agent"]
+    assert sorted(agent["levels"]) == sorted(unblinded["agents"].values())  # unblinded: the agents are levels
     with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
         sessions = list(csv.DictReader(f))
     assert len(sessions) == 10 and sum(r["in_report"] == "1" for r in sessions) == 8  # 2 incomplete attempts
@@ -573,6 +576,42 @@ def modes(*folders: Path) -> dict[str, str]:
     return wrong
 
 
+def check_codebook(folder: Path, tables=("episodes", "sessions", "answers")) -> dict:
+    """The codebook beside the CSVs: every column of each in order, with a
+    type, units, a description; every cell of its type, within its levels
+    (an empty cell only where the codebook says one may be); and pandas
+    reads each table with the codebook's types. Returns the codebook."""
+    import pandas as pd
+
+    book = json.loads((folder / "codebook.json").read_text())
+    markdown = (folder / "codebook.md").read_text()
+    assert book["format"] == "facevalue-study-codebook/1" and sorted(book["tables"]) == sorted(tables)
+    dtypes = {"integer": "Int64", "number": "Float64", "string": "string", "boolean": "Int64"}
+    for name, table in book["tables"].items():
+        assert f"## `{name}.csv`" in markdown
+        with open(folder / table["file"], newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+        assert reader.fieldnames == [c["name"] for c in table["columns"]], name
+        for c in table["columns"]:
+            assert c["type"] in dtypes and "units" in c and c["description"], (name, c)
+            assert f"| `{c['name']}` | {c['type']} |" in markdown
+            for row in rows:
+                cell = row[c["name"]]
+                if cell == "":
+                    assert "missing" in c, (name, c["name"], row)
+                    continue
+                value = {"integer": int, "number": float, "string": str, "boolean": int}[c["type"]](cell)
+                if c["type"] == "boolean":
+                    assert value in (0, 1)
+                if "levels" in c:
+                    assert value in c["levels"], (name, c["name"], value)
+        frame = pd.read_csv(folder / table["file"], keep_default_na=False, na_values=[""],
+                            dtype={c["name"]: dtypes[c["type"]] for c in table["columns"]})
+        assert len(frame) == len(rows)
+    return book
+
+
 def test_headless_sessions_under_umask_000_are_private_and_paced_alike(tmp_path):
     """Under umask 000, everything the study writes (its folders, records,
     log, locks and the unblinded CSVs) is 0700/0600; and a headless session's
@@ -870,6 +909,24 @@ def test_headless_answers_are_checked_kept_owner_only_tidy_and_reported(tmp_path
     with open(tmp_path / "csv" / "answers.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 6 * 10 and modes(tmp_path / "csv") == {}
+    book = check_codebook(tmp_path / "csv")
+    assert [i["id"] for i in book["tables"]["answers"]["items"]] == list(ANSWERS)
+    (agent,) = [c for c in book["tables"]["answers"]["columns"] if c["name"] == "agent"]
+    assert "levels" not in agent  # blind: no agent named, not even as a level
+    # the README's pandas example, as it is written, on these tables
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    block = readme.split("read into pandas or R with every column typed:\n\n```python\n")[1].split("```")[0]
+    (tmp_path / "csv").rename(tmp_path / "out")
+    here = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        names: dict = {}
+        exec(block, names)
+    finally:
+        os.chdir(here)
+        (tmp_path / "out").rename(tmp_path / "csv")
+    assert names["sessions"]["total_steps"].dtype == "Int64" and len(names["sessions"]) == 6
+    assert names["trust"].shape == (3, 2)
     one = {r["item"]: r for r in rows if r["participant"] == "P03" and r["session"] == "2"}
     assert one["satisfaction"]["value"] == "" == one["satisfaction"]["text"]  # unanswered: both empty
     assert one["trust"]["value"] == "4" and one["trust"]["text"] == "" and one["trust"]["kind"] == "scale"

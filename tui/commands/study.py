@@ -430,7 +430,7 @@ def study_report(args: argparse.Namespace) -> int:
     rows = report.pop("_rows")
     if args.csv:
         try:
-            written = write_tables({"_rows": rows}, args.csv)
+            written = write_tables({**report, "_rows": rows}, args.csv, study.config)
         except OSError as error:
             raise StudyError(f"--csv {args.csv}: cannot write the tables ({error.strerror or error})") from None
     if args.json:
@@ -672,7 +672,8 @@ def add_study(sub: argparse._SubParsersAction) -> None:
     report.add_argument("--reason", metavar="TEXT", help="why the study is unblinded (needed with --unblind)")
     report.add_argument("--key", metavar="FILE", help="the study's key, when study new kept it apart (--key)")
     report.add_argument("--json", action="store_true", help="the report as JSON on stdout")
-    report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv and OUT/sessions.csv (tidy)")
+    report.add_argument("--csv", metavar="OUT", help="write OUT/episodes.csv, OUT/sessions.csv and OUT/answers.csv "
+                        "(tidy, long), with their codebook (OUT/codebook.json, OUT/codebook.md)")
     report.add_argument("--no-plot", action="store_true", help="no per-participant plots")
     report.set_defaults(handler=_one_line(study_report))
 
