@@ -24,18 +24,11 @@ from itertools import combinations
 
 from ..experiments.json_form import ABSENT_WHEN_NONE, json_ready
 from ..experiments.statistics import NAN, NaNEqual, PairedComparison, mean_std, paired_comparison
-from .config import CODES
+from .config import CODES, MEASURES
 from .folder import Study
 from .questionnaire import read_answers
 
 REPORT_FORMAT = "facevalue-study-report/1"
-#: What is compared, with the words that say it.
-MEASURES = {
-    "total_steps": "steps over the whole session",
-    "presses": "presses over the whole session",
-    "first_five_steps": "steps in the first five episodes",
-    "last_five_steps": "steps in the last five episodes",
-}
 #: What each attempt's rows say of it: who it was, on which camera, when, and how it ended.
 ATTEMPT_FIELDS = ("user", "camera", "started", "seconds", "ended", "session_status")
 EPISODE_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report",
@@ -269,11 +262,26 @@ def study_report(study: Study, unblind: bool = False) -> dict:
         "order_effect": {"n": len(in_order), "sessions": k, "orders": dict(sorted(orders.items())),
                          "omnibus": _omnibus(placed, positions),
                          "pairwise": _pairwise(placed, positions, lambda n: f"session {n}")},
+        "protocol": _protocol(study, values, questionnaire),
         "questionnaire": None if questionnaire is None else _questionnaire_report(
             questionnaire, codes, answered, {p: g for p, g in given.items() if p in answered}),
         "_rows": {"episodes": episode_rows, "sessions": session_rows,
                   **({"answers": answer_rows} if questionnaire is not None else {})},
     })
+
+
+def _protocol(study: Study, values: dict, questionnaire) -> dict | None:
+    """The locked plan and where the data deviate from it (``None``: a study from before the lock)."""
+    from .protocol import deviations
+
+    if study.protocol is None:
+        return None
+    plan = study.protocol["plan"]
+    enrolled = sum(not p.forgotten for p in study.participants())
+    complete = sum(len(v) == len(study.config.conditions) for v in values.values())
+    reported = [*MEASURES, *(questionnaire.measures() if questionnaire else ())]
+    return {"plan": plan, "config_sha256": study.protocol["config_sha256"], "created": study.protocol["created"],
+            "deviations": deviations(plan, enrolled, complete, reported)}
 
 
 def _answers_source(record) -> str:

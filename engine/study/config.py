@@ -13,6 +13,7 @@ from ..errors import ConfigError
 from ..learning.variants import VARIANTS
 from ..names import AGENT_NAMES
 from ..world.populations import POPULATIONS
+from .protocol import Plan, parse_plan
 from .questionnaire import Questionnaire, parse_questionnaire
 
 #: The orders a config may ask for: ``balanced``, each order of a Latin
@@ -21,6 +22,13 @@ from .questionnaire import Questionnaire, parse_questionnaire
 ORDERS = ("balanced", "random")
 #: Codes name conditions in everything a participant or a file shows.
 CODES = "ABCDEFGH"
+#: What the report compares of each session, with the words that say it.
+MEASURES = {
+    "total_steps": "steps over the whole session",
+    "presses": "presses over the whole session",
+    "first_five_steps": "steps in the first five episodes",
+    "last_five_steps": "steps in the last five episodes",
+}
 
 DEFAULT_CONFIG = '''\
 # A facevalue study (facevalue study new DIR --config THIS_FILE).
@@ -68,6 +76,14 @@ text = "I was satisfied with how this session's agent worked with me."
 id = "trust"
 text = "I trusted this session's agent to do what I wanted."
 
+# The analysis plan, recorded by study new in protocol.json (the protocol
+# lock); the report says where the data deviate from it.
+[plan]
+participants = 12      # the planned N: participants with every session complete
+stopping_rule = "stop when the planned number of participants have completed every session; no interim analysis, no stopping early for an effect"
+alpha = 0.05
+# measures = ["total_steps", "presses"]   # the planned measures (default: every one the report gives)
+
 [text]
 instructions = """
 An agent carries a grip from the station to the object. When it does
@@ -109,6 +125,8 @@ class StudyConfig:
     consent: str
     #: The questions after each session; ``None``: none (``enabled = false``).
     questionnaire: Questionnaire | None = None
+    #: The analysis plan (``[plan]``), which ``study new`` locks in protocol.json.
+    plan: Plan | None = None
 
 
 def _table(data: dict, name: str) -> dict:
@@ -189,7 +207,7 @@ def parse_config(text: str, source: str = "the config") -> StudyConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(source, f": not TOML ({error})") from None
-    _check_keys(data, "", ("study", "task", "conditions", "simulated", "text", "questionnaire"))
+    _check_keys(data, "", ("study", "task", "conditions", "simulated", "text", "questionnaire", "plan"))
     study, task, simulated, words = (_table(data, name) for name in ("study", "task", "simulated", "text"))
     _check_keys(study, "study", ("title", "episodes", "step_seconds", "camera", "order"))
     _check_keys(task, "task", ("grips", "objects"))
@@ -201,19 +219,26 @@ def parse_config(text: str, source: str = "the config") -> StudyConfig:
     step_seconds = study.get("step_seconds", 0.3)
     if type(step_seconds) not in (int, float) or not math.isfinite(step_seconds) or not 0.01 <= step_seconds <= 10:
         raise ConfigError("study.step_seconds", f"is {step_seconds!r}: expected 0.01 to 10 seconds (the thesis used 0.3)")
+    conditions = _conditions(data)
+    order = _choice(study, "study", "order", "balanced", ORDERS)
+    questionnaire = parse_questionnaire(data.get("questionnaire"))
+    k = len(conditions)
+    rows = (k if k % 2 == 0 else 2 * k) if order == "balanced" else 1  # the Latin square's (allocation.py)
+    available = (*MEASURES, *(questionnaire.measures() if questionnaire else ()))
     return StudyConfig(
         title=_text(study, "study", "title", "facevalue study"),
-        conditions=_conditions(data),
+        conditions=conditions,
         grips=_int(task, "task", "grips", 4, 1, 9),
         objects=None if objects == "infinite" else objects,
         episodes=_int(study, "study", "episodes", 15, 1, 1000),
         step_seconds=float(step_seconds),
         camera=_camera(study),
-        order=_choice(study, "study", "order", "balanced", ORDERS),
+        order=order,
         population=_choice(simulated, "simulated", "population", "default", tuple(POPULATIONS)),
         instructions=_text(words, "text", "instructions", _default_text("instructions")),
         consent=_text(words, "text", "consent", _default_text("consent")),
-        questionnaire=parse_questionnaire(data.get("questionnaire")),
+        questionnaire=questionnaire,
+        plan=parse_plan(data.get("plan"), available, rows),
     )
 
 

@@ -4,6 +4,7 @@
     DIR/                         0700
       study.toml                 the config as given (names the conditions, not their codes)
       study.json                 the config's SHA-256, when it was made, by which facevalue
+      protocol.json              the analysis plan (the protocol lock), with the config's SHA-256
       allocation.json            the secret seed and which code is which condition (the key;
                                  elsewhere with study new --key FILE), its SHA-256 in study.json
       log.jsonl                  who did what when, one event a line, append-only
@@ -40,6 +41,7 @@ from ..locks import take_lock
 from . import StudyError
 from .allocation import Allocation
 from .config import CODES, StudyConfig, config_hash, parse_config
+from .protocol import protocol
 
 STUDY_FORMAT = "facevalue-study/1"
 #: A participant's ID in files: a pseudonym (letters, digits, - and _, with a digit), never a name.
@@ -169,6 +171,18 @@ class Study:
         self.config: StudyConfig = parse_config(self.text, f"{self.folder}/study.toml")
         self.config_hash = meta["config_sha256"]
         self.meta = meta
+        #: The analysis plan locked at ``study new`` (``None``: a study made before there was one).
+        self.protocol: dict | None = None
+        if "protocol_sha256" in meta:
+            path = self.folder / "protocol.json"
+            try:
+                text = path.read_text(encoding="utf-8")
+            except OSError as error:
+                raise StudyError(f"{path}: cannot read the study's protocol ({error.strerror or error})") from None
+            if config_hash(text) != meta["protocol_sha256"] or json.loads(text).get("config_sha256") != self.config_hash:
+                raise StudyError(f"{path}: changed since 'study new' (its SHA-256 is not the one in study.json); "
+                                 "the analysis plan is locked when the study is made: put it back")
+            self.protocol = json.loads(text)
 
     # --- making one ------------------------------------------------------------
 
@@ -204,10 +218,13 @@ class Study:
         _private_file(folder / "study.toml", text)
         if key is None:
             _private_file(folder / "allocation.json", allocation)
+        created = time.time()
+        plan = json.dumps(protocol(config, config_hash(text), created), indent=1) + "\n"
+        _private_file(folder / "protocol.json", plan)
         _private_file(folder / "study.json", json.dumps({
-            "format": STUDY_FORMAT, "config_sha256": config_hash(text), "created": time.time(),
+            "format": STUDY_FORMAT, "config_sha256": config_hash(text), "created": created,
             "facevalue": __version__, "allocation_sha256": config_hash(allocation),
-            "key_apart": key is not None}, indent=1) + "\n")
+            "key_apart": key is not None, "protocol_sha256": config_hash(plan)}, indent=1) + "\n")
         study = cls(folder, key)
         study.log("created", conditions=len(config.conditions), key_apart=key is not None)
         return study

@@ -703,6 +703,8 @@ def test_a_three_condition_study_has_friedman_holm_and_an_order_effect_over_ever
     code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
     report = json.loads(out)
     assert report["conditions"] == ["A", "B", "C"] and report["complete_participants"] == 3
+    assert report["protocol"]["plan"]["participants"] == 12 and report["protocol"]["deviations"] == []
+    assert "Friedman's test over the conditions" in report["protocol"]["plan"]["tests"]
     by_code, by_place = {}, {}
     for person in report["participants"]:
         for s in person["sessions"]:
@@ -985,3 +987,52 @@ async def test_the_questions_after_a_study_session_come_before_the_end_screen(tm
                       "tlx_effort": None, "tlx_frustration": None, "satisfaction": 6, "trust": 2,
                       "blinding_check": "no", "comment": "ok, q and s"}]
     assert questionnaire.check(given[0], "the screen") == given[0]
+
+
+# --- issue 26: the protocol lock ---------------------------------------------------------------------------
+
+
+def test_the_plan_is_locked_at_study_new_and_the_report_names_each_deviation(tmp_path, capsys):
+    from facevalue.engine.study.config import config_hash
+    from facevalue.engine.study.folder import Study
+
+    text = CONFIG.replace("episodes = 6", "episodes = 1").replace(
+        "[text]", '[plan]\nparticipants = 2\nmeasures = ["total_steps", "presses"]\nstopping_rule = "two, then stop"\n\n'
+        "[questionnaire]\nenabled = false\n\n[text]")
+    folder = Study.create(tmp_path / "study", text).folder
+    protocol = json.loads((folder / "protocol.json").read_text())
+    assert protocol["format"] == "facevalue-study-protocol/1" and protocol["config_sha256"] == config_hash(text)
+    assert protocol["plan"]["participants"] == 2 and protocol["plan"]["measures"] == ["total_steps", "presses"]
+    assert protocol["plan"]["stopping_rule"] == "two, then stop" and protocol["plan"]["alpha"] == 0.05
+    assert "paired t-test (two-sided)" in protocol["plan"]["tests"]
+    assert json.loads((folder / "study.json").read_text())["protocol_sha256"] == \
+        config_hash((folder / "protocol.json").read_text())
+    assert oct((folder / "protocol.json").stat().st_mode & 0o777) == "0o600"
+
+    def report() -> tuple[dict, str]:
+        code, out, _ = cli(capsys, "study", "report", str(folder), "--json")
+        assert code == 0
+        code, text, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
+        return json.loads(out), " ".join(text.split())
+
+    for participant in ("P01", "P02"):
+        for _ in range(2):
+            assert cli(capsys, "study", "run", str(folder), "--participant", participant, "--user", "simulated",
+                       "--headless")[0] == 0
+    data, text = report()
+    assert data["protocol"]["deviations"] == ["not in the plan (exploratory): first_five_steps, last_five_steps"]
+    assert "protocol (locked at study new" in text and "2 participants planned" in text
+    assert "deviation from the protocol: not in the plan (exploratory): first_five_steps" in text
+    assert cli(capsys, "study", "run", str(folder), "--participant", "P03", "--user", "simulated", "--headless")[0] == 0
+    data, text = report()
+    assert data["protocol"]["deviations"][0] == "3 participants enrolled, more than the 2 planned"
+    assert cli(capsys, "study", "run", str(folder), "--participant", "P03", "--user", "simulated", "--headless")[0] == 0
+    data, text = report()
+    assert data["protocol"]["deviations"][0] == "3 participants completed every session, more than the 2 planned"
+    assert "deviation from the protocol: 3 participants completed every session, more than the 2 planned" in text
+
+    # the plan stays as it was made
+    path = folder / "protocol.json"
+    path.write_text(path.read_text().replace('"participants": 2', '"participants": 3'))
+    code, _, err = cli(capsys, "study", "report", str(folder))
+    assert code == 2 and f"{path}: changed since 'study new'" in err and err.count("\n") == 1

@@ -445,6 +445,16 @@ def study_report(args: argparse.Namespace) -> int:
     out.print(f"[b]{report['title']}[/b]: {report['complete_participants']} of {len(report['participants'])} "
               f"participants with every session complete" + ("" if args.unblind else
               " (blind: --unblind names the conditions' agents)"))
+    protocol = report["protocol"]
+    if protocol is None:
+        out.print("protocol: none recorded (a study made before study new locked the analysis plan)")
+    else:
+        plan = protocol["plan"]
+        out.print(f"protocol (locked at study new, config SHA-256 {protocol['config_sha256'][:12]}…): "
+                  f"{plan['participants']} participants planned; measures {', '.join(plan['measures'])}; "
+                  f"alpha {plan['alpha']:g}; stopping rule: {plan['stopping_rule']}")
+        for deviation in protocol["deviations"]:
+            out.print(f"[b]deviation from the protocol[/b]: {deviation}")
     holm = len(report["conditions"]) >= 3  # more than one pair: each measure's p-values are a family
     if report["omnibus"] is not None:
         out.print(_omnibus_table("the conditions", [name(c) for c in report["conditions"]], report["omnibus"],

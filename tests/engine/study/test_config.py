@@ -139,3 +139,28 @@ def test_a_bad_questionnaire_is_one_line_naming_its_field(table, message):
     with pytest.raises(ConfigError) as error:
         parse_config(SMALL + table)
     assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_the_default_plan_is_every_measure_and_a_whole_number_of_latin_squares():
+    plan = parse_config(SMALL).plan
+    assert plan.participants == 12 and plan.alpha == 0.05 and "no interim analysis" in plan.stopping_rule
+    assert plan.measures[:4] == ("total_steps", "presses", "first_five_steps", "last_five_steps")
+    assert "tlx_raw" in plan.measures and "trust" in plan.measures
+    five = SMALL + "".join(f'[[conditions]]\nagent = "{a}"\n' for a in ("face-ac", "task-ac"))
+    five += '[[conditions]]\nagent = "face-sarsa"\nvariant = "thesis"\n'
+    assert parse_config(five).plan.participants == 20  # 5 conditions: a Latin square of 10 orders, twice
+    assert parse_config(five + '[study]\norder = "random"\n').plan.participants == 12
+
+
+@pytest.mark.parametrize("table, message", [
+    ("[plan]\nparticipants = 1\n", "plan.participants is 1: expected a whole number of participants from 2"),
+    ("[plan]\nmeasures = [\"speed\"]\n", "plan.measures has 'speed': expected measures of this study, of total_steps"),
+    ("[questionnaire]\nnasa_tlx = false\n[plan]\nmeasures = [\"tlx_raw\"]\n", "plan.measures has 'tlx_raw'"),
+    ("[plan]\nmeasures = []\n", "plan.measures is []: expected a list of measures"),
+    ("[plan]\nalpha = 5\n", "plan.alpha is 5: expected a significance level between 0 and 1"),
+    ("[plan]\nstop = 3\n", "plan.stop: not a setting; expected one of participants"),
+])
+def test_a_bad_plan_is_one_line_naming_its_field(table, message):
+    with pytest.raises(ConfigError) as error:
+        parse_config(SMALL + table)
+    assert message in str(error.value) and "\n" not in str(error.value)
