@@ -38,8 +38,8 @@ SESSION_FIELDS = ("participant", "session", "condition", "agent", "attempt", "co
                   *ATTEMPT_FIELDS, "episodes", *MEASURES, "steps_recorded", "presses_recorded")
 #: A row per question asked after an attempt: long (tidy), ``value`` for a
 #: scale's number, ``text`` for a choice or free text (the other empty).
-ANSWER_FIELDS = ("participant", "session", "condition", "agent", "attempt", "in_report", "source",
-                 "instrument", "item", "kind", "value", "text")
+ANSWER_FIELDS = ("participant", "session", "condition", "agent", "attempt", "complete", "in_report",
+                 *ATTEMPT_FIELDS, "source", "instrument", "item", "kind", "value", "text")
 
 
 def session_measures(episodes: list[dict]) -> dict:

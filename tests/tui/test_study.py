@@ -933,6 +933,9 @@ def test_headless_answers_are_checked_kept_owner_only_tidy_and_reported(tmp_path
     assert one["satisfaction"]["value"] == "" == one["satisfaction"]["text"]  # unanswered: both empty
     assert one["trust"]["value"] == "4" and one["trust"]["text"] == "" and one["trust"]["kind"] == "scale"
     assert one["blinding_check"]["text"] == "don't know" and one["comment"]["instrument"] == "free_text"
+    # every export says when, who and how the attempt ended
+    assert {(r["user"], r["ended"], r["complete"]) for r in rows} == {("simulated", "done", "1")}
+    assert all(float(r["started"]) > 0 and float(r["seconds"]) > 0 for r in rows)
     assert {r["source"] for r in rows} == {f"--answers {tmp_path / f'{p}-{n}.toml'}" for p in people for n in (1, 2)}
     code, out, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
     out = " ".join(out.split())
