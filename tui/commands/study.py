@@ -632,7 +632,8 @@ def add_study(sub: argparse._SubParsersAction) -> None:
         "report is --unblind'ed. README: 'Running a study'.")
     which = study.add_subparsers(dest="study", metavar="ACTION", required=True)
     new = which.add_parser("new", help="make a study folder", description="Makes DIR (0700) with the config, its "
-                           "SHA-256, and the allocation (a secret seed and the codes' meaning). Without --config, "
+                           "SHA-256, the analysis plan (protocol.json, locked) and the allocation (a secret seed "
+                           "and the codes' meaning; with --key, in a file of its own outside DIR). Without --config, "
                            "the default study: face-sarsa against task-sarsa (tuned), 4 grips, a new object every "
                            "episode, 15 episodes, 0.3 s steps.")
     new.add_argument("folder", metavar="DIR")
@@ -675,7 +676,9 @@ def add_study(sub: argparse._SubParsersAction) -> None:
                               "difference with its 95% confidence interval and d_z; with three or more "
                               "conditions, Friedman's test of each measure and the pairs' p-values "
                               "Holm-corrected; the order effect (each session against each other, and Friedman's "
-                              "test over three or more); each participant's plot.")
+                              "test over three or more); the answers to the questions after each session, by condition, with "
+                              "the same tests; the locked protocol and where the data deviate from it; each "
+                              "participant's plot.")
     report.add_argument("folder", metavar="DIR")
     report.add_argument("--unblind", action="store_true", help="name each code's agent (logged in the study log, "
                         "with who and --reason)")
