@@ -1039,3 +1039,35 @@ def test_the_plan_is_locked_at_study_new_and_the_report_names_each_deviation(tmp
     path.write_text(path.read_text().replace('"participants": 2', '"participants": 3'))
     code, _, err = cli(capsys, "study", "report", str(folder))
     assert code == 2 and f"{path}: changed since 'study new'" in err and err.count("\n") == 1
+
+
+def test_the_questions_in_a_real_terminal_are_kept_as_the_participants(tmp_path):
+    """study run in a terminal: the questions come after the last episode,
+    before the end screen, and what the participant chose is written beside
+    the record as theirs."""
+    from facevalue.engine.study.folder import Study
+
+    text = CONFIG.replace("episodes = 6", "episodes = 1").replace("step_seconds = 0.2", "step_seconds = 0.05") \
+        .replace("grips = 2", "grips = 1").replace("[text]", "[questionnaire]\nnasa_tlx = false\nfree_text = false\n\n[text]")
+    folder = Study.create(tmp_path / "study", text).folder
+    t = Terminal(["study", "run", str(folder), "--participant", "P01", "--user", "simulated"], tmp_path, size=(100, 30))
+    t.read_until("I agree")
+    t.send("\r")
+    t.read_until("question 1 of 3")
+    assert not list((folder / "participants" / "P01").glob("*answers*"))
+    for key, then in (("6", "question 2 of 3"), ("3", "question 3 of 3"), ("1", "Session finished")):
+        t.send(key)
+        t.read_until(f"your answer: {key}" if key != "1" else "1 yes")
+        t.send("\r")
+        t.read_until(then)
+    t.send("q")
+    t.read_until("Quit?")  # the agent unsaved: asked
+    t.send("y")
+    t.read_until("next: facevalue study run")
+    assert t.wait() == 0
+    (path,) = (folder / "participants" / "P01").glob("*-answers.json")
+    kept = json.loads(path.read_text())
+    assert kept["source"] == "participant" and kept["answers"] == {"satisfaction": 6, "trust": 3, "blinding_check": "yes"}
+    assert oct(path.stat().st_mode & 0o777) == "0o600"
+    last = [json.loads(line) for line in (folder / "log.jsonl").read_text().splitlines()]
+    assert [e["event"] for e in last][-2:] == ["answered", "ended"] and last[-2]["answered"] == 3
