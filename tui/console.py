@@ -247,8 +247,15 @@ class stopping_signals:
 def _stop(signum, frame) -> None:
     for number in STOPPING_SIGNALS:  # a second one, while the workers stop, kills at once
         signal.signal(number, signal.SIG_DFL)
+    raise SystemExit(said_stopped(signum))
+
+
+def said_stopped(signum: int) -> int:
+    """Says "facevalue: stopped (SIGTERM)" for ``signum`` and gives the
+    status of a command it ended, 128 + it: here for the command line's
+    handlers, and for an app that a signal ended on its event loop."""
     try:
         print(f"facevalue: stopped ({signal.Signals(signum).name})", file=sys.stderr, flush=True)
     except (OSError, ValueError):  # a terminal that hung up: nowhere to say it
         pass
-    raise SystemExit(128 + signum)
+    return 128 + signum

@@ -30,8 +30,10 @@ _ATTEMPT = {
     "camera": ("string", "", "the camera a person worked on", "empty for a simulated user"),
     "started": ("number", "seconds since 1970-01-01 UTC (Unix time)", "when the participant agreed to the session",
                 "empty when the log does not say"),
-    "seconds": ("number", "seconds", "from agreeing to the attempt's end", "empty for an attempt killed or still running"),
-    "ended": ("string", "", "how the attempt ended: done (every episode), quit, killed (no end logged), running", ""),
+    "seconds": ("number", "seconds", "from agreeing to the attempt's end",
+                "empty for an attempt killed outright (no end logged) or still running"),
+    "ended": ("string", "", "how the attempt ended: done (every episode), quit, killed (by a signal, or outright: "
+              "no end logged), running", ""),
     "session_status": ("string", "", "the session's status over all its attempts", ""),
 }
 _EPISODE = {

@@ -83,8 +83,9 @@ def private_dir(path: Path | str) -> Path:
 
 
 #: How an attempt ended: its episodes all done; quit (the app ended before
-#: them); killed (no end in the log, and no run holds the participant);
-#: running (a run holds the participant now).
+#: them); killed (by a signal, logged with its name; or outright, no end in
+#: the log and no run holds the participant); running (a run holds the
+#: participant now).
 ENDINGS = ("done", "quit", "killed", "running")
 
 
@@ -316,7 +317,8 @@ class Study:
                               user=start.get("user"), camera=start.get("camera"), started=start.get("time"))
             if end is not None and "time" in end and attempt.started is not None:
                 attempt.seconds = round(end["time"] - attempt.started, 3)
-            attempt.ended = "done" if attempt.complete else "quit" if end is not None else "killed"
+            attempt.ended = "done" if attempt.complete else \
+                "quit" if end is not None and end.get("how") != "killed" else "killed"
             sessions[int(match[1]) - 1].attempts.append(attempt)
         for s in sessions:
             s.attempts.sort(key=lambda a: a.number)

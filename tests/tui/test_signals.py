@@ -130,7 +130,8 @@ agent = "task-sarsa"
 
 
 def test_a_headless_study_session_ends_in_one_line_on_each_signal(tmp_path):
-    """SIGTERM and SIGHUP killed it with nothing said and its record without an end line."""
+    """SIGTERM and SIGHUP killed it with nothing said and its record without an end line; the log had no
+    end of the attempt (status: killed, but not by what, nor its seconds)."""
     from facevalue.engine.study.folder import Study
 
     for number in SAID:  # made here, not by three more processes: it is the session that is signalled
@@ -144,8 +145,74 @@ def test_a_headless_study_session_ends_in_one_line_on_each_signal(tmp_path):
 
     stop_each(["study", "run", "study", "--participant", "P01", "--user", "simulated", "--headless"], tmp_path,
               recording)
+    import json
+
     from facevalue.engine.run.record import read_session
 
-    for number in SAID:  # closed in order: its end line written
-        [record] = (tmp_path / signal.Signals(number).name).glob("study/participants/P01/*.jsonl")
-        assert read_session(record).end is not None, signal.Signals(number).name
+    for number in SAID:  # closed in order: its end line written, and the attempt logged as killed by it
+        name = signal.Signals(number).name
+        [record] = (tmp_path / name).glob("study/participants/P01/*.jsonl")
+        assert read_session(record).end is not None, name
+        last = json.loads((tmp_path / name / "study" / "log.jsonl").read_text().splitlines()[-1])
+        assert (last["event"], last["how"], last["signal"], last["record"]) == ("ended", "killed", name, record.name)
+
+
+def test_a_study_session_in_the_app_ends_in_order_on_each_signal(tmp_path, capsys):
+    """study run in a real terminal, one participant for each signal, and one
+    more stopped by SIGTERM at the consent screen. The app restored the
+    terminal and closed the record, but the command then said nothing, ended
+    with status 0 and logged the attempt as quit, and one stopped before the
+    participant agreed as declined."""
+    import json
+
+    from facevalue.engine.run.record import read_session
+    from facevalue.engine.study.folder import Study
+    from tests.tui.test_study import CONFIG, has_step, tui_session, until
+    from tests.tui.test_terminal import Terminal
+    from facevalue.tui.cli import main
+
+    folder = Study.create(tmp_path / "study", CONFIG).folder
+    sessions = {number: tui_session(folder, f"P0{i}") for i, number in enumerate(SAID, start=1)}
+    at_consent = Terminal(["study", "run", str(folder), "--participant", "P09", "--user", "simulated"], tmp_path,
+                          size=(100, 30))
+    try:
+        at_consent.read_until("I agree")
+        recorded = {}
+        for number, (t, participant) in sessions.items():
+            until(lambda: any(has_step(r) for r in participant.glob("*.jsonl")))
+            [record] = participant.glob("*.jsonl")
+            recorded[number] = len(read_session(record).steps)
+            os.killpg(t.process.pid, number) if TO_THE_GROUP[number] else t.process.send_signal(number)
+        at_consent.process.send_signal(signal.SIGTERM)
+        said = at_consent.read_to_end()
+        assert at_consent.wait() == 128 + signal.SIGTERM
+        assert "\x1b[?1049l" in said and "P09's session 1 was stopped before they agreed: nothing was recorded" in said
+        assert "facevalue: stopped (SIGTERM)" in said and not (folder / "participants" / "P09").exists()
+        for number, (t, participant) in sessions.items():
+            name = signal.Signals(number).name
+            said = t.read_to_end()
+            assert t.wait() == 128 + number, (name, said[-400:])
+            assert "\x1b[?1049l" in said, name  # back from the alternate screen
+            assert said.rstrip().endswith(f"facevalue: stopped ({name})"), (name, said[-400:])
+            [record] = participant.glob("*.jsonl")
+            session = read_session(record)  # closed in order, every step seen before the signal kept
+            assert session.end is not None and len(session.steps) >= recorded[number], name
+            deadline = time.monotonic() + 10
+            while _group(t.process.pid) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert not _group(t.process.pid), f"{name} left running: {_group(t.process.pid)}"
+    finally:
+        for t in (at_consent, *(t for t, _ in sessions.values())):
+            if _group(t.process.pid):
+                os.killpg(t.process.pid, signal.SIGKILL)
+    events = [json.loads(line) for line in (folder / "log.jsonl").read_text().splitlines()]
+    assert not [e for e in events if e["event"] == "declined"]  # P09 was stopped, not asked
+    ended = {e["participant"]: e for e in events if e["event"] == "ended"}
+    assert {p: (e["how"], e["signal"]) for p, e in ended.items()} == {
+        f"P0{i}": ("killed", signal.Signals(number).name) for i, number in enumerate(SAID, start=1)}
+    assert main(["study", "status", str(folder), "--json"]) == 0
+    status = {p["participant"]: p for p in json.loads(capsys.readouterr().out)["participants"]}
+    for i in range(1, len(SAID) + 1):
+        [attempt] = status[f"P0{i}"]["sessions"][0]["attempts"]
+        assert not status[f"P0{i}"]["running"] and attempt["ended"] == "killed" and attempt["seconds"] > 0
+    assert not list((folder / "locks").iterdir())  # every participant let go

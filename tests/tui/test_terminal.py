@@ -55,6 +55,22 @@ class Terminal:
                 break
         raise AssertionError(f"{text!r} never appeared; the screen showed: {self.seen[-800:]!r}")
 
+    def read_to_end(self, limit: float = 30.0) -> str:
+        """What the app writes from now until it ends, escape codes kept (to
+        see the terminal restored). The limit only bounds a broken app."""
+        raw = b""
+        deadline = time.monotonic() + limit
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([self.master], [], [], 0.1)
+            try:
+                chunk = os.read(self.master, 65536) if ready else b""
+            except OSError:  # the pty's other end closed: it has ended
+                break
+            raw += chunk
+            if not ready and self.process.poll() is not None:
+                break
+        return raw.decode("utf-8", "replace")
+
     def send(self, keys: str) -> None:
         os.write(self.master, keys.encode())
 
@@ -123,20 +139,10 @@ def test_sigterm_or_sigint_restores_the_terminal_and_closes_the_record(terminal,
     """After kill -TERM the terminal stayed on the app's alternate screen with typed text invisible."""
     t, record = _running(terminal, tmp_path, "0.05", 3)
     t.process.send_signal(number)
-    raw = b""
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([t.master], [], [], 0.1)
-        try:
-            chunk = os.read(t.master, 65536) if ready else b""
-        except OSError:  # the pty's other end closed: it has ended
-            break
-        raw += chunk
-        if not ready and t.process.poll() is not None:
-            break
+    raw = t.read_to_end()
     assert t.wait() == 128 + number
-    assert b"\x1b[?1049l" in raw  # back from the alternate screen
-    assert f"facevalue: stopped ({signal.Signals(number).name})" in raw.decode("utf-8", "replace")
+    assert "\x1b[?1049l" in raw  # back from the alternate screen
+    assert f"facevalue: stopped ({signal.Signals(number).name})" in raw
     session = read_session(record)
     assert session.end is not None and len(session.steps) >= 3  # closed in order: its end line written
 

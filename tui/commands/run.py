@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import COMMANDS
-from ..console import CommandError, add_fields, count_help, field_help, listed, variant_help
+from ..console import CommandError, add_fields, count_help, field_help, listed, said_stopped, variant_help
 
 #: ``RunConfig``'s fields that are options of their own (``--step-seconds`` for ``step_seconds``).
 OPTIONS = ("user", "grips", "episodes", "seed", "load_agent", "load_critic", "step_seconds", "sessions_dir",
@@ -81,7 +81,5 @@ def _run(args: argparse.Namespace) -> int:
     for line in app.live.outcome().lines():
         print(line)
     if (app.return_code or 0) > 128:  # a signal ended it: the record is closed, the terminal restored
-        import signal
-
-        print(f"facevalue: stopped ({signal.Signals(app.return_code - 128).name})", file=sys.stderr)
+        return said_stopped(app.return_code - 128)
     return app.return_code or 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -15,7 +16,7 @@ from pathlib import Path
 from ...engine.errors import ConfigError
 from ...engine.study import StudyError
 from . import COMMANDS
-from ..console import CommandError, console
+from ..console import CommandError, console, said_stopped
 
 INCOMPLETE_CHOICES = ("repeat", "continue")
 
@@ -249,6 +250,20 @@ def _run_held(args: argparse.Namespace, study, camera, answers: dict | None) -> 
         private_dir(folder)
         study.log("consented", record=name, attempt=attempt, **user, **where)
 
+    def log_ended(stopped: int | None):
+        """Logs how the attempt ended (killed, with the signal's name, when
+        ``stopped`` by one); the participant's state after it, and whether
+        the attempt is complete."""
+        after = study.state(args.participant)
+        done = next((a for s in after.sessions for a in s.attempts if a.path.name == name), None)
+        complete = bool(done and done.complete)
+        how = "done" if complete else "killed" if stopped is not None else "quit"
+        by = {"signal": signal.Signals(stopped).name} if stopped is not None else {}
+        study.log("ended", record=name, attempt=attempt, episodes=done.episodes if done else 0, complete=complete,
+                  how=how, **by, **user, **where)
+        return after, complete
+
+    stopped: int | None = None  # the signal that ended the app, if one did
     if args.headless:
         live = LiveRun(config, parts, record_name=name, study=header)
         consented()  # a simulated participant agrees: the same log as a person's
@@ -256,6 +271,10 @@ def _run_held(args: argparse.Namespace, study, camera, answers: dict | None) -> 
             live.run_headless(step_floor=HEADLESS_STEP_SECONDS)
         except OSError as error:
             raise StudyError(f"cannot write the record in {folder}: {error.strerror or error}") from None
+        except (KeyboardInterrupt, SystemExit) as stop:  # Ctrl-C, or SIGTERM or SIGHUP (console.stopping_signals)
+            if isinstance(stop, KeyboardInterrupt) or (isinstance(stop.code, int) and stop.code > 128):
+                log_ended(signal.SIGINT if isinstance(stop, KeyboardInterrupt) else stop.code - 128)  # record closed
+            raise
         outcome, agreed = live.outcome(), True
         if answers is not None and live.session.finished:
             _keep_answers(study, folder / name, answers, f"--answers {args.answers}", where)
@@ -276,15 +295,17 @@ def _run_held(args: argparse.Namespace, study, camera, answers: dict | None) -> 
         if app.refused is not None:
             raise _no_camera(study, args.participant, app.refused)
         outcome, agreed = app.live.outcome(), app.consented
+        if (app.return_code or 0) > 128:  # SIGTERM, SIGINT or SIGHUP: the app closed the record and the terminal
+            stopped = app.return_code - 128
     if not agreed:
+        if stopped is not None:  # no choice of the participant's: nothing to log as declined
+            print(f"{args.participant}'s session {session.number} was stopped before they agreed: nothing was "
+                  "recorded")
+            return said_stopped(stopped)
         study.log("declined", **where)
         print(f"{args.participant} did not agree: nothing was recorded")
         return 0
-    after = study.state(args.participant)
-    done = next((a for s in after.sessions for a in s.attempts if a.path.name == name), None)
-    complete = bool(done and done.complete)
-    study.log("ended", record=name, attempt=attempt, episodes=done.episodes if done else 0, complete=complete,
-              how="done" if complete else "quit", **user, **where)
+    after, complete = log_ended(stopped)
     for line in outcome.lines():
         print(line)
     following = after.next
@@ -292,7 +313,7 @@ def _run_held(args: argparse.Namespace, study, camera, answers: dict | None) -> 
     print(f"{args.participant}: session {session.number} of {len(state.sessions)} {status}"
           + (f"; next: facevalue study run {args.folder} --participant {args.participant}" if following else
              "; every session done"))
-    return 0
+    return 0 if stopped is None else said_stopped(stopped)
 
 
 # --- status ------------------------------------------------------------------------
