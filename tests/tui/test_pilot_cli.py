@@ -301,3 +301,25 @@ def test_a_folder_another_pilot_is_writing_in_is_refused_naming_it(tmp_path):
     # killed, it holds nothing: the kernel let its lock go
     again = run_cli("pilot", "infinite", *ONE, "--out", "out", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
+
+
+def test_an_out_lock_left_by_a_pilot_killed_with_sigkill_is_taken_over(tmp_path):
+    """kill -9 runs no finally: the lock file stays, naming a process that is
+    gone. The kernel let its flock go with it, so the next pilot takes it."""
+    first = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", "pilot", "infinite", "--users", "4", "--grips", "8",
+                              "--population", "slow", "--workers", "1", "--no-plot", "--out", "out"],
+                             cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    lock = tmp_path / "out" / ".facevalue-lock"
+    try:
+        deadline = time.monotonic() + 30
+        while not (lock.exists() and lock.read_text()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert first.poll() is None, "the pilot ended before it could be killed"
+    finally:
+        os.killpg(first.pid, signal.SIGKILL)
+        first.wait(timeout=30)
+    assert lock.read_text().startswith(f"pid {first.pid} (facevalue pilot infinite, since ")  # left behind
+    assert not (tmp_path / "out" / "results.json").exists()
+    again = run_cli("pilot", "infinite", *ONE, "--out", "out", cwd=tmp_path)
+    assert again.returncode == 0 and "in use" not in again.stderr, again.stderr
+    assert (tmp_path / "out" / "results.json").is_file() and not lock.exists()  # taken over, and let go

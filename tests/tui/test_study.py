@@ -650,7 +650,8 @@ def test_headless_sessions_under_umask_000_are_private_and_paced_alike(tmp_path)
 def test_a_participant_runs_one_session_at_a_time(study, capsys):
     """A second run of P42 while the first runs (a real process, in a real
     terminal) is refused, and so is forgetting P42; status says it runs.
-    Once the first is killed, the kernel has let go and P42 runs again."""
+    Once the first is killed with SIGKILL, its lock file is left, but the
+    kernel has let go of its flock, and the next run of P42 takes it over."""
     t, p42 = tui_session(study, "P42")
     until(lambda: any(has_step(r) for r in p42.glob("*.jsonl")))
     second = run(study, "P42", "--incomplete", "repeat")
@@ -665,6 +666,9 @@ def test_a_participant_runs_one_session_at_a_time(study, capsys):
     assert run(study, "P43").returncode == 0  # another participant meanwhile: not held
     os.killpg(t.process.pid, signal.SIGKILL)
     t.wait()
+    # kill -9 runs no finally: its lock file is left, naming a process that is gone, but not held
+    [left] = (study / "locks").iterdir()
+    assert json.loads(left.read_text())["pid"] == t.process.pid
     code, out, _ = cli(capsys, "study", "status", str(study), "--json")
     (p, _) = json.loads(out)["participants"]
     assert not p["running"] and p["sessions"][0]["attempts"][-1]["ended"] == "killed"
