@@ -208,7 +208,10 @@ class Study:
                 parse_camera(config.camera)
             except ValueError as error:
                 raise ConfigError("study.camera", f"is {config.camera!r}: {str(error).split(': ', 1)[-1]}") from None
-        if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        if folder.exists() and not folder.is_dir():
+            raise StudyError(f"{folder}: is a file, not a folder; expected a new folder to make the study in "
+                             "(a study's config is given with --config STUDY.toml)")
+        if folder.exists() and any(folder.iterdir()):
             raise StudyError(f"{folder}: already exists and is not empty; expected a new folder for the study")
         allocation = json.dumps(Allocation.draw(config).to_json()) + "\n"
         if key is not None:

@@ -346,6 +346,12 @@ def test_bad_requests_are_one_line_and_change_nothing(study, tmp_path, capsys):
     assert not (tmp_path / "other").exists()
     code, _, err = cli(capsys, "study", "new", str(study))
     assert code == 2 and "already exists and is not empty" in err
+    garbage = tmp_path / "garbage.bin"  # a file given as the folder: it said "already exists and is not empty"
+    garbage.write_bytes(bytes(range(256)))
+    code, _, err = cli(capsys, "study", "new", str(garbage))
+    assert code == 2 and err == (f"facevalue: {garbage}: is a file, not a folder; expected a new folder to make the "
+                                 "study in (a study's config is given with --config STUDY.toml)\n")
+    assert garbage.read_bytes() == bytes(range(256))
     bad.write_text(CONFIG.replace("step_seconds = 0.2", 'step_seconds = 0.2\ncamera = "nowhere.mp4"'), encoding="utf-8")
     code, _, err = cli(capsys, "study", "new", str(tmp_path / "other"), "--config", str(bad))
     assert code == 2 and err.startswith(f"facevalue: {bad}: study.camera is 'nowhere.mp4': ") and err.count("\n") == 1
