@@ -148,3 +148,24 @@ def test_no_help_shows_a_doubled_percent_sign():
     assert "facevalue study report" in helps
     assert not [prog for prog, text in helps.items() if "%%" in text]
     assert "95% confidence interval" in " ".join(helps["facevalue study report"].split())
+
+
+def test_the_readmes_command_table_names_every_command_and_subcommand():
+    """The README's table of commands left out bench pilot (and study unseal)."""
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("\n## Commands\n", 1)[1].split("\n## ", 1)[0]
+    # a row's first cell, as `facevalue bench learner\|tracker\|...`
+    cells = [row.split(" | ")[0].strip("| `").replace("\\|", "|") for row in section.splitlines()
+             if row.startswith("| `facevalue ")]
+    named = {}
+    for cell in cells:
+        words = cell.split()
+        named[words[1]] = {alternative.split()[0] for alternative in " ".join(words[2:]).split("|") if alternative}
+    (commands,) = [a.choices for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    for name, parser in commands.items():
+        assert name in named, f"facevalue {name} is not in the README's table of commands"
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                assert set(action.choices) <= named[name], (name, set(action.choices) - named[name])
