@@ -182,7 +182,10 @@ def test_a_study_session_in_the_app_ends_in_order_on_each_signal(tmp_path, capsy
             until(lambda: any(has_step(r) for r in participant.glob("*.jsonl")))
             [record] = participant.glob("*.jsonl")
             recorded[number] = len(read_session(record).steps)
-            os.killpg(t.process.pid, number) if TO_THE_GROUP[number] else t.process.send_signal(number)
+            if TO_THE_GROUP[number]:
+                os.killpg(t.process.pid, number)
+            else:
+                t.process.send_signal(number)
         at_consent.process.send_signal(signal.SIGTERM)
         said = at_consent.read_to_end()
         assert at_consent.wait() == 128 + signal.SIGTERM
