@@ -21,7 +21,7 @@ from .base import StepValues, available_actions, check_features, check_learner_s
 from .traces import TracedWeights
 from ..features import ValueFeatures
 
-ACTOR_INPUTS = ("value", "state")
+ACTOR_INPUTS = ("value", "state", "task")
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,9 @@ class ActorCriticConfig:
     #: over for one press). The actor's stay accumulating.
     traces: str = "accumulating"
     #: What the actor's softmax is linear in: "value" (the thesis: the
-    #: critic's value, tiled) or "state" (the state features, the textbook
-    #: actor-critic).
+    #: critic's value, tiled), "state" (the state features, the textbook
+    #: actor-critic) or "task" (the state features but the face's: a face
+    #: agent's face then enters only through the critic's TD error).
     actor_input: str = "value"
 
     def __post_init__(self) -> None:
@@ -60,15 +61,19 @@ class ActorCriticAgent:
     kind = "actor-critic"
 
     def __init__(self, n_features: int, n_actions: int, config: ActorCriticConfig | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None, face_size: int = 0) -> None:
         self.config = c = config or ActorCriticConfig()
         self.n_features = n_features
         self.n_actions = n_actions
         self.rng = rng if rng is not None else np.random.default_rng()
         self.critic = TracedWeights(n_features, 1, c.gamma * c.lam, replacing=c.traces == "replacing")
         self.value_features = ValueFeatures(c.value_low, c.value_high, c.value_tiles, c.value_tilings)
-        self._sees_state = c.actor_input == "state"
-        self.theta = np.zeros((n_actions, n_features if self._sees_state else self.value_features.size))
+        self._sees_state = c.actor_input != "value"
+        #: The features the actor leaves out (the face's, which come first):
+        #: with actor_input="task", ``face_size``; else none.
+        self._actor_skip = face_size if c.actor_input == "task" else 0
+        self.theta = np.zeros((n_actions, n_features - self._actor_skip if self._sees_state
+                               else self.value_features.size))
         self.theta_trace = np.zeros_like(self.theta)
         self._at: np.ndarray | None = None  # where the last state's critic weights are
         self._grad: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -80,7 +85,10 @@ class ActorCriticAgent:
         actions = available_actions(mask)
         if actions[-1] >= self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
-        psi = x if self._sees_state else self.value_features(value)
+        if not self._sees_state:
+            psi = self.value_features(value)
+        else:
+            psi = x[x >= self._actor_skip] - self._actor_skip if self._actor_skip else x
         prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
         prefs -= prefs.max()
         p = np.exp(prefs)
@@ -129,6 +137,11 @@ class ActorCriticAgent:
         self.last.value = 0.0
 
     def _learn(self, target: float) -> None:
+        self._learn_from(target)
+
+    def _learn_from(self, target: float, actor_delta=None) -> None:
+        """The critic learns from ``target``; the actor from its TD error,
+        or from ``actor_delta(δ)``."""
         if self._at is None:
             raise RuntimeError("step() or end() called before start()")
         c = self.config
@@ -136,5 +149,66 @@ class ActorCriticAgent:
         actions, psi, coeff = self._grad
         self.theta_trace *= c.gamma * c.lam
         self.theta_trace[actions[:, None], psi[None, :]] += coeff[:, None]
-        self.theta += (c.alpha_pi / psi.size * delta) * self.theta_trace
+        self.theta += (c.alpha_pi / psi.size * (delta if actor_delta is None else actor_delta(delta))) \
+            * self.theta_trace
         self.last.td_error = float(delta)
+
+
+class EarnedFaceActorCritic(ActorCriticAgent):
+    """A face actor-critic whose face has to earn its say (``face_say=told``).
+
+    Two critics on the same steps: the agent's own, over all its features,
+    and one over the features without the face (what task-ac's critic
+    sees). The actor follows ``say·δ_full + (1 − say)·δ_task``, ``say``
+    from ``judge`` (``FaceEvidence``): with a face that has told the grip at
+    no step, it learns as task-ac would. With ``actor_input="task"`` the
+    actor never sees the face, so the agent is then task-ac (its wait aside,
+    which the same say ends: ``WaitForFace``)."""
+
+    def __init__(self, n_features: int, n_actions: int, face_size: int, judge,
+                 config: ActorCriticConfig | None = None, rng: np.random.Generator | None = None) -> None:
+        super().__init__(n_features, n_actions, config, rng, face_size=face_size)
+        c = self.config
+        self.task_critic = TracedWeights(n_features - face_size, 1, c.gamma * c.lam,
+                                         replacing=c.traces == "replacing")
+        self._face_size = face_size
+        self._task_at: np.ndarray | None = None
+        self.judge = judge
+
+    @property
+    def say(self) -> float:
+        return self.judge.say
+
+    def _task_x(self, x: np.ndarray) -> np.ndarray:
+        return x[x >= self._face_size] - self._face_size
+
+    def start(self, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        self._task_at = self.task_critic.positions(self._task_x(x))
+        return super().start(x, mask)
+
+    def step(self, reward: float, x: np.ndarray, mask) -> int:
+        x = check_features(x, self.n_features)
+        at, task_at = self.critic.positions(x), self.task_critic.positions(self._task_x(x))
+        g = self.config.gamma
+        self._learn(reward + g * self.critic.value(at), reward + g * self.task_critic.value(task_at))
+        self._task_at = task_at
+        return self._act(x, at, self.critic.value(at), mask)
+
+    def end(self, reward: float) -> None:
+        self._learn(reward, reward)
+        self._forget()
+
+    def _forget(self) -> None:
+        self.task_critic.clear_traces()
+        self._task_at = None
+        super()._forget()
+
+    def _learn(self, target: float, task_target: float | None = None) -> None:
+        if self._task_at is None:
+            raise RuntimeError("step() or end() called before start()")
+        c = self.config
+        say = self.say
+        delta_task = self.task_critic.td_update(self._task_at, task_target,
+                                                c.alpha_v / self.task_critic.norm(self._task_at))
+        self._learn_from(target, lambda delta: say * delta + (1.0 - say) * delta_task)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .actions import RelativeGrips, WaitForFace
-from .actor_critic import ActorCriticAgent
+from .actor_critic import ActorCriticAgent, EarnedFaceActorCritic
 from .base import StepValues
 from .config import AgentConfig
 from .face_evidence import FaceEvidence
@@ -178,11 +178,15 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
                                   shaping=config.sarsa_critic == "shaping", skip=skip, parts=blocks)
     elif kind.learns == "sarsa":
         learner = SarsaAgent(perception.size, task.n_actions, config.sarsa, rng, parts=blocks)
+    elif told:
+        learner = EarnedFaceActorCritic(perception.size, task.n_actions, parts[0].size, evidence,
+                                        config.actor_critic, rng)
     else:
-        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng)
+        learner = ActorCriticAgent(perception.size, task.n_actions, config.actor_critic, rng,
+                                   face_size=parts[0].size if kind.sees == "face" else 0)
     actions = []
     if config.wait_steps:
-        say = (lambda: learner.say) if isinstance(learner, EarnedFaceSarsa) else None
+        say = (lambda: learner.say) if isinstance(learner, (EarnedFaceSarsa, EarnedFaceActorCritic)) else None
         actions.append(WaitForFace(config.wait_steps, memory, evidence, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))

@@ -48,13 +48,15 @@ class AgentConfig:
     #: ``wait_steps``; until the face has told the grip, ``wait_steps``.
     #: "none": the wait is always ``wait_steps``. The face is used either way.
     adapt_to_face: str = "none"
-    #: Face Sarsa agents: "full", the face always has its say (the thesis');
-    #: "earned", the agent acts as the task agent would until the face
+    #: Face agents: "full", the face always has its say (the thesis');
+    #: "earned" (Sarsa), the agent acts as the task agent would until the face
     #: predicts this user's presses better than the task features alone
     #: (``EarnedFaceSarsa``, ``FaceForecast``); "told", the same but the face
     #: has its say until the wait's evidence (``adapt_to_face=wait``) is in
-    #: and has seen it tell the grip at no step (``FaceEvidence.say``); without
-    #: that evidence, the task features or with a shaping critic, "full".
+    #: and has seen it tell the grip at no step (``FaceEvidence.say``; the
+    #: actor-critic's actor then learns from a task-only critic,
+    #: ``EarnedFaceActorCritic``); without that evidence, the task features
+    #: or with a shaping critic, "full".
     face_say: str = "full"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and

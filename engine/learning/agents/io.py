@@ -196,6 +196,8 @@ def _agent_arrays(learner, face, evidence) -> dict:
             arrays["task_view"] = learner.task_view.weights
     else:
         arrays = {"critic": learner.critic.weights, "theta": learner.theta}
+        if hasattr(learner, "task_critic"):  # one whose face earns its say: its task-only critic
+            arrays["task_critic"] = learner.task_critic.weights
     if evidence is not None:
         arrays |= {_EVIDENCE + k: v for k, v in evidence.state().items()}
     return arrays | _face_state(face)
@@ -231,6 +233,11 @@ def load_agent(path, learner, face=None, evidence=None) -> dict:
         learner.critic.set_weights(_weights(path, arrays, "critic", learner.critic.weights))
         learner.theta[:] = _weights(path, arrays, "theta", learner.theta)
         learner.theta_trace[:] = 0.0
+        if hasattr(learner, "task_critic"):
+            if "task_critic" not in arrays:
+                raise ValueError(f"{path}: holds no task-only critic (task_critic), which this agent's "
+                                 f"face_say needs{_saved_with(meta)}")
+            learner.task_critic.set_weights(_weights(path, arrays, "task_critic", learner.task_critic.weights))
     _load_face_state(path, arrays, face)
     _load_evidence(path, arrays, evidence)
     return meta

@@ -115,7 +115,7 @@ def test_an_actor_that_sees_the_state_learns_on_the_state_features():
 
 
 def test_an_unknown_actor_input_is_refused():
-    with pytest.raises(ValueError, match="actor_input must be one of value, state, got 'face'"):
+    with pytest.raises(ValueError, match="actor_input must be one of value, state, task, got 'face'"):
         ActorCriticConfig(actor_input="face")
 
 
