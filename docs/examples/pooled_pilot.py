@@ -44,6 +44,14 @@ def code_digest() -> str:
     return h.hexdigest()[:12]
 
 
+def cache_key(agent: str, config, sensor: str, episodes: int, experiment: str, code: str) -> str:
+    """What a cached session's totals depend on: the agent's settings in
+    full (so that a variant file edited under the same name, or a --set,
+    is never read from an older cache), and ``code`` ("" for the baseline,
+    pinned as it was)."""
+    return json.dumps([agent, repr(config), sensor, episodes, experiment, code])
+
+
 def seeds_of(text: str) -> list[int]:
     lo, _, hi = text.partition("-")
     return list(range(int(lo), int(hi or lo) + 1))
@@ -70,11 +78,14 @@ def main() -> None:
     experiment = "actor-critic" if args.agent.endswith("-ac") else "infinite"
     code = code_digest()
 
-    def jobs(agent: str, changes: list[str], sensor: str) -> dict:
+    def configured(agent: str, changes: list[str]):
         config = variant(args.variant, agent)
         for change in changes:
             key, _, value = change.partition("=")
             config = set_option(config, key.strip(), value.strip())
+        return config
+
+    def jobs(agent: str, config, sensor: str) -> dict:
         return {(g, p, s, u): Job(Setting(experiment, g, None), agent, u, args.episodes, s, p, args.variant, config,
                                   sensor=sensor)
                 for g in grips for p in populations for s in seeds for u in range(args.users)}
@@ -82,9 +93,9 @@ def main() -> None:
     results = {}
     with ProcessPoolExecutor(args.workers) as pool:
         for agent, changes, sensor in ((args.base, [], "landmarks"), (args.agent, args.set, args.sensor)):
-            todo = jobs(agent, changes, sensor)
-            key = json.dumps([agent, changes, sensor, args.variant, args.episodes, experiment,
-                              "" if agent == args.base else code])
+            config = configured(agent, changes)
+            todo = jobs(agent, config, sensor)
+            key = cache_key(agent, config, sensor, args.episodes, experiment, "" if agent == args.base else code)
             files = {ids: args.cache / (hashlib.sha1((key + repr(ids)).encode()).hexdigest()[:16] + ".json")
                      for ids in todo} if args.cache else {}
             if args.cache:

@@ -36,3 +36,18 @@ def test_the_pooled_pilot_pairs_the_pilots_own_sessions(tmp_path):
     # the second run reads every session from the cache, and says the same
     again = subprocess.run(command, check=True, capture_output=True, text=True, timeout=120).stdout
     assert json.loads(out.read_text())["rows"] == list(rows.values()) and "quick" in again
+
+
+def test_the_cache_is_keyed_by_the_agents_settings_not_the_variants_name():
+    # a variant file edited under the same name must not be read from an older cache
+    import importlib.util
+    from dataclasses import replace
+
+    spec = importlib.util.spec_from_file_location("pooled_pilot", EXAMPLE)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    config = variant("tuned", "face-ac")
+    key = example.cache_key("face-ac", config, "landmarks", 15, "actor-critic", "abc")
+    assert key == example.cache_key("face-ac", variant("tuned", "face-ac"), "landmarks", 15, "actor-critic", "abc")
+    edited = replace(config, actor_critic=replace(config.actor_critic, actor_input="state"))
+    assert key != example.cache_key("face-ac", edited, "landmarks", 15, "actor-critic", "abc")
