@@ -57,6 +57,11 @@ class ActorCriticConfig:
             raise ValueError(f"actor_input must be one of {', '.join(ACTOR_INPUTS)}, got {self.actor_input!r}")
 
 
+def without_face(x: np.ndarray, face_size: int) -> np.ndarray:
+    """Active features ``x`` without the face's (the first ``face_size``), renumbered from 0."""
+    return x[x >= face_size] - face_size if face_size else x
+
+
 class ActorCriticAgent:
     kind = "actor-critic"
 
@@ -85,10 +90,7 @@ class ActorCriticAgent:
         actions = available_actions(mask)
         if actions[-1] >= self.n_actions:
             raise ValueError(f"action mask has {len(mask)} entries, expected {self.n_actions}")
-        if not self._sees_state:
-            psi = self.value_features(value)
-        else:
-            psi = x[x >= self._actor_skip] - self._actor_skip if self._actor_skip else x
+        psi = without_face(x, self._actor_skip) if self._sees_state else self.value_features(value)
         prefs = self.theta[actions[:, None], psi[None, :]].sum(axis=1)
         prefs -= prefs.max()
         p = np.exp(prefs)
@@ -179,17 +181,14 @@ class EarnedFaceActorCritic(ActorCriticAgent):
     def say(self) -> float:
         return self.judge.say
 
-    def _task_x(self, x: np.ndarray) -> np.ndarray:
-        return x[x >= self._face_size] - self._face_size
-
     def start(self, x: np.ndarray, mask) -> int:
         x = check_features(x, self.n_features)
-        self._task_at = self.task_critic.positions(self._task_x(x))
+        self._task_at = self.task_critic.positions(without_face(x, self._face_size))
         return super().start(x, mask)
 
     def step(self, reward: float, x: np.ndarray, mask) -> int:
         x = check_features(x, self.n_features)
-        at, task_at = self.critic.positions(x), self.task_critic.positions(self._task_x(x))
+        at, task_at = self.critic.positions(x), self.task_critic.positions(without_face(x, self._face_size))
         g = self.config.gamma
         self._learn(reward + g * self.critic.value(at), reward + g * self.task_critic.value(task_at))
         self._task_at = task_at
