@@ -29,6 +29,7 @@ COMMANDS = {
     "export": Command("export", "session records as datasets: typed Parquet or CSV tables"),
     "study": Command("study", "a blind, counterbalanced study with people"),
     "sessions": Command("study", "manage session records"),
+    "baselines": Command("baselines", "a leaderboard of agents (SB3's too, with the extra) on the same simulated users"),
     "sweep": Command("sweep", "choose the face agents' settings by an Optuna search"),
     "landmarks": Command("face", "68 face landmarks from an image or video"),
     "models": Command("face", "install or inspect the face-landmark model"),
