@@ -231,16 +231,17 @@ def run_job(job: Job) -> JobResult:
     return experiment(EXPERIMENT).run_job(job)
 
 
-def baseline_env(job: Job):
+def baseline_env(job: Job, **options):
     """``facevalue/FaceValuing-v0`` with the job's user (the pilot's) and
-    task, and the seed of its first reset (the pilot's task seed)."""
+    task, and the seed of its first reset (the pilot's task seed);
+    ``options``: more of the env's keyword arguments (``object_encoding``)."""
     import gymnasium as gym
 
     import facevalue.engine.envs  # noqa: F401  (registers the ids)
 
     env = gym.make("facevalue/FaceValuing-v0", population=job.population, user=job.user, user_seed=job.seed,
                    grips=job.setting.grips, objects=job.setting.objects, max_steps=job.max_steps,
-                   max_episode_steps=job.max_steps)
+                   max_episode_steps=job.max_steps, **options)
     return env, job.env_seed()
 
 

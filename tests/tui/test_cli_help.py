@@ -109,7 +109,7 @@ def after_help(argvs: list[list[str]], shown: str) -> list[str]:
     return result.stdout.splitlines()
 
 
-HELPS = [[], ["run"], ["pilot"], ["report"], ["replay"], ["study"], ["study", "run"], ["sessions"], ["sweep"],
+HELPS = [[], ["run"], ["pilot"], ["baselines"], ["report"], ["replay"], ["study"], ["study", "run"], ["sessions"], ["sweep"],
          ["landmarks"], ["models"], ["bench"], ["bench", "sensor"]]
 
 
