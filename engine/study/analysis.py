@@ -352,7 +352,9 @@ def write_tables(report: dict, folder, config=None) -> list:
             writer = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
             writer.writeheader()
             for row in report["_rows"][name]:
-                writer.writerow({k: int(v) if isinstance(v, bool) else v for k, v in row.items()})
+                # booleans as true/false (the pilot's CSV's and the export's), which pandas, polars, R
+                # and Frictionless read as booleans; 0/1 read as integers
+                writer.writerow({k: ("true" if v else "false") if isinstance(v, bool) else v for k, v in row.items()})
         written.append(path)
     if config is not None:
         book = codebook(config, tables, report.get("agents"))

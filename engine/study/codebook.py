@@ -3,7 +3,10 @@ column of ``episodes.csv``, ``sessions.csv`` and ``answers.csv``, its type,
 units, what it means, and its levels where it has a fixed set, written
 beside them as ``codebook.json`` (for programs) and ``codebook.md`` (for
 people). Types: ``integer``, ``number``, ``string``, ``boolean`` (written
-0 or 1). An empty cell is a missing value; ``missing`` says when there is one."""
+``true`` or ``false``; ``true_values`` and ``false_values`` say so). An
+empty cell is a missing value; ``missing`` says when there is one.
+
+Format 2: format 1 wrote the booleans 0 or 1."""
 
 from __future__ import annotations
 
@@ -12,7 +15,9 @@ import json
 from .config import CODES, StudyConfig
 from .folder import ENDINGS
 
-CODEBOOK_FORMAT = "facevalue-study-codebook/1"
+CODEBOOK_FORMAT = "facevalue-study-codebook/2"
+#: How a boolean cell is written.
+TRUE, FALSE = "true", "false"
 STATUSES = ("complete", "incomplete", "skipped", "to do")
 
 #: name → (type, units, description, missing): shared by the tables.
@@ -94,6 +99,8 @@ def codebook(config: StudyConfig, fields: dict[str, tuple[str, ...]], agents: di
             column = {"name": name, "type": kind, "units": units, "description": meaning}
             if name in levels and levels[name]:
                 column["levels"] = levels[name]
+            if kind == "boolean":
+                column["true_values"], column["false_values"] = [TRUE], [FALSE]
             if missing:
                 column["missing"] = missing
             described.append(column)
@@ -111,7 +118,7 @@ def codebook_markdown(book: dict) -> str:
         return str(x).replace("|", "\\|").replace("\n", " ")
 
     lines = [f"# Codebook: {cell(book['title'])}", "",
-             "Tidy (long) tables, a row per observation. Types: integer, number, string, boolean (0 or 1). "
+             "Tidy (long) tables, a row per observation. Types: integer, number, string, boolean (true or false). "
              "An empty cell is a missing value.", ""]
     for table in book["tables"].values():
         lines += [f"## `{table['file']}`", "", f"A row: {table['row']}.", "",

@@ -253,7 +253,7 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert sorted(agent["levels"]) == sorted(unblinded["agents"].values())  # unblinded: the agents are levels
     with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
         sessions = list(csv.DictReader(f))
-    assert len(sessions) == 10 and sum(r["in_report"] == "1" for r in sessions) == 8  # 2 incomplete attempts
+    assert len(sessions) == 10 and sum(r["in_report"] == "true" for r in sessions) == 8  # 2 incomplete attempts
     assert {r["agent"] for r in sessions} == set(unblinded["agents"].values())
     # every attempt says who it was and how it ended; the killed one keeps its steps and presses
     assert {(r["user"], r["camera"]) for r in sessions} == {("simulated", "")}
@@ -264,12 +264,12 @@ def test_a_whole_study_blind_counterbalanced_and_reported(study, capsys):
     assert int(killed_row["steps_recorded"]) == len(killed.steps) > 0
     assert int(killed_row["presses_recorded"]) == sum(s["pressed"] for s in killed.steps)
     assert first[("P02", "1", "1")]["ended"] == "quit" and first[("P02", "1", "2")]["ended"] == "done"
-    assert {r["ended"] for r in sessions if r["in_report"] == "1"} == {"done"}
+    assert {r["ended"] for r in sessions if r["in_report"] == "true"} == {"done"}
     with open(folder.parent / "csv" / "episodes.csv", newline="") as f:
         episodes = list(csv.DictReader(f))
-    assert sum(r["in_report"] == "1" for r in episodes) == 8 * 6
-    used = [r for r in sessions if r["in_report"] == "1" and r["participant"] == "P03"]
-    assert sum(int(r["steps"]) for r in episodes if r["participant"] == "P03" and r["in_report"] == "1") == \
+    assert sum(r["in_report"] == "true" for r in episodes) == 8 * 6
+    used = [r for r in sessions if r["in_report"] == "true" and r["participant"] == "P03"]
+    assert sum(int(r["steps"]) for r in episodes if r["participant"] == "P03" and r["in_report"] == "true") == \
         sum(int(r["total_steps"]) for r in used)
 
     # forgotten: P02's records and saved agents gone, the log says so, no run for them again
@@ -325,8 +325,8 @@ def test_continue_past_an_incomplete_session_leaves_it_out_of_the_pairs(study, c
     with open(folder.parent / "csv" / "sessions.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     # one session complete is in no pair: not in the report, though its attempt is the one it would read
-    assert [(r["session"], r["in_report"], r["session_status"]) for r in rows] == [("1", "0", "skipped"),
-                                                                                  ("2", "0", "complete")]
+    assert [(r["session"], r["in_report"], r["session_status"]) for r in rows] == [("1", "false", "skipped"),
+                                                                                  ("2", "false", "complete")]
     assert sum(e["event"] == "skipped" for e in map(json.loads, (folder / "log.jsonl").read_text().splitlines())) == 1
     result = run(folder, "P01", "--incomplete", "repeat")
     assert result.returncode == 0 and "session 1 of 2 complete" in result.stdout, result.stderr
@@ -591,8 +591,8 @@ def check_codebook(folder: Path, tables=("episodes", "sessions", "answers")) -> 
 
     book = json.loads((folder / "codebook.json").read_text())
     markdown = (folder / "codebook.md").read_text()
-    assert book["format"] == "facevalue-study-codebook/1" and sorted(book["tables"]) == sorted(tables)
-    dtypes = {"integer": "Int64", "number": "Float64", "string": "string", "boolean": "Int64"}
+    assert book["format"] == "facevalue-study-codebook/2" and sorted(book["tables"]) == sorted(tables)
+    dtypes = {"integer": "Int64", "number": "Float64", "string": "string", "boolean": "boolean"}
     for name, table in book["tables"].items():
         assert f"## `{name}.csv`" in markdown
         with open(folder / table["file"], newline="") as f:
@@ -607,14 +607,20 @@ def check_codebook(folder: Path, tables=("episodes", "sessions", "answers")) -> 
                 if cell == "":
                     assert "missing" in c, (name, c["name"], row)
                     continue
-                value = {"integer": int, "number": float, "string": str, "boolean": int}[c["type"]](cell)
-                if c["type"] == "boolean":
-                    assert value in (0, 1)
+                value = {"integer": int, "number": float, "string": str, "boolean": str}[c["type"]](cell)
+                if c["type"] == "boolean":  # true/false, as the codebook says, not 0/1
+                    assert (c["true_values"], c["false_values"]) == (["true"], ["false"])
+                    assert value in ("true", "false"), (name, c["name"], value)
+                    value = value == "true"
                 if "levels" in c:
                     assert value in c["levels"], (name, c["name"], value)
         frame = pd.read_csv(folder / table["file"], keep_default_na=False, na_values=[""],
                             dtype={c["name"]: dtypes[c["type"]] for c in table["columns"]})
         assert len(frame) == len(rows)
+        for c in table["columns"]:
+            if c["type"] == "boolean":  # read as booleans, each the cell's
+                assert frame[c["name"]].dtype == "boolean"
+                assert list(frame[c["name"]]) == [r[c["name"]] == "true" for r in rows], (name, c["name"])
     return book
 
 
@@ -944,7 +950,7 @@ def test_headless_answers_are_checked_kept_owner_only_tidy_and_reported(tmp_path
     assert one["trust"]["value"] == "4" and one["trust"]["text"] == "" and one["trust"]["kind"] == "scale"
     assert one["blinding_check"]["text"] == "don't know" and one["comment"]["instrument"] == "free_text"
     # every export says when, who and how the attempt ended
-    assert {(r["user"], r["ended"], r["complete"]) for r in rows} == {("simulated", "done", "1")}
+    assert {(r["user"], r["ended"], r["complete"]) for r in rows} == {("simulated", "done", "true")}
     assert all(float(r["started"]) > 0 and float(r["seconds"]) > 0 for r in rows)
     assert {r["source"] for r in rows} == {f"--answers {tmp_path / f'{p}-{n}.toml'}" for p in people for n in (1, 2)}
     code, out, _ = cli(capsys, "study", "report", str(folder), "--no-plot")
