@@ -225,16 +225,19 @@ class FaceValueApp(SizeGuard, App[int]):
         if self.face_source is not None and self.reading is not None and self.reading.points is not None:
             face = self.reading.points
         step = self.live.tick(face)
-        self._hold_display()
-        self.query_one(ValuePlot).add(self.total_steps, step.value, step.td_error, step.pressed)
+        plot = self.query_one(ValuePlot)
+        plot.add(self.total_steps, step.value, step.td_error, step.pressed)
+        if plot.building:  # rebuilt in a thread: the step's frame waits for it
+            self._hold_display()
         self._show(step)
         if session.finished:
             self._finish()
         return step
 
-    # One frame per step: the widgets' updates wait for the value plot's rows
-    # (built in a thread) so the terminal gets one update, one frame after the
-    # rows are ready, not two frames apart. Never longer than HOLD_SECONDS.
+    # One frame per step: when the value plot is rebuilt (in a thread: a page
+    # turn, wider axes), the widgets' updates wait for its rows so the
+    # terminal gets one update, one frame after the rows are ready, not two
+    # frames apart. Never longer than HOLD_SECONDS.
     HOLD_SECONDS = 0.1
 
     def _hold_display(self) -> None:

@@ -67,3 +67,42 @@ def test_the_faster_braille_grouping_is_plotexts_own_result():
         factors = (2, 4) if trial % 2 else (2, 3)
         xf, yf = [factors[0]] * n, [factors[1]] * n
         assert hd_group(x, y, xf, yf) == PLOTEXT_HD_GROUP(x, y, xf, yf), trial
+
+
+async def test_a_step_drawn_into_the_value_plot_is_plotexts_full_rebuild():
+    """ValueCanvas draws most steps into the last build; at every step the
+    rows are the ones plotext builds from scratch, across page turns, a y
+    range that widens, presses (the first of a page too) and a gap."""
+    from textual.app import App
+    from textual_plotext.plot import Plot
+
+    from facevalue.tui.widgets.value_plot import ValuePlot
+
+    class PlotApp(App):
+        threaded_plots = False  # full builds on the loop: each add is done when it returns
+
+        def compose(self):
+            yield ValuePlot()
+
+    rng = np.random.default_rng(1)
+    fresh = Plot()
+    for size in ((70, 21), (47, 12)):
+        app = PlotApp()
+        async with app.run_test(size=size) as pilot:
+            await pilot.pause()
+            plot = app.query_one(ValuePlot)
+            rebuilt = []
+            replot = plot._replot
+            plot._replot = lambda: (rebuilt.append(len(plot.steps)), replot())
+            value = 0.0
+            for step in range(1, 231):
+                value += rng.normal(0, 0.15)
+                td = float(rng.normal(0, 0.4)) * (4 if step in (40, 200) else 1)
+                if step == 226:
+                    td = float("nan")
+                plot.add(step, value, td, bool(rng.random() < 0.08))
+                full = plot._rows_for(fresh, plot.snapshot(), plot.content_size.width, plot.content_size.height,
+                                      plot._theme())
+                assert plot._rows == full, (size, step)
+                assert [s.text for s in plot._strips] == [row_to_strip(r, plot.content_size.width).text for r in full]
+            assert len(rebuilt) < 30, rebuilt  # most steps were drawn in, not rebuilt

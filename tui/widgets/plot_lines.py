@@ -176,9 +176,7 @@ class PlotLines:
         self._seq += 1
         job = (self._seq, self.snapshot(), self.content_size, self._theme())
         if not getattr(self.app, "threaded_plots", True):  # on the loop (the bench compares)
-            seq, snapshot, size, theme = job
-            rows = self._rows_for(self.plt, snapshot, size.width, size.height, theme)
-            self._apply(seq, rows, [row_to_strip(row, size.width) for row in rows], size)
+            self._apply(*self._build(self.plt, job))
             return
         with self._lock:
             self._job = job
@@ -186,6 +184,20 @@ class PlotLines:
             self._building = True
         if start:
             self.run_worker(self._build_loop, thread=True, exit_on_error=False, group="plot-rows")
+
+    def _build(self, plt, job) -> tuple:
+        """A job's rows, strips and ``capture``, where the build runs."""
+        seq, snapshot, size, theme = job
+        rows = self._rows_for(plt, snapshot, size.width, size.height, theme)
+        return seq, rows, [row_to_strip(row, size.width) for row in rows], size, self.capture(plt, snapshot, size, theme)
+
+    def capture(self, plt, snapshot, size, theme):
+        """What a plot keeps of a build just made with ``plt`` (in the build's
+        thread: it reads nothing of the widget); given to ``captured``."""
+        return None
+
+    def captured(self, kept) -> None:
+        """The newest build's ``capture``, on the loop."""
 
     def _build_loop(self) -> None:
         """In the worker thread: build the newest job until there is none."""
@@ -199,21 +211,19 @@ class PlotLines:
                 if job is None:
                     self._building = False
                     return
-            seq, snapshot, size, theme = job
             try:
-                rows = self._rows_for(self._worker_plt, snapshot, size.width, size.height, theme)
-                strips = [row_to_strip(row, size.width) for row in rows]
-                self.app.call_from_thread(self._apply, seq, rows, strips, size)
+                self.app.call_from_thread(self._apply, *self._build(self._worker_plt, job))
             except RuntimeError:  # the app has stopped
                 with self._lock:
                     self._building = False
                 return
 
-    def _apply(self, seq: int, rows: list[str], strips: list[Strip], size) -> None:
+    def _apply(self, seq: int, rows: list[str], strips: list[Strip], size, kept=None) -> None:
         if seq < self._applied or not self.is_mounted:
             return
         self._applied = seq
         try:
+            self.captured(kept)
             self._apply_rows(rows, strips, size)
         finally:
             if self.on_rows is not None:
@@ -244,10 +254,9 @@ class PlotLines:
         size = self.content_size
         if self._strips is None or self._rows_size != size:
             # first draw or a resize: build here, on the loop, at the new size
-            self._rows = self._rows_for(self.plt, self.snapshot(), size.width, size.height, self._theme())
-            self._strips = [row_to_strip(row, size.width) for row in self._rows]
-            self._rows_size = size
-            self._applied = self._seq
+            self._applied, self._rows, self._strips, self._rows_size, kept = self._build(
+                self.plt, (self._seq, self.snapshot(), size, self._theme()))
+            self.captured(kept)
         if 0 <= y < len(self._strips):
             return self._strips[y]
         return Strip.blank(size.width)

@@ -15,12 +15,13 @@ import math
 
 from textual_plotext import PlotextPlot
 
-from .plot_lines import PlotLines
+from .plot_lines import PlotLines, row_to_strip
+from .value_canvas import ValueCanvas
 
 
 class ValuePlot(PlotLines, PlotextPlot):
-    """``add`` one step's value and TD error; the plot is rebuilt (off the
-    event loop) once per add."""
+    """``add`` one step's value and TD error: drawn into the last build
+    (``ValueCanvas``) while the axes stay, else rebuilt off the event loop."""
 
     #: Steps a page shows, and how many of them the next page keeps.
     WINDOW = 120
@@ -35,6 +36,7 @@ class ValuePlot(PlotLines, PlotextPlot):
         self.presses: list[tuple[int, float]] = []
         self.page = (1, self.WINDOW)
         self.y_range = (-1.0, 0.5)
+        self._canvas: ValueCanvas | None = None
 
     def on_mount(self) -> None:
         super().on_mount()
@@ -64,7 +66,39 @@ class ValuePlot(PlotLines, PlotextPlot):
         low = min(self.y_range[0], _round_down(min(value, td_error)))
         high = max(self.y_range[1], _round_up(max(value, td_error)))
         self.y_range = (low, high)
-        self._replot()
+        if not self._draw_step(step, value, td_error, pressed):
+            self._replot()
+
+    def _key(self, steps, page, y_range, size, theme, presses) -> tuple:
+        """What a build's axes and signals depend on (a signal's colour is plotext's choice)."""
+        return bool(steps), page, y_range, size, theme, bool(presses)
+
+    def capture(self, plt, snapshot, size, theme):
+        steps, values, td_errors, presses, y_range, page = snapshot
+        if not all(map(math.isfinite, values + td_errors)):
+            return None  # plotext leaves gaps for these: only its full build draws them
+        return ValueCanvas(plt, snapshot, self._key(steps, page, y_range, size, theme, presses))
+
+    def captured(self, kept) -> None:
+        self._canvas = kept
+
+    def _draw_step(self, step, value, td_error, pressed) -> bool:
+        """The step drawn into the last build, if it was built for these axes
+        and holds every step but this one."""
+        canvas, size = self._canvas, self.content_size
+        if (canvas is None or self.building or self._strips is None or self._rows_size != size
+                or canvas.n != len(self.steps) - 1 or not (math.isfinite(value) and math.isfinite(td_error))
+                or canvas.key != self._key(self.steps, self.page, self.y_range, size, self._theme(), self.presses)):
+            return False
+        rows, strips = list(self._rows), list(self._strips)
+        for y in canvas.add(step, value, td_error, pressed):
+            if y < len(rows):
+                rows[y] = canvas.row(y)
+                strips[y] = row_to_strip(rows[y], size.width)
+        self._seq += 1
+        self._applied = self._seq
+        self._apply_rows(rows, strips, size)
+        return True
 
     def _replot(self) -> None:
         self.update_rows()
