@@ -8,3 +8,13 @@ Importing this package loads nothing else: ``facevalue --help`` stays instant.
 """
 
 __version__ = "0.1.0"
+
+import os
+
+# The engine's matrices are small (at most 136 × 136): a second BLAS thread
+# only spins, and on a busy machine (or beside a second pilot worker) it
+# burned a third of a face session's CPU time. Read by numpy's OpenBLAS when
+# it loads, so it holds for whatever imports this package before numpy; a
+# value already set is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+del os
