@@ -191,6 +191,7 @@ class GripSelectionEnv(_TaskEnv):
         n_objects = OBJECT_SLOTS if c.infinite else c.objects
         self.observation_space = gym.spaces.MultiDiscrete([n_objects, c.grips, c.track_length + 1, 2])
         self.action_space = gym.spaces.Discrete(c.n_actions)
+        self._masks = self._all_masks()
         self._init_state()
 
     # --- state -----------------------------------------------------------
@@ -204,18 +205,23 @@ class GripSelectionEnv(_TaskEnv):
             self._own_preferences[obj] = int(self.np_random.integers(self.config.grips))
         return self._own_preferences[obj]
 
-    def action_mask(self) -> np.ndarray:
+    def _all_masks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The three masks there are (at the station, locked on the track,
+        free on it), made once: a step reads the mask three times."""
         c = self.config
-        mask = np.zeros(c.n_actions, dtype=np.int8)
-        if self.position == 0:
-            mask[: c.grips] = 1
-            mask[c.up] = 1
-        elif self.locked:
-            mask[c.down] = 1
-        else:
-            mask[c.up] = 1
-            mask[c.down] = 1
-        return mask
+        masks = np.zeros((3, c.n_actions), dtype=np.int8)
+        masks[0, : c.grips] = masks[0, c.up] = 1
+        masks[1, c.down] = 1
+        masks[2, c.up] = masks[2, c.down] = 1
+        masks.flags.writeable = False
+        return masks[0], masks[1], masks[2]
+
+    def _mask(self) -> np.ndarray:
+        """The mask now, shared and read-only."""
+        return self._masks[0 if self.position == 0 else 1 if self.locked else 2]
+
+    def action_mask(self) -> np.ndarray:
+        return self._mask().copy()
 
     def _obs(self) -> np.ndarray:
         obj = self.object % OBJECT_SLOTS if self.config.infinite else self.object
@@ -265,9 +271,9 @@ class GripSelectionEnv(_TaskEnv):
             raise ValueError(f"unknown action {action!r}: expected an integer 0..{c.n_actions - 1}") from None
         if not 0 <= action < c.n_actions:
             raise ValueError(f"unknown action {action}: expected 0..{c.n_actions - 1}")
-        available = bool(self.action_mask()[action])
+        available = bool(self._mask()[action])
         if not available and self.strict:
-            names = [c.action_name(a) for a in np.flatnonzero(self.action_mask())]
+            names = [c.action_name(a) for a in np.flatnonzero(self._mask())]
             raise ValueError(
                 f"action {c.action_name(action)} is not available at position {self.position}"
                 f"{' (locked after feedback)' if self.locked else ''}: available are {names}"

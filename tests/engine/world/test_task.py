@@ -39,6 +39,17 @@ def test_masks_follow_the_station_rule():
         env.step(0)
 
 
+def test_each_mask_handed_out_is_the_callers_own():
+    env = GripSelectionEnv(TaskConfig(grips=3, objects=2))
+    env.reset(seed=0)
+    mask = env.action_mask()
+    mask[:] = 0  # the env's three masks are made once: a caller's writes must not reach them
+    assert env.action_mask().tolist() == [1, 1, 1, 1, 0]
+    _, _, _, _, info = env.step(3)
+    info["action_mask"][:] = 1
+    assert env.action_mask().tolist() == [0, 0, 0, 1, 1]
+
+
 def test_press_gives_minus_one_and_locks_until_station():
     env = GripSelectionEnv(TaskConfig(grips=2, objects=2), strict=True)
     env.reset(seed=0)
