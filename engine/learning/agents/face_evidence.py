@@ -82,6 +82,9 @@ class FaceEvidence:
         #: grip change from this one on (below it, it was always made to wait).
         self.free_from = prior_wait
         self._seen: list[tuple[int, np.ndarray, int]] = []  # (k, face, grip) this episode
+        #: (say, the wait the scores set): they change only when an episode
+        #: is scored, and are read several times a step.
+        self._verdict: tuple[float, int] | None = None
 
     def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int) -> None:
         """One step: the face's coordinates (None: no face yet), and the agent's grip."""
@@ -103,6 +106,7 @@ class FaceEvidence:
         seen, self._seen = self._seen, []
         if right_grip is None:
             return
+        self._verdict = None
         self.recent *= self.SAY_DECAY
         for k in range(self.MAX_WAIT + 1):
             rows = [(face, grip == right_grip) for j, face, grip in seen if j == k]
@@ -153,9 +157,10 @@ class FaceEvidence:
         self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
         self.episodes = int(state["episodes"])
         self.waited, self.waited_presses = (int(n) for n in state["waited"])
-        self.free_from = int(state["free_from"]) if carried else self.wait
         self.recent[:] = state["recent"]
         self._seen = []
+        self._verdict = None
+        self.free_from = int(state["free_from"]) if carried else self.wait
 
     @property
     def ready(self) -> bool:
@@ -174,6 +179,14 @@ class FaceEvidence:
         """``face_say=told``: 0 once the evidence is in and this user's face
         has told the grip at no k (the agent then acts as the task agent
         would, and does not wait), else 1."""
+        return self._judged()[0]
+
+    def _judged(self) -> tuple[float, int]:
+        if self._verdict is None:
+            self._verdict = (self._say(), self._scored_wait())
+        return self._verdict
+
+    def _say(self) -> float:
         if not self.ready:
             return 1.0
         loss, base, trials = self.recent
@@ -188,6 +201,9 @@ class FaceEvidence:
         user who presses at waiting."""
         if self.press_limit and self.press_rate > self.press_limit:
             return 0
+        return self._judged()[1]
+
+    def _scored_wait(self) -> int:
         if not self.ready:
             return self.prior_wait
         tells = np.flatnonzero(self._tells())

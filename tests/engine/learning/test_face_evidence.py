@@ -33,6 +33,28 @@ def test_evidence_is_deterministic_and_prior_until_it_knows():
     assert not fresh.ready and fresh.wait == 4
 
 
+def test_say_and_wait_kept_between_episodes_are_what_the_scores_give():
+    """Pure speed: say and wait are worked out once an episode is scored,
+    not at each read. Each episode's verdict equals that of evidence rebuilt
+    from the same state, which has read nothing yet."""
+    rng = np.random.default_rng(5)
+    evidence = FaceEvidence(4, prior_wait=4)
+    verdicts = set()
+    for episode in range(30):
+        right = int(rng.integers(4))
+        for step in range(40):
+            grip = int(rng.integers(4))
+            tells = (0.8 if grip == right else -0.8) if episode < 15 else 0.0  # then a face gone blank
+            evidence.see(rng.normal(0, 0.3, 4) + tells, grip, True, step % 6)
+        evidence.end_episode(right if episode % 7 else None)  # every 7th cut off: no labels
+        _ = evidence.say, evidence.wait  # read, so a stale value would be kept
+        rebuilt = FaceEvidence(4, prior_wait=4)
+        rebuilt.set_state(evidence.state())
+        assert (evidence.say, evidence.wait) == (rebuilt.say, rebuilt.wait)
+        verdicts.add((evidence.say, evidence.wait))
+    assert {(1.0, 4), (1.0, 2), (0.0, 2)} <= verdicts  # prior; the face tells; it has stopped telling
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_wait_mode_shortens_the_wait_for_a_quick_face_and_keeps_it_for_a_late_one(seed):
     quick, _ = _session(UserConfig(face_delay=0, press_delay=0, onset=1.0), seed)
