@@ -7,7 +7,9 @@ started once, before the timing, and its start reported apart). Reported:
 
 - ``sessions_per_second``: sessions over the run's wall time (median);
 - ``cpu_seconds_per_session``: the sessions' own CPU time (process time in
-  the worker), the cost a plan for N workers scales from;
+  the worker), the cost a plan for N workers scales from, and its inverse,
+  ``sessions_per_cpu_second`` (``--reference``: the same beside an older
+  commit, ``pilot_reference``);
 - ``efficiency``: that CPU time over workers × wall time: 1 when every
   worker computed sessions all the time; less for scheduling, waiting at
   the end for the last job, and, on a shared machine, other programs;
@@ -59,6 +61,7 @@ def _timed(executor, config: PilotConfig, repeats: int, noop_rounds: int) -> dic
         "sessions_per_second": round(sessions / statistics.median(walls), 2),
         "wall_seconds": [round(w, 2) for w in walls],
         "cpu_seconds_per_session": round(cpu, 4),
+        "sessions_per_cpu_second": round(1 / cpu, 3),
         "efficiency": round(statistics.median(r.cpu_seconds / (workers * r.elapsed_seconds) for r in runs), 3),
         "overhead_ms_per_job": round(1000 * overhead, 3),
         "overhead_share": round(overhead * workers / cpu, 4),

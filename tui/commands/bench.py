@@ -89,19 +89,28 @@ def add(sub: argparse._SubParsersAction) -> None:
     tui.set_defaults(handler=_bench_tui)
     pilot = which.add_parser(
         "pilot",
-        help="sessions/s of the pilot with the pool and with Dask, and the overhead per job",
+        help="sessions/s of the pilot with the pool and with Dask, and the overhead per job; "
+        "or, with --reference, sessions per CPU-second beside an older commit",
         description="Runs the same small pilot (infinite, --population, --users, --grips) on the process pool "
-        "and on a local Dask cluster at each of --workers; prints sessions per second, CPU seconds per session, "
-        "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing).",
+        "and on a local Dask cluster at each of --workers; prints sessions per second, sessions per CPU-second, "
+        "the workers' efficiency, and each executor's own cost per job (timed on jobs that do nothing). "
+        "With --reference COMMIT: runs `facevalue pilot infinite` on one worker, this code and COMMIT's "
+        "(from a git worktree, on this Python) in alternation, and prints each one's sessions per CPU-second "
+        "(median of --repeats), their ratio, and whether both wrote the same results.json, timings aside.",
     )
-    pilot.add_argument("--users", type=int, default=4, metavar="N", help=count_help("users", "users a population", 4))
-    pilot.add_argument("--population", default=ALL, help=f"as pilot's --population (default {ALL}: "
-                       f"{sum(p.in_all for p in POPULATIONS.values())} populations)")
+    pilot.add_argument("--reference", metavar="COMMIT",
+                       help="an older commit of this checkout to measure side by side (defaults then: "
+                       "--users 20 --population default --repeats 3)")
+    pilot.add_argument("--users", type=int, default=None, metavar="N",
+                       help=count_help("users", "users a population", "4; 20 with --reference"))
+    pilot.add_argument("--population", default=None, help=f"as pilot's --population (default {ALL}: "
+                       f"{sum(p.in_all for p in POPULATIONS.values())} populations; default with --reference)")
     pilot.add_argument("--grips", type=int, default=4, metavar="N", help=count_help("grips", "grips", 4))
     pilot.add_argument("--episodes", type=int, default=15, metavar="N",
                        help=count_help("episodes", "episodes a session", 15))
-    pilot.add_argument("--repeats", type=int, default=2, metavar="N",
-                       help=count_help("repeats", "runs of the pilot on each executor", 2))
+    pilot.add_argument("--repeats", type=int, default=None, metavar="N",
+                       help=count_help("repeats", "runs of the pilot on each executor (each side)",
+                                       "2; 3 with --reference"))
     pilot.add_argument("--workers", type=int_list, default=(1, 2), metavar="N,N",
                        help=count_help("workers", "worker counts, each", "1,2"))
     pilot.set_defaults(handler=_bench_pilot)
@@ -159,9 +168,17 @@ def _bench_env(args: argparse.Namespace) -> int:
 
 def _bench_pilot(args: argparse.Namespace) -> int:
     from ...engine.bench.pilot import bench_pilot
+    from ...engine.world.populations import ALL
 
-    return _measured(lambda: bench_pilot(users=args.users, episodes=args.episodes, grips=args.grips,
-                                         population=args.population, repeats=args.repeats, workers=args.workers),
+    if args.reference is not None:
+        from ...engine.bench.pilot_reference import bench_pilot_reference
+
+        return _measured(lambda: bench_pilot_reference(
+            args.reference, users=args.users or 20, episodes=args.episodes, grips=args.grips,
+            population=args.population or "default", repeats=args.repeats or 3), ValueError)
+    return _measured(lambda: bench_pilot(users=args.users or 4, episodes=args.episodes, grips=args.grips,
+                                         population=args.population or ALL, repeats=args.repeats or 2,
+                                         workers=args.workers),
                      ValueError)
 
 
