@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from rich.color import Color
 
+from facevalue.tui.widgets import face_view
 from facevalue.tui.widgets.face_view import braille
 from facevalue.tui.widgets.plot_lines import PLOTEXT_HD_GROUP, hd_group, row_to_strip
 from facevalue.tui.widgets.value_plot import _ticks, _yticks
@@ -106,3 +107,52 @@ async def test_a_step_drawn_into_the_value_plot_is_plotexts_full_rebuild():
                 assert plot._rows == full, (size, step)
                 assert [s.text for s in plot._strips] == [row_to_strip(r, plot.content_size.width).text for r in full]
             assert len(rebuilt) < 30, rebuilt  # most steps were drawn in, not rebuilt
+
+
+def _braille_drawn_dot_by_dot(points: np.ndarray, width: int, height: int) -> list[str]:
+    """face_view.braille as it was before it was vectorised (a loop a segment and a dot)."""
+    dots_w, dots_h = 2 * width, 4 * height
+    grid = np.zeros((dots_h, dots_w), dtype=bool)
+    pts = np.asarray(points, dtype=float)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.maximum(hi - lo, 1e-9)
+    scale = min((dots_w - 1) / span[0], (dots_h - 1) / span[1])
+    offset = (np.array([dots_w - 1, dots_h - 1]) - span * scale) / 2
+    xy = (pts - lo) * scale + offset
+    segments = []
+    for start, end, closed in face_view._RUNS:
+        run = xy[start:end]
+        segments.append(run)
+        pairs = list(zip(run[:-1], run[1:])) + ([(run[-1], run[0])] if closed else [])
+        for a, b in pairs:
+            n = int(max(abs(b - a))) + 1
+            t = np.linspace(0.0, 1.0, n + 1)[:, None]
+            segments.append(a + t * (b - a))
+    every = np.rint(np.concatenate(segments)).astype(int)
+    every[:, 0] = every[:, 0].clip(0, dots_w - 1)
+    every[:, 1] = every[:, 1].clip(0, dots_h - 1)
+    grid[every[:, 1], every[:, 0]] = True
+    lines = []
+    for row in range(height):
+        chars = []
+        for col in range(width):
+            code = 0x2800
+            cell = grid[4 * row: 4 * row + 4, 2 * col: 2 * col + 2]
+            for r in range(4):
+                for c in range(2):
+                    if cell[r, c]:
+                        code |= face_view._BITS[r][c]
+            chars.append(chr(code) if code != 0x2800 else " ")
+        lines.append("".join(chars))
+    return lines
+
+
+def test_the_vectorised_braille_face_is_the_loops_result():
+    from tests.tui.conftest import still_face
+
+    rng = np.random.default_rng(2)
+    faces = [still_face(0)] + [still_face(0) + rng.normal(0, 3, (68, 2)) for _ in range(100)]
+    faces += [rng.uniform(0, 500, (68, 2)) for _ in range(50)]
+    for i, face in enumerate(faces):
+        width, height = int(rng.integers(2, 40)), int(rng.integers(1, 20))
+        assert braille(face, width, height) == _braille_drawn_dot_by_dot(face, width, height), i

@@ -14,6 +14,9 @@ from .changed_lines import ChangedLines
 # (start, end, closed) runs of the iBUG 68 layout, drawn as outlines.
 _RUNS = ((0, 17, False), (17, 22, False), (22, 27, False), (27, 31, False), (31, 36, False),
          (36, 42, True), (42, 48, True), (48, 60, True), (60, 68, True))
+#: the outlines' segments, as (from, to) point indices
+_FROM, _TO = (np.array(v) for v in zip(*[(i, i + 1) for start, end, _ in _RUNS for i in range(start, end - 1)]
+                                         + [(end - 1, start) for start, end, closed in _RUNS if closed]))
 # braille dot bits, indexed [row][column] within a 2×4 cell
 _BITS = ((0x01, 0x08), (0x02, 0x10), (0x04, 0x20), (0x40, 0x80))
 
@@ -29,32 +32,27 @@ def braille(points: np.ndarray, width: int, height: int) -> list[str]:
     scale = min((dots_w - 1) / span[0], (dots_h - 1) / span[1])
     offset = (np.array([dots_w - 1, dots_h - 1]) - span * scale) / 2
     xy = (pts - lo) * scale + offset
-    segments = []
-    for start, end, closed in _RUNS:
-        run = xy[start:end]
-        segments.append(run)
-        pairs = list(zip(run[:-1], run[1:])) + ([(run[-1], run[0])] if closed else [])
-        for a, b in pairs:
-            n = int(max(abs(b - a))) + 1
-            t = np.linspace(0.0, 1.0, n + 1)[:, None]
-            segments.append(a + t * (b - a))
-    every = np.rint(np.concatenate(segments)).astype(int)
+    # every outline's segments at once: t runs 0..1 in n + 1 steps as
+    # np.linspace(0, 1, n + 1) gives it (j * (1 / n), the last exactly 1)
+    a, b = xy[_FROM], xy[_TO]
+    n = np.abs(b - a).max(axis=1).astype(int) + 1
+    first = np.cumsum(n + 1) - (n + 1)
+    pair = np.repeat(np.arange(len(n)), n + 1)
+    j = np.arange(pair.size) - first[pair]
+    t = j * (1.0 / n[pair])
+    t[first + n] = 1.0
+    t = t[:, None]
+    every = np.rint(np.concatenate([xy, a[pair] + t * (b[pair] - a[pair])])).astype(int)
     every[:, 0] = every[:, 0].clip(0, dots_w - 1)
     every[:, 1] = every[:, 1].clip(0, dots_h - 1)
     grid[every[:, 1], every[:, 0]] = True
-    lines = []
-    for row in range(height):
-        chars = []
-        for col in range(width):
-            code = 0x2800
-            cell = grid[4 * row: 4 * row + 4, 2 * col: 2 * col + 2]
-            for r in range(4):
-                for c in range(2):
-                    if cell[r, c]:
-                        code |= _BITS[r][c]
-            chars.append(chr(code) if code != 0x2800 else " ")
-        lines.append("".join(chars))
-    return lines
+    # each cell's 4x2 dots weighted by their braille bits, summed per cell
+    cells = grid.reshape(height, 4, width, 2) * _WEIGHTS[None, :, None, :]
+    codes = 0x2800 + cells.sum(axis=(1, 3))
+    return ["".join(" " if c == 0x2800 else chr(c) for c in row) for row in codes.tolist()]
+
+
+_WEIGHTS = np.array(_BITS)
 
 
 class FaceView(ChangedLines, Widget):
