@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -101,10 +102,15 @@ def main() -> None:
             if args.cache:
                 args.cache.mkdir(parents=True, exist_ok=True)
             missing = [ids for ids in todo if not (ids in files and files[ids].exists())]
-            done = dict(zip(missing, pool.map(totals, [todo[ids] for ids in missing], chunksize=4)))
-            for ids, value in done.items():
+            done = {}
+            # each session cached as it comes in: a report cut short keeps what it ran
+            for n, (ids, value) in enumerate(zip(missing, pool.map(totals, [todo[ids] for ids in missing],
+                                                                   chunksize=4)), 1):
+                done[ids] = value
                 if args.cache:
                     files[ids].write_text(json.dumps(value))
+                if n % 50 == 0 or n == len(missing):
+                    print(f"  {agent}: {n}/{len(missing)} sessions run", file=sys.stderr, flush=True)
             results[agent] = {ids: done[ids] if ids in done else tuple(json.loads(files[ids].read_text()))
                               for ids in todo}
 
