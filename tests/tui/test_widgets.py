@@ -156,3 +156,17 @@ def test_the_vectorised_braille_face_is_the_loops_result():
     for i, face in enumerate(faces):
         width, height = int(rng.integers(2, 40)), int(rng.integers(1, 20))
         assert braille(face, width, height) == _braille_drawn_dot_by_dot(face, width, height), i
+
+
+def test_a_turned_page_keeps_its_steps_inside_its_y_range():
+    """A new page's y range holds the steps it keeps (it was reset to -1..0.5,
+    and a kept value of 1.7 ran off the plot), and no more than that."""
+    from facevalue.tui.widgets.value_plot import ValuePlot
+
+    plot = ValuePlot()
+    for step in range(1, ValuePlot.WINDOW + 1):
+        plot.add(step, 1.7 if step == ValuePlot.WINDOW - 5 else 0.1, -3.2 if step == 10 else 0.0, False)
+    assert plot.y_range == (-4, 2.0)
+    plot.add(ValuePlot.WINDOW + 1, 0.2, 0.1, False)
+    assert plot.page == (ValuePlot.WINDOW + 1 - ValuePlot.KEEP, 2 * ValuePlot.WINDOW - ValuePlot.KEEP)
+    assert plot.y_range == (-1.0, 2.0)  # 1.7 is kept, -3.2 is not

@@ -57,15 +57,15 @@ class ValuePlot(PlotLines, PlotextPlot):
             first = keep[0] if keep else len(self.steps)
             self.steps, self.values, self.td_errors = self.steps[first:], self.values[first:], self.td_errors[first:]
             self.presses = [p for p in self.presses if p[0] >= start]
-            self.y_range = (-1.0, 0.5)
+            # the new page's range holds the steps it keeps (they were cut off
+            # at its edge), and is not widened again, a rebuild each, as they recur
+            self.y_range = _widened((-1.0, 0.5), self.values + self.td_errors)
         self.steps.append(step)
         self.values.append(value)
         self.td_errors.append(td_error)
         if pressed:
             self.presses.append((step, value))
-        low = min(self.y_range[0], _round_down(min(value, td_error)))
-        high = max(self.y_range[1], _round_up(max(value, td_error)))
-        self.y_range = (low, high)
+        self.y_range = _widened(self.y_range, (value, td_error))
         if not self._draw_step(step, value, td_error, pressed):
             self._replot()
 
@@ -119,6 +119,13 @@ class ValuePlot(PlotLines, PlotextPlot):
         plt.yticks(_yticks(*y_range))
         plt.xlim(*page)
         plt.xticks(_ticks(page[0], page[1], 5))
+
+
+def _widened(y_range: tuple[float, float], values) -> tuple[float, float]:
+    """``y_range`` widened, in round steps, to hold ``values``."""
+    if not values:
+        return y_range
+    return min(y_range[0], _round_down(min(values))), max(y_range[1], _round_up(max(values)))
 
 
 def _round_down(x: float) -> float:
