@@ -548,7 +548,7 @@ def write_figure(results: BaselinesResults, path):
     boards = results.boards
     cols = min(3, len(boards))
     rows = -(-len(boards) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.8 * rows), dpi=110, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols + 1.6, 3.6 * rows + 0.4), dpi=110, squeeze=False)
     episodes = np.arange(1, results.episodes + 1)
     for k, board in enumerate(boards):
         ax = axes[k // cols][k % cols]
@@ -563,13 +563,13 @@ def write_figure(results: BaselinesResults, path):
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel("steps in the episode (mean over users)")
         ax.grid(alpha=0.3, which="both")
-        if k == 0:
-            ax.legend(fontsize=7)
     for k in range(len(boards), rows * cols):
         axes[k // cols][k % cols].axis("off")
-    fig.suptitle(f"facevalue baselines: a new object every episode, seed {results.seed}, max {results.max_steps} "
-                 "steps an episode")
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center right", fontsize=7)  # beside the panels, never over a curve
+    fig.suptitle(f"facevalue baselines: a new object every episode, seed {results.seed}, at most "
+                 f"{results.max_steps} steps an episode", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1 - 1.5 / fig.get_figwidth(), 1))
     fig.savefig(path)
     plt.close(fig)
     return path
