@@ -1,8 +1,8 @@
 """A step drawn into the value plot's last plotext build, as plotext would
 draw it.
 
-Between two full builds (a page turn, a wider y range, the first press of
-a page, a resize) the axes stay put and a step only adds one segment to
+Between two full builds (a page turn, a wider y range, a resize) the axes
+stay put and a step only adds one segment to
 each line and maybe a press. plotext redraws the whole plot for that
 (6-12 ms, and the step's frame waited for it in a thread); here the
 segment's cells are worked out with plotext's own coordinate and line
@@ -41,7 +41,8 @@ class ValueCanvas:
         self.xlim, self.ylim = m.xlim[0], m.ylim[0]
         n = m.signals
         # value, TD error, presses: plotext's colour and style of each (the
-        # presses' as plotext would choose them when there are none yet)
+        # presses' as plotext chooses them, when there are none yet: a signal
+        # that comes last changes nothing else)
         self.looks = [(m.color[s][0], m.style[s][0]) for s in range(min(n, 2))]
         self.press_look = ((m.color[2][0], m.style[2][0]) if n > 2
                            else (m.check_color("red"), m.check_style(None)))

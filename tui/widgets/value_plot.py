@@ -69,15 +69,15 @@ class ValuePlot(PlotLines, PlotextPlot):
         if not self._draw_step(step, value, td_error, pressed):
             self._replot()
 
-    def _key(self, steps, page, y_range, size, theme, presses) -> tuple:
-        """What a build's axes and signals depend on (a signal's colour is plotext's choice)."""
-        return bool(steps), page, y_range, size, theme, bool(presses)
+    def _key(self, steps, page, y_range, size, theme) -> tuple:
+        """What a build's axes and lines' colours (plotext's choice: known once there are steps) depend on."""
+        return bool(steps), page, y_range, size, theme
 
     def capture(self, plt, snapshot, size, theme):
         steps, values, td_errors, presses, y_range, page = snapshot
         if not all(map(math.isfinite, values + td_errors)):
             return None  # plotext leaves gaps for these: only its full build draws them
-        return ValueCanvas(plt, snapshot, self._key(steps, page, y_range, size, theme, presses))
+        return ValueCanvas(plt, snapshot, self._key(steps, page, y_range, size, theme))
 
     def captured(self, kept) -> None:
         self._canvas = kept
@@ -88,7 +88,7 @@ class ValuePlot(PlotLines, PlotextPlot):
         canvas, size = self._canvas, self.content_size
         if (canvas is None or self.building or self._strips is None or self._rows_size != size
                 or canvas.n != len(self.steps) - 1 or not (math.isfinite(value) and math.isfinite(td_error))
-                or canvas.key != self._key(self.steps, self.page, self.y_range, size, self._theme(), self.presses)):
+                or canvas.key != self._key(self.steps, self.page, self.y_range, size, self._theme())):
             return False
         rows, strips = list(self._rows), list(self._strips)
         for y in canvas.add(step, value, td_error, pressed):
