@@ -12,8 +12,9 @@ what the app writes is counted, not shown. Reported:
 - ``step_cpu_ms``: the CPU time the whole process used over that span (the
   loop, the plot-building thread, the camera thread): what a step costs
   whatever else the machine is doing;
-- ``tick_ms``: the part on the event loop (tick plus widget updates; the
-  plots' rows are built in a thread);
+- ``tick_ms``: the part on the event loop (tick plus widget updates, the
+  value plot's step drawn in among them; a plot's full rebuild, at a page
+  turn, wider axes or an episode's end, is made in a thread);
 - ``loop_block_ms``: how late a 10 ms probe timer fired: the longest the
   event loop was kept busy;
 - ``bytes_per_second`` written to the terminal while stepping, and per step.
@@ -166,7 +167,8 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         "bytes_per_second": round(sent / elapsed),
         "bytes_per_step": round(sent / max(len(step_times), 1)),
         "camera_frames_posted": window["frames"],
-        "targets": {"step_ms_p95": 30, "bytes_per_second": 20_000},
+        # issue 29's, on a quiet machine: 20 ms at 120x40 and 15 ms at 80x24 (the smallest terminal)
+        "targets": {"step_ms_p95": 15 if size[0] * size[1] <= 80 * 24 else 20, "bytes_per_second": 11_000},
         "wall_seconds": round(wall, 1),
         "machine": {**machine(), "load_average_1min": None if load is None else round(load, 2)},
     }
