@@ -48,9 +48,19 @@ class ActorCriticConfig:
     #: actor-critic) or "task" (the state features but the face's: a face
     #: agent's face then enters only through the critic's TD error).
     actor_input: str = "value"
+    #: The face actor-critic with ``face_say=told``, while the face has its
+    #: say: the TD error its actor follows. "full": its own critic's, over the
+    #: face too; "shared": the mean of that and the task-only critic's. (A
+    #: critic that sees annoyance coming in the face expects the press, so
+    #: the action that drew it goes unblamed; the task-only critic is
+    #: surprised by it: with "full", users annoyed by dwelling kept a face-ac
+    #: at the station until the step limit.)
+    blame: str = "full"
 
     def __post_init__(self) -> None:
         check_learner_settings(self)
+        if self.blame not in ("full", "shared"):
+            raise ValueError(f"blame must be 'full' or 'shared', got {self.blame!r}")
         if self.traces not in ("accumulating", "replacing"):
             raise ValueError(f"traces must be 'accumulating' or 'replacing', got {self.traces!r}")
         if self.actor_input not in ACTOR_INPUTS:
@@ -161,7 +171,8 @@ class EarnedFaceActorCritic(ActorCriticAgent):
 
     Two critics on the same steps: the agent's own, over all its features,
     and one over the features without the face (what task-ac's critic
-    sees). The actor follows ``say·δ_full + (1 − say)·δ_task``, ``say``
+    sees). The actor follows ``say·δ_full + (1 − say)·δ_task`` (with
+    ``blame="shared"``, δ_full's place is taken by ``(δ_full + δ_task)/2``), ``say``
     from ``judge`` (``FaceEvidence``): with a face that has told the grip at
     no step, it learns as task-ac would. With ``actor_input="task"`` the
     actor never sees the face, so the agent is then task-ac (its wait aside,
@@ -210,4 +221,7 @@ class EarnedFaceActorCritic(ActorCriticAgent):
         say = self.say
         delta_task = self.task_critic.td_update(self._task_at, task_target,
                                                 c.alpha_v / self.task_critic.norm(self._task_at))
-        self._learn_from(target, lambda delta: say * delta + (1.0 - say) * delta_task)
+        if c.blame == "shared":
+            self._learn_from(target, lambda delta: say * 0.5 * (delta + delta_task) + (1.0 - say) * delta_task)
+        else:
+            self._learn_from(target, lambda delta: say * delta + (1.0 - say) * delta_task)

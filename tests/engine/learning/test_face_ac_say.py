@@ -4,6 +4,8 @@ and a face that has to earn its say there (``face_say="told"``,
 ``EarnedFaceActorCritic``): with no say, the actor learns from a task-only
 critic's TD error and the agent is task-ac."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -75,6 +77,28 @@ def test_a_face_with_its_say_learns_as_the_face_actor_critic_does():
     assert _drive(earned, 5) == _drive(face, 5)
     np.testing.assert_allclose(earned.theta, face.theta)
     np.testing.assert_allclose(earned.critic.weights, face.critic.weights)
+
+
+def test_shared_blame_has_the_actor_follow_the_mean_of_both_critics():
+    """blame="shared" (tuned's face-ac): with its say, the actor's step is
+    the mean of its full critic's and its task-only critic's TD errors."""
+    agent = EarnedFaceActorCritic(FACE + TASK, ACTIONS, FACE, Judge(1.0), dataclasses.replace(CONFIG, blame="shared"),
+                                  np.random.default_rng(6))
+    _drive(agent, 8)  # the two critics have learned, apart
+    mask = np.ones(ACTIONS, dtype=np.int8)
+    (x0, _), (x1, reward) = list(_steps(9, 2))
+    agent.start(x0, mask)
+    agent.step(0.0, x0, mask)
+    task_view = agent.task_critic.positions
+    delta_task = reward + agent.task_critic.value(task_view(x1[x1 >= FACE] - FACE)) \
+        - agent.task_critic.value(task_view(x0[x0 >= FACE] - FACE))
+    theta = agent.theta.copy()
+    agent.step(reward, x1, mask)
+    delta_full = agent.last.td_error
+    assert abs(delta_full - delta_task) > 1e-3  # the critics disagree: the mean is neither
+    # 2 task features active: the actor's step size is alpha_pi over 2
+    expected = theta + CONFIG.alpha_pi / 2 * 0.5 * (delta_full + delta_task) * agent.theta_trace
+    np.testing.assert_allclose(agent.theta, expected)
 
 
 def test_tuned_face_ac_earns_its_say_and_keeps_its_task_critic_in_its_file(tmp_path):

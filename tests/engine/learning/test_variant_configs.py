@@ -34,6 +34,8 @@ RETIRED: dict[str, object] = {
 ADDED: dict[str, object] = {
     "face_say": "full",
     "wait_carry": False,
+    # 2026-12-21: the face actor-critic's actor followed its full critic's TD error
+    "actor_critic.blame": "full",
 }
 
 
