@@ -136,6 +136,9 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     if name not in AGENTS:
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(AGENT_NAMES + (ORACLE,))}")
     kind = AGENTS[name]
+    if config.face_say == "earned" and kind.sees == "face" and kind.learns != "sarsa":
+        raise ValueError(f"{name}: face_say=earned (a forecast of the presses) is Sarsa's; the actor-critic's "
+                         "face has its say always (full) or until its evidence sees it tell nothing (told)")
     parts = []
     evidence = None
     if kind.sees == "face":

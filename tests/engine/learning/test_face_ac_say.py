@@ -121,3 +121,11 @@ def test_tuned_face_ac_earns_its_say_and_keeps_its_task_critic_in_its_file(tmp_p
     old = save_agent(tmp_path / "old.npz", plain)
     with pytest.raises(ValueError, match="holds no task-only critic"):
         load_agent(old, fresh.learner)
+
+
+def test_a_say_earned_by_forecasting_is_refused_for_the_actor_critic():
+    """face_say=earned is Sarsa's: the actor-critic used to be built without
+    it, silently (the plain face actor-critic)."""
+    config = dataclasses.replace(variant("tuned", "face-ac"), face_say="earned")
+    with pytest.raises(ValueError, match="face-ac: face_say=earned .* is Sarsa's"):
+        make_agent("face-ac", TaskConfig(grips=4, objects=None), np.random.default_rng(0), config)
