@@ -42,6 +42,15 @@ def os_error(error: OSError) -> str:
     return f"{name}: {what}" if name else what
 
 
+def write_results(write: Callable, results, out) -> list:
+    """``write(results, out)``: the files a run writes into ``--out``, or the
+    command line's one-line error if it cannot."""
+    try:
+        return write(results, out)
+    except OSError as error:
+        raise CommandError(f"--out {out}: cannot write the results ({error.strerror or error})") from None
+
+
 # --- options several commands take ---------------------------------------------
 
 

@@ -7,7 +7,7 @@ import json
 
 from . import COMMANDS
 from ..console import (COUNT_RANGES, CommandError, add_executor_options, add_fields, console, field_help, listed,
-                       open_executor, variant_help, writable_folder)
+                       open_executor, variant_help, writable_folder, write_results)
 
 #: ``BaselinesConfig``'s fields that are options of their own.
 OPTIONS = ("population", "users", "episodes", "seed", "grips", "variant", "max_steps")
@@ -81,12 +81,7 @@ def _baselines(args: argparse.Namespace) -> int:
             executor = open_executor(args, stack)
             with progress_bar(err, "baselines", enabled=True) as progress:
                 results = run_baselines(config, executor, progress=progress, skipped=skipped)
-        written = []
-        if args.out:
-            try:
-                written = write_outputs(results, args.out)
-            except OSError as error:
-                raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
+        written = write_results(write_outputs, results, args.out) if args.out else []
     if args.json:
         print(json.dumps(results.to_json()))
         return 0

@@ -8,7 +8,7 @@ import json
 
 from . import COMMANDS
 from ..console import (COUNT_RANGES, CommandError, add_executor_options, add_fields, console, field_help, grip_list,
-                       int_list, listed, open_executor, variant_help, writable_folder)
+                       int_list, listed, open_executor, variant_help, writable_folder, write_results)
 
 #: ``PilotConfig``'s fields that are options of their own (``--max-steps`` for ``max_steps``).
 OPTIONS = ("users", "episodes", "seed", "population", "variant", "grips", "objects", "max_steps", "sensor")
@@ -98,12 +98,7 @@ def _pilot(args: argparse.Namespace) -> int:
             raise CommandError(f"{error}") from None
         except OSError as error:
             raise CommandError(f"cannot write a session record: {error}") from None
-        written = []
-        if args.out:
-            try:
-                written = write_outputs(results, args.out)
-            except OSError as error:
-                raise CommandError(f"--out {args.out}: cannot write the results ({error.strerror or error})") from None
+        written = write_results(write_outputs, results, args.out) if args.out else []
     if args.json:
         print(json.dumps(results.to_json()))
         return 0

@@ -21,6 +21,7 @@ from facevalue.engine.experiments.executors import SerialExecutor
 from facevalue.engine.experiments.jobs import session_job
 from facevalue.engine.experiments.pilot import PilotConfig, run_pilot
 from facevalue.engine.learning.agents import make_agent
+from tests.engine.env_client import episode_ends_through_the_env
 
 from .test_pilot_csv import SCHEMA, cell_problem
 
@@ -78,22 +79,8 @@ def test_an_env_client_counted_as_the_sb3_agents_are_has_the_pilots_episodes():
                            job.config)
         # object_encoding="index": the task's own [object, grip, position, locked], what the agents read
         env, seed = baseline_env(job, object_encoding="index")
-        done = []
-        obs, info = env.reset(seed=seed)
-        start, reward = True, 0.0
-        while len(done) < job.episodes:
-            x = agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), reward, info).x
-            action = agent.start(x, info["action_mask"]) if start else agent.step(reward, x, info["action_mask"])
-            start = False
-            obs, reward, terminated, truncated, info = env.step(action)
-            if terminated:
-                agent.end(reward)
-            elif truncated:
-                agent.truncate(reward, agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), 0.0, info).x,
-                               info["action_mask"])
-            if terminated or truncated:
-                done.append(episode_counts(info, truncated))
-                (obs, info), start, reward = env.reset(), True, 0.0
+        done = [episode_counts(info, truncated)
+                for info, truncated in episode_ends_through_the_env(agent, env, job.episodes, seed)]
         got = job_result(done, 0.0)
         for name in ("steps", "presses", "wrong_trips", "turned_back_before_press", "truncated"):
             assert getattr(got, name) == getattr(expected, name), (job.user, name)

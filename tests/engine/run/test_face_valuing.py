@@ -12,28 +12,14 @@ from facevalue.engine.run.face_valuing import FaceValuingEnv
 from facevalue.engine.run.session import Session
 from facevalue.engine.world.task import TaskConfig
 from facevalue.engine.world.populations import make_user
+from tests.engine.env_client import episode_ends_through_the_env
 from tests.engine.face_fixtures import bundle  # noqa: F401 - fixture
 
 
 def episodes_through_the_env(agent, env, n: int, seed: int) -> list[tuple]:
-    """The project's own agent as a Gymnasium client: the loop a user of the env writes."""
-    results = []
-    obs, info = env.reset(seed=seed)
-    start, reward = True, 0.0
-    while len(results) < n:
-        x = agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), reward, info).x
-        action = agent.start(x, info["action_mask"]) if start else agent.step(reward, x, info["action_mask"])
-        start = False
-        obs, reward, terminated, truncated, info = env.step(action)
-        if terminated:
-            agent.end(reward)
-        elif truncated:
-            agent.truncate(reward, agent.perceive(obs["task"], obs["landmarks"].reshape(68, 2), 0.0, info).x,
-                           info["action_mask"])
-        if terminated or truncated:
-            results.append((info["steps"], info["presses"], info["wrong_trips"], info["turned_back_before_press"]))
-            (obs, info), start, reward = env.reset(), True, 0.0
-    return results
+    """The project's own agent as a Gymnasium client: each episode's counts."""
+    return [(info["steps"], info["presses"], info["wrong_trips"], info["turned_back_before_press"])
+            for info, _ in episode_ends_through_the_env(agent, env, n, seed)]
 
 
 @pytest.mark.parametrize("name", ["task-sarsa", "face-sarsa"])
