@@ -43,6 +43,7 @@ IBUG_FROM_MESH: tuple[int, ...] = (
     78, 82, 13, 312, 308, 317, 14, 87,  # inner lips
 )
 assert len(IBUG_FROM_MESH) == N_LANDMARKS and max(IBUG_FROM_MESH) < 468
+_IBUG_INDEX = np.array(IBUG_FROM_MESH, dtype=np.intp)
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,71 @@ class FaceFrame:
 
 def mesh_to_ibug(mesh: np.ndarray) -> np.ndarray:
     """(478 or 468, k) mesh points -> (68, k) iBUG points."""
-    return mesh[list(IBUG_FROM_MESH)]
+    return mesh[_IBUG_INDEX]
+
+
+class _MeshReader:
+    """MediaPipe's ``detect_for_video`` with its result read as one numpy
+    array: (n, 3) normalised x, y, z of the first face, or ``None``.
+
+    The public call builds one Python ``NormalizedLandmark`` per point (478
+    a frame) from the C result before anything reads them; that cost 0.9 ms
+    a frame of the camera worker's 5-8 (measured beside the public call,
+    docs/results/body-language.md). This makes the same C call through the
+    task's own dispatcher (``_lib``, ``_handle``: mediapipe 1.x's ctypes
+    binding) and copies x, y, z out of the C array in one read; the numbers
+    are the same floats. A mediapipe without that binding, or whose
+    landmark struct does not start with the three floats, gets the public
+    call (``fast`` False)."""
+
+    def __init__(self, landmarker) -> None:
+        self._landmarker = landmarker
+        self.fast = False
+        try:
+            import ctypes
+
+            from mediapipe.tasks.python.components.containers import landmark_c
+            from mediapipe.tasks.python.vision import face_landmarker
+
+            fields = [(f[0], f[1]) for f in landmark_c.MpNormalizedLandmarkC._fields_[:3]]
+            point = landmark_c.MpNormalizedLandmarkC
+            if fields != [("x", ctypes.c_float), ("y", ctypes.c_float), ("z", ctypes.c_float)] or (
+                    point.x.offset, point.y.offset, point.z.offset) != (0, 4, 8):  # fmt: skip
+                return
+            call = landmarker._lib.MpFaceLandmarkerDetectForVideo
+            close = landmarker._lib.MpFaceLandmarkerCloseResult
+            handle = landmarker._handle
+        except (ImportError, AttributeError, TypeError):
+            return
+        self._ctypes, self._result_type = ctypes, face_landmarker.MpFaceLandmarkerResultC
+        self._call, self._close, self._handle = call, close, handle
+        self._dtype = np.dtype({"names": ["x", "y", "z"], "formats": ["<f4"] * 3, "offsets": [0, 4, 8],
+                                "itemsize": ctypes.sizeof(point)})  # fmt: skip
+        self.fast = True
+
+    def __call__(self, frame, ms: int) -> np.ndarray | None:
+        if not self.fast:
+            result = self._landmarker.detect_for_video(frame, ms)
+            if not result.face_landmarks:
+                return None
+            return np.array([(p.x, p.y, p.z) for p in result.face_landmarks[0]], dtype=np.float64)
+        ctypes = self._ctypes
+        result = self._result_type()
+        self._call(self._handle, frame._image_ptr, None, ms, ctypes.byref(result))
+        try:
+            if result.face_landmarks_count == 0:
+                return None
+            face = result.face_landmarks[0]
+            n = face.landmarks_count
+            if n == 0:
+                return None
+            raw = (ctypes.c_char * (n * self._dtype.itemsize)).from_address(ctypes.addressof(face.landmarks.contents))
+            points = np.frombuffer(raw, dtype=self._dtype, count=n)
+            out = np.empty((n, 3), dtype=np.float64)
+            out[:, 0], out[:, 1], out[:, 2] = points["x"], points["y"], points["z"]  # copied before the result is freed
+            return out
+        finally:
+            self._close(ctypes.byref(result))
 
 
 def resolve_model(model_path: str | None = None, progress: bool = False, modalities=("face",)) -> str:
@@ -175,6 +240,7 @@ class Landmarker:
 
             reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
             raise ModelError(f"MediaPipe cannot load {self.model_path!r}: {reason}") from None
+        self._read_mesh = _MeshReader(self._landmarker)
         self._t0: float | None = None
         self._last_ms = -1
         #: The last frame's ``captured_at`` (``None`` before the first).
@@ -205,8 +271,7 @@ class Landmarker:
         if mesh is None:
             return None
         h, w = image.shape[:2]
-        # Only the 68 mapped points: converting all 478 costs more than the mapping.
-        return np.array([(mesh[i].x * w, mesh[i].y * h) for i in IBUG_FROM_MESH], dtype=np.float64)
+        return mesh[_IBUG_INDEX, :2] * (w, h)
 
     def detect_mesh(self, image: np.ndarray, captured_at: float | None = None, bgr: bool = True) -> np.ndarray | None:
         """``detect``'s frame as the whole mesh: (478, 3) pixels (x, y, and
@@ -216,7 +281,7 @@ class Landmarker:
         if mesh is None:
             return None
         h, w = image.shape[:2]
-        return np.array([(p.x * w, p.y * h, p.z * w) for p in mesh], dtype=np.float64)
+        return mesh * (w, h, w)
 
     def sense(self, image: np.ndarray, captured_at: float | None = None, bgr: bool = True):
         """``(points, vectors)``: ``detect``'s 68 points (or ``None``) and each
@@ -235,7 +300,8 @@ class Landmarker:
             if hasattr(read, "reset"):
                 read.reset()
 
-    def _detect(self, image: np.ndarray, captured_at: float | None, bgr: bool):
+    def _detect(self, image: np.ndarray, captured_at: float | None, bgr: bool) -> np.ndarray | None:
+        """The first face's mesh in normalised coordinates ((478, 3) floats), or ``None``."""
         import mediapipe as mp
 
         if self._landmarker is None:
@@ -247,8 +313,7 @@ class Landmarker:
         rgb = self._cv2.cvtColor(image, self._cv2.COLOR_BGR2RGB) if bgr else np.ascontiguousarray(image)
         frame = mp.Image(image_format=mp.ImageFormat.SRGB, data=rgb)
         ms = self.timestamp_ms(time.monotonic() if captured_at is None else captured_at)
-        result = self._landmarker.detect_for_video(frame, ms)
-        return result.face_landmarks[0] if result.face_landmarks else None
+        return self._read_mesh(frame, ms)  # (n, 3) normalised, or None
 
     def close(self) -> None:
         readers, self.readers = self.readers, {}

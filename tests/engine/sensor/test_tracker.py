@@ -17,7 +17,8 @@ import pytest
 from facevalue.engine.sensor.camera import CameraConfig
 from facevalue.engine.landmarks import BROW_LEFT, BROW_RIGHT, EYE_LEFT, EYE_RIGHT, JAW, MOUTH_INNER, MOUTH_OUTER, NOSE_LOWER, interocular
 from facevalue.engine.sensor.tracker import IBUG_FROM_MESH, FaceStatus, FaceTracker, Landmarker, TrackerConfig
-from tests.engine.face_fixtures import astronaut_bgr, bundle, chelsea_bgr, face_video  # noqa: F401 - fixtures
+from tests.engine.face_fixtures import FRAME_H, FRAME_W, astronaut_bgr, bundle, chelsea_bgr, face_video, transforms_for  # noqa: F401 - fixtures
+from tests.engine.sensor.bundle_fixtures import attention_bundle  # noqa: F401 - a fixture
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
@@ -121,6 +122,29 @@ def test_cat_has_no_face(bundle):
         assert landmarker.detect(chelsea_bgr(), 0.0) is None
         # ...and a face found after it: no-face does not break the video stream.
         assert landmarker.detect(astronaut_bgr(), 0.04) is not None
+
+
+@pytest.mark.parametrize("modalities", [("face",), ("face", "gaze")])  # the plain bundle and the attention one
+def test_the_mesh_read_from_mediapipes_c_result_is_the_public_calls(bundle, attention_bundle, modalities):  # noqa: F811
+    """The camera worker reads MediaPipe's C result as one array, where the
+    public ``detect_for_video`` builds 478 Python objects a frame (0.9 ms):
+    the same floats, bit for bit, on the moving astronaut and the cat."""
+    import cv2
+
+    photo = astronaut_bgr()
+    frames = [cv2.warpAffine(photo, m, (FRAME_W, FRAME_H), borderValue=(40, 40, 40)) for m in transforms_for(30)]
+    frames += [cv2.resize(chelsea_bgr(), (FRAME_W, FRAME_H))] * 2 + frames[:3]
+    with Landmarker(modalities=modalities) as fast, Landmarker(modalities=modalities) as public:
+        assert fast._read_mesh.fast  # the installed mediapipe has the binding it reads
+        public._read_mesh.fast = False
+        for i, frame in enumerate(frames):
+            mesh, expected = fast.detect_mesh(frame, i / 30), public.detect_mesh(frame, i / 30)
+            points, expected_points = fast.detect(frame, 10 + i / 30), public.detect(frame, 10 + i / 30)
+            if 30 <= i < 32:  # the cat
+                assert mesh is None and expected is None and points is None and expected_points is None
+                continue
+            assert mesh.shape == (478, 3) and np.array_equal(mesh, expected), i
+            assert np.array_equal(points, expected_points), i
 
 
 def test_rgb_input_matches_bgr_input(bundle):
