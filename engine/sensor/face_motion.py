@@ -89,32 +89,60 @@ METHODS: dict[str, tuple[float, float]] = {"lk": (60.0, 0.07), "dis": (32.0, 0.0
 ANCHORS: tuple[int, ...] = tuple(i for first, second in REGIONS.values() for i in first + second)
 
 
-def _eye_centres(mesh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    from .tracker import IBUG_FROM_MESH
+#: The mesh points of each eye (the iBUG eye points 36-41, 42-47), whose
+#: means are the eye centres the IOD and the face's axes are taken from.
+_LEFT_EYE = np.array((33, 160, 158, 133, 153, 144), dtype=np.intp)
+_RIGHT_EYE = np.array((362, 385, 387, 263, 373, 380), dtype=np.intp)
 
-    left = mesh[list(IBUG_FROM_MESH[36:42]), :2].mean(axis=0)
-    right = mesh[list(IBUG_FROM_MESH[42:48]), :2].mean(axis=0)
-    return left, right
+
+def _eye_centres(mesh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return mesh[_LEFT_EYE, :2].mean(axis=0), mesh[_RIGHT_EYE, :2].mean(axis=0)
+
+
+def _face_axes(mesh: np.ndarray) -> tuple[float, np.ndarray]:
+    """The inter-ocular distance (pixels) and the 2×2 turn from the image's
+    axes to the face's (its eye line is x)."""
+    left, right = _eye_centres(mesh)
+    d = right - left
+    iod = float(np.hypot(d[0], d[1]))
+    c, s = d / iod
+    return iod, np.array([[c, s], [-s, c]])
+
+
+def _field_weights() -> np.ndarray:
+    """(10, n, 2): each field as weights on the ``ANCHORS``' motion in the
+    face's axes, as ``motion_fields`` combines them (each side's mean, the
+    two sides' half sum or half difference)."""
+    weights = np.zeros((len(FIELDS), len(ANCHORS), 2))
+    k = 0
+    for r, (name, (first, second)) in enumerate(REGIONS.items()):
+        a, b = slice(k, k + len(first)), slice(k + len(first), k + len(first) + len(second))
+        k += len(first) + len(second)
+        wa, wb = 0.5 / len(first), 0.5 / len(second)
+        if name == "lips":  # upper over lower: + right, + closing
+            weights[2 * r, a, 0], weights[2 * r, b, 0] = wa, wb
+            weights[2 * r + 1, a, 1], weights[2 * r + 1, b, 1] = wa, -wb
+        else:  # left side, right side: + outward, + down
+            weights[2 * r, a, 0], weights[2 * r, b, 0] = -wa, wb
+            weights[2 * r + 1, a, 1], weights[2 * r + 1, b, 1] = wa, wb
+    return weights.reshape(len(FIELDS), -1)
+
+
+_WEIGHTS = _field_weights()
 
 
 def motion_fields(moved: np.ndarray, mesh: np.ndarray) -> np.ndarray:
     """The ten fields of the ``ANCHORS``' motion ``moved`` ((n, 2) image
     pixels) on the face ``mesh``: in the face's axes (its eye line is x),
-    in IOD, each region's two sides combined as the module's docstring says."""
-    left, right = _eye_centres(np.asarray(mesh, dtype=np.float64))
-    iod = float(np.linalg.norm(right - left))
-    c, s = (right - left) / iod
-    moved = np.asarray(moved, dtype=np.float64) @ np.array([[c, s], [-s, c]]).T / iod
-    out, k = [], 0
-    for name, (first, second) in REGIONS.items():
-        a = moved[k:k + len(first)].mean(axis=0)
-        b = moved[k + len(first):k + len(first) + len(second)].mean(axis=0)
-        k += len(first) + len(second)
-        if name == "lips":  # upper over lower: + right, + closing
-            out += [(a[0] + b[0]) / 2.0, (a[1] - b[1]) / 2.0]
-        else:  # left side, right side: + outward, + down
-            out += [(b[0] - a[0]) / 2.0, (a[1] + b[1]) / 2.0]
-    return np.array(out)
+    in IOD, each region's two sides combined as the module's docstring says:
+    ``brows_dx`` is (the right side's mean dx - the left's) / 2, ``brows_dy``
+    their sum / 2; for the lips, (upper + lower) / 2 and (upper - lower) / 2."""
+    iod, turn = _face_axes(np.asarray(mesh, dtype=np.float64))
+    return _fields(np.asarray(moved, dtype=np.float64), iod, turn)
+
+
+def _fields(moved: np.ndarray, iod: float, turn: np.ndarray) -> np.ndarray:
+    return _WEIGHTS @ (moved @ (turn.T / iod)).ravel()
 
 
 class FaceMotionReader:
@@ -151,21 +179,21 @@ class FaceMotionReader:
             self._total = np.zeros(len(FIELDS))
             return self._total.copy()
         mesh = np.asarray(mesh, dtype=np.float64)
-        left, right = _eye_centres(mesh)
-        iod = float(np.linalg.norm(right - left))
+        iod, turn = _face_axes(mesh)
         if not iod > 1.0:  # a degenerate mesh: nothing to measure in
             return np.full(len(FIELDS), np.nan)
         scale = self._crop_iod / iod
         points = mesh[self._anchors, :2]
         margin = 0.3 * iod
         h, w = grey.shape
-        x0, y0 = np.clip(np.floor(points.min(axis=0) - margin), 0, [w - 1, h - 1]).astype(int)
-        x1, y1 = np.clip(np.ceil(points.max(axis=0) + margin), [x0 + 2, y0 + 2], [w, h]).astype(int)
+        low, high = points.min(axis=0), points.max(axis=0)
+        x0, y0 = (min(max(int(np.floor(v - margin)), 0), top - 1) for v, top in zip(low, (w, h)))
+        x1, y1 = (min(max(int(np.ceil(v + margin)), start + 2), top) for v, start, top in zip(high, (x0, y0), (w, h)))
         size = (max(8, int(round((x1 - x0) * scale))), max(8, int(round((y1 - y0) * scale))))
         a = cv2.resize(previous[y0:y1, x0:x1], size, interpolation=cv2.INTER_AREA)
         b = cv2.resize(grey[y0:y1, x0:x1], size, interpolation=cv2.INTER_AREA)
         sx, sy = (size[0] / (x1 - x0)), (size[1] / (y1 - y0))
-        at = np.column_stack([(points[:, 0] - x0) * sx, (points[:, 1] - y0) * sy])
+        at = (points - (x0, y0)) * (sx, sy)
         half = max(1, int(round(self._window_iod * self._crop_iod)))
         if self._flow is None:
             found, status, _ = cv2.calcOpticalFlowPyrLK(a, b, at.astype(np.float32), None,
@@ -184,7 +212,7 @@ class FaceMotionReader:
         head, _ = cv2.estimateAffinePartial2D(at[rigid], at[rigid] + moved[rigid], method=cv2.LMEDS)
         if head is not None:
             moved = moved - (at @ head[:, :2].T + head[:, 2] - at)
-        fields = motion_fields(moved[: self._n_regions] / np.array([sx, sy]), mesh)
+        fields = _fields(moved[: self._n_regions] / (sx, sy), iod, turn)
         if self.accumulate:
             self._total = self._total + fields
             return self._total.copy()
