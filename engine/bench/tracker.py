@@ -12,7 +12,9 @@ so the landmarker tracks rather than sees one still image:
 
 ``bench_modalities`` instead times the camera worker's frame for a set of
 modalities (``--modalities``): ``Landmarker.sense``, the face landmarker
-and each modality's reader, on the same frames.
+and each modality's reader, on the same frames; its mean, median and p95
+are over every frame, including those on which the body's held readers
+ran (``--body-period``).
 """
 
 from __future__ import annotations
@@ -175,18 +177,33 @@ def _reader_cpu(clips, seconds: float, Camera, CameraConfig) -> dict:
     }
 
 
-def bench_modalities(modalities, frames: int = 500, image: str | None = None, model_path: str | None = None) -> dict:
+def bench_modalities(modalities, frames: int = 500, image: str | None = None, model_path: str | None = None,
+                     body_period_s: float | None = None) -> dict:  # fmt: skip
     """The camera worker's ms a frame for ``modalities`` (``Landmarker.sense``
-    on 640×480 frames of the photo), with each reader's share and how often
-    each modality was sensed (its vector finite)."""
-    from ..sensor.tracker import Landmarker, TrackerConfig, check_modalities
+    on 640×480 frames of the photo, 30 fps apart), with each reader's share
+    and how often each modality was sensed (its vector finite).
+
+    The body's readers (pose, hands) run on some frames only and hold their
+    reading on the others (``tracker.BODY_PERIOD_S``, or ``body_period_s``;
+    0: every frame), so the frames differ in cost: ``mean_ms``, ``median_ms``
+    and ``p95_ms`` are over every frame, those that ran them and those that
+    did not. ``readers_median_ms`` is each reader's median over the frames
+    it ran on, ``readers_mean_ms`` its time over all frames a frame, and
+    ``readers_ran`` the share of frames it ran on."""
+    from ..sensor.tracker import BODY_PERIOD_S, Landmarker, TrackerConfig, check_modalities
 
     if frames < 1:
         raise ValueError(f"frames={frames}: expected at least 1")
+    if body_period_s is None:
+        body_period_s = BODY_PERIOD_S
+    if not body_period_s >= 0:
+        raise ValueError(f"body_period_s={body_period_s}: expected 0 (every frame) or more seconds")
     modalities = check_modalities(modalities)
     clips = make_frames(_photo(image))
-    with Landmarker(TrackerConfig(model_path=model_path), progress=True, modalities=modalities) as landmarker:
+    config = TrackerConfig(model_path=model_path, body_period_s=body_period_s)
+    with Landmarker(config, progress=True, modalities=modalities) as landmarker:
         spent: dict[str, list[float]] = {name: [] for name in landmarker.readers}
+        ran: dict[str, list[bool]] = {name: [] for name in landmarker.readers}
 
         def timed(name, read):
             def run(frame, mesh):
@@ -194,24 +211,34 @@ def bench_modalities(modalities, frames: int = 500, image: str | None = None, mo
                 try:
                     return read(frame, mesh)
                 finally:
-                    spent[name].append((time.perf_counter() - start) * 1000)
+                    spent[name][-1] += (time.perf_counter() - start) * 1000
+                    ran[name][-1] = True
 
             return run
 
+        def new_frame():
+            for name in spent:
+                spent[name].append(0.0)
+                ran[name].append(False)
+
         landmarker.readers = {name: timed(name, read) for name, read in landmarker.readers.items()}
         for i in range(30):  # warm caches, detectors and trackers
+            new_frame()
             landmarker.sense(clips[i % len(clips)], i / 30)
-        for times in spent.values():
-            times.clear()
+        for name in spent:
+            spent[name].clear()
+            ran[name].clear()
         ms, sensed, faces = [], {name: 0 for name in spent}, 0
         for i in range(frames):
+            new_frame()
             start = time.perf_counter()
             points, vectors = landmarker.sense(clips[i % len(clips)], 1000 + i / 30)
             ms.append((time.perf_counter() - start) * 1000)
             faces += points is not None
             for name, vector in vectors.items():
                 sensed[name] += bool(np.isfinite(vector).all())
-        readers_ms = {name: round(float(np.median(t)), 3) for name, t in spent.items()}
+        readers_ms = {name: round(float(np.median(np.asarray(t)[ran[name]])), 3) if any(ran[name]) else None
+                      for name, t in spent.items()}  # fmt: skip
         face_ms = np.asarray(ms) - np.sum([spent[name] for name in spent], axis=0) if spent else np.asarray(ms)
         return {
             "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
@@ -219,8 +246,13 @@ def bench_modalities(modalities, frames: int = 500, image: str | None = None, mo
             "frame": f"{W}x{H}",
             "modalities": list(modalities),
             "bundles": list(landmarker.bundles),
+            "body_period_s": body_period_s,
+            "held": sorted(landmarker.held),
+            "mean_ms": round(float(np.mean(ms)), 3),
             **_stats(ms),
             "face_landmarker_median_ms": round(float(np.median(face_ms)), 3),
             "readers_median_ms": readers_ms,
+            "readers_mean_ms": {name: round(float(np.mean(t)), 3) for name, t in spent.items()},
+            "readers_ran": {name: round(float(np.mean(r)), 4) for name, r in ran.items()},
             "sensed": {"face": round(faces / frames, 4), **{name: round(n / frames, 4) for name, n in sensed.items()}},
         }  # fmt: skip

@@ -15,7 +15,11 @@ frame (or ``None``) and ``mesh`` the face mesh ``Landmarker.detect_mesh``
 gave for it ((478, 3) pixels, or ``None``: no face); the vector is float64
 of ``len(fields)``, all NaN when the frame has none of the modality. A
 reader that keeps state between frames (motion) has ``reset()``, called at
-a session's start.
+a session's start. The camera worker runs a ``held`` modality's reader (the
+body's: pose, hands) on fewer frames than the face and holds its last
+reading between (``tracker.BODY_PERIOD_S``): the body moves slowly, and
+each of those readers costs more than the face and its other readers
+together.
 
 Cheap to import (no numpy): ``--help`` and the command line's checks read it.
 """
@@ -36,6 +40,9 @@ class Modality:
     models: tuple[str, ...]
     #: ``module:callable`` making a reader (``None`` for ``face``).
     reader: str | None = None
+    #: Whether the camera worker may run the reader on fewer frames and hold
+    #: its last reading between (``tracker.TrackerConfig.body_period_s``).
+    held: bool = False
 
 
 MODALITIES: dict[str, Modality] = {m.name: m for m in (
@@ -49,9 +56,11 @@ MODALITIES: dict[str, Modality] = {m.name: m for m in (
               "mouth_corners_dx", "mouth_corners_dy", "lips_dx", "lips_dy"),
              ("face",), "engine.sensor.face_motion:FaceMotionReader"),
     Modality("pose", "upper body: shoulder tilt, shoulder width (leaning) and the head against the shoulders",
-             ("shoulder_tilt", "shoulder_width", "head_x", "head_y"), ("pose",), "engine.sensor.body:PoseReader"),
+             ("shoulder_tilt", "shoulder_width", "head_x", "head_y"), ("pose",), "engine.sensor.body:PoseReader",
+             held=True),
     Modality("hands", "hands: whether one is raised, and its distance from the face and from the mouth (face widths)",
-             ("raised", "to_face", "to_mouth"), ("hands",), "engine.sensor.body:HandsReader"),
+             ("raised", "to_face", "to_mouth"), ("hands",), "engine.sensor.body:HandsReader",
+             held=True),
 )}
 
 #: What every agent was selected with until issue 25: the face alone.

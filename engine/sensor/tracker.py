@@ -46,9 +46,23 @@ assert len(IBUG_FROM_MESH) == N_LANDMARKS and max(IBUG_FROM_MESH) < 468
 _IBUG_INDEX = np.array(IBUG_FROM_MESH, dtype=np.intp)
 
 
+#: How often the camera worker runs the body's readers (the ``held``
+#: modalities: pose and hands), in seconds of the source's time: each runs
+#: on a frame once this long has passed since it last ran, and its last
+#: reading is held on the frames between. At a webcam's 30 fps that is one
+#: frame in three, pose and hands on different frames (hands start half a
+#: period later); frames 0.1 s or more apart (the pilots' simulated webcam
+#: steps 0.3 s) run both every frame. The body moves slowly, and each of
+#: these readers costs 10-25 ms a frame where the face and its other readers
+#: cost 4-6 in all (docs/results/body-language.md). ``TrackerConfig(
+#: body_period_s=0)`` runs them on every frame.
+BODY_PERIOD_S = 0.1
+
+
 @dataclass(frozen=True)
 class TrackerConfig:
-    """FaceLandmarker settings (MediaPipe's defaults) and the bundle to use."""
+    """FaceLandmarker settings (MediaPipe's defaults), the bundle to use and
+    how often the body's readers run (``BODY_PERIOD_S``)."""
 
     min_detection_confidence: float = 0.5
     min_presence_confidence: float = 0.5
@@ -56,6 +70,9 @@ class TrackerConfig:
     #: A ``.task`` bundle; ``None`` means the installed one (installed on
     #: first use if there is none).
     model_path: str | None = None
+    #: Seconds of the source's time between two runs of each body reader
+    #: (``BODY_PERIOD_S``); 0: every frame.
+    body_period_s: float = BODY_PERIOD_S
 
 
 @dataclass(frozen=True)
@@ -201,6 +218,41 @@ def make_reader(name: str):
     return factory()
 
 
+class _Held:
+    """A ``held`` modality's schedule in the camera worker (``BODY_PERIOD_S``):
+    the reader runs on a frame when ``period`` seconds (less a tenth, for a
+    camera's jitter) have passed since it last ran, and otherwise gives its
+    last reading again. It also runs on the first frame, after ``reset()``,
+    when the source's time goes back (a new scene), and when the frame has a
+    face where the one it last read had none, or the reverse (a reading made
+    with a face is never held onto a frame without one). ``delay`` puts off
+    its second run, and so every later one, by that many seconds, so that
+    two held readers run on different frames. ``runs`` counts its runs."""
+
+    def __init__(self, period: float, delay: float = 0.0) -> None:
+        self.period, self.delay = float(period), float(delay)
+        self.runs = 0
+        self.reset()
+
+    def reset(self) -> None:
+        self._value: np.ndarray | None = None
+        self._last: float | None = None
+        self._due = 0.0
+        self._face = False
+        self._first = True
+
+    def __call__(self, read, image, mesh, t: float) -> np.ndarray:
+        if image is None:  # nothing to read, nor to hold
+            return read(image, mesh)
+        face = mesh is not None
+        if self._value is None or face != self._face or t < self._last or t >= self._due - 0.1 * self.period:
+            self._value = read(image, mesh)
+            self._due = t + self.period + (self.delay if self._first else 0.0)
+            self._last, self._face, self._first = t, face, False
+            self.runs += 1
+        return self._value.copy()
+
+
 class Landmarker:
     """FaceLandmarker in VIDEO mode on one face.
 
@@ -245,10 +297,16 @@ class Landmarker:
         self._last_ms = -1
         #: The last frame's ``captured_at`` (``None`` before the first).
         self.last_time: float | None = None
+        #: The ``held`` modalities' schedules (``BODY_PERIOD_S``), by name.
+        self.held: dict[str, _Held] = {}
         try:
+            from .modalities import MODALITIES
+
             for name in self.modalities:
                 if name != "face":
                     self.readers[name] = make_reader(name)
+                    if MODALITIES[name].held and c.body_period_s > 0:
+                        self.held[name] = _Held(c.body_period_s, 0.5 * c.body_period_s * len(self.held))
         except BaseException:
             self.close()
             raise
@@ -286,19 +344,29 @@ class Landmarker:
     def sense(self, image: np.ndarray, captured_at: float | None = None, bgr: bool = True):
         """``(points, vectors)``: ``detect``'s 68 points (or ``None``) and each
         modality's vector beyond ``face`` by name, its reader given the BGR
-        frame and the mesh (``detect_mesh``'s, or ``None``)."""
+        frame and the mesh (``detect_mesh``'s, or ``None``). The ``held``
+        modalities' readers (pose, hands) run on some frames only, their last
+        reading given again between (``BODY_PERIOD_S``)."""
         if not self.readers:
             return self.detect(image, captured_at, bgr), {}
         mesh = self.detect_mesh(image, captured_at, bgr)
         points = None if mesh is None else mesh_to_ibug(mesh)[:, :2]
         frame = image if bgr else self._cv2.cvtColor(image, self._cv2.COLOR_RGB2BGR)
-        return points, {name: read(frame, mesh) for name, read in self.readers.items()}
+        t = self.last_time
+        vectors = {}
+        for name, read in self.readers.items():
+            held = self.held.get(name)
+            vectors[name] = read(frame, mesh) if held is None else held(read, frame, mesh, t)
+        return points, vectors
 
     def reset(self) -> None:
-        """A session starts: readers that keep state between frames forget it."""
+        """A session starts: readers that keep state between frames forget it,
+        and the held modalities read again on the next frame."""
         for read in self.readers.values():
             if hasattr(read, "reset"):
                 read.reset()
+        for held in self.held.values():
+            held.reset()
 
     def _detect(self, image: np.ndarray, captured_at: float | None, bgr: bool) -> np.ndarray | None:
         """The first face's mesh in normalised coordinates ((478, 3) floats), or ``None``."""

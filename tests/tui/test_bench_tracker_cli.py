@@ -26,6 +26,20 @@ def test_bench_tracker_times_the_worker_for_the_asked_modalities(attention_bundl
     assert set(data["readers_median_ms"]) == {"gaze", "pose"} and 0 < data["face_landmarker_median_ms"] < data["median_ms"]
     assert data["sensed"] == {"face": 1.0, "gaze": 1.0, "pose": 1.0}
     assert data["machine"]["cpus"] >= 1 and "load_1min" in data["machine"]
+    # pose is held between its runs (one 30 fps frame in three: frames 0 and 3 of 5); the
+    # mean, median and p95 are over every frame, and each reader says how often it ran
+    assert data["body_period_s"] == 0.1 and data["held"] == ["pose"]
+    assert data["readers_ran"] == {"gaze": 1.0, "pose": 0.4} and data["mean_ms"] > 0
+    assert data["readers_mean_ms"]["pose"] < data["readers_median_ms"]["pose"]
+    every = json.loads(run_cli("bench", "tracker", "--modalities", "pose", "--frames", "3", "--body-period", "0",
+                               "--json").stdout)
+    assert every["held"] == [] and every["readers_ran"] == {"pose": 1.0}
+
+
+def test_body_period_needs_modalities():
+    result = run_cli("bench", "tracker", "--body-period", "0.2", "--json")
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.strip() == "facevalue: --body-period: only with --modalities (the camera worker's readers)"
 
 
 def test_an_unknown_modality_is_refused_in_one_line():

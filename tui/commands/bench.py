@@ -47,6 +47,9 @@ def add(sub: argparse._SubParsersAction) -> None:
     tracker.add_argument("--modalities", metavar="LIST",
                          help="instead, the camera worker's ms a frame sensing these (comma-separated: face, head, gaze, "
                               "motion, pose, hands), each reader's share, over --frames frames (default 500 then)")
+    tracker.add_argument("--body-period", type=float, default=None, metavar="SECONDS",
+                         help="with --modalities: seconds of video between two runs of the pose and hands readers, "
+                              "their reading held between (default 0.1: one 30 fps frame in three; 0: every frame)")
     tracker.add_argument("--json", action="store_true", help="print JSON (what the tracker bench always prints)")
     tracker.set_defaults(handler=_bench_tracker)
     sensor = which.add_parser(
@@ -208,8 +211,10 @@ def _bench_tracker(args: argparse.Namespace) -> int:
             modalities = parse_modalities(args.modalities)
         except ValueError as error:
             raise CommandError(f"--modalities {args.modalities}: {error}") from None
-        return _measured(lambda: bench_modalities(modalities, args.frames or 500, args.image, args.model),
+        return _measured(lambda: bench_modalities(modalities, args.frames or 500, args.image, args.model, args.body_period),
                          ValueError, ModelError, ImportError)
+    if args.body_period is not None:
+        raise CommandError("--body-period: only with --modalities (the camera worker's readers)")
     frames = 10000 if args.frames is None else args.frames
     return _measured(lambda: bench_tracker(frames, args.detect_frames, args.image, args.cpu_seconds, args.model),
                      ValueError, ModelError, ImportError)
