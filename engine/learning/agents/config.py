@@ -58,6 +58,10 @@ class AgentConfig:
     #: ``EarnedFaceActorCritic``); without that evidence, the task features
     #: or with a shaping critic, "full".
     face_say: str = "full"
+    #: With ``face_say=told``, above 0: a face that has lost its say gets it
+    #: back only when it beats the base rate by this margin (nats a trial)
+    #: at some k, more than the ``SAY_MARGIN`` it keeps it by. 0: the same margin.
+    say_regain: float = 0.0
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
     #: away from it: a face that still shows the last grip is told apart
@@ -99,6 +103,7 @@ class AgentConfig:
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
-        for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha"):
+        for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha",
+                     "say_regain"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

@@ -22,7 +22,10 @@ waited for at all, whatever the face tells. (Using the same evidence to
 switch the face off, ``adapt_to_face=trust`` or ``earn``, lost and was
 retired: docs/results/retired-options.md.) With ``face_say=told``, the same
 scores, on recent episodes, decide whether the face has a say at all
-(``say``): none once it has told the grip at no k.
+(``say``): none once it has told the grip at no k; with ``regain_margin``
+(``say_regain``), a face that has lost its say gets it back only by beating
+the base rate by that larger margin, so that a verdict near the margin does
+not flip the agent between its two learners from episode to episode.
 """
 
 from __future__ import annotations
@@ -60,11 +63,15 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0) -> None:
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
+        #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
+        self.regain_margin = regain_margin or self.SAY_MARGIN
+        #: The say as the last scored episode left it (``face_say=told``).
+        self.said = 1.0
         #: Steps the agent was made to wait, and presses on the tick after one.
         self.waited = 0
         self.waited_presses = 0
@@ -124,6 +131,7 @@ class FaceEvidence:
                 w += self.RATE * ((y - _sigmoid(x @ w)) @ x / y.size - self.SHRINK * np.append(w[:-1], 0.0))
                 self.base[k] += self.RATE * np.mean(y - _sigmoid(self.base[k]))
         self.episodes += 1
+        self.said = self._say()
 
     def state(self) -> dict[str, np.ndarray]:
         """What it has learned of this user, as arrays (saved with the agent)."""
@@ -131,20 +139,26 @@ class FaceEvidence:
                 "base_loss": self.base_loss.copy(), "trials": self.trials.copy(),
                 "episodes": np.array(self.episodes),
                 "waited": np.array([self.waited, self.waited_presses]),
-                "free_from": np.array(self.free_from), "recent": self.recent.copy()}
+                "free_from": np.array(self.free_from), "recent": self.recent.copy(),
+                "said": np.array(self.said)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """``state()``'s arrays back; a missing or misshapen one raises a
         ``ValueError`` naming it, but for those that files saved before they
         were kept lack: ``waited`` (then none counted yet), ``free_from`` (the
-        agent free from the wait it had then: nothing to carry) and ``recent``
-        (every episode's losses counted in full). Others are ignored: ``told``,
+        agent free from the wait it had then: nothing to carry), ``recent``
+        (every episode's losses counted in full) and ``said`` (the say its
+        scores give at ``SAY_MARGIN``). Others are ignored: ``told``,
         in files saved while the face could be switched off, mattered only then."""
         current = self.state()
+        del current["said"]  # optional: checked below
         carried = "free_from" in state
         state = dict(state)
         state.setdefault("waited", np.zeros(2, dtype=int))
         state.setdefault("free_from", np.array(self.prior_wait))
+        said = state.pop("said", None)
+        if said is not None and (np.shape(said) != () or float(said) not in (0.0, 1.0)):
+            raise ValueError(f"face evidence 'said' is {said!r}, expected 0 or 1")
         if "recent" not in state and {"loss", "base_loss", "trials"} <= state.keys():
             state["recent"] = np.array([state["loss"], state["base_loss"], state["trials"]], dtype=float)
         for key, like in current.items():
@@ -160,6 +174,7 @@ class FaceEvidence:
         self.recent[:] = state["recent"]
         self._seen = []
         self._verdict = None
+        self.said = float(said) if said is not None else self._say(self.SAY_MARGIN)
         self.free_from = int(state["free_from"]) if carried else self.wait
 
     @property
@@ -183,14 +198,16 @@ class FaceEvidence:
 
     def _judged(self) -> tuple[float, int]:
         if self._verdict is None:
-            self._verdict = (self._say(), self._scored_wait())
+            self._verdict = (self.said, self._scored_wait())
         return self._verdict
 
-    def _say(self) -> float:
+    def _say(self, margin: float | None = None) -> float:
         if not self.ready:
             return 1.0
+        if margin is None:  # kept by SAY_MARGIN, regained (after the say was lost) by regain_margin
+            margin = self.SAY_MARGIN if self.said else self.regain_margin
         loss, base, trials = self.recent
-        told = (trials > 0) & (loss < base - self.SAY_MARGIN * trials)
+        told = (trials > 0) & (loss < base - margin * trials)
         return 1.0 if told.any() else 0.0
 
     @property

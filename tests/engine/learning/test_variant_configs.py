@@ -39,6 +39,8 @@ ADDED: dict[str, object] = {
     # 2026-12-21: the face alone (issue 25's modalities)
     "modalities": "face",
     "modality_alpha": 0.0,
+    # 2026-12-21: a lost say regained by the margin it is kept by (issue 24)
+    "say_regain": 0.0,
 }
 
 
