@@ -24,7 +24,9 @@ def has_real_irises(mesh: np.ndarray) -> bool:
     plain offline bundle's placeholders (points 0–9 again)."""
     if mesh.shape[0] < RIGHT_IRIS + 5:
         return False
-    return not np.allclose(mesh[LEFT_IRIS:RIGHT_IRIS + 5, :2], mesh[0:10, :2], atol=1e-3)
+    iris, first = mesh[LEFT_IRIS:RIGHT_IRIS + 5, :2], mesh[0:10, :2]
+    # np.allclose(iris, first, atol=1e-3)'s test, without its checks (a fifth of the reader's time)
+    return not bool((np.abs(iris - first) <= 1e-3 + 1e-5 * np.abs(first)).all())
 
 
 def iris_offsets(mesh: np.ndarray) -> np.ndarray:

@@ -158,6 +158,7 @@ class HeadPoseReader:
 
     def __init__(self) -> None:
         self._model = model_points(POSE_POINTS)
+        self._index = np.array(POSE_POINTS, dtype=np.intp)
         self._reference_depth: float | None = None
 
     def reset(self) -> None:
@@ -167,7 +168,7 @@ class HeadPoseReader:
         if mesh is None:
             return np.full(len(FIELDS), np.nan)
         size = DEFAULT_SIZE if image is None else (image.shape[1], image.shape[0])
-        fit = solve_pose(np.asarray(mesh)[list(POSE_POINTS), :2], self._model, size)
+        fit = solve_pose(np.asarray(mesh)[self._index, :2], self._model, size)
         if fit is None:
             return np.full(len(FIELDS), np.nan)
         r, t = fit

@@ -72,6 +72,19 @@ def test_gaze_is_nan_on_the_plain_bundles_placeholder_irises(bundle):  # noqa: F
     assert np.isnan(GazeReader()(None, mesh[:468])).all()
 
 
+def test_the_placeholder_check_is_np_allclose(bundle, attention_bundle):  # noqa: F811
+    """``has_real_irises`` does ``np.allclose(irises, points 0-9, atol=1e-3)``'s
+    test without its checks: the same answer on both bundles' meshes and on
+    placeholders moved by less or more than its tolerance (1e-3 + 1e-5 · |x|)."""
+    plain, attention = _mesh(bundle.path, "astronaut"), _mesh(attention_bundle.path, "astronaut")
+    near, far = plain.copy(), plain.copy()
+    near[470, 0] += 0.0009
+    far[470, 0] += 0.01  # past atol + rtol · |x| (x in pixels: some 2e-3 here)
+    for mesh in (plain, attention, near, far):
+        assert has_real_irises(mesh) == (not np.allclose(mesh[468:478, :2], mesh[0:10, :2], atol=1e-3))
+    assert [has_real_irises(m) for m in (plain, attention, near, far)] == [False, True, False, True]
+
+
 def test_gaze_follows_the_iris_along_and_across_the_eye():
     mesh = np.zeros((478, 3))
     for (a, b), iris in EYES:  # level eyes 20 px wide, irises at their middles
