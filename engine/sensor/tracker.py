@@ -50,9 +50,9 @@ _IBUG_INDEX = np.array(IBUG_FROM_MESH, dtype=np.intp)
 #: modalities: pose and hands), in seconds of the source's time: each runs
 #: on a frame once this long has passed since it last ran, and its last
 #: reading is held on the frames between. At a webcam's 30 fps that is one
-#: frame in three, pose and hands on different frames (hands start half a
-#: period later); frames 0.1 s or more apart (the pilots' simulated webcam
-#: steps 0.3 s) run both every frame. The body moves slowly, and each of
+#: frame in three, pose and hands on different frames (``held_to_run``);
+#: frames more than 0.15 s apart (the pilots' simulated webcam steps 0.3 s)
+#: run both on every frame. The body moves slowly, and each of
 #: these readers costs 10-25 ms a frame where the face and its other readers
 #: cost 4-6 in all (docs/results/body-language.md). ``TrackerConfig(
 #: body_period_s=0)`` runs them on every frame.
@@ -219,38 +219,55 @@ def make_reader(name: str):
 
 
 class _Held:
-    """A ``held`` modality's schedule in the camera worker (``BODY_PERIOD_S``):
-    the reader runs on a frame when ``period`` seconds (less a tenth, for a
-    camera's jitter) have passed since it last ran, and otherwise gives its
-    last reading again. It also runs on the first frame, after ``reset()``,
-    when the source's time goes back (a new scene), and when the frame has a
-    face where the one it last read had none, or the reverse (a reading made
-    with a face is never held onto a frame without one). ``delay`` puts off
-    its second run, and so every later one, by that many seconds, so that
-    two held readers run on different frames. ``runs`` counts its runs."""
+    """A ``held`` modality's reading in the camera worker (``BODY_PERIOD_S``):
+    its reader runs on some frames (``held_to_run`` says which) and its last
+    reading is given again on the others. ``runs`` counts its runs."""
 
-    def __init__(self, period: float, delay: float = 0.0) -> None:
-        self.period, self.delay = float(period), float(delay)
+    def __init__(self, period: float) -> None:
+        self.period = float(period)
         self.runs = 0
         self.reset()
 
     def reset(self) -> None:
         self._value: np.ndarray | None = None
-        self._last: float | None = None
-        self._due = 0.0
+        self._last = 0.0
         self._face = False
-        self._first = True
 
-    def __call__(self, read, image, mesh, t: float) -> np.ndarray:
-        if image is None:  # nothing to read, nor to hold
-            return read(image, mesh)
-        face = mesh is not None
-        if self._value is None or face != self._face or t < self._last or t >= self._due - 0.1 * self.period:
-            self._value = read(image, mesh)
-            self._due = t + self.period + (self.delay if self._first else 0.0)
-            self._last, self._face, self._first = t, face, False
-            self.runs += 1
+    def lateness(self, face: bool, t: float) -> float | None:
+        """How long past due the reader is at time ``t`` (seconds; a tenth of
+        a period early counts as due, for a camera's jitter), ``inf`` when
+        nothing held fits this frame (nothing read yet or since ``reset()``,
+        the source's time gone back, or a face where the reading had none or
+        the reverse: a reading made with a face is never held onto a frame
+        without one), ``None`` when it is not due."""
+        if self._value is None or face != self._face or t < self._last:
+            return float("inf")
+        late = t - self._last - self.period
+        return late if late >= -0.1 * self.period else None
+
+    def run(self, read, image, mesh, t: float) -> np.ndarray:
+        self._value = read(image, mesh)
+        self._last, self._face = t, mesh is not None
+        self.runs += 1
         return self._value.copy()
+
+    def held(self) -> np.ndarray:
+        return self._value.copy()
+
+
+def held_to_run(held: dict[str, "_Held"], face: bool, t: float) -> list[str]:
+    """Which held readers run on a frame at time ``t``: each that is due by
+    half a period or more, or has nothing it may hold (``_Held.lateness``);
+    else, of those just due, the one most past due (the first named on a
+    tie), the others a frame later. So at 30 fps, pose and hands run on
+    different frames, each once in three; frames more than 0.15 s apart
+    run every one."""
+    late = {name: h.lateness(face, t) for name, h in held.items()}
+    due = {name: v for name, v in late.items() if v is not None}
+    now = [name for name, v in due.items() if v >= 0.5 * held[name].period]
+    if not now and due:
+        now = [max(due, key=lambda name: due[name])]  # max keeps the first of equals
+    return now
 
 
 class Landmarker:
@@ -306,7 +323,7 @@ class Landmarker:
                 if name != "face":
                     self.readers[name] = make_reader(name)
                     if MODALITIES[name].held and c.body_period_s > 0:
-                        self.held[name] = _Held(c.body_period_s, 0.5 * c.body_period_s * len(self.held))
+                        self.held[name] = _Held(c.body_period_s)
         except BaseException:
             self.close()
             raise
@@ -353,10 +370,14 @@ class Landmarker:
         points = None if mesh is None else mesh_to_ibug(mesh)[:, :2]
         frame = image if bgr else self._cv2.cvtColor(image, self._cv2.COLOR_RGB2BGR)
         t = self.last_time
+        run = set(held_to_run(self.held, mesh is not None, t)) if self.held else set()
         vectors = {}
         for name, read in self.readers.items():
             held = self.held.get(name)
-            vectors[name] = read(frame, mesh) if held is None else held(read, frame, mesh, t)
+            if held is None:
+                vectors[name] = read(frame, mesh)
+            else:
+                vectors[name] = held.run(read, frame, mesh, t) if name in run else held.held()
         return points, vectors
 
     def reset(self) -> None:
