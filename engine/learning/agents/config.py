@@ -62,6 +62,9 @@ class AgentConfig:
     #: back only when it beats the base rate by this margin (nats a trial)
     #: at some k, more than the ``SAY_MARGIN`` it keeps it by. 0: the same margin.
     say_regain: float = 0.0
+    #: With ``face_say`` told or earned, Sarsa, above 0: the exploration rate
+    #: while the face has no say (the task agent's). 0: ``sarsa.epsilon``.
+    say_epsilon: float = 0.0
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
     #: away from it: a face that still shows the last grip is told apart
@@ -104,6 +107,6 @@ class AgentConfig:
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha",
-                     "say_regain"):
+                     "say_regain", "say_epsilon"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be 0 or more, got {getattr(self, name)}")

@@ -200,14 +200,16 @@ class EarnedFaceSarsa(SarsaWithCritic):
     (``face_say.FaceForecast``: whether the face forecasts this user's
     presses better than the task features alone; or ``FaceEvidence``:
     whether it has told the grip at all). With a face that says
-    nothing the agent is the task agent; with one that tells, the face agent."""
+    nothing the agent is the task agent, exploring at ``task_epsilon`` (None:
+    its own ``epsilon``) as the task agent does; with one that tells, the face agent."""
 
     def __init__(self, n_features: int, n_actions: int, face_size: int, judge, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
-                 parts: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                 parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None) -> None:
         super().__init__(n_features, n_actions, config, critic_config, rng, shaping=shaping, skip=skip, parts=parts)
         c = self.config
+        self.task_epsilon = c.epsilon if task_epsilon is None else task_epsilon
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
         self._task_sa: np.ndarray | None = None
@@ -225,7 +227,7 @@ class EarnedFaceSarsa(SarsaWithCritic):
         self._task_x_now = task_x = self._task_x(x)
         self._q_full, self._q_task = q_full, q_task = self.w.values(x), self.task_view.values(task_x)
         q = say * q_full + (1.0 - say) * q_task
-        a = epsilon_greedy(q, actions, self.config.epsilon, self.rng)
+        a = epsilon_greedy(q, actions, say * self.config.epsilon + (1.0 - say) * self.task_epsilon, self.rng)
         return a, float(q[a])
 
     def _task_x(self, x: np.ndarray) -> np.ndarray:

@@ -113,3 +113,34 @@ def test_a_saved_agent_keeps_the_wait_it_learned(tmp_path):
     np.savez(tmp_path / "damaged.npz", **arrays)
     with pytest.raises(ValueError, match=r"damaged\.npz: face evidence 'trials' is of shape \(2,\)"):
         load_agent(tmp_path / "damaged.npz", fresh().learner, fresh().face, fresh().evidence)
+
+
+def _says(regain: float) -> list[float]:
+    """The say after each episode: a face that tells (episodes 0-14), goes
+    blank (15-29), then tells again (30-44)."""
+    rng = np.random.default_rng(5)
+    evidence = FaceEvidence(4, prior_wait=4, regain_margin=regain)
+    says = []
+    for episode in range(45):
+        right = int(rng.integers(4))
+        for step in range(40):
+            grip = int(rng.integers(4))
+            tells = 0.0 if 15 <= episode < 30 else (0.8 if grip == right else -0.8)
+            evidence.see(rng.normal(0, 0.3, 4) + tells, grip, True, step % 6)
+        evidence.end_episode(right)
+        says.append(evidence.say)
+    return says
+
+
+def test_a_lost_say_is_regained_only_by_the_regain_margin():
+    """``say_regain``: the same scores regain the say at the margin the face
+    keeps it by, and not at a margin no face reaches; the say is lost alike."""
+    plain, strict = _says(0.0), _says(10.0)
+    lost = plain.index(0.0)
+    assert 15 < lost < 30 and strict.index(0.0) == lost and plain[:lost] == strict[:lost]
+    assert plain[-1] == 1.0 and set(strict[lost:]) == {0.0}
+    rebuilt = FaceEvidence(4, prior_wait=4, regain_margin=10.0)
+    evidence = FaceEvidence(4, prior_wait=4)
+    evidence.said = 0.0
+    rebuilt.set_state(evidence.state())
+    assert rebuilt.said == 0.0  # saved and loaded with the agent
