@@ -23,6 +23,7 @@ what the app writes is counted, not shown. Reported:
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import os
 import tempfile
 import time
@@ -62,16 +63,24 @@ def _summary(values: list[float]) -> dict:
 
 def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int] = (120, 40),
               agent: str = "face-sarsa", seed: int = 0, warmup: int = 5,
-              color_system: str = "truecolor", threaded_plots: bool = True) -> dict:
+              color_system: str = "truecolor", threaded_plots: bool = True,
+              modalities: str | None = None) -> dict:
+    """``modalities``: as ``run --modalities`` (``"face,head,gaze"``: the face
+    panel shows a line for each beyond the face, the simulated user's body
+    sensed as ``run --user simulated`` senses it); ``None``: the face alone."""
+    from ..engine.run.live_config import RunConfig
+
     if steps < 10:
         raise ValueError(f"--steps {steps}: expected at least 10")
+    # refused as run refuses it (an unknown modality, one without the face), before the app is built
+    config = RunConfig(user="simulated", agent=agent, episodes=100_000, seed=seed, step_seconds=step_seconds,
+                       modalities=modalities)
     # The colour system decides how long each escape sequence is; fix it
     # before Textual reads it (truecolor: the most bytes).
     os.environ["TEXTUAL_COLOR_SYSTEM"] = color_system
     from textual.drivers.headless_driver import HeadlessDriver
 
     from ..engine.bench.machine import machine
-    from ..engine.run.live_config import RunConfig
     from ..engine.sensor.face_source import StandInCamera
     from .app import FaceValueApp
 
@@ -107,8 +116,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
             CountingDriver.written += len(data.encode("utf-8"))
 
     with tempfile.TemporaryDirectory() as sessions:
-        config = RunConfig(user="simulated", agent=agent, episodes=100_000, seed=seed,
-                           step_seconds=step_seconds, sessions_dir=sessions)
+        config = dataclasses.replace(config, sessions_dir=sessions)
         camera = StandInCamera(_stand_in_faces(seed), fps=30.0)
         app = TimedApp(config, face_source=camera, show_start=False, driver_class=CountingDriver,
                            threaded_plots=threaded_plots)
@@ -156,6 +164,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     return {
         "steps": len(step_times),
         "agent": agent,
+        "modalities": ",".join(("face", *config.body_modalities)),
         "size": f"{size[0]}x{size[1]}",
         "step_seconds": step_seconds,
         "color_system": color_system,

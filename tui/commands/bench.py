@@ -95,6 +95,10 @@ def add(sub: argparse._SubParsersAction) -> None:
                      help="colour system of the counted terminal (default truecolor: the most bytes)")
     tui.add_argument("--plots", default="thread", choices=("thread", "loop"),
                      help="build plot rows in a worker thread (default, as the app does) or on the event loop")
+    tui.add_argument("--modalities", metavar="LIST", default=None,
+                     help="what the app senses beside the face, as run's --modalities (comma-separated: face, head, "
+                     "gaze, motion, pose, hands; the face always): the face panel shows a line for each, the simulated "
+                     "user's body sensed as run --user simulated senses it (default: the face alone)")
     tui.set_defaults(handler=_bench_tui)
     pilot = which.add_parser(
         "pilot",
@@ -197,7 +201,7 @@ def _bench_tui(args: argparse.Namespace) -> int:
     return _measured(lambda: bench_tui(steps=args.steps, step_seconds=args.step_seconds, size=parse_size(args.size),
                                        agent=args.agent, seed=args.seed,
                                        color_system="256" if args.colors == "256" else "truecolor",
-                                       threaded_plots=args.plots == "thread"),
+                                       threaded_plots=args.plots == "thread", modalities=args.modalities),
                      ValueError)
 
 
