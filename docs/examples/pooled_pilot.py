@@ -45,21 +45,12 @@ def code_digest() -> str:
     return h.hexdigest()[:12]
 
 
-#: Settings added after the baseline's sessions were cached, at the default
-#: that changes nothing (each checked with ``facevalue bench pilot
-#: --reference``): left out of the key, so the pinned baseline stays cached.
-ADDED_AT_DEFAULT = (", say_regain=0.0", ", say_epsilon=0.0")
-
-
 def cache_key(agent: str, config, sensor: str, episodes: int, experiment: str, code: str) -> str:
     """What a cached session's totals depend on: the agent's settings in
     full (so that a variant file edited under the same name, or a --set,
     is never read from an older cache), and ``code`` ("" for the baseline,
     pinned as it was)."""
-    settings = repr(config)
-    for added in ADDED_AT_DEFAULT:
-        settings = settings.replace(added, "")
-    return json.dumps([agent, settings, sensor, episodes, experiment, code])
+    return json.dumps([agent, repr(config), sensor, episodes, experiment, code])
 
 
 def seeds_of(text: str) -> list[int]:
