@@ -25,6 +25,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import os
+import signal
 import tempfile
 import time
 
@@ -83,6 +84,7 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
     from ..engine.bench.machine import machine
     from ..engine.sensor.face_source import StandInCamera
     from .app import FaceValueApp
+    from .console import said_stopped
 
     class TimedApp(FaceValueApp):
         """The app, timing each step from the timer firing to the last screen
@@ -139,15 +141,22 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
                 lags.append(max(0.0, now - expected[0]))
                 expected[0] = now + 0.01
 
+            def stepping_to(total: int) -> bool:
+                # not once the app is ending (a signal, on its event loop): it takes no more steps, and the
+                # app's run waits for this pilot to return
+                return app.return_code is None and app.total_steps < total
+
             app.set_interval(0.01, probe)
-            while app.total_steps < warmup:
+            while stepping_to(warmup):
                 await asyncio.sleep(0.02)
             window["bytes0"], window["t0"] = CountingDriver.written, time.perf_counter()
             lags.clear()
             shown.clear()
             ticks.clear()
-            while app.total_steps < warmup + steps:
+            while stepping_to(warmup + steps):
                 await asyncio.sleep(0.02)
+            if app.return_code is not None:
+                return
             await asyncio.sleep(step_seconds / 2)  # let the last step reach the screen
             window["bytes1"], window["t1"] = CountingDriver.written, time.perf_counter()
             window["frames"] = camera._index
@@ -156,6 +165,13 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         started = time.perf_counter()
         app.run(size=size, auto_pilot=pilot)
         wall = time.perf_counter() - started
+    if (app.return_code or 0) > 128:  # a signal ended the app (on its event loop): the bench ends as every bench does
+        if app.return_code - 128 == signal.SIGINT:
+            raise KeyboardInterrupt  # "facevalue: interrupted"
+        raise SystemExit(said_stopped(app.return_code - 128))  # SIGTERM, SIGHUP: as console.stopping_signals
+    if "t1" not in window:
+        raise RuntimeError(f"the app ended (status {app.return_code}) after {app.total_steps} of the bench's "
+                           f"{warmup + steps} steps")
     step_times = [displayed - start for start, (displayed, _) in shown.items()]
     step_cpu = [cpu for _, cpu in shown.values()]
     elapsed = window["t1"] - window["t0"]

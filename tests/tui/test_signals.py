@@ -35,17 +35,20 @@ def _default_signals() -> None:
         signal.signal(number, signal.SIG_DFL)
 
 
-def stop_each(args: list[str], cwd: Path, ready: Callable[[subprocess.Popen, Path], bool]) -> None:
+def stop_each(args: list[str], cwd: Path, ready: Callable[[subprocess.Popen, Path], bool], within: float = 60,
+              tmpdir: bool = False) -> None:
     """Starts ``facevalue ARGS`` once for each signal (in its own folder under
-    ``cwd``, its own process group), sends each its signal once ``ready``, and
-    checks what each said and left."""
+    ``cwd``, its own process group; with ``tmpdir``, its TMPDIR), sends each
+    its signal once ``ready``, and checks what each said and left, each ended
+    ``within`` seconds of the last wait."""
     runs = {}
     for number in SAID:
         folder = cwd / signal.Signals(number).name
         folder.mkdir(exist_ok=True)
+        env = {**os.environ, "TMPDIR": str(folder)} if tmpdir else None
         runs[number] = (folder, subprocess.Popen(
             [sys.executable, "-m", "facevalue.tui.cli", *args], cwd=folder, stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_signals))
+            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_default_signals, env=env))
     try:
         waiting = dict(runs)
         deadline = time.monotonic() + 120  # only how long a broken command keeps the test waiting
@@ -61,7 +64,7 @@ def stop_each(args: list[str], cwd: Path, ready: Callable[[subprocess.Popen, Pat
             time.sleep(0.1)
         assert not waiting, f"never ready: {args}"
         for number, (folder, process) in runs.items():
-            _, err = process.communicate(timeout=60)
+            _, err = process.communicate(timeout=within)
             name = signal.Signals(number).name
             assert process.returncode == 128 + number, (name, err)
             lines = [line for line in err.splitlines() if line.startswith("facevalue:") or "Trial" in line
@@ -85,6 +88,22 @@ def test_pilot_ends_in_one_line_on_each_signal(tmp_path):
     """Ctrl-C was clean; SIGHUP left no line. (SIGTERM: tests/tui/test_pilot_cli.py too.)"""
     stop_each(["pilot", "infinite", "--users", "4", "--grips", "8", "--population", "slow", "--workers", "2",
                "--no-plot"], tmp_path, _pool_started)
+
+
+
+def _measuring(process: subprocess.Popen, folder: Path) -> bool:
+    # the bench's session record, in a temporary folder under its TMPDIR: past the bench's 5 warm-up steps
+    return any(record.read_bytes().count(b'"type":"step"') > 8 for record in folder.glob("tmp*/*.jsonl"))
+
+
+def test_bench_tui_ends_in_one_line_on_each_signal(tmp_path):
+    """The app took the signal on its event loop and exited, but the bench's pilot kept waiting for steps that
+    no longer came, and Textual's run waits for its pilot: SIGTERM, SIGHUP and Ctrl-C left it running until
+    killed."""
+    stop_each(["bench", "tui", "--steps", "100000", "--step-seconds", "0.1", "--size", "80x24"], tmp_path,
+              _measuring, within=10, tmpdir=True)
+    for number in SAID:  # its temporary sessions folder removed
+        assert not list((tmp_path / signal.Signals(number).name).glob("tmp*")), signal.Signals(number).name
 
 
 SPEC = """\
