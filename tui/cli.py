@@ -14,7 +14,7 @@ import sys
 
 from ..engine import __version__
 from .commands import COMMANDS
-from .console import CommandError, check_counts, os_error, stopping_signals
+from .console import CommandError, check_counts, os_error, stdout_gone, stopping_signals
 
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
@@ -91,13 +91,9 @@ def _reader_left() -> int:
     """What a command does when stdout's reader is gone: nothing more is
     written to it (not even at exit, where Python would say "Exception
     ignored"), and it ends as a process killed by SIGPIPE would, 128 + 13."""
-    import os
     import signal
 
-    try:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    except (OSError, ValueError):  # no file descriptor (a test's stdout)
-        pass
+    stdout_gone()
     return 128 + signal.SIGPIPE
 
 

@@ -293,3 +293,26 @@ def said_stopped(signum: int) -> int:
     except (OSError, ValueError):  # a terminal that hung up: nowhere to say it
         pass
     return 128 + signum
+
+
+def said_after_app(lines) -> bool:
+    """Prints ``lines`` (what an app's session came to) on stdout, the
+    terminal the app ran in. False if the terminal hung up (a dropped SSH
+    link: the writes fail), its stdout then sent to /dev/null so that nothing
+    is tried again at exit (where Python would fail with status 120)."""
+    try:
+        for line in lines:
+            print(line)
+        sys.stdout.flush()
+    except OSError:
+        stdout_gone()
+        return False
+    return True
+
+
+def stdout_gone() -> None:
+    """Nothing more is written to stdout, not even what is buffered for it (its reader or terminal is gone)."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # no file descriptor (a test's stdout)
+        pass

@@ -25,14 +25,20 @@ ANSI = re.compile(r"\x1b\[[0-9;?<>=]*[ -/]*[@-~]|\x1b[()][0-9A-Za-z]|\x1b[=>]|\x
 
 
 class Terminal:
-    def __init__(self, args: list[str], cwd: Path, size=(80, 24)) -> None:
+    def __init__(self, args: list[str], cwd: Path, size=(80, 24), controlling: bool = False) -> None:
+        """``controlling``: the pty is the app's controlling terminal, as an SSH
+        session's is its login shell's (closed, the kernel sends it SIGHUP)."""
         self.master, slave = pty.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", size[1], size[0], 0, 0))
         env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": str(size[0]), "LINES": str(size[1])}
-        # started as from a login shell: a test run under nohup would hand down an ignored SIGHUP
+        def started() -> None:
+            # as from a login shell: a test run under nohup would hand down an ignored SIGHUP
+            signal.signal(signal.SIGHUP, signal.SIG_DFL)
+            if controlling:  # in its own session already (start_new_session), on the pty
+                fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
         self.process = subprocess.Popen([sys.executable, "-m", "facevalue.tui.cli", *args], stdin=slave, stdout=slave,
-                                        stderr=slave, cwd=cwd, env=env, start_new_session=True,
-                                        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))
+                                        stderr=slave, cwd=cwd, env=env, start_new_session=True, preexec_fn=started)
         os.close(slave)
         self.seen = ""
 
@@ -85,8 +91,8 @@ class Terminal:
 def terminal(tmp_path):
     made = []
 
-    def start(*args: str) -> Terminal:
-        t = Terminal(list(args), tmp_path)
+    def start(*args: str, controlling: bool = False) -> Terminal:
+        t = Terminal(list(args), tmp_path, controlling=controlling)
         made.append(t)
         return t
 
@@ -113,9 +119,9 @@ def test_a_new_user_starts_watches_and_quits(terminal, tmp_path):
     assert len(read_session(record).steps) > 0
 
 
-def _running(terminal, tmp_path, step_seconds: str, steps: int) -> tuple[Terminal, Path]:
+def _running(terminal, tmp_path, step_seconds: str, steps: int, controlling: bool = False) -> tuple[Terminal, Path]:
     """A simulated user's session started from the first screen, ``steps`` steps in, and its record."""
-    t = terminal("run", "--user", "simulated", "--step-seconds", step_seconds)
+    t = terminal("run", "--user", "simulated", "--step-seconds", step_seconds, controlling=controlling)
     t.read_until("an agent learns what you want")
     t.send("\r")
     t.read_until("Episode 1/15")
@@ -154,9 +160,22 @@ def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_pa
     t, record = _running(terminal, tmp_path, "0.05", 8)
     os.close(t.master)  # the terminal goes, and nothing is signalled
     t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
-    t.process.wait(timeout=20)  # it ends (printing where the record is fails: there is no terminal)
+    # it ends as a hang-up would (printing where the record is fails: there is no terminal)
+    assert t.process.wait(timeout=20) == 128 + signal.SIGHUP
     session = read_session(record)
     assert session.end is not None and len(session.steps) >= 8
+
+
+def test_a_dropped_ssh_link_ends_the_run_with_its_sighup_status(terminal, tmp_path):
+    """The terminal goes from under the app, and the kernel sends SIGHUP (the pty is its controlling terminal,
+    as an SSH session's is): the app closed the record at once, but printing where it is then failed on the dead
+    terminal, and the command ended with status 1 and a traceback nobody saw."""
+    t, record = _running(terminal, tmp_path, "0.05", 3, controlling=True)
+    os.close(t.master)
+    t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
+    assert t.process.wait(timeout=10) == 128 + signal.SIGHUP
+    session = read_session(record)  # closed in order, every step kept
+    assert session.end is not None and len(session.steps) >= 3 and not session.problems
 
 
 def test_bad_options_are_one_line_errors(tmp_path):

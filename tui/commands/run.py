@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
 from . import COMMANDS
-from ..console import CommandError, add_fields, count_help, field_help, listed, said_stopped, variant_help
+from ..console import (CommandError, add_fields, count_help, field_help, listed, said_after_app, said_stopped,
+                       variant_help)
 
 #: ``RunConfig``'s fields that are options of their own (``--step-seconds`` for ``step_seconds``).
 OPTIONS = ("user", "grips", "episodes", "seed", "load_agent", "load_critic", "step_seconds", "sessions_dir",
@@ -88,8 +90,9 @@ def _run(args: argparse.Namespace) -> int:
 
     app = FaceValueApp(config, parts=parts)
     app.run()
-    for line in app.live.outcome().lines():
-        print(line)
+    said = said_after_app(app.live.outcome().lines())
     if (app.return_code or 0) > 128:  # a signal ended it: the record is closed, the terminal restored
         return said_stopped(app.return_code - 128)
+    if not said:  # the terminal hung up with no SIGHUP (the app saw it go): as if one had come
+        return 128 + signal.SIGHUP
     return app.return_code or 0
