@@ -33,8 +33,8 @@ from ..engine.sensor.status import FaceStatus
 from .camera_feed import FaceUpdate, read_camera
 from .live_run import LiveRun, shown_path
 from .live_states import face_status, live_summary, status_state, task_state
-from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_hung_up,
-                     title_panels)
+from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_driver,
+                     terminal_hung_up, title_panels)
 from .screens.consent import ConsentScreen
 from .screens.help import HelpScreen
 from .screens.quit import QuitScreen
@@ -426,6 +426,9 @@ class FaceValueApp(SizeGuard, App[int]):
             self.push_screen(QuitScreen(shown_path(self.live.record_path)), chosen)
         else:
             self.shutdown()
+
+    def get_driver_class(self):
+        return terminal_driver(super().get_driver_class())  # one that survives its terminal hanging up
 
     def _check_terminal(self) -> None:
         """A terminal that hangs up without a SIGHUP reaching the app (run

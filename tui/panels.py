@@ -160,6 +160,63 @@ def terminal_hung_up() -> bool:
     return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
 
 
+
+class _TerminalOutput:
+    """The terminal as Textual's writer thread writes to it: once a write
+    fails (the terminal hung up, EIO), the rest is dropped. The thread died
+    on the error, and the app's next 30 writes (a few frames, or its own
+    shutdown's) filled its queue and held the event loop for ever."""
+
+    def __init__(self, file) -> None:
+        self._file, self.gone = file, False
+
+    def write(self, text: str) -> None:
+        if not self.gone:
+            try:
+                self._file.write(text)
+            except (OSError, ValueError):
+                self.gone = True
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self._file.flush()
+            except (OSError, ValueError):
+                self.gone = True
+
+    def __getattr__(self, name: str):
+        return getattr(self._file, name)
+
+
+def terminal_driver(driver: type) -> type:
+    """``driver`` (an app's ``get_driver_class()``), and in place of Textual's
+    Linux driver one that survives its terminal hanging up: output dropped
+    (``_TerminalOutput``), and input ended in the app's check of the terminal
+    (Textual's input thread raised EIO and the app panicked: status 1, and a
+    traceback printed to the dead terminal, which failed again)."""
+    from textual.drivers.linux_driver import LinuxDriver
+
+    if driver is not LinuxDriver:
+        return driver
+
+    class TerminalDriver(LinuxDriver):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self._file = _TerminalOutput(self._file)
+
+        def run_input_thread(self) -> None:
+            try:
+                super().run_input_thread()
+            except OSError:
+                if not terminal_hung_up():
+                    raise
+                # nothing more to read: the app ends as its check of the terminal (or a SIGHUP) has it
+                check = getattr(self._app, "_check_terminal", None)
+                if check is not None:
+                    self._app.call_later(check)
+
+    return TerminalDriver
+
 #: The signals that end an app as quitting does: the terminal restored, the
 #: record closed. Killed by Python's default SIGTERM, the terminal stayed on
 #: the alternate screen with its echo off; by SIGHUP (a dropped SSH link), the

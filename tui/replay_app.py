@@ -17,8 +17,8 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 
 from .console import REPLAY_SPEEDS
-from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_hung_up,
-                     title_panels)
+from .panels import (BREAKPOINTS, SizeGuard, compose_panels, end_on_signals, settle_plots, terminal_driver,
+                     terminal_hung_up, title_panels)
 from .replay_run import Replay
 from .screens.help import REPLAY_HELP, HelpScreen
 from .widgets.episode_plot import EpisodePlot
@@ -253,6 +253,9 @@ class ReplayApp(SizeGuard, App[int]):
 
     async def action_quit(self) -> None:
         self.exit(0)
+
+    def get_driver_class(self):
+        return terminal_driver(super().get_driver_class())  # one that survives its terminal hanging up
 
     def _check_terminal(self) -> None:
         if terminal_hung_up():

@@ -166,6 +166,18 @@ def test_a_terminal_that_hangs_up_without_a_signal_ends_the_run(terminal, tmp_pa
     assert session.end is not None and len(session.steps) >= 8
 
 
+
+def test_a_terminal_that_hangs_up_between_fast_steps_ends_the_run(terminal, tmp_path):
+    """Textual's writer thread died on the dead terminal's first failed write; a few frames later its queue
+    (30 writes) was full, and the app's next write held its event loop for ever: before its check of the
+    terminal, or in its shutdown. (At 0.05 s a step it mostly got through; an SSH link's SIGHUP, rarely not.)"""
+    t, record = _running(terminal, tmp_path, "0.01", 8)
+    os.close(t.master)
+    t.master = os.open(os.devnull, os.O_RDONLY)  # for the fixture's close
+    assert t.process.wait(timeout=10) == 128 + signal.SIGHUP
+    session = read_session(record)
+    assert session.end is not None and len(session.steps) >= 8 and not session.problems
+
 def test_a_dropped_ssh_link_ends_the_run_with_its_sighup_status(terminal, tmp_path):
     """The terminal goes from under the app, and the kernel sends SIGHUP (the pty is its controlling terminal,
     as an SSH session's is): the app closed the record at once, but printing where it is then failed on the dead
