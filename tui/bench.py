@@ -126,8 +126,11 @@ def bench_tui(steps: int = 200, step_seconds: float = 0.3, size: tuple[int, int]
         ticks: dict[float, float] = {}
 
         def step_timer(started: float, displayed: float, tick: float, cpu: float) -> None:
-            shown[started] = (displayed, cpu)  # the last screen update a step caused wins
-            ticks[started] = tick
+            # the last screen update a step caused wins; only --steps steps are timed, not those
+            # the app takes while the pilot waits for the last to reach the screen
+            if started in shown or len(shown) < steps:
+                shown[started] = (displayed, cpu)
+                ticks[started] = tick
 
         app.step_timer = step_timer
         lags: list[float] = []
