@@ -65,11 +65,6 @@ class AgentConfig:
     #: With ``face_say`` told or earned, Sarsa, above 0: the exploration rate
     #: while the face has no say (the task agent's). 0: ``sarsa.epsilon``.
     say_epsilon: float = 0.0
-    #: With ``face_say`` told or earned, Sarsa: the task-only learner's TD
-    #: target, "sarsa" (its value of the action the agent took) or "max" (its
-    #: best value, Q-learning's: the values of its own greedy policy, which is
-    #: what acts once the face has no say).
-    say_target: str = "sarsa"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
     #: away from it: a face that still shows the last grip is told apart
@@ -109,8 +104,6 @@ class AgentConfig:
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
         if self.face_say not in ("full", "earned", "told"):
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
-        if self.say_target not in ("sarsa", "max"):
-            raise ValueError(f"say_target must be 'sarsa' or 'max', got {self.say_target!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha",

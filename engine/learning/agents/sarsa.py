@@ -206,15 +206,10 @@ class EarnedFaceSarsa(SarsaWithCritic):
     def __init__(self, n_features: int, n_actions: int, face_size: int, judge, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
-                 parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None,
-                 task_target: str = "sarsa") -> None:
+                 parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None) -> None:
         super().__init__(n_features, n_actions, config, critic_config, rng, shaping=shaping, skip=skip, parts=parts)
         c = self.config
         self.task_epsilon = c.epsilon if task_epsilon is None else task_epsilon
-        #: "sarsa": the task-only learner's target is its value of the action taken (that of the
-        #: mixture acting); "max": its best value there, so it learns its own greedy policy's values
-        #: whoever acts (Q-learning's target), for when it takes over.
-        self.task_target = task_target
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
         self._task_sa: np.ndarray | None = None
@@ -232,8 +227,6 @@ class EarnedFaceSarsa(SarsaWithCritic):
         self._task_x_now = task_x = self._task_x(x)
         self._q_full, self._q_task = q_full, q_task = self.w.values(x), self.task_view.values(task_x)
         q = say * q_full + (1.0 - say) * q_task
-        if self.task_target == "max":
-            self._task_best = float(q_task[actions].max())
         a = epsilon_greedy(q, actions, say * self.config.epsilon + (1.0 - say) * self.task_epsilon, self.rng)
         return a, float(q[a])
 
@@ -247,8 +240,7 @@ class EarnedFaceSarsa(SarsaWithCritic):
 
     def _step(self, reward: float, x: np.ndarray, mask) -> int:
         a, q_next = self._choose(x, mask)  # each learner's Q(S', ·), read once for acting and for its target
-        task_next = self._task_best if self.task_target == "max" else self._q_task[a]
-        self._learn_both(reward + self.config.gamma * self._q_full[a], reward + self.config.gamma * task_next)
+        self._learn_both(reward + self.config.gamma * self._q_full[a], reward + self.config.gamma * self._q_task[a])
         task_at = self.task_view.positions(self._task_x_now, a)
         self._sa = self.w.positions(x, a)
         self._alpha = self._step_size(x, self._sa)

@@ -2,7 +2,6 @@
 steps whose answer is known."""
 
 import numpy as np
-import pytest
 
 from facevalue.engine.learning.agents.face_say import FaceForecast
 
@@ -50,25 +49,3 @@ def test_without_a_say_the_agent_explores_as_the_task_agent():
     assert _explored(0.0, 0.0) == 0.0
     assert abs(_explored(1.0, 0.0) - 0.5 * 3 / 4) < 0.05  # a random action is the greedy one a quarter of the time
     assert abs(_explored(0.0, None) - 0.5 * 3 / 4) < 0.05  # none given: its own rate
-
-
-def test_the_task_only_learner_can_learn_its_own_greedy_values():
-    """``say_target=max``: with the face in charge and taking action 0, the
-    task-only learner's target is its best value (action 2's), not action 0's."""
-    from facevalue.engine.learning.agents.sarsa import EarnedFaceSarsa, SarsaConfig
-
-    learned = {}
-    for target in ("sarsa", "max"):
-        learner = EarnedFaceSarsa(6, 4, 2, _Judge(1.0), SarsaConfig(epsilon=0.0, alpha=1.0, lam=0.0),
-                                  rng=np.random.default_rng(0), task_target=target)
-        w = learner.w.weights
-        w[:, 0] = 1.0  # the face's learner takes action 0
-        learner.w.set_weights(w)
-        t = learner.task_view.weights
-        t[:, 2] = 0.5  # the task-only learner rates action 2 best, 0 at 0
-        learner.task_view.set_weights(t)
-        x, mask = np.array([0, 3]), np.ones(4, dtype=bool)
-        assert learner.start(x, mask) == 0
-        learner.step(-1.0, x, mask)
-        learned[target] = learner.task_view.values(np.array([3]))[0]  # the action taken, 0, at the task feature
-    assert learned["sarsa"] == pytest.approx(-1.0) and learned["max"] == pytest.approx(-0.5)
