@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import re
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -51,21 +50,7 @@ def cache_key(agent: str, config, sensor: str, episodes: int, experiment: str, c
     full (so that a variant file edited under the same name, or a --set,
     is never read from an older cache), and ``code`` ("" for the baseline,
     pinned as it was)."""
-    return json.dumps([agent, config_repr(config), sensor, episodes, experiment, code])
-
-
-#: Settings added after the cache's keys were first written: left out of a
-#: key while at their default, so that adding one does not re-run every
-#: cached baseline whose sessions it cannot change.
-NEWER_SETTINGS = ("say_unwaited",)
-
-
-def config_repr(config) -> str:
-    text = repr(config)
-    for name in NEWER_SETTINGS:
-        if getattr(config, name) == getattr(type(config)(), name):
-            text = re.sub(rf", {name}=[^,)]*", "", text)
-    return text
+    return json.dumps([agent, repr(config), sensor, episodes, experiment, code])
 
 
 def seeds_of(text: str) -> list[int]:

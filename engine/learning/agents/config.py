@@ -65,12 +65,6 @@ class AgentConfig:
     #: With ``face_say`` told or earned, Sarsa, above 0: the exploration rate
     #: while the face has no say (the task agent's). 0: ``sarsa.epsilon``.
     say_epsilon: float = 0.0
-    #: With ``face_say=told`` and ``wait_presses``: for a user who presses at
-    #: waiting (so is not waited for), the say is judged once the trials at
-    #: the first step after a change are in, not only once those at every
-    #: step up to ``wait_steps`` are, which an agent that does not wait never
-    #: fills (the face then kept its say, never judged). False: the latter.
-    say_unwaited: bool = False
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
     #: away from it: a face that still shows the last grip is told apart

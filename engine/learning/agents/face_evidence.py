@@ -63,16 +63,13 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0,
-                 judge_unwaited: bool = False) -> None:
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
         self.regain_margin = regain_margin or self.SAY_MARGIN
-        #: Judge the say of a user not waited for on the trials at k = 0 (``say_unwaited``).
-        self.judge_unwaited = judge_unwaited
         #: The say as the last scored episode left it (``face_say=told``).
         self.said = 1.0
         #: Steps the agent was made to wait, and presses on the tick after one.
@@ -204,18 +201,8 @@ class FaceEvidence:
             self._verdict = (self.said, self._scored_wait())
         return self._verdict
 
-    @property
-    def _not_waited(self) -> bool:
-        """A user who presses at waiting: the wait is 0 whatever the face tells."""
-        return bool(self.press_limit) and self.press_rate > self.press_limit
-
-    def _say_ready(self) -> bool:
-        if self.judge_unwaited and self._not_waited:
-            return self.episodes >= self.MIN_EPISODES and self.trials[0] >= self.MIN_TRIALS
-        return self.ready
-
     def _say(self, margin: float | None = None) -> float:
-        if not self._say_ready():
+        if not self.ready:
             return 1.0
         if margin is None:  # kept by SAY_MARGIN, regained (after the say was lost) by regain_margin
             margin = self.SAY_MARGIN if self.said else self.regain_margin
@@ -229,7 +216,7 @@ class FaceEvidence:
         or while the face has told the grip at no k; then ``SETTLE`` more than
         the first k at which it does, never more than the prior. None for a
         user who presses at waiting."""
-        if self._not_waited:
+        if self.press_limit and self.press_rate > self.press_limit:
             return 0
         return self._judged()[1]
 

@@ -144,35 +144,3 @@ def test_a_lost_say_is_regained_only_by_the_regain_margin():
     evidence.said = 0.0
     rebuilt.set_state(evidence.state())
     assert rebuilt.said == 0.0  # saved and loaded with the agent
-
-
-
-def _unwaited_says(judge_unwaited: bool, face_tells: bool) -> list[float]:
-    """The say after each episode for a user who presses at every waited
-    step (so is not waited for): the agent changes grip every step, so only
-    k = 0 gets trials, and the face shows the grip there, or nothing."""
-    rng = np.random.default_rng(7)
-    evidence = FaceEvidence(4, prior_wait=4, press_limit=0.2, judge_unwaited=judge_unwaited)
-    for _ in range(5):
-        evidence.waited_step(pressed=True)
-    assert evidence.wait == 0
-    says = []
-    for episode in range(12):
-        right = int(rng.integers(4))
-        for step in range(40):
-            grip = int(rng.integers(4))
-            tells = (0.8 if grip == right else -0.8) if face_tells else 0.0
-            evidence.see(rng.normal(0, 0.3, 4) + tells, grip, True, 0)
-        evidence.end_episode(right)
-        says.append(evidence.say)
-    return says
-
-
-def test_the_say_of_a_user_not_waited_for_is_judged_on_the_first_step():
-    """``say_unwaited``: with no trials beyond k = 0 the evidence is never
-    ready, and the face kept its say unjudged; judged on k = 0, a blank face
-    loses it within three episodes and one that tells there keeps it."""
-    assert set(_unwaited_says(False, face_tells=False)) == {1.0}
-    blank = _unwaited_says(True, face_tells=False)
-    assert blank.index(0.0) <= 2 and set(blank[2:]) == {0.0}
-    assert set(_unwaited_says(True, face_tells=True)) == {1.0}
