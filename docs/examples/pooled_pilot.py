@@ -6,11 +6,14 @@ The figures of docs/results/presses.md come from it.
 
     python docs/examples/pooled_pilot.py --seeds 0-4 --users 20 --grips 4,8 [--population all]
         [--sensor landmarks] [--variant tuned] [--set KEY=VALUE ...] [--agent face-sarsa --base task-sarsa]
-        [--cache DIR] [--json OUT] [--workers 2]
+        [--cache DIR] [--json OUT] [--workers 2] [--base-set KEY=VALUE ...]
 
 With ``--cache DIR`` each session's totals are kept in DIR, keyed by the job
 and, for the face agent, by a digest of the engine's code, so that
 screening several settings against one baseline runs the baseline once.
+The base may be a face agent too (``--base face-sarsa --base-set
+wait_steps=0``: the same agent with a setting changed, on the same users
+and through the same sensor).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import facevalue.engine
 from facevalue.engine.experiments.jobs import Job, session_job
 from facevalue.engine.experiments.setting import Setting
 from facevalue.engine.learning.variants import set_option, variant
+from facevalue.engine.names import sees_face
 from facevalue.engine.world.populations import parse_populations
 
 
@@ -69,6 +73,7 @@ def main() -> None:
     a.add_argument("--agent", default="face-sarsa")
     a.add_argument("--base", default="task-sarsa")
     a.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="for the face agent")
+    a.add_argument("--base-set", action="append", default=[], metavar="KEY=VALUE", help="for the base agent")
     a.add_argument("--episodes", type=int, default=15)
     a.add_argument("--workers", type=int, default=2)
     a.add_argument("--cache", type=Path)
@@ -93,10 +98,15 @@ def main() -> None:
 
     results = {}
     with ProcessPoolExecutor(args.workers) as pool:
-        for agent, changes, sensor in ((args.base, [], "landmarks"), (args.agent, args.set, args.sensor)):
+        # a task agent sees no face: its sessions are the same through any sensor, and pinned as they were
+        base_sees_face = sees_face(args.base)
+        for role, agent, changes, sensor in (
+                ("base", args.base, args.base_set, args.sensor if base_sees_face else "landmarks"),
+                ("agent", args.agent, args.set, args.sensor)):
             config = configured(agent, changes)
             todo = jobs(agent, config, sensor)
-            key = cache_key(agent, config, sensor, args.episodes, experiment, "" if agent == args.base else code)
+            pinned = role == "base" and not base_sees_face
+            key = cache_key(agent, config, sensor, args.episodes, experiment, "" if pinned else code)
             files = {ids: args.cache / (hashlib.sha1((key + repr(ids)).encode()).hexdigest()[:16] + ".json")
                      for ids in todo} if args.cache else {}
             if args.cache:
@@ -111,11 +121,12 @@ def main() -> None:
                     files[ids].write_text(json.dumps(value))
                 if n % 50 == 0 or n == len(missing):
                     print(f"  {agent}: {n}/{len(missing)} sessions run", file=sys.stderr, flush=True)
-            results[agent] = {ids: done[ids] if ids in done else tuple(json.loads(files[ids].read_text()))
+            results[role] = {ids: done[ids] if ids in done else tuple(json.loads(files[ids].read_text()))
                               for ids in todo}
 
-    face, task = results[args.agent], results[args.base]
-    print(f"{args.agent} {' '.join(args.set)} [{args.variant}, --sensor {args.sensor}] against {args.base}; "
+    face, task = results["agent"], results["base"]
+    print(f"{args.agent} {' '.join(args.set)} [{args.variant}, --sensor {args.sensor}] against "
+          f"{args.base} {' '.join(args.base_set)}; "
           f"seeds {args.seeds} x {args.users} users")
     rows = []
     for g in grips:
