@@ -169,7 +169,9 @@ async def test_it_plays_at_the_recorded_pace_pauses_and_steps():
         assert app.speed == 64 and app._steps_a_tick == 11
         await pilot.press("space")  # space pauses and plays too
         # the end's notice is a message the app handles after the step that arrived
-        await until(pilot, lambda: app.replay.at_end and said(app)[-1].startswith("the end of the record"), limit=1000)
+        # (no notice at all for a moment under load: the earlier ones timed out, the end's not yet shown)
+        await until(pilot, lambda: app.replay.at_end and said(app)[-1:] != [] and said(app)[-1].startswith(
+            "the end of the record"), limit=1000)
         assert app.paused and said(app)[-1].startswith("the end of the record: 12 of 12 episodes")
 
 
