@@ -11,8 +11,9 @@ def test_it_measures_each_and_the_native_envs_ratios():
     result = bench_env(steps=64, envs=8, repeats=1)
     rates = [result[f"{name}_steps_per_second"] for name in ("single", "sync_vector", "native_vector")]
     assert all(rate > 0 for rate in rates) and result["envs"] == 8
-    assert result["native_over_single"] == round(rates[2] / rates[0], 2)
-    assert result["native_over_sync"] == round(rates[2] / rates[1], 2)
+    # the ratios are of the unrounded rates, to two places: within 0.01 of those of the rounded ones
+    assert abs(result["native_over_single"] - rates[2] / rates[0]) <= 0.01
+    assert abs(result["native_over_sync"] - rates[2] / rates[1]) <= 0.01
 
 
 def test_the_command_prints_json_and_refuses_fewer_steps_than_envs():
