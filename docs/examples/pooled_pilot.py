@@ -1,12 +1,13 @@
 """The pilot's paired comparison pooled over several seeds: the same jobs as
-``facevalue pilot infinite`` (or ``actor-critic``) at each seed, each user's
+``facevalue pilot infinite`` (or ``actor-critic``, or with ``--objects``
+the ``grid``) at each seed, each user's
 totals paired between the face agent and the task agent, and a paired
 two-tailed t-test per population and grip count over every seed's users.
 The figures of docs/results/presses.md come from it.
 
     python docs/examples/pooled_pilot.py --seeds 0-4 --users 20 --grips 4,8 [--population all]
         [--sensor landmarks] [--variant tuned] [--set KEY=VALUE ...] [--agent face-sarsa --base task-sarsa]
-        [--cache DIR] [--json OUT] [--workers 2] [--base-set KEY=VALUE ...]
+        [--cache DIR] [--json OUT] [--workers 2] [--base-set KEY=VALUE ...] [--objects 2,4,8]
 
 With ``--cache DIR`` each session's totals are kept in DIR, keyed by the job
 and, for the face agent, by a digest of the engine's code, so that
@@ -57,6 +58,11 @@ def cache_key(agent: str, config, sensor: str, episodes: int, experiment: str, c
     return json.dumps([agent, repr(config), sensor, episodes, experiment, code])
 
 
+def grips_objects(cell) -> tuple[int, int | None]:
+    """A cell's grips and objects: a grip count alone is the infinite setting."""
+    return (cell, None) if isinstance(cell, int) else (cell[1], cell[0])
+
+
 def seeds_of(text: str) -> list[int]:
     lo, _, hi = text.partition("-")
     return list(range(int(lo), int(hi or lo) + 1))
@@ -68,6 +74,8 @@ def main() -> None:
     a.add_argument("--seeds", default="0-4", help="a seed or a range, 0-4")
     a.add_argument("--users", type=int, default=20)
     a.add_argument("--grips", default="4,8")
+    a.add_argument("--objects", default="infinite",
+                   help="infinite (a new object every episode), or counts, 2,4,8: the pilot's grid")
     a.add_argument("--sensor", default="landmarks", help="the face agent's sensor (the task agent sees no face)")
     a.add_argument("--variant", default="tuned")
     a.add_argument("--agent", default="face-sarsa")
@@ -81,7 +89,10 @@ def main() -> None:
     args = a.parse_args()
     seeds, grips = seeds_of(args.seeds), [int(g) for g in args.grips.split(",")]
     populations = parse_populations(args.population)
-    experiment = "actor-critic" if args.agent.endswith("-ac") else "infinite"
+    objects = [None] if args.objects == "infinite" else [int(o) for o in args.objects.split(",")]
+    experiment = "actor-critic" if args.agent.endswith("-ac") else "infinite" if objects == [None] else "grid"
+    # a cell is its grip count in the infinite setting (the keys the cache was first written with), else (objects, grips)
+    cells = [g if o is None else (o, g) for o in objects for g in grips]
     code = code_digest()
 
     def configured(agent: str, changes: list[str]):
@@ -92,9 +103,9 @@ def main() -> None:
         return config
 
     def jobs(agent: str, config, sensor: str) -> dict:
-        return {(g, p, s, u): Job(Setting(experiment, g, None), agent, u, args.episodes, s, p, args.variant, config,
-                                  sensor=sensor)
-                for g in grips for p in populations for s in seeds for u in range(args.users)}
+        return {(c, p, s, u): Job(Setting(experiment, *grips_objects(c)), agent, u, args.episodes, s, p,
+                                  args.variant, config, sensor=sensor)
+                for c in cells for p in populations for s in seeds for u in range(args.users)}
 
     results = {}
     with ProcessPoolExecutor(args.workers) as pool:
@@ -129,11 +140,12 @@ def main() -> None:
           f"{args.base} {' '.join(args.base_set)}; "
           f"seeds {args.seeds} x {args.users} users")
     rows = []
-    for g in grips:
+    for c in cells:
+        g, o = grips_objects(c)
         for p in (*populations, "pooled"):
-            ids = [i for i in face if i[0] == g and p in ("pooled", i[1])]
+            ids = [i for i in face if i[0] == c and p in ("pooled", i[1])]
             f, t = np.array([face[i] for i in ids], float), np.array([task[i] for i in ids], float)
-            row = dict(grips=g, population=p, users=len(ids),
+            row = dict(grips=g, **({} if o is None else {"objects": o}), population=p, users=len(ids),
                        face_steps=f[:, 0].mean(), task_steps=t[:, 0].mean(),
                        p_steps=float(stats.ttest_rel(f[:, 0], t[:, 0]).pvalue),
                        face_presses=f[:, 1].mean(), task_presses=t[:, 1].mean(),
@@ -142,7 +154,7 @@ def main() -> None:
             rows.append(row)
             steps, presses = row["face_steps"] / row["task_steps"] - 1, row["face_presses"] / row["task_presses"] - 1
             worse = (steps > 0 and row["p_steps"] < 0.05) or (presses > 0 and row["p_presses"] < 0.05)
-            print(f"  {g} grips {p:10s} steps {row['face_steps']:6.0f} vs {row['task_steps']:6.0f} "
+            print(f"  {'' if o is None else f'{o} obj '}{g} grips {p:10s} steps {row['face_steps']:6.0f} vs {row['task_steps']:6.0f} "
                   f"({steps:+.0%}, p={row['p_steps']:.2g})  presses {row['face_presses']:5.0f} vs "
                   f"{row['task_presses']:5.0f} ({presses:+.0%}, p={row['p_presses']:.2g})"
                   f"{'  WORSE' if worse else ''}")
