@@ -90,6 +90,8 @@ def main() -> None:
     seeds, grips = seeds_of(args.seeds), [int(g) for g in args.grips.split(",")]
     populations = parse_populations(args.population)
     objects = [None] if args.objects == "infinite" else [int(o) for o in args.objects.split(",")]
+    if objects != [None] and args.agent.endswith("-ac"):
+        a.error(f"--objects {args.objects} with --agent {args.agent}: the grid is Sarsa's, as the pilot's is")
     experiment = "actor-critic" if args.agent.endswith("-ac") else "infinite" if objects == [None] else "grid"
     # a cell is its grip count in the infinite setting (the keys the cache was first written with), else (objects, grips)
     cells = [g if o is None else (o, g) for o in objects for g in grips]
