@@ -160,7 +160,6 @@ def terminal_hung_up() -> bool:
     return any(flags & (select.POLLHUP | select.POLLERR | select.POLLNVAL) for _, flags in poll.poll(0))
 
 
-
 class _TerminalOutput:
     """The terminal as Textual's writer thread writes to it: once a write
     fails (the terminal hung up, EIO), the rest is dropped. The thread died
@@ -216,6 +215,7 @@ def terminal_driver(driver: type) -> type:
                     self._app.call_later(check)
 
     return TerminalDriver
+
 
 #: The signals that end an app as quitting does: the terminal restored, the
 #: record closed. Killed by Python's default SIGTERM, the terminal stayed on
