@@ -31,7 +31,7 @@ class WaitForFace:
     @property
     def wait(self) -> int:
         """Steps to wait now."""
-        wait = self.steps if self.evidence is None else self.evidence.wait_for(self.memory.object)
+        wait = self.steps if self.evidence is None else self.evidence.wait
         return wait if self.say is None else round(wait * self.say())
 
     def mask(self, mask: np.ndarray) -> np.ndarray:

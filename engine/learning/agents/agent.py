@@ -59,7 +59,7 @@ class Agent:
         features are, so the agent's memory can include it. ``channels``:
         the frame's other modalities (``{name: vector}``), for an agent
         that reads them."""
-        self.memory.see(int(obs[1]), reward, int(obs[0]))
+        self.memory.see(int(obs[1]), reward)
         percept = self.perception(obs, landmarks, info, self.memory, channels)
         if self.forecast is not None:
             face_size = self.perception.parts[0].size
@@ -83,7 +83,6 @@ class Agent:
         return action
 
     def start(self, x, mask) -> int:
-        self._carry_wait()  # the first episode with an object whose grip the agent knows: no wait
         return self._to_task(self.learner.start(x, self._to_learner(mask)))
 
     def step(self, reward: float, x, mask) -> int:
@@ -92,11 +91,11 @@ class Agent:
     def end(self, reward: float) -> None:
         self.learner.end(reward)
         if self.evidence is not None:  # won: the grip held is the one the user wanted
-            self.evidence.end_episode(self.memory.grip, self.memory.object)
+            self.evidence.end_episode(self.memory.grip)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
-        self.memory.end_episode()  # first: between episodes no object is in view
         self._carry_wait()
+        self.memory.end_episode()
 
     def truncate(self, reward: float, x, mask) -> None:
         """The step limit ended the episode in the state ``x``, not the task."""
@@ -105,14 +104,12 @@ class Agent:
             self.evidence.end_episode(None)
         if self.forecast is not None:
             self.forecast.end(reward < 0)
-        self.memory.end_episode()
         self._carry_wait()
+        self.memory.end_episode()
 
     def _carry_wait(self) -> None:
-        """``wait_carry``: between episodes, or at the start of one (the traces
-        are clear), a wait shorter than any before frees steps the agent was
-        never free at (``wait_for=new``: an object whose grip it knows is not
-        waited for, which the wait between episodes does not show)."""
+        """``wait_carry``: between episodes (the traces are clear), a wait
+        shorter than any before frees steps the agent was never free at."""
         evidence = self.evidence
         wait = next((w.wait for w in self.actions if isinstance(w, WaitForFace)), None)
         if not self.wait_carry or evidence is None or wait is None or wait >= evidence.free_from \
@@ -163,11 +160,10 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             if config.face.tiling != "pca":
                 raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
                                  f"it needs face.tiling=pca, not {config.face.tiling}")
-            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain,
-                                    new_only=config.wait_for == "new")
-        elif config.wait_presses or config.wait_for != "all":
-            option = "wait_presses" if config.wait_presses else f"wait_for={config.wait_for}"
-            raise ValueError(f"{name}: {option} is learned beside the face's evidence: it needs adapt_to_face=wait")
+            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain)
+        elif config.wait_presses:
+            raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
+                             "it needs adapt_to_face=wait")
         parts.append(FacePart(face, evidence, config.face_since))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))

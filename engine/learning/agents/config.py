@@ -74,12 +74,6 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
-    #: With ``adapt_to_face``: "all", the wait holds for every object; "new",
-    #: only for an object the agent has not won an episode with. Its grip is
-    #: then the one that episode was won with (each user's grip for an object
-    #: is fixed): the face has nothing to tell there that the agent does not
-    #: know, and with a few objects, learned, waiting only cost steps.
-    wait_for: str = "all"
     #: With ``adapt_to_face`` and ``relative_grips`` (else nothing), Sarsa: when the learned wait
     #: gets shorter, the steps it frees take the values the first step that
     #: was free has learned for every action but keep (``Agent._carry_wait``),
@@ -106,8 +100,6 @@ class AgentConfig:
         if "face" not in self.modalities.split(","):
             raise ValueError(f"modalities={self.modalities}: the face is always read (its landmarks are the "
                              "state every face agent starts from); expected face plus others, like face,head")
-        if self.wait_for not in ("all", "new"):
-            raise ValueError(f"wait_for must be 'all' or 'new', got {self.wait_for!r}")
         if self.adapt_to_face not in ("none", "wait"):
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
         if self.face_say not in ("full", "earned", "told"):

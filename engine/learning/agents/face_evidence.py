@@ -63,18 +63,13 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0,
-                 new_only: bool = False) -> None:
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
         self.regain_margin = regain_margin or self.SAY_MARGIN
-        #: ``wait_for=new``: no wait for an object in ``known``.
-        self.new_only = new_only
-        #: The grip each object was last won with (the user's grip for it).
-        self.known: dict[int, int] = {}
         #: The say as the last scored episode left it (``face_say=told``).
         self.said = 1.0
         #: Steps the agent was made to wait, and presses on the tick after one.
@@ -113,14 +108,11 @@ class FaceEvidence:
         """Presses this user gives a waited step, by the counts and the prior."""
         return (self.waited_presses + self.PRIOR_PRESSES) / (self.waited + self.PRIOR_WAITED)
 
-    def end_episode(self, right_grip: int | None, obj: int | None = None) -> None:
-        """``right_grip``: the grip the episode was won with (None: cut off, no
-        labels), and ``obj`` the object it was won for (None: not kept)."""
+    def end_episode(self, right_grip: int | None) -> None:
+        """``right_grip``: the grip the episode was won with (None: cut off, no labels)."""
         seen, self._seen = self._seen, []
         if right_grip is None:
             return
-        if obj is not None:
-            self.known[obj] = right_grip
         self._verdict = None
         self.recent *= self.SAY_DECAY
         for k in range(self.MAX_WAIT + 1):
@@ -148,8 +140,7 @@ class FaceEvidence:
                 "episodes": np.array(self.episodes),
                 "waited": np.array([self.waited, self.waited_presses]),
                 "free_from": np.array(self.free_from), "recent": self.recent.copy(),
-                "said": np.array(self.said),
-                "known": np.array(sorted(self.known.items()), dtype=np.int64).reshape(-1, 2)}
+                "said": np.array(self.said)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """``state()``'s arrays back; a missing or misshapen one raises a
@@ -160,16 +151,12 @@ class FaceEvidence:
         scores give at ``SAY_MARGIN``). Others are ignored: ``told``,
         in files saved while the face could be switched off, mattered only then."""
         current = self.state()
-        del current["said"], current["known"]  # optional, and as long as it is: checked below
+        del current["said"]  # optional: checked below
         carried = "free_from" in state
         state = dict(state)
         state.setdefault("waited", np.zeros(2, dtype=int))
         state.setdefault("free_from", np.array(self.prior_wait))
         said = state.pop("said", None)
-        known = np.asarray(state.pop("known", np.zeros((0, 2), dtype=np.int64)))
-        if known.ndim != 2 or known.shape[1] != 2 or not np.issubdtype(known.dtype, np.integer):
-            raise ValueError(f"face evidence 'known' is {known.dtype} of shape {known.shape}, expected whole "
-                             "numbers of shape (objects, 2): each object and the grip it was won with")
         if said is not None and (np.shape(said) != () or float(said) not in (0.0, 1.0)):
             raise ValueError(f"face evidence 'said' is {said!r}, expected 0 or 1")
         if "recent" not in state and {"loss", "base_loss", "trials"} <= state.keys():
@@ -185,7 +172,6 @@ class FaceEvidence:
         self.episodes = int(state["episodes"])
         self.waited, self.waited_presses = (int(n) for n in state["waited"])
         self.recent[:] = state["recent"]
-        self.known = {int(o): int(g) for o, g in known}
         self._seen = []
         self._verdict = None
         self.said = float(said) if said is not None else self._say(self.SAY_MARGIN)
@@ -223,10 +209,6 @@ class FaceEvidence:
         loss, base, trials = self.recent
         told = (trials > 0) & (loss < base - margin * trials)
         return 1.0 if told.any() else 0.0
-
-    def wait_for(self, obj: int | None) -> int:
-        """``wait`` for ``obj`` in view: none for an object already won with (``new_only``)."""
-        return 0 if self.new_only and obj in self.known else self.wait
 
     @property
     def wait(self) -> int:

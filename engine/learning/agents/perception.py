@@ -26,12 +26,10 @@ class Percept:
 
 class GripMemory:
     """The agent's own recent history: the grip it holds, the steps since it
-    last changed, and whether the user pressed since then; and the object
-    in view (None between episodes)."""
+    last changed, and whether the user pressed since then."""
 
     def __init__(self) -> None:
         self.grip = 0
-        self.object: int | None = None
         self.since_change = 0
         #: Whether the user pressed since the grip last changed.
         self.pressed_since_change = False
@@ -39,9 +37,8 @@ class GripMemory:
         self.pressed = False
         self._new_episode = True
 
-    def see(self, grip: int, reward: float, obj: int | None = None) -> None:
+    def see(self, grip: int, reward: float) -> None:
         """``reward``: what this tick brought (a press), known before the features are."""
-        self.object = obj
         if self._new_episode or grip != self.grip:
             self.since_change = 0
             self.pressed_since_change = False
@@ -55,7 +52,6 @@ class GripMemory:
 
     def end_episode(self) -> None:
         self._new_episode = True
-        self.object = None
 
 
 class FacePart:

@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from facevalue.engine.learning.agents import make_agent
-from facevalue.engine.learning.agents.actions import WaitForFace
 from facevalue.engine.learning.agents.face_evidence import FaceEvidence
-from facevalue.engine.learning.variants import set_option, variant
+from facevalue.engine.learning.variants import variant
 from facevalue.engine.run.session import Session
 from facevalue.engine.world.task import TaskConfig
 from facevalue.engine.world.users.face import head_pose
@@ -145,72 +144,3 @@ def test_a_lost_say_is_regained_only_by_the_regain_margin():
     evidence.said = 0.0
     rebuilt.set_state(evidence.state())
     assert rebuilt.said == 0.0  # saved and loaded with the agent
-
-
-def _grid_session(wait_for: str, seed: int = 0):
-    """tuned face-sarsa, 2 objects and 2 grips, a user whose face tells little
-    (the grid cell where waiting for the face cost steps, issue 24). Also
-    returns, for each step the agent was made to wait, whether the object in
-    view had been won with before."""
-    task = TaskConfig(grips=2, objects=2)
-    config = set_option(variant("tuned", "face-sarsa"), "wait_for", wait_for)
-    agent = make_agent("face-sarsa", task, np.random.default_rng(seed), config)
-    wait = next(w for w in agent.actions if isinstance(w, WaitForFace))
-    waited_known = []
-    mask = wait.mask
-
-    def logged(m):
-        out = mask(m)
-        if wait._waited:
-            waited_known.append(agent.memory.object in agent.evidence.known)
-        return out
-
-    wait.mask = logged
-    user = SimulatedUser(UserConfig(amplitude=0.3), seed)
-    Session(task, agent, user, episodes=12, seed=seed).run()
-    return agent, user, waited_known
-
-
-def test_wait_for_new_waits_only_for_an_object_not_yet_won_with():
-    """``wait_for=new``: an object's grip is the one an episode with it was won
-    with, so the agent waits for the face only with an object it has not won
-    with; with "all" (the default) it waits at every object."""
-    agent, user, waited_known = _grid_session("new")
-    assert agent.evidence.known == {obj: user.preferred_grip(obj, 2) for obj in (0, 1)}
-    assert waited_known and not any(waited_known)  # it waited, but never for an object it knew
-    wait = next(w for w in agent.actions if isinstance(w, WaitForFace))
-    agent.memory.object = None  # between episodes, and for an object never seen: the learned wait
-    assert wait.wait == agent.evidence.wait > 0
-    agent.memory.object = 5
-    assert wait.wait == agent.evidence.wait
-    everyone, _, waited_known_all = _grid_session("all")
-    assert set(everyone.evidence.known) == {0, 1} and sum(waited_known_all) > 10
-
-
-def test_the_objects_won_with_are_saved_and_checked():
-    evidence = FaceEvidence(4, prior_wait=4, new_only=True)
-    evidence.end_episode(2, obj=7)
-    evidence.end_episode(None, obj=3)  # cut off: nothing learned of object 3
-    assert evidence.known == {7: 2} and evidence.wait_for(7) == 0 and evidence.wait_for(3) == 4
-    rebuilt = FaceEvidence(4, prior_wait=4, new_only=True)
-    rebuilt.set_state(evidence.state())
-    assert rebuilt.known == {7: 2} and rebuilt.wait_for(7) == 0
-    older = {k: v for k, v in evidence.state().items() if k != "known"}  # saved before objects were kept
-    rebuilt.set_state(older)
-    assert rebuilt.known == {} and rebuilt.wait_for(7) == 4
-    with pytest.raises(ValueError, match=r"'known' is float64 of shape \(3,\), expected whole numbers"):
-        rebuilt.set_state({**evidence.state(), "known": np.zeros(3)})
-
-
-def test_wait_for_new_changes_nothing_where_every_object_is_new():
-    """Infinite objects (a new one every episode): nothing is known, so the
-    sessions are those of ``wait_for=all``, step for step."""
-    def steps(wait_for):
-        config = set_option(variant("tuned", "face-sarsa"), "wait_for", wait_for)
-        agent = make_agent("face-sarsa", TASK, np.random.default_rng(2), config)
-        return [(e.steps, e.presses) for e in Session(TASK, agent, SimulatedUser(UserConfig(), 2), episodes=5,
-                                                     seed=2).run()]
-    assert steps("new") == steps("all")
-    with pytest.raises(ValueError, match="wait_for=new is learned beside the face's evidence"):
-        make_agent("face-sarsa", TASK, np.random.default_rng(0),
-                   set_option(variant("thesis", "face-sarsa"), "wait_for", "new"))

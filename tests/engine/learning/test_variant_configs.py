@@ -42,8 +42,6 @@ ADDED: dict[str, object] = {
     # 2026-12-21: a lost say regained by the margin it is kept by (issue 24)
     "say_regain": 0.0,
     "say_epsilon": 0.0,
-    # 2026-12-21 (night): every object waited for (issue 24)
-    "wait_for": "all",
 }
 
 
