@@ -196,7 +196,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             forecast = FaceForecast(perception.size, components)
         learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, forecast or evidence, config.sarsa,
                                   config.actor_critic, rng, skip=skip, parts=blocks,
-                                  task_epsilon=config.say_epsilon or None)
+                                  task_epsilon=config.say_epsilon or None, unwaited_td=told and config.unwaited_say == "td")
     elif kind.learns == "sarsa" and config.sarsa_critic != "none":
         # the critic leaves out the task's one-hots, so that it carries to other tasks
         skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None
