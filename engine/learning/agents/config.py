@@ -69,10 +69,9 @@ class AgentConfig:
     #: (``wait_presses``: one who presses at waiting) is judged. "grip": as
     #: everyone's, by the evidence that the face tells the grip, which such a
     #: user never gives (it needs trials at every step of the wait), so the
-    #: face keeps its say. "td": by which of the agent's two learners, with
-    #: the face and without it, has predicted this user's presses better
-    #: (their TD errors on the same steps, recent episodes counted most);
-    #: until the face's is the better, the task's acts.
+    #: face keeps its say. "forecast": by whether the face forecasts this
+    #: user's presses better than the task features alone (``FaceForecast``,
+    #: ``face_say=earned``'s test, fed from the first step).
     unwaited_say: str = "grip"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
@@ -113,8 +112,8 @@ class AgentConfig:
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
         if self.face_say not in ("full", "earned", "told"):
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
-        if self.unwaited_say not in ("grip", "td"):
-            raise ValueError(f"unwaited_say must be 'grip' or 'td', got {self.unwaited_say!r}")
+        if self.unwaited_say not in ("grip", "forecast"):
+            raise ValueError(f"unwaited_say must be 'grip' or 'forecast', got {self.unwaited_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha",

@@ -202,26 +202,18 @@ class EarnedFaceSarsa(SarsaWithCritic):
     whether it has told the grip at all). With a face that says
     nothing the agent is the task agent, exploring at ``task_epsilon`` (None:
     its own ``epsilon``) as the task agent does; with one that tells, the face agent.
-    With ``unwaited_td``, a user the judge does not wait for (``unwaited``)
-    has the face's say only while the learner with the face has had the
-    smaller squared TD errors of the two on recent episodes (each episode's
-    counted ``TD_DECAY`` less after each later one): it predicts this user's
-    presses better than the task features alone. A tie goes to the task's."""
-
-    TD_DECAY = 0.7
+    With ``unwaited_judge`` (a ``FaceForecast``), a user the judge does not
+    wait for (``unwaited``: one who presses at waiting, and so never gives
+    it the evidence it needs) is judged by that instead."""
 
     def __init__(self, n_features: int, n_actions: int, face_size: int, judge, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
                  parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None,
-                 unwaited_td: bool = False) -> None:
+                 unwaited_judge=None) -> None:
         super().__init__(n_features, n_actions, config, critic_config, rng, shaping=shaping, skip=skip, parts=parts)
         c = self.config
-        self.unwaited_td = unwaited_td
-        #: Squared TD errors, the face's learner's and the task's: this episode's, and recent episodes'.
-        self.td_errors = np.zeros((2, 2))
-        #: The say by those, as the last episode left them (``unwaited_td``).
-        self.td_said = 0.0
+        self.unwaited_judge = unwaited_judge
         self.task_epsilon = c.epsilon if task_epsilon is None else task_epsilon
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
@@ -230,8 +222,8 @@ class EarnedFaceSarsa(SarsaWithCritic):
 
     @property
     def say(self) -> float:
-        if self.unwaited_td and self.judge.unwaited:
-            return self.td_said
+        if self.unwaited_judge is not None and self.judge.unwaited:
+            return self.unwaited_judge.say
         return self.judge.say
 
     def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
@@ -271,19 +263,10 @@ class EarnedFaceSarsa(SarsaWithCritic):
     def _forget(self) -> None:
         self.task_view.clear_traces()
         self._task_sa = None
-        if self.unwaited_td:
-            recent, episode = self.td_errors
-            recent *= self.TD_DECAY
-            recent += episode
-            episode[:] = 0.0
-            self.td_said = 1.0 if recent[0] < recent[1] else 0.0
         super()._forget()
 
     def _learn_both(self, target: float, task_target: float) -> None:
         if self._sa is None or self._task_sa is None:
             raise RuntimeError("step() or end() called before start()")
-        self.last.td_error = delta = self.w.td_update(self._sa, target, self._alpha)
-        task_delta = self.task_view.td_update(self._task_sa, task_target,
-                                              self.config.alpha / max(self.task_view.norm(self._task_sa), 1))
-        if self.unwaited_td:
-            self.td_errors[1] += delta * delta, task_delta * task_delta
+        self.last.td_error = self.w.td_update(self._sa, target, self._alpha)
+        self.task_view.td_update(self._task_sa, task_target, self.config.alpha / max(self.task_view.norm(self._task_sa), 1))
