@@ -192,12 +192,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             raise ValueError(f"{name}: face_say={config.face_say} needs the task features beside the face, "
                              "and no shaping critic")
         skip = (parts[0].size, parts[1].size) if config.task_features else None
-        if config.face_say == "earned" or (told and config.unwaited_say == "forecast"):
+        if config.face_say == "earned":
             forecast = FaceForecast(perception.size, components)
-        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, evidence if told else forecast,
-                                  config.sarsa, config.actor_critic, rng, skip=skip, parts=blocks,
-                                  task_epsilon=config.say_epsilon or None,
-                                  unwaited_judge=forecast if told else None)
+        learner = EarnedFaceSarsa(perception.size, task.n_actions, parts[0].size, forecast or evidence, config.sarsa,
+                                  config.actor_critic, rng, skip=skip, parts=blocks,
+                                  task_epsilon=config.say_epsilon or None)
     elif kind.learns == "sarsa" and config.sarsa_critic != "none":
         # the critic leaves out the task's one-hots, so that it carries to other tasks
         skip = (parts[0].size, parts[1].size) if kind.sees == "face" and config.task_features else None

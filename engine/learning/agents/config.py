@@ -65,14 +65,6 @@ class AgentConfig:
     #: With ``face_say`` told or earned, Sarsa, above 0: the exploration rate
     #: while the face has no say (the task agent's). 0: ``sarsa.epsilon``.
     say_epsilon: float = 0.0
-    #: With ``face_say=told``, Sarsa: how the say of a user not waited for
-    #: (``wait_presses``: one who presses at waiting) is judged. "grip": as
-    #: everyone's, by the evidence that the face tells the grip, which such a
-    #: user never gives (it needs trials at every step of the wait), so the
-    #: face keeps its say. "forecast": by whether the face forecasts this
-    #: user's presses better than the task features alone (``FaceForecast``,
-    #: ``face_say=earned``'s test, fed from the first step).
-    unwaited_say: str = "grip"
     #: Face agents: above 0, the face features are learned apart for each
     #: of 0..face_since steps since the grip changed at the station, and
     #: away from it: a face that still shows the last grip is told apart
@@ -112,8 +104,6 @@ class AgentConfig:
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
         if self.face_say not in ("full", "earned", "told"):
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
-        if self.unwaited_say not in ("grip", "forecast"):
-            raise ValueError(f"unwaited_say must be 'grip' or 'forecast', got {self.unwaited_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):
             raise ValueError(f"sarsa_critic must be 'none', 'beside' or 'shaping', got {self.sarsa_critic!r}")
         for name in ("wait_steps", "history", "face_alpha", "face_since", "wait_presses", "modality_alpha",

@@ -104,11 +104,6 @@ class FaceEvidence:
         self.waited_presses += pressed
 
     @property
-    def unwaited(self) -> bool:
-        """This user presses at waiting more often than ``press_limit``: no wait."""
-        return bool(self.press_limit) and self.press_rate > self.press_limit
-
-    @property
     def press_rate(self) -> float:
         """Presses this user gives a waited step, by the counts and the prior."""
         return (self.waited_presses + self.PRIOR_PRESSES) / (self.waited + self.PRIOR_WAITED)
@@ -221,7 +216,9 @@ class FaceEvidence:
         or while the face has told the grip at no k; then ``SETTLE`` more than
         the first k at which it does, never more than the prior. None for a
         user who presses at waiting."""
-        return 0 if self.unwaited else self._judged()[1]
+        if self.press_limit and self.press_rate > self.press_limit:
+            return 0
+        return self._judged()[1]
 
     def _scored_wait(self) -> int:
         if not self.ready:

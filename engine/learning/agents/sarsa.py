@@ -201,19 +201,14 @@ class EarnedFaceSarsa(SarsaWithCritic):
     presses better than the task features alone; or ``FaceEvidence``:
     whether it has told the grip at all). With a face that says
     nothing the agent is the task agent, exploring at ``task_epsilon`` (None:
-    its own ``epsilon``) as the task agent does; with one that tells, the face agent.
-    With ``unwaited_judge`` (a ``FaceForecast``), a user the judge does not
-    wait for (``unwaited``: one who presses at waiting, and so never gives
-    it the evidence it needs) is judged by that instead."""
+    its own ``epsilon``) as the task agent does; with one that tells, the face agent."""
 
     def __init__(self, n_features: int, n_actions: int, face_size: int, judge, config: SarsaConfig | None = None,
                  critic_config=None, rng: np.random.Generator | None = None, shaping: bool = False,
                  skip: tuple[int, int] | None = None,
-                 parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None,
-                 unwaited_judge=None) -> None:
+                 parts: tuple[np.ndarray, np.ndarray] | None = None, task_epsilon: float | None = None) -> None:
         super().__init__(n_features, n_actions, config, critic_config, rng, shaping=shaping, skip=skip, parts=parts)
         c = self.config
-        self.unwaited_judge = unwaited_judge
         self.task_epsilon = c.epsilon if task_epsilon is None else task_epsilon
         self.task_view = TracedWeights(n_features, n_actions, c.gamma * c.lam, replacing=c.traces == "replacing")
         self._face_size = face_size
@@ -222,8 +217,6 @@ class EarnedFaceSarsa(SarsaWithCritic):
 
     @property
     def say(self) -> float:
-        if self.unwaited_judge is not None and self.judge.unwaited:
-            return self.unwaited_judge.say
         return self.judge.say
 
     def _choose(self, x: np.ndarray, mask) -> tuple[int, float]:
