@@ -228,18 +228,46 @@ class FaceValueApp(SizeGuard, App[int]):
         session = self.session
         if session is None or session.finished:
             return None
-        face = channels = None
-        if self.face_source is not None and self.reading is not None:
-            face, channels = self.reading.points, getattr(self.reading, "channels", None)
-        step = self.live.tick(face, channels)
-        plot = self.query_one(ValuePlot)
-        plot.add(self.total_steps, step.value, step.td_error, step.pressed)
-        if plot.building:  # rebuilt in a thread: the step's frame waits for it
-            self._hold_display()
-        self._show(step)
-        if session.finished:
-            self._finish()
+        self._hold_collector()
+        try:
+            face = channels = None
+            if self.face_source is not None and self.reading is not None:
+                face, channels = self.reading.points, getattr(self.reading, "channels", None)
+            step = self.live.tick(face, channels)
+            plot = self.query_one(ValuePlot)
+            plot.add(self.total_steps, step.value, step.td_error, step.pressed)
+            if plot.building:  # rebuilt in a thread: the step's frame waits for it
+                self._hold_display()
+            self._show(step)
+            if session.finished:
+                self._finish()
+        finally:
+            if self._hold_timer is None:  # else once the held frame is let go
+                self._release_collector_after_frame()
         return step
+
+    # The garbage collector waits while a step is drawn: a collection that
+    # fell inside a step (a full one 25-40 ms, the youngest generations' up
+    # to 15 ms, 1-3 ms in most steps) came after the frame it held up. It
+    # is switched off from the step's start to its frame on the screen,
+    # then on again, and what the step owes it is collected then, between
+    # steps, by Python's own thresholds (the step's objects are still
+    # counted). The plots' and the camera's threads wait for it the same way.
+    _collector_held = False
+
+    def _hold_collector(self) -> None:
+        if gc.isenabled():  # not if something else switched it off: that one switches it on
+            gc.disable()
+            self._collector_held = True
+
+    def _release_collector_after_frame(self) -> None:
+        if self._collector_held and not self.call_after_refresh(self._release_collector):
+            self._release_collector()  # the app is closing: no frame comes
+
+    def _release_collector(self) -> None:
+        if self._collector_held:
+            self._collector_held = False
+            gc.enable()
 
     # One frame per step: when the value plot is rebuilt (in a thread: a page
     # turn, wider axes), the widgets' updates wait for its rows so the
@@ -260,6 +288,7 @@ class FaceValueApp(SizeGuard, App[int]):
         self._hold_timer = None
         self._end_batch()
         self.screen.check_idle()
+        self._release_collector_after_frame()
 
     def _finish(self) -> None:
         self.pause()
@@ -444,6 +473,7 @@ class FaceValueApp(SizeGuard, App[int]):
         self.exit(return_code=code)
 
     def on_unmount(self) -> None:
+        self._release_collector()
         self.live.close()
         self._stop_camera()
 
