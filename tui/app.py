@@ -139,6 +139,11 @@ class FaceValueApp(SizeGuard, App[int]):
             self.channels_view = ChannelsView(self.live.modalities, id="channels")
             self.query_one("#face-box").mount(self.channels_view)
         self.query_one(ValuePlot).on_rows = self._release_display
+        # The episode plot is rebuilt in the step that ends an episode, on the
+        # loop (2-4 ms), and shown in that step's frame: built in a thread, its
+        # rows came after the frame and waited for Textual's next one (up to
+        # 16.7 ms), and such steps took 35-40 ms (docs/results/speed.md).
+        self.query_one(EpisodePlot).threaded = False
         if self.face_source is not None:
             self._watch_camera()
         if self.use_timer:

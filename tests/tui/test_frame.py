@@ -157,3 +157,29 @@ async def test_selected_text_is_drawn_as_textual_draws_it():
         await pilot.pause()
         assert [_segments(task.render_line(y)) for y in range(task.size.height)] == \
             [_segments(s) for s in _textual_lines(task)]
+
+
+async def test_the_episode_plot_is_rebuilt_in_the_step_that_ends_an_episode():
+    """The live app builds the episode plot on the loop, in the step's own
+    frame: when the step returns its rows are plotext's full build of the
+    episodes so far, and no build waits in a thread."""
+    from textual_plotext.plot import Plot
+
+    from facevalue.tui.widgets.episode_plot import EpisodePlot
+
+    app = make_app(show_start=False, episodes=100_000)
+    fresh = Plot()
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        plot = app.query_one(EpisodePlot)
+        ends = 0
+        for _ in range(300):
+            episodes = len(plot.steps)
+            app.advance()
+            if len(plot.steps) > episodes:
+                ends += 1
+                assert not plot.building
+                size = plot.content_size
+                assert plot._rows == plot._rows_for(fresh, plot.snapshot(), size.width, size.height, plot._theme())
+            await pilot.pause()
+        assert ends >= 3

@@ -141,6 +141,8 @@ class PlotLines:
     #: Called on the loop after the newest rows are in place (the app uses it
     #: to paint a step's widgets in one frame).
     on_rows = None
+    #: Build in a worker thread; ``None``: as the app's ``threaded_plots`` says.
+    threaded: bool | None = None
 
     def snapshot(self):  # pragma: no cover - each plot's own
         raise NotImplementedError
@@ -175,7 +177,8 @@ class PlotLines:
             self._lock = threading.Lock()
         self._seq += 1
         job = (self._seq, self.snapshot(), self.content_size, self._theme())
-        if not getattr(self.app, "threaded_plots", True):  # on the loop (the bench compares)
+        threaded = self.threaded if self.threaded is not None else getattr(self.app, "threaded_plots", True)
+        if not threaded:  # on the loop (the bench compares; the live app's episode plot)
             self._apply(*self._build(self.plt, job))
             return
         with self._lock:
