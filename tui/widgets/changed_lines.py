@@ -49,18 +49,6 @@ def text_cells(line: Text) -> list | None:
     return [(ch, tuple(st)) for ch, st in zip(plain, styles)]
 
 
-def span_regions(old_cells: list, new_cells: list, width: int) -> list[Region]:
-    """The dirty regions, one per changed row, covering only the changed cells."""
-    regions = []
-    for y, (a, b) in enumerate(zip(old_cells, new_cells)):
-        if a is b:
-            continue
-        span = changed_span(a, b, width)
-        if span is not None and span[1] > span[0]:
-            regions.append(Region(span[0], y, span[1] - span[0], 1))
-    return regions
-
-
 def line_span(old: Text, new: Text, old_key: tuple, new_key: tuple, width: int) -> tuple[int, int] | None:
     """``changed_span`` of two lines' ``text_cells``; when only the
     characters differ (the same styles over the same length, one cell a
