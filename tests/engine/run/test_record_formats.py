@@ -9,8 +9,6 @@ from pathlib import Path
 
 import jsonschema
 import numpy as np
-import pandas as pd
-import polars as pl
 import pytest
 
 from facevalue.engine.learning.agents import Percept
@@ -119,10 +117,14 @@ def readme_code(call: str) -> str:
 
 #: What each of FIELD_TYPES' types reads as.
 PANDAS = {"an integer": "Int64", "a number": "Float64", "a finite number": "Float64", "true or false": "boolean"}
-POLARS = {"an integer": pl.Int64, "a number": pl.Float64, "a finite number": pl.Float64, "true or false": pl.Boolean}
+#: The same for polars, by the name of its type (``pl.Int64`` and the others: polars is imported by the test
+#: that reads with it, not by every pytest worker that collects this module).
+POLARS = {"an integer": "Int64", "a number": "Float64", "a finite number": "Float64", "true or false": "Boolean"}
 
 
 def test_the_documented_pandas_call_gives_every_column_its_type(simulated):
+    import pandas as pd
+
     first_episode = next(i for i, line in enumerate(lines(simulated)) if line["type"] == "episode")
     assert first_episode > 100  # past what a reader that guesses from the first lines sees
     found = {"path": simulated}
@@ -140,6 +142,8 @@ def test_the_documented_pandas_call_gives_every_column_its_type(simulated):
 
 
 def test_the_documented_polars_call_gives_every_column_its_type(simulated):
+    import polars as pl
+
     found = {"path": simulated}
     exec(readme_code("pl.read_ndjson"), found)
     for kind in ("step", "episode"):
@@ -148,6 +152,6 @@ def test_the_documented_polars_call_gives_every_column_its_type(simulated):
         for name, expected in FIELD_TYPES[kind].items():
             if expected not in POLARS:  # lists and strings: below
                 continue
-            assert table.schema[name] == POLARS[expected], f"{kind} {name}: {table.schema[name]}"
+            assert table.schema[name] == getattr(pl, POLARS[expected]), f"{kind} {name}: {table.schema[name]}"
             assert table[name].null_count() == 0, f"{kind} {name}"
     assert found["steps"].schema["landmarks"] == pl.List(pl.List(pl.Float64))

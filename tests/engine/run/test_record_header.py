@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import polars as pl
 
 from facevalue.engine.learning.agents import Percept
 from facevalue.engine.learning.agents.base import StepValues
@@ -52,6 +51,8 @@ def record(folder: Path, user: UserSpec) -> Path:
 
 
 def test_records_of_a_person_and_of_every_population_stack_in_polars(tmp_path):
+    import polars as pl  # here, not at the top: only the worker that runs this test pays for the import
+
     users = [UserSpec()] + [UserSpec(population, index, 0) for population in POPULATIONS for index in (0, 1)]
     paths = [record(tmp_path, user) for user in users]
     headers = [json.loads(path.read_text(encoding="utf-8").splitlines()[0])["user"] for path in paths]
