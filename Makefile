@@ -23,8 +23,14 @@ install: $(STAMP)
 run: $(STAMP)
 	$(BIN)/facevalue run
 
+# Four workers on two cores: much of the suite waits rather than computes (real
+# subprocesses, real terminals, Textual's pilot waiting for the app to idle), and
+# two workers left the cores idle about a third of the time (test time 270 s at
+# -n 2 against 217 s at -n 4 on the same machine, the same hour; -n 6 was slower
+# again, 232 s: more collection and contention). worksteal hands a worker's
+# remaining tests to an idle one, so the long tests at the end do not run alone.
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 4 --dist worksteal -q
 
 clean:
 	rm -rf $(VENV)
