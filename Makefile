@@ -25,10 +25,11 @@ run: $(STAMP)
 
 # Four workers on two cores: much of the suite waits rather than computes (real
 # subprocesses, real terminals, Textual's pilot waiting for the app to idle), and
-# two workers left the cores idle about a third of the time (test time 270 s at
-# -n 2 against 217 s at -n 4 on the same machine, the same hour; -n 6 was slower
-# again, 232 s: more collection and contention). worksteal hands a worker's
-# remaining tests to an idle one, so the long tests at the end do not run alone.
+# two workers left the cores idle through it. Alternated on this machine
+# (2026-12-21, load 7-12 from nice-19 jobs): -n 2 157, 172, 174 s of test time,
+# -n 4 110, 138, 144 s (225 s in a heavier spell); -n 6 was slower (232 s against
+# 216 s: more collection and contention). worksteal hands a worker's remaining
+# tests to an idle one: the four ended within 2 s of each other.
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 4 --dist worksteal -q
 
