@@ -1,5 +1,5 @@
 """The statistics of a pilot and of a study: means and sample standard
-deviations, scipy's paired two-tailed t-test, and the paired comparison
+deviations, the paired two-tailed t-test, and the paired comparison
 (the t-test, Wilcoxon's signed-rank test, a 95% interval and an effect size).
 
 Pure functions of sequences of numbers that return frozen dataclasses of
@@ -116,13 +116,16 @@ def mean_std(values: Iterable[float]) -> MeanStd:
 
 def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_steps",
                   names: tuple[str, str] = ("a", "b")) -> TTest:
-    """Paired two-tailed t-test (scipy.stats.ttest_rel) of a − b (two
-    sequences of n numbers, pair i being ``a[i]``, ``b[i]``).
+    """Paired two-tailed t-test of a − b (two sequences of n numbers, pair i
+    being ``a[i]``, ``b[i]``): ``scipy.stats.ttest_rel``'s, to rounding (1e-14 relative).
 
     ``statistic`` and ``p_value`` are NaN when the test is undefined (fewer
     than two pairs, or every difference the same: say both agents hit the
     step limit in every episode; ``note`` says so)."""
-    from scipy import stats
+    # scipy.special's t distribution, not scipy.stats: importing scipy.stats
+    # costs every pilot, sweep and baselines process 0.8-2 s of CPU, more
+    # than a small pilot's sessions
+    from scipy.special import stdtr
 
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape:
@@ -132,10 +135,8 @@ def paired_t_test(a: Sequence[float], b: Sequence[float], measure: str = "total_
     if a.size >= 2 and np.ptp(diff) == 0:
         note = f"every difference is {diff[0]:g}: the t-test is undefined"
     elif a.size >= 2:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # zero variance: nan
-            result = stats.ttest_rel(a, b)
-        statistic, p_value = _float(result.statistic), _float(result.pvalue)
+        statistic = diff.mean() / math.sqrt(diff.var(ddof=1) / diff.size)
+        statistic, p_value = _float(statistic), _float(2.0 * stdtr(diff.size - 1, -abs(statistic)))
     return TTest(measure=measure, a=names[0], b=names[1], n=int(a.size),
                  mean_difference=_float(diff.mean()) if a.size else NAN, statistic=statistic, p_value=p_value,
                  note=note)
