@@ -68,6 +68,15 @@ def seeds_of(text: str) -> list[int]:
     return list(range(int(lo), int(hi or lo) + 1))
 
 
+def configured(variant_name: str, agent: str, changes) -> object:
+    """``agent``'s settings in ``variant_name``, with each ``KEY=VALUE`` of ``changes`` set."""
+    config = variant(variant_name, agent)
+    for change in changes:
+        key, _, value = change.partition("=")
+        config = set_option(config, key.strip(), value.strip())
+    return config
+
+
 def main() -> None:
     a = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     a.add_argument("--population", default="all")
@@ -97,13 +106,6 @@ def main() -> None:
     cells = [g if o is None else (o, g) for o in objects for g in grips]
     code = code_digest()
 
-    def configured(agent: str, changes: list[str]):
-        config = variant(args.variant, agent)
-        for change in changes:
-            key, _, value = change.partition("=")
-            config = set_option(config, key.strip(), value.strip())
-        return config
-
     def jobs(agent: str, config, sensor: str) -> dict:
         return {(c, p, s, u): Job(Setting(experiment, *grips_objects(c)), agent, u, args.episodes, s, p,
                                   args.variant, config, sensor=sensor)
@@ -116,7 +118,7 @@ def main() -> None:
         for role, agent, changes, sensor in (
                 ("base", args.base, args.base_set, args.sensor if base_sees_face else "landmarks"),
                 ("agent", args.agent, args.set, args.sensor)):
-            config = configured(agent, changes)
+            config = configured(args.variant, agent, changes)
             todo = jobs(agent, config, sensor)
             pinned = role == "base" and not base_sees_face
             key = cache_key(agent, config, sensor, args.episodes, experiment, "" if pinned else code)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -31,8 +30,8 @@ from facevalue.engine.experiments.jobs import Job, body_sensor, webcam
 from facevalue.engine.experiments.setting import Setting
 from facevalue.engine.learning.agents import make_agent
 from facevalue.engine.learning.agents.actions import WaitForFace
-from facevalue.engine.learning.variants import set_option, variant
 from facevalue.engine.run.builder import build_session
+from pooled_pilot import configured, seeds_of  # beside this file: the same seeds and settings
 
 #: What each episode's row counts, in the order printed.
 COUNTS = ("steps", "presses", "truncated", "station", "away", "changes", "forced")
@@ -45,11 +44,6 @@ def parse_run(text: str) -> tuple[str, str, tuple[str, ...]]:
     if not sep or not label or not agent:
         raise argparse.ArgumentTypeError(f"--run {text!r}: expected LABEL=AGENT[:KEY=VALUE,...]")
     return label, agent, tuple(c for c in changes.split(",") if c)
-
-
-def seeds_of(text: str) -> list[int]:
-    first, _, last = text.partition("-")
-    return list(range(int(first), int(last or first) + 1))
 
 
 def trace(job: Job) -> list[dict]:
@@ -116,10 +110,7 @@ def main(argv: list[str] | None = None) -> None:
         a.error(f"--run labels must differ, got {', '.join(labels)}")
     jobs = {}
     for label, agent, changes in args.run:
-        config = variant(args.variant, agent)
-        for change in changes:
-            key, _, value = change.partition("=")
-            config = set_option(config, key.strip(), value.strip())
+        config = configured(args.variant, agent, changes)
         experiment = "actor-critic" if agent.endswith("-ac") else "infinite"
         for seed in seeds_of(args.seeds):
             for user in range(args.users):
@@ -163,7 +154,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.json:
         args.json.write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
                                          "sessions": {f"{lb}/{s}/{u}": rows for (lb, s, u), rows in traced.items()}}))
-    sys.stdout.flush()
 
 
 if __name__ == "__main__":
