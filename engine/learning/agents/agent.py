@@ -214,7 +214,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     actions = []
     if config.wait_steps:
         say = (lambda: learner.say) if isinstance(learner, (EarnedFaceSarsa, EarnedFaceActorCritic)) else None
-        actions.append(WaitForFace(config.wait_steps, memory, evidence, say))
+        actions.append(WaitForFace(config.wait_steps, memory, evidence, say, config.wait_until_press))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
     return Agent(name, learner, perception, memory, actions, evidence, forecast,

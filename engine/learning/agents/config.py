@@ -80,6 +80,9 @@ class AgentConfig:
     #: shortest wait that no longer one beats by the margin, so none for a
     #: face that tells as well at once as later.
     wait_rule: str = "settle"
+    #: With ``wait_steps``: a press since the grip changed ends the wait for
+    #: that grip (the user has told it), instead of waiting it out.
+    wait_until_press: bool = False
     #: With ``adapt_to_face`` and ``relative_grips`` (else nothing), Sarsa: when the learned wait
     #: gets shorter, the steps it frees take the values the first step that
     #: was free has learned for every action but keep (``Agent._carry_wait``),

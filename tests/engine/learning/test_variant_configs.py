@@ -44,6 +44,8 @@ ADDED: dict[str, object] = {
     "say_epsilon": 0.0,
     # 2026-12-22: the wait set as the first k the face tells at, plus SETTLE (issue 24)
     "wait_rule": "settle",
+    # 2026-12-22: a wait waited out after a press (issue 24)
+    "wait_until_press": False,
 }
 
 
