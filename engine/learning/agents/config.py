@@ -74,12 +74,6 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
-    #: With ``adapt_to_face=wait``: how the face's evidence sets the wait
-    #: (``FaceEvidence``). "settle", ``SETTLE`` steps past the first k at which
-    #: the face tells the grip (the prior while it tells at none); "gain", the
-    #: shortest wait that no longer one beats by the margin, so none for a
-    #: face that tells as well at once as later.
-    wait_rule: str = "settle"
     #: With ``wait_steps``: a press since the grip changed ends the wait for
     #: that grip (the user has told it), instead of waiting it out.
     wait_until_press: bool = False
@@ -111,8 +105,6 @@ class AgentConfig:
                              "state every face agent starts from); expected face plus others, like face,head")
         if self.adapt_to_face not in ("none", "wait"):
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
-        if self.wait_rule not in ("settle", "gain"):
-            raise ValueError(f"wait_rule must be 'settle' or 'gain', got {self.wait_rule!r}")
         if self.face_say not in ("full", "earned", "told"):
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):

@@ -13,11 +13,7 @@ margin; the agent then waits ``SETTLE`` steps more than the smallest such
 k, never longer than the wait it started with. The evidence only shortens
 the wait: the face is always used, and a face that has not told the grip
 is waited for as before (not waiting for it, once the evidence was in,
-lost: docs/results/presses.md). With ``rule="gain"`` (``wait_rule``) the
-wait is instead the shortest that no longer one (up to the prior) beats by
-the margin, in the face's gain over the base rate: a face that tells as
-well at once as later is not waited for, and one whose gain still grows is
-waited for until it stops growing.
+lost: docs/results/presses.md).
 
 With ``press_limit`` (``wait_presses``), it also counts the presses this
 user gives on the tick after a step the agent was made to wait: a user who
@@ -67,18 +63,9 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    #: The rules that turn the scores into a wait (``wait_rule``).
-    RULES = ("settle", "gain")
-
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0,
-                 rule: str = "settle") -> None:
-        if rule not in self.RULES:
-            raise ValueError(f"wait rule {rule!r}: expected one of {', '.join(self.RULES)}")
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
-        #: "settle": ``SETTLE`` steps past the first k that tells; "gain": the
-        #: shortest wait that no longer one beats by the margin.
-        self.rule = rule
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
@@ -236,23 +223,11 @@ class FaceEvidence:
     def _scored_wait(self) -> int:
         if not self.ready:
             return self.prior_wait
-        if self.rule == "gain":
-            return self._gainful_wait()
         tells = np.flatnonzero(self._tells())
         if not tells.size:
             return self.prior_wait
         # shortened, never lengthened: a faint face that tells a little, late, is not worth the wait
         return min(int(tells[0]) + self.SETTLE, self.prior_wait)
-
-    def _gainful_wait(self) -> int:
-        """The shortest k up to the prior at which the face's gain over the base
-        rate (nats a trial) is within the margin of its gain at every longer k."""
-        last = min(self.prior_wait, self.MAX_WAIT)
-        trials = np.maximum(self.trials[: last + 1], 1)
-        gain = (self.base_loss[: last + 1] - self.loss[: last + 1]) / trials
-        # the best gain after each k (-inf after the last): waiting on from k gains that much more
-        later = np.append(np.maximum.accumulate(gain[::-1])[::-1][1:], -np.inf)
-        return int(np.flatnonzero(later - gain < self.MARGIN)[0])
 
 
 def _sigmoid(z):
