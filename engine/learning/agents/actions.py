@@ -18,18 +18,14 @@ class WaitForFace:
     for a face that tells nothing, and each waited step is shown to it, to
     learn whether this user presses at waiting. With ``say``
     (``face_say=earned``), only as far as the face has earned its say with
-    this user. With ``until_press``, a press since the grip changed ends
-    the wait for that grip: the user has told it (it threw away the right
-    grip, or dwelt too long), and more waiting only draws more presses."""
+    this user."""
 
-    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None, say=None,
-                 until_press: bool = False) -> None:
+    def __init__(self, steps: int, memory: GripMemory, evidence: FaceEvidence | None = None, say=None) -> None:
         self.steps = steps
         self.memory = memory
         self.evidence = evidence
         #: The face's say (``EarnedFaceSarsa.say``): a face without one is not waited for.
         self.say = say
-        self.until_press = until_press
         self._waited = False  # the last step was a forced wait
 
     @property
@@ -43,8 +39,7 @@ class WaitForFace:
         if self._waited and self.evidence is not None:
             self.evidence.waited_step(memory.pressed)
         grip = memory.grip
-        told = self.until_press and memory.pressed_since_change
-        self._waited = bool(not told and memory.since_change < self.wait and mask[grip])
+        self._waited = bool(memory.since_change < self.wait and mask[grip])
         if self._waited:
             waiting = np.zeros_like(mask)
             waiting[grip] = 1

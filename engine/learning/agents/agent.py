@@ -160,7 +160,8 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             if config.face.tiling != "pca":
                 raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
                                  f"it needs face.tiling=pca, not {config.face.tiling}")
-            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain)
+            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain,
+                                    config.wait_rule)
         elif config.wait_presses:
             raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
                              "it needs adapt_to_face=wait")
@@ -213,7 +214,7 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
     actions = []
     if config.wait_steps:
         say = (lambda: learner.say) if isinstance(learner, (EarnedFaceSarsa, EarnedFaceActorCritic)) else None
-        actions.append(WaitForFace(config.wait_steps, memory, evidence, say, config.wait_until_press))
+        actions.append(WaitForFace(config.wait_steps, memory, evidence, say))
     if config.relative_grips:
         actions.append(RelativeGrips(task.grips, memory))
     return Agent(name, learner, perception, memory, actions, evidence, forecast,
