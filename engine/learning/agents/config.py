@@ -74,12 +74,6 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
-    #: With ``adapt_to_face=wait``: how the face's evidence sets the wait
-    #: (``FaceEvidence``). "settle", ``SETTLE`` steps past the first k at which
-    #: the face tells the grip (the prior while it tells at none); "gaining",
-    #: the same where the face tells the grip better after some wait than at
-    #: once, and no wait where it does not (it tells as well at once, or never).
-    wait_rule: str = "settle"
     #: With ``adapt_to_face`` and ``relative_grips`` (else nothing), Sarsa: when the learned wait
     #: gets shorter, the steps it frees take the values the first step that
     #: was free has learned for every action but keep (``Agent._carry_wait``),
@@ -108,8 +102,6 @@ class AgentConfig:
                              "state every face agent starts from); expected face plus others, like face,head")
         if self.adapt_to_face not in ("none", "wait"):
             raise ValueError(f"adapt_to_face must be 'none' or 'wait', got {self.adapt_to_face!r}")
-        if self.wait_rule not in ("settle", "gaining"):
-            raise ValueError(f"wait_rule must be 'settle' or 'gaining', got {self.wait_rule!r}")
         if self.face_say not in ("full", "earned", "told"):
             raise ValueError(f"face_say must be 'full', 'earned' or 'told', got {self.face_say!r}")
         if self.sarsa_critic not in ("none", "beside", "shaping"):

@@ -13,9 +13,7 @@ margin; the agent then waits ``SETTLE`` steps more than the smallest such
 k, never longer than the wait it started with. The evidence only shortens
 the wait: the face is always used, and a face that has not told the grip
 is waited for as before (not waiting for it, once the evidence was in,
-lost: docs/results/presses.md). With ``rule="gaining"`` (``wait_rule``), a
-face that tells the grip no better, by the margin, at any k after a change
-than at once (k = 0) is not waited for: it tells as well at once, or never.
+lost: docs/results/presses.md).
 
 With ``press_limit`` (``wait_presses``), it also counts the presses this
 user gives on the tick after a step the agent was made to wait: a user who
@@ -65,17 +63,9 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    #: The rules that turn the scores into a wait (``wait_rule``).
-    RULES = ("settle", "gaining")
-
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0,
-                 rule: str = "settle") -> None:
-        if rule not in self.RULES:
-            raise ValueError(f"wait rule {rule!r}: expected one of {', '.join(self.RULES)}")
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
-        #: "gaining": no wait for a face that tells no better after a wait than at once.
-        self.rule = rule
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
@@ -233,21 +223,11 @@ class FaceEvidence:
     def _scored_wait(self) -> int:
         if not self.ready:
             return self.prior_wait
-        if self.rule == "gaining" and not self._gains_by_waiting():
-            return 0
         tells = np.flatnonzero(self._tells())
         if not tells.size:
             return self.prior_wait
         # shortened, never lengthened: a faint face that tells a little, late, is not worth the wait
         return min(int(tells[0]) + self.SETTLE, self.prior_wait)
-
-    def _gains_by_waiting(self) -> bool:
-        """Does the face tell the grip better, by the margin, at some k up to
-        the prior wait than at k = 0? (Its gain: the base rate's log-loss
-        less the face's, nats a trial.)"""
-        last = min(self.prior_wait, self.MAX_WAIT)
-        gain = (self.base_loss[: last + 1] - self.loss[: last + 1]) / np.maximum(self.trials[: last + 1], 1)
-        return bool(last) and float(gain[1:].max() - gain[0]) >= self.MARGIN
 
 
 def _sigmoid(z):

@@ -144,36 +144,3 @@ def test_a_lost_say_is_regained_only_by_the_regain_margin():
     evidence.said = 0.0
     rebuilt.set_state(evidence.state())
     assert rebuilt.said == 0.0  # saved and loaded with the agent
-
-
-def _evidence_of(rule: str, tells_from: int, seed: int = 2) -> FaceEvidence:
-    """Evidence after 12 episodes with a face that shows the grip, as clearly
-    at every k, from ``tells_from`` steps after a change on."""
-    rng = np.random.default_rng(seed)
-    evidence = FaceEvidence(4, prior_wait=4, rule=rule)
-    for _ in range(12):
-        right = int(rng.integers(4))
-        for change in range(12):
-            grip = int(rng.integers(4))
-            for since in range(5):
-                shown = (0.8 if grip == right else -0.8) if since >= tells_from else 0.0
-                evidence.see(rng.normal(0, 0.3, 4) + shown, grip, True, since)
-        evidence.end_episode(right)
-    return evidence
-
-
-@pytest.mark.parametrize("tells_from, settle, gaining", [(0, 2, 0), (2, 4, 4), (5, 4, 0)])
-def test_the_gaining_rule_waits_only_for_a_face_that_tells_more_after_waiting(tells_from, settle, gaining):
-    """A face that tells as clearly at once as later: "settle" waits SETTLE
-    steps, "gaining" not at all; one that tells from the second step: both
-    wait past it (capped at the prior); one that tells at no k: "settle"
-    keeps the prior, "gaining" has nothing to wait for."""
-    assert _evidence_of("settle", tells_from).wait == settle
-    assert _evidence_of("gaining", tells_from).wait == gaining
-
-
-def test_an_unknown_wait_rule_is_named():
-    with pytest.raises(ValueError, match="'soon'.*settle, gaining"):
-        FaceEvidence(4, prior_wait=4, rule="soon")
-    with pytest.raises(ValueError, match="wait_rule must be 'settle' or 'gaining', got 'soon'"):
-        variant("tuned", "face-sarsa", wait_rule="soon")

@@ -42,8 +42,6 @@ ADDED: dict[str, object] = {
     # 2026-12-21: a lost say regained by the margin it is kept by (issue 24)
     "say_regain": 0.0,
     "say_epsilon": 0.0,
-    # 2026-12-22: the wait set as the first k the face tells at, plus SETTLE (issue 24)
-    "wait_rule": "settle",
 }
 
 
