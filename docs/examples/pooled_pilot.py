@@ -27,11 +27,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 import facevalue.engine
 from facevalue.engine.experiments.jobs import Job, session_job
 from facevalue.engine.experiments.setting import Setting
+from facevalue.engine.experiments.statistics import paired_t_test
 from facevalue.engine.learning.variants import set_option, variant
 from facevalue.engine.names import sees_face
 from facevalue.engine.world.populations import parse_populations
@@ -151,9 +151,9 @@ def main() -> None:
             f, t = np.array([face[i] for i in ids], float), np.array([task[i] for i in ids], float)
             row = dict(grips=g, **({} if o is None else {"objects": o}), population=p, users=len(ids),
                        face_steps=f[:, 0].mean(), task_steps=t[:, 0].mean(),
-                       p_steps=float(stats.ttest_rel(f[:, 0], t[:, 0]).pvalue),
+                       p_steps=paired_t_test(f[:, 0], t[:, 0]).p_value,
                        face_presses=f[:, 1].mean(), task_presses=t[:, 1].mean(),
-                       p_presses=float(stats.ttest_rel(f[:, 1], t[:, 1]).pvalue),
+                       p_presses=paired_t_test(f[:, 1], t[:, 1]).p_value,
                        face_truncated=int(f[:, 2].sum()), task_truncated=int(t[:, 2].sum()))
             rows.append(row)
             steps, presses = row["face_steps"] / row["task_steps"] - 1, row["face_presses"] / row["task_presses"] - 1

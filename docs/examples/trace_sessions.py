@@ -24,13 +24,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
-from facevalue.engine.experiments.jobs import Job, body_sensor, webcam
+from facevalue.engine.experiments.jobs import Job, job_session
 from facevalue.engine.experiments.setting import Setting
-from facevalue.engine.learning.agents import make_agent
+from facevalue.engine.experiments.statistics import paired_t_test
 from facevalue.engine.learning.agents.actions import WaitForFace
-from facevalue.engine.run.builder import build_session
 from pooled_pilot import configured, seeds_of  # beside this file: the same seeds and settings
 
 #: What each episode's row counts, in the order printed.
@@ -47,25 +45,10 @@ def parse_run(text: str) -> tuple[str, str, tuple[str, ...]]:
 
 
 def trace(job: Job) -> list[dict]:
-    """One session of ``job``, a row per episode."""
-    task = job.setting.task_config(job.max_steps)
-    agent = make_agent(job.agent, task, np.random.default_rng(job.agent_seed()), job.config)
-    waiter = next((w for w in agent.actions if isinstance(w, WaitForFace)), None)
-    if waiter is not None:  # count the steps it forces (the mask it leaves has one action)
-        mask = waiter.mask
-
-        def counted(m):
-            out = mask(m)
-            counts["forced"] += waiter._waited
-            return out
-        waiter.mask = counted
-
-    def at_start() -> dict:
-        return {"wait": waiter.wait if waiter is not None else 0, "say": float(getattr(agent.learner, "say", 1.0))}
-
+    """One session of ``job`` (the pilot's: ``job_session``), a row per episode."""
     counts: dict = defaultdict(int)
     last_grip: list[int | None] = [None]
-    start, rows = at_start(), []
+    rows: list[dict] = []
 
     def on_step(step) -> None:
         counts["station" if step.position == 0 else "away"] += 1
@@ -80,10 +63,21 @@ def trace(job: Job) -> list[dict]:
         last_grip[0] = None
         start = at_start()
 
-    built = build_session(task, agent, job.user_spec(), episodes=job.episodes, seed=job.env_seed(),
-                          on_step=on_step, on_episode=on_episode)
-    built.session.camera = camera = webcam(job, built.user)
-    built.session.body_sensor = body_sensor(job, camera)
+    agent, built = job_session(job, on_step=on_step, on_episode=on_episode)
+    waiter = next((w for w in agent.actions if isinstance(w, WaitForFace)), None)
+    if waiter is not None:  # count the steps it forces (the mask it leaves has one action)
+        mask = waiter.mask
+
+        def counted(m):
+            out = mask(m)
+            counts["forced"] += waiter._waited
+            return out
+        waiter.mask = counted
+
+    def at_start() -> dict:
+        return {"wait": waiter.wait if waiter is not None else 0, "say": float(getattr(agent.learner, "say", 1.0))}
+
+    start = at_start()
     try:
         built.session.run()
     finally:
@@ -137,7 +131,7 @@ def main(argv: list[str] | None = None) -> None:
         for key in ("steps", "presses"):
             x, y = totals(label, key), totals(first, key)
             print(f"  {label} against {first}, {key}: {x.mean():.1f} / {y.mean():.1f} "
-                  f"({x.mean() / y.mean() - 1:+.1%}, p = {stats.ttest_rel(x, y).pvalue:.2g})")
+                  f"({x.mean() / y.mean() - 1:+.1%}, p = {paired_t_test(x, y).p_value:.2g})")
     for label in labels:
         final = {(s, u): traced[label, s, u][-1]["wait"] for s, u in users}
         if len(set(final.values())) < 2:

@@ -121,23 +121,30 @@ class JobResult:
         )
 
 
-def session_job(job: Job) -> JobResult:
-    """One session of a named agent with a simulated user."""
+def job_session(job: Job, **build):
+    """The job's agent and its session (``build_session``'s, not yet run)
+    with the job's user and sensor; ``build``: more of ``build_session``'s
+    arguments (a record, ``on_step``…)."""
     from ..learning.agents import make_agent
     from ..run.builder import build_session
 
-    start = time.process_time()
     task = job.setting.task_config(job.max_steps)
     agent = make_agent(job.agent, task, np.random.default_rng(job.agent_seed()), job.config)
-    built = build_session(task, agent, job.user_spec(), episodes=job.episodes, seed=job.env_seed(),
-                          header=job.header(), record_dir=job.record_dir, record_name=job.record_name)
+    built = build_session(task, agent, job.user_spec(), episodes=job.episodes, seed=job.env_seed(), **build)
     built.session.camera = camera = webcam(job, built.user)
     built.session.body_sensor = body_sensor(job, camera)
+    return agent, built
+
+
+def session_job(job: Job) -> JobResult:
+    """One session of a named agent with a simulated user."""
+    start = time.process_time()
+    _, built = job_session(job, header=job.header(), record_dir=job.record_dir, record_name=job.record_name)
     try:
         episodes = built.session.run()
     finally:
         built.close()
-    return JobResult.of(episodes, start, built.record_path, camera)
+    return JobResult.of(episodes, start, built.record_path, built.session.camera)
 
 
 def body_sensor(job: Job, camera=None):
