@@ -160,9 +160,11 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             if config.face.tiling != "pca":
                 raise ValueError(f"{name}: adapt_to_face reads the face's expression coordinates: "
                                  f"it needs face.tiling=pca, not {config.face.tiling}")
-            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain)
-        elif config.wait_presses:
-            raise ValueError(f"{name}: wait_presses is learned beside the face's evidence: "
+            evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain,
+                                    config.wait_finger)
+        elif config.wait_presses or config.wait_finger:
+            setting = "wait_presses" if config.wait_presses else "wait_finger"
+            raise ValueError(f"{name}: {setting} is learned beside the face's evidence: "
                              "it needs adapt_to_face=wait")
         parts.append(FacePart(face, evidence, config.face_since))
     if kind.sees == "task" or config.task_features:

@@ -74,6 +74,11 @@ class AgentConfig:
     #: whose presses on the tick after a waited step pass this rate, a user
     #: who presses at an agent that dwells at the station. 0: no such limit.
     wait_presses: float = 0.0
+    #: With ``adapt_to_face``: no wait for a face that has told the grip at no
+    #: k, once this user's presses come on the first step away from the
+    #: station (``FaceEvidence.finger_lag``): a wrong trip costs them less
+    #: than the wait. False: such a face is waited for ``wait_steps``.
+    wait_finger: bool = False
     #: With ``adapt_to_face`` and ``relative_grips`` (else nothing), Sarsa: when the learned wait
     #: gets shorter, the steps it frees take the values the first step that
     #: was free has learned for every action but keep (``Agent._carry_wait``),

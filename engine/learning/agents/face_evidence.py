@@ -13,7 +13,11 @@ margin; the agent then waits ``SETTLE`` steps more than the smallest such
 k, never longer than the wait it started with. The evidence only shortens
 the wait: the face is always used, and a face that has not told the grip
 is waited for as before (not waiting for it, once the evidence was in,
-lost: docs/results/presses.md).
+lost: docs/results/presses.md), but for one: with ``finger``
+(``wait_finger``) it also counts, on each trip away from the station, the
+steps to the trip's first press, and a face that tells at no k is not
+waited for once this user's presses come on the first step away (a wrong
+trip then costs a step out, a step back and a press: less than the wait).
 
 With ``press_limit`` (``wait_presses``), it also counts the presses this
 user gives on the tick after a step the agent was made to wait: a user who
@@ -63,9 +67,21 @@ class FaceEvidence:
     PRIOR_WAITED = 10.0
     PRIOR_PRESSES = 1.0
 
-    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0) -> None:
+    #: ``finger``: trips with a press counted before their lags are read, and
+    #: the longest lag told apart (longer ones count as this).
+    FINGER_TRIPS = 3
+    MAX_LAG = 10
+
+    def __init__(self, dims: int, prior_wait: int, press_limit: float = 0.0, regain_margin: float = 0.0,
+                 finger: bool = False) -> None:
         #: The wait until there is evidence, and the longest the evidence sets.
         self.prior_wait = prior_wait
+        #: No wait for a face that tells at no k once this user's press comes
+        #: on the first step away from the station (``wait_finger``).
+        self.finger = finger
+        #: Trips away from the station by the steps to their first press (1: on the first step away).
+        self.finger_lags = np.zeros(self.MAX_LAG + 1, dtype=int)
+        self._away = 0  # steps away from the station on this trip (0: at it, or the trip has had its press)
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).
@@ -93,10 +109,20 @@ class FaceEvidence:
         #: is scored, and are read several times a step.
         self._verdict: tuple[float, int] | None = None
 
-    def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int) -> None:
-        """One step: the face's coordinates (None: no face yet), and the agent's grip."""
+    def see(self, face: np.ndarray | None, grip: int, at_station: bool, since_change: int,
+            pressed: bool = False) -> None:
+        """One step: the face's coordinates (None: no face yet), the agent's
+        grip, and whether this tick brought a press."""
         if at_station and since_change <= self.MAX_WAIT and face is not None:
             self._seen.append((since_change, np.append(np.clip(face, -4.0, 4.0), 1.0), grip))
+        if at_station:
+            self._away = 1
+        elif self._away:
+            if pressed:
+                self.finger_lags[min(self._away, self.MAX_LAG)] += 1
+                self._away = 0
+            else:
+                self._away += 1
 
     def waited_step(self, pressed: bool) -> None:
         """A step the agent was made to wait, and whether the next tick brought a press."""
@@ -111,6 +137,7 @@ class FaceEvidence:
     def end_episode(self, right_grip: int | None) -> None:
         """``right_grip``: the grip the episode was won with (None: cut off, no labels)."""
         seen, self._seen = self._seen, []
+        self._away = 0
         if right_grip is None:
             return
         self._verdict = None
@@ -140,15 +167,15 @@ class FaceEvidence:
                 "episodes": np.array(self.episodes),
                 "waited": np.array([self.waited, self.waited_presses]),
                 "free_from": np.array(self.free_from), "recent": self.recent.copy(),
-                "said": np.array(self.said)}
+                "said": np.array(self.said), "finger_lags": self.finger_lags.copy()}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """``state()``'s arrays back; a missing or misshapen one raises a
         ``ValueError`` naming it, but for those that files saved before they
         were kept lack: ``waited`` (then none counted yet), ``free_from`` (the
         agent free from the wait it had then: nothing to carry), ``recent``
-        (every episode's losses counted in full) and ``said`` (the say its
-        scores give at ``SAY_MARGIN``). Others are ignored: ``told``,
+        (every episode's losses counted in full), ``said`` (the say its
+        scores give at ``SAY_MARGIN``) and ``finger_lags`` (no trips counted). Others are ignored: ``told``,
         in files saved while the face could be switched off, mattered only then."""
         current = self.state()
         del current["said"]  # optional: checked below
@@ -156,6 +183,7 @@ class FaceEvidence:
         state = dict(state)
         state.setdefault("waited", np.zeros(2, dtype=int))
         state.setdefault("free_from", np.array(self.prior_wait))
+        state.setdefault("finger_lags", np.zeros(self.MAX_LAG + 1, dtype=int))
         said = state.pop("said", None)
         if said is not None and (np.shape(said) != () or float(said) not in (0.0, 1.0)):
             raise ValueError(f"face evidence 'said' is {said!r}, expected 0 or 1")
@@ -172,7 +200,9 @@ class FaceEvidence:
         self.episodes = int(state["episodes"])
         self.waited, self.waited_presses = (int(n) for n in state["waited"])
         self.recent[:] = state["recent"]
+        self.finger_lags[:] = state["finger_lags"]
         self._seen = []
+        self._away = 0
         self._verdict = None
         self.said = float(said) if said is not None else self._say(self.SAY_MARGIN)
         self.free_from = int(state["free_from"]) if carried else self.wait
@@ -225,9 +255,19 @@ class FaceEvidence:
             return self.prior_wait
         tells = np.flatnonzero(self._tells())
         if not tells.size:
-            return self.prior_wait
+            return 0 if self.finger and self.finger_lag == 1 else self.prior_wait
         # shortened, never lengthened: a faint face that tells a little, late, is not worth the wait
         return min(int(tells[0]) + self.SETTLE, self.prior_wait)
+
+    @property
+    def finger_lag(self) -> int | None:
+        """The median steps from leaving the station to a trip's first press
+        (1: this user presses on the first step away), None before
+        ``FINGER_TRIPS`` trips have had one."""
+        trips = int(self.finger_lags.sum())
+        if trips < self.FINGER_TRIPS:
+            return None
+        return int(np.searchsorted(np.cumsum(self.finger_lags), (trips + 1) / 2))
 
 
 def _sigmoid(z):

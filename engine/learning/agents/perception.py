@@ -71,7 +71,8 @@ class FacePart:
         # with body language (``BodyLanguage``), the frame's other modalities too
         x = self.features(landmarks) if channels is None else self.features(landmarks, channels)
         if self.evidence is not None:
-            self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change)
+            self.evidence.see(self.features.last_projection, memory.grip, obs[2] == 0, memory.since_change,
+                              memory.pressed)
         if self.since:
             block = min(memory.since_change, self.since) if obs[2] == 0 else self.since + 1
             x = x + block * self.features.size

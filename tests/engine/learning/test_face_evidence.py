@@ -1,6 +1,7 @@
 """The per-user evidence of how soon the face tells the grip (``adapt_to_face=wait``), on real sessions."""
 
 import subprocess
+from dataclasses import replace
 import sys
 from pathlib import Path
 
@@ -144,3 +145,66 @@ def test_a_lost_say_is_regained_only_by_the_regain_margin():
     evidence.said = 0.0
     rebuilt.set_state(evidence.state())
     assert rebuilt.said == 0.0  # saved and loaded with the agent
+
+
+def test_finger_lag_counts_each_trips_first_press():
+    """The steps from leaving the station to a trip's first press: none read
+    before ``FINGER_TRIPS`` trips had one, their median after, and only the
+    first press of a trip counts (later ones, and presses at the station, are
+    not the finger's answer to the trip)."""
+    evidence = FaceEvidence(4, prior_wait=4, finger=True)
+
+    def trip(lag: int | None, extra_presses: int = 0) -> None:
+        evidence.see(None, 0, True, 0, pressed=True)  # a press at the station: not a trip's
+        for step in range(1, 8):
+            evidence.see(None, 0, False, step, pressed=step == lag or (lag is not None and step > lag
+                                                                        and step <= lag + extra_presses))
+
+    trip(1, extra_presses=3)
+    trip(None)  # a trip with no press: no lag
+    trip(3)
+    assert evidence.finger_lag is None and evidence.finger_lags.sum() == 2
+    trip(1)
+    assert evidence.finger_lag == 1 and list(evidence.finger_lags[:4]) == [0, 2, 0, 1]
+    trip(4), trip(5)
+    assert evidence.finger_lag == 3
+    evidence.end_episode(None)  # an episode's end ends the trip too
+    evidence.see(None, 0, False, 1, pressed=True)
+    assert evidence.finger_lags.sum() == 5
+    rebuilt = FaceEvidence(4, prior_wait=4, finger=True)
+    rebuilt.set_state(evidence.state())
+    assert np.array_equal(rebuilt.finger_lags, evidence.finger_lags)
+    older = evidence.state()
+    del older["finger_lags"]  # a file saved before the lags were kept: none counted
+    rebuilt.set_state(older)
+    assert rebuilt.finger_lag is None
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_wait_finger_drops_the_wait_for_a_blank_face_only_with_a_quick_finger(seed):
+    """``wait_finger`` on real sessions: a face that tells nothing is not
+    waited for once this user presses on the first step away from the
+    station, and is waited for as before with a user whose press comes later.
+    Without the setting, both keep the prior wait."""
+    blank = {"amplitude": 0.0, "landmark_noise_px": 1.0}
+    config = replace(variant("tuned", "face-sarsa"), wait_finger=True)
+    waits = {}
+    for name, press_delay in (("quick", 0), ("late", 3)):
+        agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), config)
+        Session(TASK, agent, SimulatedUser(UserConfig(press_delay=press_delay, **blank), seed), episodes=10,
+                seed=seed).run()
+        assert agent.evidence.ready and not agent.evidence._tells().any()
+        waits[name] = agent.evidence.finger_lag, agent.actions[0].wait
+    prior = config.wait_steps
+    assert waits["quick"] == (1, 0)
+    assert waits["late"][0] > 1 and waits["late"][1] == prior
+    without, _ = _session(UserConfig(press_delay=0, **blank), seed)
+    assert without.evidence.finger_lag == 1 and without.evidence.wait == prior
+
+
+@pytest.mark.parametrize("setting", [{"wait_presses": 0.2}, {"wait_finger": True}])
+def test_settings_of_the_learned_wait_need_it(setting):
+    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="none", **setting)
+    with pytest.raises(ValueError, match=f"face-sarsa: {next(iter(setting))} is learned beside the face's "
+                                         "evidence: it needs adapt_to_face=wait"):
+        make_agent("face-sarsa", TASK, np.random.default_rng(0), config)
