@@ -204,7 +204,8 @@ def test_wait_finger_drops_the_wait_for_a_blank_face_only_with_a_quick_finger(se
 
 @pytest.mark.parametrize("setting", [{"wait_presses": 0.2}, {"wait_finger": True}])
 def test_settings_of_the_learned_wait_need_it(setting):
-    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="none", **setting)
+    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="none",
+                     **{"wait_presses": 0.0, **setting})
     with pytest.raises(ValueError, match=f"face-sarsa: {next(iter(setting))} is learned beside the face's "
                                          "evidence: it needs adapt_to_face=wait"):
         make_agent("face-sarsa", TASK, np.random.default_rng(0), config)
