@@ -49,7 +49,7 @@ grips = 4              # 1 to 9
 objects = "infinite"   # a number of objects, or "infinite": a new one every episode
 
 # Two or more conditions: an agent (face-sarsa, task-sarsa, face-ac,
-# task-ac) and its settings (tuned, tuned-flipping-say, tuned-face-always, tuned-learned-wait, tuned-fixed-wait, tuned-on-default or thesis).
+# task-ac) and its settings (tuned, tuned-faint-wait, tuned-flipping-say, tuned-body, tuned-face-always, tuned-learned-wait, tuned-fixed-wait, tuned-on-default or thesis).
 [[conditions]]
 agent = "face-sarsa"
 variant = "tuned"

@@ -124,7 +124,7 @@ def _registry() -> dict[str, VariantSpec]:
     return {path.stem: read_variant(path) for path in files}
 
 
-#: Every variant, by name (its file's name): thesis, tuned, tuned-flipping-say, tuned-face-always, tuned-learned-wait, tuned-fixed-wait, tuned-on-default.
+#: Every variant, by name (its file's name): thesis, tuned, tuned-faint-wait, tuned-flipping-say, tuned-body, tuned-face-always, tuned-learned-wait, tuned-fixed-wait, tuned-on-default.
 VARIANTS: dict[str, VariantSpec] = _registry()
 
 

@@ -172,7 +172,8 @@ def test_settings_an_agent_refuses_together_are_refused_before_any_job(experimen
     assert refused.value.naming("--set") == ("--set face.tiling=points: face-sarsa: adapt_to_face reads the face's "
                                              "expression coordinates: it needs face.tiling=pca, not points "
                                              "(with variant tuned)")
-    PilotConfig(experiment, changes=("face.tiling=points", "adapt_to_face=none", "wait_presses=0"))  # together, fine
+    together = ("face.tiling=points", "adapt_to_face=none", "wait_presses=0", "wait_finger=false")
+    PilotConfig(experiment, changes=together)  # together, fine
 
 
 def test_make_executor():

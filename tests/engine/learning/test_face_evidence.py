@@ -182,24 +182,30 @@ def test_finger_lag_counts_each_trips_first_press():
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_wait_finger_drops_the_wait_for_a_blank_face_only_with_a_quick_finger(seed):
-    """``wait_finger`` on real sessions: a face that tells nothing is not
-    waited for once this user presses on the first step away from the
-    station, and is waited for as before with a user whose press comes later.
-    Without the setting, both keep the prior wait."""
+    """``wait_finger`` (``tuned``'s) on real sessions: a face that tells
+    nothing is not waited for once this user presses on the first step away
+    from the station, and is waited for as before with a user whose press
+    comes later. Without the setting (``tuned-faint-wait``), both keep the
+    prior wait. (The evidence's wait: the agent's is also 0 wherever the
+    face has lost its say, ``face_say=told``, which a face that tells
+    nothing does within a few episodes; the rule matters for a face that
+    keeps its say but tells by less than the margin that shortens the wait.)"""
     blank = {"amplitude": 0.0, "landmark_noise_px": 1.0}
-    config = replace(variant("tuned", "face-sarsa"), wait_finger=True)
     waits = {}
-    for name, press_delay in (("quick", 0), ("late", 3)):
+    for name, press_delay, variant_name in (("quick", 0, "tuned"), ("late", 3, "tuned"),
+                                            ("quick, without", 0, "tuned-faint-wait")):
+        config = variant(variant_name, "face-sarsa")
+        assert config.wait_finger == (variant_name == "tuned")
         agent = make_agent("face-sarsa", TASK, np.random.default_rng(seed), config)
         Session(TASK, agent, SimulatedUser(UserConfig(press_delay=press_delay, **blank), seed), episodes=10,
                 seed=seed).run()
         assert agent.evidence.ready and not agent.evidence._tells().any()
-        waits[name] = agent.evidence.finger_lag, agent.actions[0].wait
-    prior = config.wait_steps
+        waits[name] = agent.evidence.finger_lag, agent.evidence.wait
+        assert agent.actions[0].wait == round(agent.evidence.wait * agent.learner.say)
+    prior = variant("tuned", "face-sarsa").wait_steps
     assert waits["quick"] == (1, 0)
     assert waits["late"][0] > 1 and waits["late"][1] == prior
-    without, _ = _session(UserConfig(press_delay=0, **blank), seed)
-    assert without.evidence.finger_lag == 1 and without.evidence.wait == prior
+    assert waits["quick, without"] == (1, prior)
 
 
 @pytest.mark.parametrize("setting", [{"wait_presses": 0.2}, {"wait_finger": True}])
