@@ -208,10 +208,18 @@ def test_wait_finger_drops_the_wait_for_a_blank_face_only_with_a_quick_finger(se
     assert waits["quick, without"] == (1, prior)
 
 
-@pytest.mark.parametrize("setting", [{"wait_presses": 0.2}, {"wait_finger": True}])
-def test_settings_of_the_learned_wait_need_it(setting):
-    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="none",
-                     **{"wait_presses": 0.0, **setting})
-    with pytest.raises(ValueError, match=f"face-sarsa: {next(iter(setting))} is learned beside the face's "
-                                         "evidence: it needs adapt_to_face=wait"):
+@pytest.mark.parametrize("setting, refused", [
+    ({"wait_finger": False}, "wait_presses is learned beside the face's evidence: it needs adapt_to_face=wait "
+                             "(or --set wait_presses=0)"),
+    ({"wait_presses": 0.0}, "wait_finger is learned beside the face's evidence: it needs adapt_to_face=wait "
+                            "(or --set wait_finger=false)"),
+    ({}, "wait_presses and wait_finger are learned beside the face's evidence: they need adapt_to_face=wait "
+         "(or --set wait_presses=0 --set wait_finger=false)"),
+])
+def test_settings_of_the_learned_wait_need_it_and_are_named_at_once(setting, refused):
+    """tuned with the learned wait turned off: each setting left on is named
+    in one message, with what turns it off too."""
+    config = replace(variant("tuned", "face-sarsa"), adapt_to_face="none", **setting)
+    with pytest.raises(ValueError) as error:
         make_agent("face-sarsa", TASK, np.random.default_rng(0), config)
+    assert str(error.value) == f"face-sarsa: {refused}"
