@@ -175,8 +175,9 @@ class FaceEvidence:
         were kept lack: ``waited`` (then none counted yet), ``free_from`` (the
         agent free from the wait it had then: nothing to carry), ``recent``
         (every episode's losses counted in full), ``said`` (the say its
-        scores give at ``SAY_MARGIN``) and ``finger_lags`` (no trips counted). Others are ignored: ``told``,
-        in files saved while the face could be switched off, mattered only then."""
+        scores give at ``SAY_MARGIN``) and ``finger_lags`` (no trips counted).
+        Others are ignored: ``told``, in files saved while the face could be
+        switched off, mattered only then."""
         current = self.state()
         del current["said"]  # optional: checked below
         carried = "free_from" in state
@@ -195,6 +196,8 @@ class FaceEvidence:
                 raise ValueError(f"face evidence {key!r} is {got}, expected shape {like.shape}")
             if not np.isfinite(np.asarray(state[key], dtype=float)).all():
                 raise ValueError(f"face evidence {key!r} holds NaN or infinite values")
+        if (np.asarray(state["finger_lags"]) < 0).any():
+            raise ValueError(f"face evidence 'finger_lags' holds a negative count: {state['finger_lags']!r}")
         self.weights[:], self.base[:] = state["weights"], state["base"]
         self.loss[:], self.base_loss[:], self.trials[:] = state["loss"], state["base_loss"], state["trials"]
         self.episodes = int(state["episodes"])

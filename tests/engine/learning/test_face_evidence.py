@@ -178,6 +178,10 @@ def test_finger_lag_counts_each_trips_first_press():
     del older["finger_lags"]  # a file saved before the lags were kept: none counted
     rebuilt.set_state(older)
     assert rebuilt.finger_lag is None
+    damaged = evidence.state()
+    damaged["finger_lags"][2] = -1
+    with pytest.raises(ValueError, match="face evidence 'finger_lags' holds a negative count"):
+        rebuilt.set_state(damaged)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
