@@ -1,8 +1,8 @@
 """The per-user evidence of how soon the face tells the grip (``adapt_to_face=wait``), on real sessions."""
 
 import subprocess
-from dataclasses import replace
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -157,8 +157,7 @@ def test_finger_lag_counts_each_trips_first_press():
     def trip(lag: int | None, extra_presses: int = 0) -> None:
         evidence.see(None, 0, True, 0, pressed=True)  # a press at the station: not a trip's
         for step in range(1, 8):
-            evidence.see(None, 0, False, step, pressed=step == lag or (lag is not None and step > lag
-                                                                        and step <= lag + extra_presses))
+            evidence.see(None, 0, False, step, pressed=lag is not None and lag <= step <= lag + extra_presses)
 
     trip(1, extra_presses=3)
     trip(None)  # a trip with no press: no lag
