@@ -163,14 +163,13 @@ def make_agent(name: str, task, rng: np.random.Generator, config: AgentConfig | 
             evidence = FaceEvidence(components, config.wait_steps, config.wait_presses, config.say_regain,
                                     config.wait_finger)
         elif config.wait_presses or config.wait_finger:
-            # every one at once, so that turning the learned wait off takes one try
-            on = {"wait_presses": ("wait_presses=0", config.wait_presses),
-                  "wait_finger": ("wait_finger=false", config.wait_finger)}
-            named = [key for key, (_, value) in on.items() if value]
-            clear = " ".join(f"--set {off}" for off, value in on.values() if value)
-            raise ValueError(f"{name}: {' and '.join(named)} {'is' if len(named) == 1 else 'are'} learned beside "
-                             f"the face's evidence: {'it needs' if len(named) == 1 else 'they need'} "
-                             f"adapt_to_face=wait (or {clear})")
+            # every one left on at once, so that turning the learned wait off takes one try
+            offs = [off for off, on in (("wait_presses=0", config.wait_presses),
+                                        ("wait_finger=false", config.wait_finger)) if on]
+            named, one = " and ".join(off.split("=")[0] for off in offs), len(offs) == 1
+            raise ValueError(f"{name}: {named} {'is' if one else 'are'} learned beside the face's evidence: "
+                             f"{'it needs' if one else 'they need'} adapt_to_face=wait "
+                             f"(or {' '.join('--set ' + off for off in offs)})")
         parts.append(FacePart(face, evidence, config.face_since))
     if kind.sees == "task" or config.task_features:
         parts.append(TaskPart(task.grips, task.objects))

@@ -81,7 +81,8 @@ class FaceEvidence:
         self.finger = finger
         #: Trips away from the station by the steps to their first press (1: on the first step away).
         self.finger_lags = np.zeros(self.MAX_LAG + 1, dtype=int)
-        self._away = 0  # steps away from the station on this trip (0: at it, or the trip has had its press)
+        #: which step of the trip a press now would be (1 while at the station; 0: no trip, or it had its press)
+        self._away = 0
         #: Presses a waited step may draw before waiting ends (0: no limit).
         self.press_limit = press_limit
         #: The margin a face without a say must beat the base rate by to get it back (0: ``SAY_MARGIN``).

@@ -42,7 +42,8 @@ ADDED: dict[str, object] = {
     # 2026-12-21: a lost say regained by the margin it is kept by (issue 24)
     "say_regain": 0.0,
     "say_epsilon": 0.0,
-    # 2026-12-22: no wait for a face that tells nothing, with a user who presses on the first step away (issue 24)
+    # 2026-12-22: no wait for a face that tells too little to shorten it, with a user who presses on
+    # the first step away (issue 24; tuned sets it)
     "wait_finger": False,
 }
 
